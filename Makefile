@@ -1,0 +1,69 @@
+# coaldiff - header-only C99 library; this Makefile builds its examples, tests
+# and benchmarks. Override CC, CFLAGS, LDFLAGS, PREFIX, BUILD as usual:
+#   make test CC=clang CFLAGS="-std=c99 -O1 -g -fsanitize=address,undefined"
+CC      ?= cc
+CFLAGS  ?= -std=c99 -O2 -Wall -Wextra -Wpedantic
+LDFLAGS ?=
+LDLIBS  ?= -lm
+GSL_LIBS ?= -lgsl -lgslcblas
+PREFIX  ?= /usr/local
+BUILD   ?= build
+OUT     ?= out
+
+HEADERS  = coaldiff.h dem.h lbm.h
+SUPPORT  = $(wildcard examples/support/*.h)
+EXAMPLES = sheet
+TESTS    = test_coaldiff test_coaldiff_float test_dem
+BENCHES  = bench_links
+
+EXAMPLE_BINS = $(addprefix $(BUILD)/,$(EXAMPLES))
+TEST_BINS    = $(addprefix $(BUILD)/,$(TESTS))
+BENCH_BINS   = $(addprefix $(BUILD)/,$(BENCHES))
+
+.PHONY: all examples tests benches run test bench install uninstall clean deps
+
+all: examples tests benches
+
+examples: $(EXAMPLE_BINS)
+tests: deps $(TEST_BINS)
+benches: $(BENCH_BINS)
+
+$(BUILD):
+	mkdir -p $(BUILD)
+
+$(BUILD)/%: examples/%.c $(HEADERS) $(SUPPORT) | $(BUILD)
+	$(CC) $(CFLAGS) -I. $< -o $@ $(LDFLAGS) $(LDLIBS)
+
+$(BUILD)/test_%: tests/test_%.c tests/check.h $(HEADERS) | $(BUILD)
+	$(CC) $(CFLAGS) -I. $< -o $@ $(LDFLAGS) $(GSL_LIBS) $(LDLIBS)
+
+$(BUILD)/bench_links: bench/bench_links.c bench/bench_links_float.c $(HEADERS) | $(BUILD)
+	$(CC) $(CFLAGS) -I. bench/bench_links.c bench/bench_links_float.c -o $@ $(LDFLAGS) $(LDLIBS)
+
+# The main job: the paper's plane-sheet calibration with its defaults.
+run: $(BUILD)/sheet
+	./$(BUILD)/sheet --out $(OUT)
+
+# Installs GSL (tests only) when missing, then builds and runs every test.
+deps:
+	@sh tools/ensure-gsl.sh
+
+test: tests
+	@sh tests/run.sh $(TEST_BINS)
+
+bench: benches
+	@sh bench/run.sh $(BENCH_BINS)
+
+install: coaldiff.pc
+	install -d $(DESTDIR)$(PREFIX)/include $(DESTDIR)$(PREFIX)/lib/pkgconfig
+	install -m 644 $(HEADERS) $(DESTDIR)$(PREFIX)/include/
+	install -m 644 coaldiff.pc $(DESTDIR)$(PREFIX)/lib/pkgconfig/
+
+uninstall:
+	rm -f $(addprefix $(DESTDIR)$(PREFIX)/include/,$(HEADERS)) $(DESTDIR)$(PREFIX)/lib/pkgconfig/coaldiff.pc
+
+coaldiff.pc: Makefile
+	printf 'prefix=%s\nincludedir=$${prefix}/include\n\nName: coaldiff\nDescription: header-only C99 gas diffusion, DEM and LBM kernels\nVersion: 0.1.0\nCflags: -I$${includedir}\nLibs: -lm\n' '$(PREFIX)' > $@
+
+clean:
+	rm -rf $(BUILD) coaldiff.pc

@@ -1,0 +1,591 @@
+/* coaldiff.h - particle-scale gas diffusion and desorption, header-only C99.
+
+   WHAT IT MODELS
+   Every particle i of a packing carries a gas concentration c[i] (an amount per
+   unit cell measure: per unit area in 2D, per unit volume in 3D) and a cell
+   measure m[i]. Touching particles i, j are joined by a link of conductance
+   g_ij (the paper's particle-scale diffusion coefficient D_p). In one time
+   step dt a link moves the amount
+
+       q_ij = g_ij (c_i - c_j) dt                                  (paper eq. 1)
+
+   from i to j, and each particle's concentration changes by its net amount
+   divided by its cell measure. This is explicit Euler for
+
+       m_i dc_i/dt = sum_j g_ij (c_j - c_i) + k_i (c_env,i - c_i)   (exposed)
+
+   A particle has one of three roles:
+     CD_FREE     exchanges along its links only;
+     CD_FIXED    held at its concentration (a reservoir, e.g. a boundary row);
+                 what flows into it has left the sample ("released");
+     CD_EXPOSED  free, and also exchanges with an outside environment of
+                 concentration c_env[i] through the conductance k_env[i];
+                 what flows out to the environment is released.
+   So, at any time, held + released = initial, to round-off (cd_held()).
+
+   On the regular hexagonal packing of radius-r disks with cell area
+   A = (sqrt(3)/2)(2r)^2 = 2 sqrt(3) r^2, the scheme is a consistent
+   discretisation of dc/dt = D_m lap(c) with D_m = sqrt(3) D_p (paper eq. 2).
+   Derivation: for a smooth field, sum_j (c_j - c_i) over the six neighbours at
+   distance d = 2r is (1/2) sum_j (e_j . grad)^2 c = (1/2)(6 d^2 / 2) lap c
+   = 6 r^2 lap c, so dc/dt = (D_p / A) 6 r^2 lap c = sqrt(3) D_p lap c.
+
+   STABILITY
+   The explicit step is a convex combination of old values (hence positive,
+   bounded by the old extremes, and stable) when, for every non-fixed i,
+       dt <= m_i / (sum_j g_ij + k_i)                  = cd_stable_dt()
+   (Gershgorin's bound on the step's matrix). The L2 stability limit
+   2/lambda_max is larger (by 4/3 on the interior of the hexagonal lattice),
+   but between the two the step is no longer monotone and can create negative
+   concentrations, so steps above cd_stable_dt() are refused with
+   CD_ERR_UNSTABLE and change nothing.
+
+   CRANK'S ANALYTIC SOLUTIONS (plain double, independent of CD_REAL)
+   Plane sheet 0 < x < l, c = C1 at x = 0, C2 at x = l, C0 inside at t = 0,
+   tau = D t / l^2 (Crank, The Mathematics of Diffusion, 2nd ed., 4.3):
+     profile   c(x,t) = C1 + (C2-C1) x/l
+                 + (2/pi) sum_n (C2 cos(n pi) - C1)/n sin(n pi x/l) e^{-n^2 pi^2 tau}
+                 + (4 C0/pi) sum_m 1/(2m+1) sin((2m+1) pi x/l) e^{-(2m+1)^2 pi^2 tau}
+                                          (paper eq. 5, with its '+ exp' read as '* exp')
+     loss      M_t/M_inf = 1 - (8/pi^2) sum_m e^{-(2m+1)^2 pi^2 tau}/(2m+1)^2   (eq. 6)
+               (the same curve for C1 != C2: the even modes carry no net amount)
+     short t   M_t/M_inf = 4 sqrt(tau) [1/sqrt(pi) + 2 sum_n (-1)^n ierfc(n/(4 sqrt(tau)))]
+               (Crank 4.20 with the half thickness l/2)
+     half time tau_1/2 = 0.04918268488... (root of eq. 6 = 1/2, cd_sheet_half_tau)
+               eq. 7 (power 9): -ln(pi^2/16 - (pi^2/16)^9/9)/pi^2 = 0.04918746...,
+               9.7e-5 relative above the root (cd_sheet_half_tau_closed).
+   Truncation: after N terms of eq. 6 the omitted tail is at most
+       (8/pi^2) e^{-(2N+1)^2 pi^2 tau} / ((2N+1)^2 (1 - e^{-4(2N+1) pi^2 tau}))
+   (cd_sheet_loss_tail); the short-time series alternates with decreasing terms,
+   so its error is below the first omitted term. cd_sheet_loss(tau, tol) picks
+   the series and the number of terms that meet tol.
+
+   API, IN THE ORDER A USER CALLS IT
+     cd_system s = cd_default_system();    then point s.p / s.l at your arrays
+     cd_check_work_ints(n, nlinks)          ints of scratch that cd_check needs
+     cd_check(&s, iwork, &where)            full validation (ranges, self and
+                                            duplicate links, signs, finiteness)
+     cd_prepare(&s, work)                   computes s.dt_max; call again after
+                                            changing links, g, m or k_env
+     cd_stable_dt(&s, work)                 the limit itself, without storing it
+     cd_work_reals(method, n)               reals of scratch a step needs
+     cd_step(&s, CD_EULER, dt, work)        one step (cd_step_euler directly)
+     cd_held(&s), s.released                bookkeeping
+     cd_status_message(status)              text for any status
+     cd_sheet_loss(tau, tol), cd_sheet_loss_terms(tau, N), cd_sheet_loss_tail,
+     cd_sheet_loss_short(tau, N), cd_sheet_profile(xi, tau, C0, C1, C2, N),
+     cd_sheet_half_tau(), cd_sheet_half_tau_closed()
+
+   CONFIGURATION (define before including)
+     CD_REAL      floating type of concentrations, measures and conductances
+                  (default double; float halves the memory traffic). Budgets
+                  (held, released) are always accumulated in double.
+     CD_FN        function attributes (default static inline); a CUDA or
+                  OpenMP host may redefine it.
+     CD_ASSERT(c) internal sanity checks (default assert(c)).
+
+   EXAMPLE
+     double c[N], m[N]; unsigned char role[N]; int li[L], lj[L]; double work[N];
+     cd_system s = cd_default_system();
+     s.p.n = N; s.p.c = c; s.p.measure = m; s.p.role = role;
+     s.l.n = L; s.l.i = li; s.l.j = lj; s.l.g = NULL; s.l.g_all = 6.0;
+     int st = cd_prepare(&s, work);
+     while (st == CD_OK && t < t_end) { st = cd_step(&s, CD_EULER, s.dt_max, work); t += s.dt_max; }
+     if (st) fprintf(stderr, "%s\n", cd_status_message(st));
+
+   LICENCE: MIT, see the end of this file.
+*/
+#ifndef COALDIFF_H
+#define COALDIFF_H
+
+#include <math.h>
+#include <stddef.h>
+#include <string.h>
+
+#define CD_VERSION_MAJOR 0
+#define CD_VERSION_MINOR 1
+
+#ifndef CD_REAL
+#define CD_REAL double
+#endif
+#ifndef CD_FN
+#define CD_FN static inline
+#endif
+#ifndef CD_ASSERT
+#include <assert.h>
+#define CD_ASSERT(c) assert(c)
+#endif
+#if defined(__cplusplus)
+#define CD_RESTRICT __restrict
+#else
+#define CD_RESTRICT restrict
+#endif
+
+typedef CD_REAL cd_real;
+
+/* ---- statuses: one list, so every code has a stable name, number and text */
+#define CD__STATUS_LIST(X)                                                              \
+    X(CD_OK, 0, "ok")                                                                    \
+    X(CD_ERR_INVALID_ARGUMENT, -1, "invalid argument (null pointer, negative count, or a time step that is negative or not finite)") \
+    X(CD_ERR_UNSTABLE, -2, "time step above the explicit stability limit cd_stable_dt(); nothing was changed") \
+    X(CD_ERR_NOT_PREPARED, -3, "the system has no stability limit yet: call cd_prepare() after setting its arrays") \
+    X(CD_ERR_INDEX_RANGE, -4, "a link names a particle index outside [0, n)")            \
+    X(CD_ERR_SELF_LINK, -5, "a link joins a particle to itself")                         \
+    X(CD_ERR_DUPLICATE_LINK, -6, "two links join the same pair of particles")            \
+    X(CD_ERR_NEGATIVE_CONDUCTANCE, -7, "a link conductance or exposure coefficient is negative") \
+    X(CD_ERR_BAD_MEASURE, -8, "a cell measure (area or volume) is zero or negative")     \
+    X(CD_ERR_NON_FINITE, -9, "a concentration, measure, conductance or coefficient is NaN or infinite") \
+    X(CD_ERR_BAD_ROLE, -10, "a role is not CD_FREE, CD_FIXED or CD_EXPOSED")             \
+    X(CD_ERR_NO_ENVIRONMENT, -11, "a particle is CD_EXPOSED but k_env or c_env is NULL")  \
+    X(CD_ERR_BAD_METHOD, -12, "unknown integration method")
+
+enum {
+#define CD__ENUM(name, value, text) name = value,
+    CD__STATUS_LIST(CD__ENUM)
+#undef CD__ENUM
+    CD__STATUS_END
+};
+
+/* particle roles */
+enum { CD_FREE = 0, CD_FIXED = 1, CD_EXPOSED = 2 };
+
+/* integration methods (cd_step); later methods plug in here */
+typedef enum cd_method { CD_EULER = 0 } cd_method;
+
+/* ---- views on the caller's arrays ---------------------------------------- */
+
+typedef struct cd_particles {
+    int n;                       /* number of particles */
+    cd_real *c;                  /* concentration, amount per unit measure; updated in place */
+    const cd_real *measure;      /* cell measure (area in 2D), > 0; NULL: all measure_all */
+    cd_real measure_all;
+    const unsigned char *role;   /* CD_FREE / CD_FIXED / CD_EXPOSED; NULL: all CD_FREE */
+    const cd_real *k_env;        /* exposed only: conductance to the environment (as g) */
+    const cd_real *c_env;        /* exposed only: environment concentration */
+} cd_particles;
+
+typedef struct cd_links {
+    int n;                       /* number of links */
+    const int *i, *j;            /* the two particles of each link */
+    const cd_real *g;            /* conductance per link (D_p); NULL: all g_all */
+    cd_real g_all;
+} cd_links;
+
+typedef struct cd_system {
+    cd_particles p;
+    cd_links l;
+    cd_real dt_max;              /* stability limit, set by cd_prepare(); 0 = not prepared */
+    double released;             /* amount that left through fixed and exposed particles */
+} cd_system;
+
+/* ---- status text ---------------------------------------------------------- */
+
+CD_FN const char *cd_status_message(int status) {
+    switch (status) {
+#define CD__CASE(name, value, text) case value: return #name ": " text;
+        CD__STATUS_LIST(CD__CASE)
+#undef CD__CASE
+    default: return "unknown coaldiff status";
+    }
+}
+
+/* ---- set-up ---------------------------------------------------------------- */
+
+/* An empty system: no particles, no links, unit measure and conductance. */
+CD_FN cd_system cd_default_system(void) {
+    cd_system s;
+    memset(&s, 0, sizeof s);
+    s.p.measure_all = 1;
+    s.l.g_all = 1;
+    return s;
+}
+
+CD_FN int cd__finite(double v) { return v == v && v - v == 0; }
+
+CD_FN cd_real cd__measure(const cd_particles *p, int i) {
+    return p->measure ? p->measure[i] : p->measure_all;
+}
+CD_FN int cd__role(const cd_particles *p, int i) {
+    return p->role ? (int)p->role[i] : (int)CD_FREE;
+}
+
+CD_FN int cd__check_views(const cd_system *s) {
+    if (!s || s->p.n < 0 || s->l.n < 0) return CD_ERR_INVALID_ARGUMENT;
+    if (s->p.n > 0 && !s->p.c) return CD_ERR_INVALID_ARGUMENT;
+    if (s->l.n > 0 && (!s->l.i || !s->l.j)) return CD_ERR_INVALID_ARGUMENT;
+    return CD_OK;
+}
+
+/* Scratch ints that cd_check needs: a compressed adjacency to find duplicates. */
+CD_FN size_t cd_check_work_ints(int n_particles, int n_links) {
+    return 2 * (size_t)(n_particles > 0 ? n_particles : 0) + 1 + (size_t)(n_links > 0 ? n_links : 0);
+}
+
+/* Per-particle part of cd_check: roles, measures, concentrations, environment. */
+CD_FN int cd__check_particles(const cd_particles *p, int *where) {
+    int i;
+    for (i = 0; i < p->n; ++i) {
+        int r = cd__role(p, i);
+        cd_real m = cd__measure(p, i);
+        *where = i;
+        if (r != CD_FREE && r != CD_FIXED && r != CD_EXPOSED) return CD_ERR_BAD_ROLE;
+        if (!cd__finite(m) || !cd__finite(p->c[i])) return CD_ERR_NON_FINITE;
+        if (!(m > 0)) return CD_ERR_BAD_MEASURE;
+        if (r == CD_EXPOSED) {
+            if (!p->k_env || !p->c_env) return CD_ERR_NO_ENVIRONMENT;
+            if (!cd__finite(p->k_env[i]) || !cd__finite(p->c_env[i])) return CD_ERR_NON_FINITE;
+            if (p->k_env[i] < 0) return CD_ERR_NEGATIVE_CONDUCTANCE;
+        }
+    }
+    return CD_OK;
+}
+
+/* Per-link part of cd_check: ranges, self links, conductances. */
+CD_FN int cd__check_links(const cd_links *l, int n, int *where) {
+    int k;
+    if (!l->g && (!cd__finite(l->g_all) || l->g_all < 0)) {
+        *where = -1;
+        return cd__finite(l->g_all) ? CD_ERR_NEGATIVE_CONDUCTANCE : CD_ERR_NON_FINITE;
+    }
+    for (k = 0; k < l->n; ++k) {
+        int a = l->i[k], b = l->j[k];
+        *where = k;
+        if (a < 0 || a >= n || b < 0 || b >= n) return CD_ERR_INDEX_RANGE;
+        if (a == b) return CD_ERR_SELF_LINK;
+        if (l->g) {
+            if (!cd__finite(l->g[k])) return CD_ERR_NON_FINITE;
+            if (l->g[k] < 0) return CD_ERR_NEGATIVE_CONDUCTANCE;
+        }
+    }
+    return CD_OK;
+}
+
+/* Duplicate pairs, in O(n + links): bucket every link under its smaller
+   particle (a compressed adjacency), then mark the larger partners bucket by
+   bucket. Links must already be in range and not self links. */
+CD_FN int cd__check_duplicates(const cd_links *l, int n, int *work, int *where) {
+    int *start = work, *partner = work + n + 1, *mark = partner + l->n;
+    int a, k, e;
+    memset(start, 0, sizeof(int) * ((size_t)n + 1));
+    for (k = 0; k < l->n; ++k) start[(l->i[k] < l->j[k] ? l->i[k] : l->j[k]) + 1]++;
+    for (a = 0; a < n; ++a) start[a + 1] += start[a];
+    for (k = 0; k < l->n; ++k) { /* start[lo] runs ahead as a fill cursor ... */
+        int lo = l->i[k] < l->j[k] ? l->i[k] : l->j[k];
+        partner[start[lo]++] = l->i[k] + l->j[k] - lo;
+    }
+    for (a = n; a > 0; --a) start[a] = start[a - 1]; /* ... and is shifted back */
+    start[0] = 0;
+    for (a = 0; a < n; ++a) mark[a] = -1;
+    for (a = 0; a < n; ++a)
+        for (e = start[a]; e < start[a + 1]; ++e) {
+            if (mark[partner[e]] == a) { /* report the later link of the pair */
+                for (k = l->n - 1; k > 0; --k)
+                    if (l->i[k] + l->j[k] == a + partner[e] &&
+                        (l->i[k] == a || l->j[k] == a)) break;
+                *where = k;
+                return CD_ERR_DUPLICATE_LINK;
+            }
+            mark[partner[e]] = a;
+        }
+    return CD_OK;
+}
+
+/* Full validation of a system's inputs. On failure *where (if not NULL) is the
+   offending particle or link index (-1 for g_all). iwork holds
+   cd_check_work_ints(n, links) ints. Changes nothing of the caller's data. */
+CD_FN int cd_check(const cd_system *s, int *iwork, int *where) {
+    int w = -1, st = cd__check_views(s);
+    if (st == CD_OK && s->p.n > 0 && !s->p.measure && !(cd__finite(s->p.measure_all)))
+        st = CD_ERR_NON_FINITE;
+    if (st == CD_OK) st = cd__check_particles(&s->p, &w);
+    if (st == CD_OK) st = cd__check_links(&s->l, s->p.n, &w);
+    if (st == CD_OK && s->l.n > 0) {
+        if (!iwork) st = CD_ERR_INVALID_ARGUMENT;
+        else st = cd__check_duplicates(&s->l, s->p.n, iwork, &w);
+    }
+    if (where) *where = st == CD_OK ? -1 : w;
+    return st;
+}
+
+/* The largest dt for which the explicit step stays a convex combination:
+   min over non-fixed particles of m_i / (sum of its conductances + k_env).
+   work holds n reals. Returns HUGE_VAL when nothing exchanges, 0 on invalid
+   input (see cd_prepare for the status). */
+CD_FN int cd__stable_dt(const cd_system *s, cd_real *work, double *dt_out) {
+    const cd_particles *p = &s->p;
+    const cd_links *l = &s->l;
+    double dt = HUGE_VAL;
+    int i, k, w;
+    int st = cd__check_views(s);
+    if (st) return st;
+    if (p->n > 0 && !work) return CD_ERR_INVALID_ARGUMENT;
+    if ((st = cd__check_links(l, p->n, &w)) != CD_OK) return st;
+    for (i = 0; i < p->n; ++i) work[i] = 0;
+    for (k = 0; k < l->n; ++k) {
+        cd_real g = l->g ? l->g[k] : l->g_all;
+        work[l->i[k]] += g;
+        work[l->j[k]] += g;
+    }
+    for (i = 0; i < p->n; ++i) {
+        int r = cd__role(p, i);
+        cd_real m = cd__measure(p, i), d = work[i];
+        if (r != CD_FREE && r != CD_FIXED && r != CD_EXPOSED) return CD_ERR_BAD_ROLE;
+        if (!cd__finite(m)) return CD_ERR_NON_FINITE;
+        if (!(m > 0)) return CD_ERR_BAD_MEASURE;
+        if (r == CD_FIXED) continue;
+        if (r == CD_EXPOSED) {
+            if (!p->k_env || !p->c_env) return CD_ERR_NO_ENVIRONMENT;
+            if (!cd__finite(p->k_env[i])) return CD_ERR_NON_FINITE;
+            if (p->k_env[i] < 0) return CD_ERR_NEGATIVE_CONDUCTANCE;
+            d += p->k_env[i];
+        }
+        if (!cd__finite(d)) return CD_ERR_NON_FINITE;
+        if (d > 0 && (double)m / d < dt) dt = (double)m / d;
+    }
+    *dt_out = dt;
+    return CD_OK;
+}
+
+CD_FN double cd_stable_dt(const cd_system *s, cd_real *work) {
+    double dt = 0;
+    return cd__stable_dt(s, work, &dt) == CD_OK ? dt : 0.0;
+}
+
+/* Computes and stores s->dt_max. Validates what it reads on the way (link
+   ranges, conductance signs, measures, roles, environment arrays); duplicates
+   and concentrations are cd_check's. On failure s->dt_max is left as it was. */
+CD_FN int cd_prepare(cd_system *s, cd_real *work) {
+    double dt = 0;
+    int st = cd__stable_dt(s, work, &dt);
+    if (st == CD_OK) s->dt_max = (cd_real)dt;
+    return st;
+}
+
+/* ---- stepping -------------------------------------------------------------- */
+
+CD_FN size_t cd_work_reals(cd_method method, int n_particles) {
+    (void)method;
+    return (size_t)(n_particles > 0 ? n_particles : 0);
+}
+
+/* The link kernel: dn[i] += sum over links of the amount moved into i,
+   q = dt g (c_i - c_j) per link (paper eq. 1). */
+CD_FN void cd__link_amounts(const cd_links *l, const cd_real *CD_RESTRICT c,
+                            cd_real *CD_RESTRICT dn, cd_real dt) {
+    const int *CD_RESTRICT li = l->i;
+    const int *CD_RESTRICT lj = l->j;
+    int k, nl = l->n;
+    if (l->g) {
+        const cd_real *CD_RESTRICT g = l->g;
+        for (k = 0; k < nl; ++k) {
+            int a = li[k], b = lj[k];
+            cd_real q = dt * g[k] * (c[a] - c[b]);
+            dn[a] -= q;
+            dn[b] += q;
+        }
+    } else {
+        cd_real dtg = dt * l->g_all;
+        for (k = 0; k < nl; ++k) {
+            int a = li[k], b = lj[k];
+            cd_real q = dtg * (c[a] - c[b]);
+            dn[a] -= q;
+            dn[b] += q;
+        }
+    }
+}
+
+/* Applies the amounts dn to the concentrations by role; returns the amount
+   released this step (into fixed particles and to the environment). */
+CD_FN double cd__apply_amounts(cd_particles *p, const cd_real *CD_RESTRICT dn, cd_real dt) {
+    cd_real *CD_RESTRICT c = p->c;
+    double released = 0;
+    int i, n = p->n;
+    if (!p->role) {
+        if (p->measure) for (i = 0; i < n; ++i) c[i] += dn[i] / p->measure[i];
+        else {
+            cd_real inv = 1 / p->measure_all;
+            for (i = 0; i < n; ++i) c[i] += dn[i] * inv;
+        }
+        return 0;
+    }
+    for (i = 0; i < n; ++i) {
+        int r = p->role[i];
+        cd_real m = p->measure ? p->measure[i] : p->measure_all;
+        if (r == CD_FREE) {
+            c[i] += dn[i] / m;
+        } else if (r == CD_FIXED) {
+            released += dn[i];
+        } else {
+            cd_real out = dt * p->k_env[i] * (c[i] - p->c_env[i]);
+            c[i] += (dn[i] - out) / m;
+            released += out;
+        }
+    }
+    return released;
+}
+
+CD_FN int cd__step_guard(const cd_system *s, cd_real dt, const cd_real *work) {
+    int st = cd__check_views(s);
+    if (st) return st;
+    if (!(dt >= 0) || !cd__finite(dt) || (s->p.n > 0 && !work)) return CD_ERR_INVALID_ARGUMENT;
+    if (!(s->dt_max > 0)) return CD_ERR_NOT_PREPARED;
+    if (dt > s->dt_max) return CD_ERR_UNSTABLE;
+    return CD_OK;
+}
+
+/* One explicit Euler step of size dt <= s->dt_max. work: cd_work_reals(CD_EULER, n). */
+CD_FN int cd_step_euler(cd_system *s, cd_real dt, cd_real *work) {
+    int st = cd__step_guard(s, dt, work);
+    if (st) return st;
+    if (s->p.n == 0) return CD_OK;
+    memset(work, 0, sizeof(cd_real) * (size_t)s->p.n);
+    cd__link_amounts(&s->l, s->p.c, work, dt);
+    s->released += cd__apply_amounts(&s->p, work, dt);
+    return CD_OK;
+}
+
+CD_FN int cd_step(cd_system *s, cd_method method, cd_real dt, cd_real *work) {
+    switch (method) {
+    case CD_EULER: return cd_step_euler(s, dt, work);
+    default: return CD_ERR_BAD_METHOD;
+    }
+}
+
+/* Amount held by the non-fixed particles: sum of m_i c_i, in double. */
+CD_FN double cd_held(const cd_system *s) {
+    double held = 0;
+    int i;
+    for (i = 0; i < s->p.n; ++i)
+        if (cd__role(&s->p, i) != CD_FIXED) held += (double)cd__measure(&s->p, i) * s->p.c[i];
+    return held;
+}
+
+/* ---- Crank: the plane sheet ----------------------------------------------- */
+
+#define CD_PI 3.14159265358979323846
+
+/* eq. 6 with the first nterms odd harmonics (2m+1, m = 0..nterms-1); tau = D t / l^2.
+   NaN for tau < 0. */
+CD_FN double cd_sheet_loss_terms(double tau, int nterms) {
+    double sum = 0;
+    int m;
+    if (!(tau >= 0)) return NAN;
+    for (m = nterms - 1; m >= 0; --m) { /* smallest terms first */
+        double k = 2.0 * m + 1;
+        sum += exp(-k * k * CD_PI * CD_PI * tau) / (k * k);
+    }
+    return 1 - 8 / (CD_PI * CD_PI) * sum;
+}
+
+/* Bound on what eq. 6 omits after nterms terms (valid for tau > 0). */
+CD_FN double cd_sheet_loss_tail(double tau, int nterms) {
+    double k = 2.0 * nterms + 1;
+    double ratio = exp(-4 * k * CD_PI * CD_PI * tau);
+    if (!(tau > 0)) return HUGE_VAL;
+    return 8 / (CD_PI * CD_PI) * exp(-k * k * CD_PI * CD_PI * tau) / (k * k * (1 - ratio));
+}
+
+/* ierfc(x) = integral of erfc from x to infinity = e^{-x^2}/sqrt(pi) - x erfc(x). */
+CD_FN double cd_ierfc(double x) {
+    return exp(-x * x) / sqrt(CD_PI) - x * erfc(x);
+}
+
+/* Crank 4.20, the short-time form of eq. 6, with nterms image terms. */
+CD_FN double cd_sheet_loss_short(double tau, int nterms) {
+    double s = 0, r;
+    int n;
+    if (!(tau >= 0)) return NAN;
+    if (tau == 0) return 0;
+    r = sqrt(tau);
+    for (n = nterms; n >= 1; --n) s += (n % 2 ? -1.0 : 1.0) * cd_ierfc(n / (4 * r));
+    return 4 * r * (1 / sqrt(CD_PI) + 2 * s);
+}
+
+/* Below this tau the short-time series needs fewer terms than eq. 6. */
+#define CD_SHEET_SHORT_TAU 0.04
+
+/* M_t / M_inf to absolute accuracy tol (tol >= 1e-16 is meaningful). */
+CD_FN double cd_sheet_loss(double tau, double tol) {
+    int n;
+    if (!(tau >= 0)) return NAN;
+    if (tau == 0) return 0;
+    if (!(tol > 0)) tol = 1e-16;
+    if (tau < CD_SHEET_SHORT_TAU) {
+        double r = sqrt(tau);
+        for (n = 0; n < 1000; ++n) /* first omitted term 8 sqrt(tau) ierfc((n+1)/(4 sqrt tau)) */
+            if (8 * r * cd_ierfc((n + 1) / (4 * r)) < tol) break;
+        return cd_sheet_loss_short(tau, n);
+    }
+    for (n = 1; n < 100000; ++n)
+        if (cd_sheet_loss_tail(tau, n) < tol) break;
+    return cd_sheet_loss_terms(tau, n);
+}
+
+/* d(M_t/M_inf)/d tau from eq. 6 with nterms terms. */
+CD_FN double cd__sheet_loss_rate(double tau, int nterms) {
+    double sum = 0;
+    int m;
+    for (m = nterms - 1; m >= 0; --m) {
+        double k = 2.0 * m + 1;
+        sum += exp(-k * k * CD_PI * CD_PI * tau);
+    }
+    return 8 * sum;
+}
+
+/* eq. 7 with the power 9 (Crank 4.3): an approximation of the half time. */
+CD_FN double cd_sheet_half_tau_closed(void) {
+    double p = CD_PI * CD_PI / 16;
+    return -log(p - pow(p, 9) / 9) / (CD_PI * CD_PI);
+}
+
+/* The exact half time: the root of eq. 6 = 1/2, tau_1/2 = D t_1/2 / l^2.
+   Newton from the closed form; near tau = 0.049 twelve terms leave < 1e-30. */
+CD_FN double cd_sheet_half_tau(void) {
+    double tau = cd_sheet_half_tau_closed();
+    int it;
+    for (it = 0; it < 20; ++it) {
+        double f = cd_sheet_loss_terms(tau, 12) - 0.5;
+        double step = f / cd__sheet_loss_rate(tau, 12);
+        tau -= step;
+        if (fabs(step) < 1e-17 * tau) break;
+    }
+    return tau;
+}
+
+/* eq. 5 (corrected) at xi = x/l in [0,1], tau = D t / l^2, harmonics n = 1..nterms. */
+CD_FN double cd_sheet_profile(double xi, double tau, double c0, double c1, double c2, int nterms) {
+    double c = c1 + (c2 - c1) * xi;
+    int n;
+    if (!(tau >= 0)) return NAN;
+    for (n = nterms; n >= 1; --n) {
+        double odd = n % 2 ? 1.0 : 0.0, sign = n % 2 ? -1.0 : 1.0;
+        double coef = 2 * (c2 * sign - c1) / (n * CD_PI) + odd * 4 * c0 / (n * CD_PI);
+        c += coef * sin(n * CD_PI * xi) * exp(-(double)n * n * CD_PI * CD_PI * tau);
+    }
+    return c;
+}
+
+#endif /* COALDIFF_H */
+
+/* MIT License
+
+   Copyright (c) 2026 the coaldiff authors
+
+   Permission is hereby granted, free of charge, to any person obtaining a copy
+   of this software and associated documentation files (the "Software"), to deal
+   in the Software without restriction, including without limitation the rights
+   to use, copy, modify, merge, publish, distribute, sublicense, and/or sell
+   copies of the Software, and to permit persons to whom the Software is
+   furnished to do so, subject to the following conditions:
+
+   The above copyright notice and this permission notice shall be included in
+   all copies or substantial portions of the Software.
+
+   THE SOFTWARE IS PROVIDED "AS IS", WITHOUT WARRANTY OF ANY KIND, EXPRESS OR
+   IMPLIED, INCLUDING BUT NOT LIMITED TO THE WARRANTIES OF MERCHANTABILITY,
+   FITNESS FOR A PARTICULAR PURPOSE AND NONINFRINGEMENT. IN NO EVENT SHALL THE
+   AUTHORS OR COPYRIGHT HOLDERS BE LIABLE FOR ANY CLAIM, DAMAGES OR OTHER
+   LIABILITY, WHETHER IN AN ACTION OF CONTRACT, TORT OR OTHERWISE, ARISING FROM,
+   OUT OF OR IN CONNECTION WITH THE SOFTWARE OR THE USE OR OTHER DEALINGS IN THE
+   SOFTWARE.
+*/
