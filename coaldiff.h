@@ -49,7 +49,7 @@
                                           (paper eq. 5, with its '+ exp' read as '* exp')
      loss      M_t/M_inf = 1 - (8/pi^2) sum_m e^{-(2m+1)^2 pi^2 tau}/(2m+1)^2   (eq. 6)
                (the same curve for C1 != C2: the even modes carry no net amount)
-     short t   M_t/M_inf = 4 sqrt(tau) [1/sqrt(pi) + 2 sum_n (-1)^n ierfc(n/(4 sqrt(tau)))]
+     short t   M_t/M_inf = 4 sqrt(tau) [1/sqrt(pi) + 2 sum_n (-1)^n ierfc(n/(2 sqrt(tau)))]
                (Crank 4.20 with the half thickness l/2)
      half time tau_1/2 = 0.04918268488... (root of eq. 6 = 1/2, cd_sheet_half_tau)
                eq. 7 (power 9): -ln(pi^2/16 - (pi^2/16)^9/9)/pi^2 = 0.04918746...,
@@ -497,12 +497,12 @@ CD_FN double cd_sheet_loss_short(double tau, int nterms) {
     if (!(tau >= 0)) return NAN;
     if (tau == 0) return 0;
     r = sqrt(tau);
-    for (n = nterms; n >= 1; --n) s += (n % 2 ? -1.0 : 1.0) * cd_ierfc(n / (4 * r));
+    for (n = nterms; n >= 1; --n) s += (n % 2 ? -1.0 : 1.0) * cd_ierfc(n / (2 * r));
     return 4 * r * (1 / sqrt(CD_PI) + 2 * s);
 }
 
 /* Below this tau the short-time series needs fewer terms than eq. 6. */
-#define CD_SHEET_SHORT_TAU 0.04
+#define CD_SHEET_SHORT_TAU 0.05
 
 /* M_t / M_inf to absolute accuracy tol (tol >= 1e-16 is meaningful). */
 CD_FN double cd_sheet_loss(double tau, double tol) {
@@ -512,8 +512,8 @@ CD_FN double cd_sheet_loss(double tau, double tol) {
     if (!(tol > 0)) tol = 1e-16;
     if (tau < CD_SHEET_SHORT_TAU) {
         double r = sqrt(tau);
-        for (n = 0; n < 1000; ++n) /* first omitted term 8 sqrt(tau) ierfc((n+1)/(4 sqrt tau)) */
-            if (8 * r * cd_ierfc((n + 1) / (4 * r)) < tol) break;
+        for (n = 0; n < 1000; ++n) /* first omitted term 8 sqrt(tau) ierfc((n+1)/(2 sqrt tau)) */
+            if (8 * r * cd_ierfc((n + 1) / (2 * r)) < tol) break;
         return cd_sheet_loss_short(tau, n);
     }
     for (n = 1; n < 100000; ++n)

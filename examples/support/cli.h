@@ -1,0 +1,329 @@
+/* cli.h - command-line options from a table.
+ *
+ * Part of the coaldiff example support code. Self-contained: needs only
+ * libc and libm; no POSIX features. C99 and C++11.
+ *
+ *   int sup_parse(argc, argv, program, summary, opts, nopts)
+ *       0 ok; 1 after printing --help/-h usage to stdout (caller exits 0);
+ *       -1 after printing an error to stderr (caller exits 2).
+ *   void sup_usage(f, program, summary, opts, nopts)
+ *       print the usage text (what --help prints) to f.
+ *
+ * Example:
+ *   double dt = 1e-3; int steps = 1000, verbose = 0, ndp = 3;
+ *   double dp[8] = {2, 6, 10}; const char *out = "out";
+ *   sup_option opts[] = {
+ *       {"--dt",      SUP_OPT_DOUBLE,      &dt,      NULL, 0, "time step (s)"},
+ *       {"--steps",   SUP_OPT_INT,         &steps,   NULL, 0, "number of steps"},
+ *       {"--dp",      SUP_OPT_DOUBLE_LIST, dp,       &ndp, 8, "particle diameters (mm)"},
+ *       {"--out",     SUP_OPT_STRING,      &out,     NULL, 0, "output directory"},
+ *       {"--verbose", SUP_OPT_FLAG,        &verbose, NULL, 0, "chatty output"},
+ *   };
+ *   int rc = sup_parse(argc, argv, "uptake", "Gas uptake of a sample.",
+ *                      opts, (int)(sizeof opts / sizeof opts[0]));
+ *   if (rc != 0) return rc > 0 ? 0 : 2;
+ *
+ * Syntax accepted: `--name value`, `--name=value`; lists as comma
+ * separated values `--dp 2,6,10` (replacing the default list); flags as
+ * `--name` (sets 1) or `--name=0` / `--name=1`. The value after a
+ * separate `--name` is always taken as the value, so negative numbers
+ * work (`--x0 -3`). Positional arguments are not accepted.
+ *
+ * Value types (what .value points to):
+ *   SUP_OPT_INT          int        decimal; an exact integer in float
+ *                                   notation (1e6) is accepted too
+ *   SUP_OPT_DOUBLE       double     strtod syntax; NaN and inf rejected
+ *   SUP_OPT_STRING       const char *  set to point into argv (no copy)
+ *   SUP_OPT_FLAG         int        set to 1 (or 0 with --name=0)
+ *   SUP_OPT_DOUBLE_LIST  double[max]   *count = number of values given
+ *   SUP_OPT_INT_LIST     int[max]      *count = number of values given
+ * .count: required for lists (and holds the default list's length);
+ * for other kinds it may be NULL, else it is set to 1 when given.
+ * Numbers may have surrounding blanks; the whole text must be a number.
+ *
+ * Names ending in '_' are internal.
+ */
+#ifndef SUP_CLI_H
+#define SUP_CLI_H
+
+#include <errno.h>
+#include <limits.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* ---------------------------------------------------------------- types */
+
+enum {
+    SUP_OPT_INT = 1,
+    SUP_OPT_DOUBLE,
+    SUP_OPT_STRING,
+    SUP_OPT_FLAG,
+    SUP_OPT_DOUBLE_LIST,
+    SUP_OPT_INT_LIST
+};
+
+typedef struct {
+    const char *name; /* "--dt" */
+    int kind;         /* SUP_OPT_* */
+    void *value;      /* see the table above */
+    int *count;       /* lists: number of values (in: default, out: parsed) */
+    int max;          /* lists: capacity of the value array */
+    const char *help; /* one line (may contain '\n' for more) */
+} sup_option;
+
+/* ------------------------------------------------------------- parsing */
+
+/* Parse the number in s[0..len) (blanks around it allowed). is_int:
+ * integer in int range. Returns 0 and stores in *d (and *i), else -1. */
+static inline int sup_cli_number_(const char *s, size_t len, int is_int,
+                                  double *d, int *i)
+{
+    char buf[128], *end;
+    size_t a = 0, b = len;
+    while (a < b && (s[a] == ' ' || s[a] == '\t')) a++;
+    while (b > a && (s[b - 1] == ' ' || s[b - 1] == '\t')) b--;
+    if (a == b || b - a >= sizeof buf) return -1;
+    memcpy(buf, s + a, b - a);
+    buf[b - a] = '\0';
+    if (is_int) {
+        long v;
+        errno = 0;
+        v = strtol(buf, &end, 10);
+        if (*end == '\0') {
+            if (errno == ERANGE || v < INT_MIN || v > INT_MAX) return -1;
+            *i = (int)v;
+            *d = (double)v;
+            return 0;
+        }
+    }
+    errno = 0;
+    *d = strtod(buf, &end);
+    if (*end != '\0' || !isfinite(*d)) return -1;
+    if (is_int) {
+        if (*d != floor(*d) || *d < INT_MIN || *d > INT_MAX) return -1;
+        *i = (int)*d;
+    }
+    return 0;
+}
+
+static inline int sup_cli_is_list_(int kind)
+{
+    return kind == SUP_OPT_DOUBLE_LIST || kind == SUP_OPT_INT_LIST;
+}
+
+/* Store text s as the value of option o. Returns 0, or -1 after an error
+ * message on stderr. */
+static inline int sup_cli_store_(const char *prog, const sup_option *o,
+                                 const char *s)
+{
+    double d = 0.0;
+    int iv = 0;
+    switch (o->kind) {
+    case SUP_OPT_INT:
+        if (sup_cli_number_(s, strlen(s), 1, &d, &iv) != 0) {
+            fprintf(stderr, "%s: option %s: '%s' is not an integer\n", prog,
+                    o->name, s);
+            return -1;
+        }
+        *(int *)o->value = iv;
+        break;
+    case SUP_OPT_DOUBLE:
+        if (sup_cli_number_(s, strlen(s), 0, &d, &iv) != 0) {
+            fprintf(stderr, "%s: option %s: '%s' is not a finite number\n", prog,
+                    o->name, s);
+            return -1;
+        }
+        *(double *)o->value = d;
+        break;
+    case SUP_OPT_STRING:
+        *(const char **)o->value = s;
+        break;
+    case SUP_OPT_FLAG:
+        if (strcmp(s, "1") == 0) *(int *)o->value = 1;
+        else if (strcmp(s, "0") == 0) *(int *)o->value = 0;
+        else {
+            fprintf(stderr, "%s: option %s: takes no value (or =0 / =1), got '%s'\n",
+                    prog, o->name, s);
+            return -1;
+        }
+        break;
+    default: { /* lists: check everything first, then store */
+        int is_int = o->kind == SUP_OPT_INT_LIST, pass, n = 0;
+        for (pass = 0; pass < 2; pass++) {
+            const char *p = s;
+            n = 0;
+            for (;;) {
+                const char *c = strchr(p, ',');
+                size_t len = c ? (size_t)(c - p) : strlen(p);
+                if (sup_cli_number_(p, len, is_int, &d, &iv) != 0) {
+                    fprintf(stderr, "%s: option %s: '%.*s' is not %s (in '%s')\n",
+                            prog, o->name, (int)len, p,
+                            is_int ? "an integer" : "a finite number", s);
+                    return -1;
+                }
+                if (n >= o->max) {
+                    fprintf(stderr, "%s: option %s: too many values (at most %d)\n",
+                            prog, o->name, o->max);
+                    return -1;
+                }
+                if (pass == 1) {
+                    if (is_int) ((int *)o->value)[n] = iv;
+                    else ((double *)o->value)[n] = d;
+                }
+                n++;
+                if (!c) break;
+                p = c + 1;
+            }
+        }
+        *o->count = n;
+        return 0;
+    }
+    }
+    if (o->count) *o->count = 1;
+    return 0;
+}
+
+/* --------------------------------------------------------------- usage */
+
+static inline const char *sup_cli_metavar_(int kind)
+{
+    switch (kind) {
+    case SUP_OPT_INT: return " <int>";
+    case SUP_OPT_DOUBLE: return " <real>";
+    case SUP_OPT_STRING: return " <text>";
+    case SUP_OPT_DOUBLE_LIST: return " <real,...>";
+    case SUP_OPT_INT_LIST: return " <int,...>";
+    default: return "";
+    }
+}
+
+static inline void sup_cli_default_(FILE *f, const sup_option *o)
+{
+    int k;
+    fputs("(default: ", f);
+    switch (o->kind) {
+    case SUP_OPT_INT: fprintf(f, "%d", *(const int *)o->value); break;
+    case SUP_OPT_DOUBLE: fprintf(f, "%g", *(const double *)o->value); break;
+    case SUP_OPT_STRING: {
+        const char *s = *(const char *const *)o->value;
+        if (s) fprintf(f, "\"%s\"", s);
+        else fputs("none", f);
+        break;
+    }
+    case SUP_OPT_FLAG: fputs(*(const int *)o->value ? "on" : "off", f); break;
+    default:
+        if (*o->count <= 0) fputs("none", f);
+        for (k = 0; k < *o->count && k < o->max; k++) {
+            if (k) fputc(',', f);
+            if (o->kind == SUP_OPT_INT_LIST) fprintf(f, "%d", ((const int *)o->value)[k]);
+            else fprintf(f, "%g", ((const double *)o->value)[k]);
+        }
+    }
+    fputc(')', f);
+}
+
+/* Print usage, one line per option with its help text and current value. */
+static inline void sup_usage(FILE *f, const char *program, const char *summary,
+                             const sup_option *opts, int nopts)
+{
+    int i, col = (int)strlen("-h, --help");
+    for (i = 0; i < nopts; i++) {
+        int w = (int)(strlen(opts[i].name) + strlen(sup_cli_metavar_(opts[i].kind)));
+        if (w > col) col = w;
+    }
+    if (col > 30) col = 30;
+    fprintf(f, "usage: %s [options]\n", program ? program : "program");
+    if (summary && *summary) fprintf(f, "%s\n", summary);
+    fputs("\noptions:\n", f);
+    for (i = 0; i < nopts; i++) {
+        const sup_option *o = &opts[i];
+        const char *h = o->help ? o->help : "";
+        int w = (int)(strlen(o->name) + strlen(sup_cli_metavar_(o->kind)));
+        fprintf(f, "  %s%s", o->name, sup_cli_metavar_(o->kind));
+        if (w > col) fprintf(f, "\n  %*s", col, "");
+        else fprintf(f, "%*s", col - w, "");
+        fputs("  ", f);
+        for (; *h; h++) { /* continuation lines stay in the help column */
+            fputc(*h, f);
+            if (*h == '\n') fprintf(f, "  %*s  ", col, "");
+        }
+        if (o->help && *o->help) fputc(' ', f);
+        sup_cli_default_(f, o);
+        fputc('\n', f);
+    }
+    fprintf(f, "  %-*s  show this help and exit\n", col, "-h, --help");
+}
+
+/* Check the table itself (programming errors). */
+static inline int sup_cli_check_(const char *prog, const sup_option *opts,
+                                 int nopts)
+{
+    int i;
+    if (nopts < 0 || (nopts > 0 && !opts)) {
+        fprintf(stderr, "%s: bad option table\n", prog);
+        return -1;
+    }
+    for (i = 0; i < nopts; i++) {
+        const sup_option *o = &opts[i];
+        if (!o->name || o->name[0] != '-' || strchr(o->name, '=') ||
+            o->kind < SUP_OPT_INT || o->kind > SUP_OPT_INT_LIST || !o->value ||
+            (sup_cli_is_list_(o->kind) && (!o->count || o->max < 1))) {
+            fprintf(stderr, "%s: bad option table entry %d (%s)\n", prog, i,
+                    o->name ? o->name : "no name");
+            return -1;
+        }
+    }
+    return 0;
+}
+
+/* Parse argv against opts (see the top of this file). */
+static inline int sup_parse(int argc, char **argv, const char *program,
+                            const char *summary, sup_option *opts, int nopts)
+{
+    const char *prog = program ? program : (argc > 0 && argv[0] ? argv[0] : "program");
+    int i, k;
+    if (sup_cli_check_(prog, opts, nopts) != 0) return -1;
+    for (i = 1; i < argc; i++) {
+        const char *a = argv[i], *eq, *val;
+        size_t len;
+        const sup_option *o = NULL;
+        if (strcmp(a, "--help") == 0 || strcmp(a, "-h") == 0) {
+            sup_usage(stdout, prog, summary, opts, nopts);
+            return 1;
+        }
+        if (a[0] != '-' || a[1] == '\0') {
+            fprintf(stderr, "%s: unexpected argument '%s' (options start with --; try --help)\n",
+                    prog, a);
+            return -1;
+        }
+        eq = strchr(a, '=');
+        len = eq ? (size_t)(eq - a) : strlen(a);
+        for (k = 0; k < nopts; k++)
+            if (strlen(opts[k].name) == len && strncmp(opts[k].name, a, len) == 0) {
+                o = &opts[k];
+                break;
+            }
+        if (!o) {
+            fprintf(stderr, "%s: unknown option '%.*s' (try --help)\n", prog,
+                    (int)len, a);
+            return -1;
+        }
+        if (eq) {
+            val = eq + 1;
+        } else if (o->kind == SUP_OPT_FLAG) {
+            val = "1";
+        } else if (i + 1 < argc) {
+            val = argv[++i];
+        } else {
+            fprintf(stderr, "%s: option %s needs a value%s\n", prog, o->name,
+                    sup_cli_metavar_(o->kind));
+            return -1;
+        }
+        if (sup_cli_store_(prog, o, val) != 0) return -1;
+    }
+    return 0;
+}
+
+#endif /* SUP_CLI_H */
