@@ -22,6 +22,12 @@
                  concentration c_env[i] through the conductance k_env[i];
                  what flows out to the environment is released.
    So, at any time, held + released = initial, to round-off (cd_held()).
+   With CD_REAL float a concentration cannot take up a change below its
+   resolution: the amount so created or lost is counted in s.rounding
+   (held + released - rounding = initial to float round-off, ~1e-9 relative
+   after 1e4 steps, while rounding itself reaches ~1e-5); in double builds it is not
+   tracked (it stays 0, and held + released = initial to ~1e-14 relative
+   over 1e5 steps).
 
    On the regular hexagonal packing of radius-r disks with cell area
    A = (sqrt(3)/2)(2r)^2 = 2 sqrt(3) r^2, the scheme is a consistent
@@ -82,7 +88,6 @@
                   (held, released) are always accumulated in double.
      CD_FN        function attributes (default static inline); a CUDA or
                   OpenMP host may redefine it.
-     CD_ASSERT(c) internal sanity checks (default assert(c)).
 
    EXAMPLE
      double c[N], m[N]; unsigned char role[N]; int li[L], lj[L]; double work[N];
@@ -98,6 +103,7 @@
 #ifndef COALDIFF_H
 #define COALDIFF_H
 
+#include <float.h>
 #include <math.h>
 #include <stddef.h>
 #include <string.h>
@@ -110,10 +116,6 @@
 #endif
 #ifndef CD_FN
 #define CD_FN static inline
-#endif
-#ifndef CD_ASSERT
-#include <assert.h>
-#define CD_ASSERT(c) assert(c)
 #endif
 #if defined(__cplusplus)
 #define CD_RESTRICT __restrict
@@ -176,6 +178,7 @@ typedef struct cd_system {
     cd_links l;
     cd_real dt_max;              /* stability limit, set by cd_prepare(); 0 = not prepared */
     double released;             /* amount that left through fixed and exposed particles */
+    double rounding;             /* amount created by rounding c to a float CD_REAL (else 0) */
 } cd_system;
 
 /* ---- status text ---------------------------------------------------------- */
@@ -357,7 +360,12 @@ CD_FN double cd_stable_dt(const cd_system *s, cd_real *work) {
 CD_FN int cd_prepare(cd_system *s, cd_real *work) {
     double dt = 0;
     int st = cd__stable_dt(s, work, &dt);
-    if (st == CD_OK) s->dt_max = (cd_real)dt;
+    if (st == CD_OK) {
+        cd_real v = (cd_real)dt;
+        /* never round the limit up: a float cast may land above it */
+        while ((double)v > dt) v -= v * (sizeof(cd_real) < sizeof(double) ? FLT_EPSILON : DBL_EPSILON);
+        s->dt_max = v;
+    }
     return st;
 }
 
@@ -394,34 +402,46 @@ CD_FN void cd__link_amounts(const cd_links *l, const cd_real *CD_RESTRICT c,
     }
 }
 
-/* Applies the amounts dn to the concentrations by role; returns the amount
-   released this step (into fixed particles and to the environment). */
-CD_FN double cd__apply_amounts(cd_particles *p, const cd_real *CD_RESTRICT dn, cd_real dt) {
+/* True when cd_real is narrower than double, so that rounding a concentration
+   can swallow a change (tracked in s->rounding). */
+#define CD__NARROW (sizeof(cd_real) < sizeof(double))
+
+/* Adds dn/m to c[i]; in narrow builds returns the amount the rounding of
+   c[i] created (m (c_new - c_old) - dn, in double). */
+CD_FN double cd__add_amount(cd_real *c, cd_real dn, cd_real m) {
+    cd_real old = *c;
+    *c = old + dn / m;
+    return CD__NARROW ? (double)m * ((double)*c - (double)old) - (double)dn : 0.0;
+}
+
+/* Applies the amounts dn to the concentrations by role; adds the amount
+   released this step (into fixed particles and to the environment) and the
+   rounding gain to the system's budgets. */
+CD_FN void cd__apply_amounts(cd_system *s, const cd_real *CD_RESTRICT dn, cd_real dt) {
+    cd_particles *p = &s->p;
     cd_real *CD_RESTRICT c = p->c;
-    double released = 0;
+    double released = 0, rounding = 0;
     int i, n = p->n;
     if (!p->role) {
-        if (p->measure) for (i = 0; i < n; ++i) c[i] += dn[i] / p->measure[i];
-        else {
-            cd_real inv = 1 / p->measure_all;
-            for (i = 0; i < n; ++i) c[i] += dn[i] * inv;
-        }
-        return 0;
-    }
-    for (i = 0; i < n; ++i) {
-        int r = p->role[i];
-        cd_real m = p->measure ? p->measure[i] : p->measure_all;
-        if (r == CD_FREE) {
-            c[i] += dn[i] / m;
-        } else if (r == CD_FIXED) {
-            released += dn[i];
-        } else {
-            cd_real out = dt * p->k_env[i] * (c[i] - p->c_env[i]);
-            c[i] += (dn[i] - out) / m;
-            released += out;
+        if (p->measure) for (i = 0; i < n; ++i) rounding += cd__add_amount(&c[i], dn[i], p->measure[i]);
+        else for (i = 0; i < n; ++i) rounding += cd__add_amount(&c[i], dn[i], p->measure_all);
+    } else {
+        for (i = 0; i < n; ++i) {
+            int r = p->role[i];
+            cd_real m = p->measure ? p->measure[i] : p->measure_all;
+            if (r == CD_FREE) {
+                rounding += cd__add_amount(&c[i], dn[i], m);
+            } else if (r == CD_FIXED) {
+                released += dn[i];
+            } else if (r == CD_EXPOSED) {
+                cd_real out = dt * p->k_env[i] * (c[i] - p->c_env[i]);
+                rounding += cd__add_amount(&c[i], dn[i] - out, m);
+                released += out;
+            } /* other roles cannot pass cd_prepare */
         }
     }
-    return released;
+    s->released += released;
+    s->rounding += rounding;
 }
 
 CD_FN int cd__step_guard(const cd_system *s, cd_real dt, const cd_real *work) {
@@ -440,7 +460,7 @@ CD_FN int cd_step_euler(cd_system *s, cd_real dt, cd_real *work) {
     if (s->p.n == 0) return CD_OK;
     memset(work, 0, sizeof(cd_real) * (size_t)s->p.n);
     cd__link_amounts(&s->l, s->p.c, work, dt);
-    s->released += cd__apply_amounts(&s->p, work, dt);
+    cd__apply_amounts(s, work, dt);
     return CD_OK;
 }
 
