@@ -12,8 +12,8 @@ OUT     ?= out
 
 HEADERS  = coaldiff.h dem.h lbm.h
 SUPPORT  = $(wildcard examples/support/*.h)
-EXAMPLES = sheet
-TESTS    = test_coaldiff test_coaldiff_float test_dem
+EXAMPLES = sheet cylinder
+TESTS    = test_coaldiff test_coaldiff_float test_cylinder test_dem
 BENCHES  = bench_links
 
 EXAMPLE_BINS = $(addprefix $(BUILD)/,$(EXAMPLES))
@@ -40,9 +40,10 @@ $(BUILD)/test_%: tests/test_%.c tests/check.h $(HEADERS) | $(BUILD)
 $(BUILD)/bench_links: bench/bench_links.c bench/bench_links_float.c $(HEADERS) | $(BUILD)
 	$(CC) $(CFLAGS) -I. bench/bench_links.c bench/bench_links_float.c -o $@ $(LDFLAGS) $(LDLIBS)
 
-# The main job: the paper's plane-sheet calibration with its defaults.
-run: $(BUILD)/sheet
+# The main job: the paper's plane-sheet calibration, then the cylinder, with their defaults.
+run: $(BUILD)/sheet $(BUILD)/cylinder
 	./$(BUILD)/sheet --out $(OUT)
+	./$(BUILD)/cylinder --out $(OUT)
 
 # Installs GSL (tests only) when missing, then builds and runs every test.
 deps:

@@ -47,6 +47,10 @@
    CD_ERR_UNSTABLE and change nothing.
 
    CRANK'S ANALYTIC SOLUTIONS (plain double, independent of CD_REAL)
+   Cylinder of radius a (paper eqs. 11-12, Crank 5.22 and 5.52), tau = D t / a^2:
+     M_t/M_inf = 1 - sum_n (4/alpha_n^2) e^{-alpha_n^2 tau}, alpha_n the roots of J0;
+     the short-time series below tau = 0.01; tau_1/2 = 0.0630581942. J0, J1 and
+     their roots are computed here (accurate to ~3e-16 absolute; no GSL).
    Plane sheet 0 < x < l, c = C1 at x = 0, C2 at x = l, C0 inside at t = 0,
    tau = D t / l^2 (Crank, The Mathematics of Diffusion, 2nd ed., 4.3):
      profile   c(x,t) = C1 + (C2-C1) x/l
@@ -81,6 +85,11 @@
      cd_sheet_loss(tau, tol), cd_sheet_loss_terms(tau, N), cd_sheet_loss_tail,
      cd_sheet_loss_short(tau, N), cd_sheet_profile(xi, tau, C0, C1, C2, N),
      cd_sheet_half_tau(), cd_sheet_half_tau_closed()
+     cd_cylinder_loss(tau, tol), cd_cylinder_loss_terms(tau, N), cd_cylinder_loss_tail,
+     cd_cylinder_loss_short(tau, K), cd_cylinder_profile(rho, tau, C0, C1, N),
+     cd_cylinder_half_tau(); cd_bessel_j0(x), cd_bessel_j1(x), cd_bessel_j0_zero(n),
+     cd_bessel_j0_zeros(n, alpha)   (formulas, truncation and accuracy: the
+                                     cylinder section near the end of this file)
 
    CONFIGURATION (define before including)
      CD_REAL      floating type of concentrations, measures and conductances
@@ -583,6 +592,332 @@ CD_FN double cd_sheet_profile(double xi, double tau, double c0, double c1, doubl
         c += coef * sin(n * CD_PI * xi) * exp(-(double)n * n * CD_PI * CD_PI * tau);
     }
     return c;
+}
+
+/* ---- Crank: the cylinder, and the Bessel functions it needs ------------------
+
+   CRANK'S CYLINDER (plain double, independent of CD_REAL)
+   Infinite cylinder 0 <= r < a, surface held at C1, C0 inside at t = 0,
+   tau = D t / a^2, rho = r / a (Crank, The Mathematics of Diffusion, 2nd ed., 5.3.1);
+   alpha_n = n-th positive root of J0 (cd_bessel_j0_zero):
+     profile   C = C1 - 2 (C1-C0) sum_n e^{-alpha_n^2 tau} J0(alpha_n rho) / (alpha_n J1(alpha_n))
+                                          (Crank 5.22, paper eq. 11, cd_cylinder_profile)
+     loss      M_t/M_inf = 1 - sum_n (4/alpha_n^2) e^{-alpha_n^2 tau}   (Crank 5.52)
+     short t   M_t/M_inf = sum_k 2 c_k tau^{(k+1)/2} / Gamma((k+3)/2)
+                         = (4/sqrt(pi)) tau^{1/2} - tau - tau^{3/2}/(3 sqrt(pi)) - tau^2/8
+                           - 5 tau^{5/2}/(24 sqrt(pi)) - 13 tau^3/(96) - ...   (5.23 extended)
+               Derivation: the Laplace transform of M_t/M_inf is 2 I1(q)/(q^3 I0(q)),
+               q = sqrt(p). r = I1/I0 obeys r' = 1 - r/q - r^2, so r ~ sum_k c_k q^{-k} with
+               c_0 = 1, 2 c_m = (m-2) c_{m-1} - sum_{i=1}^{m-1} c_i c_{m-i}
+               (c = 1, -1/2, -1/8, -1/8, -25/128, -13/32, ...); term by term inversion of
+               p^{-(k+3)/2} gives t^{(k+1)/2}/Gamma((k+3)/2). Crank's three terms are k = 0..2.
+               After K terms the error is O(tau^{(K+1)/2}) (the expansion is asymptotic,
+               beyond it only e^{-1/tau}-small terms); every c_k (k >= 1) is negative and,
+               measured against the Bessel series in 60-digit arithmetic for tau <= 0.01
+               and K = 2..40, the error has the sign of the first omitted term and is
+               1.0 to 1.8 times its size (1.8 at tau = 0.01). cd_cylinder_loss uses
+               2 x the first omitted term as its error estimate.
+     half time tau_1/2 = 0.0630... (root of 5.52 = 1/2, cd_cylinder_half_tau)
+   Truncation of 5.52: the zeros satisfy alpha_n > (n - 1/4) pi for every n. Proof: with
+   J0 = M cos(theta), Y0 = M sin(theta) the Wronskian gives M^2 theta' = 2/(pi x), and
+   Nicholson's formula M^2 = (8/pi^2) int_0^inf K0(2x sinh t) dt becomes, with s = 2x sinh t,
+   (pi x/2) M^2 = (4x/pi) int_0^inf K0(s) ds / sqrt(s^2 + 4x^2) < (2/pi) int_0^inf K0 = 1.
+   So theta' > 1: theta(x) - x increases to its limit -pi/4, theta(x) < x - pi/4, and
+   theta = (n - 1/2) pi at the n-th zero (theta(0+) = -pi/2), so alpha_n > (n - 1/4) pi.
+   With beta(s) = (s - 1/4) pi, f(s) = 4 e^{-beta^2 tau} / beta^2 is decreasing and bounds
+   the n-th term, so the terms after N sum to at most f(N+1) + int_{N+1}^inf f(s) ds, i.e.
+   with b = (N + 3/4) pi (the bound for the root alpha_{N+1}),
+       4 e^{-b^2 tau} / b^2 + (4/pi) int_b^inf e^{-tau beta^2} / beta^2 dbeta
+         <= 4 e^{-b^2 tau} / b^2 + (4/pi) min(1/b, sqrt(pi/tau) erfc(b sqrt(tau)) / (2 b^2))
+   (cd_cylinder_loss_tail; it underflows to 0 where it is below 1e-308). Splitting off
+   f(N+1) keeps it tight at large tau too: against the omitted terms (GSL's roots),
+   bound / omitted <= 2.2 for tau in [0, 3], N in [0, 1000].
+   Which series where (cd_cylinder_loss(tau, tol)):
+     tau <= CD_CYLINDER_SHORT_TAU = 0.01: the short-time series, with the fewest terms
+       (<= 40) whose estimate 2 x first omitted term is below tol; 40 terms leave < 1e-25
+       there; tol = 1e-16 takes 19 terms at tau = 0.01, 10 at 1e-3, 5 at 1e-6.
+     tau > 0.01: 5.52 with the fewest terms whose tail bound is below tol (at most
+       CD_CYLINDER_MAX_TERMS = 5000); tol = 1e-16 takes 18 terms at 0.01, 6 at 0.1, 3 at 1.
+   Measured (tests/test_cylinder.c): cd_cylinder_loss(tau, tol) is within tol of 5.52 on
+   GSL's roots for tau in [1e-8, 10] (6.8e-15 at tol 1e-14); it agrees to 1.2e-11 with a
+   Richardson-extrapolated method-of-lines solution at tau = 0.01 .. 0.3, and the profile
+   to 3.4e-11 at tau = 0.05; the 40-term short series and 5.52 agree to 2.1e-16 on
+   [1e-6, 0.01]; Crank's three terms are off by 1.3e-9, 1.3e-7, 1.4e-5 at tau = 1e-4,
+   1e-3, 1e-2. The profile at tau = 0 converges slowly (like 1/N): 5e-5 off C0 with
+   20000 terms at rho in [0.1, 0.9].
+
+   BESSEL FUNCTIONS J0, J1 (cd_bessel_j0, cd_bessel_j1, no GSL)
+     |x| < 1        power series (terms decrease from the first: no cancellation);
+     1 <= |x| < 17  Miller's backward recurrence J_{k-1} = (2k/x) J_k - J_{k+1} from
+                    k = x + 40, normalised by 1 = J0 + 2 (J2 + J4 + ...);
+     |x| >= 17      Hankel's expansion (DLMF 10.17.3) with cos, sin of x itself:
+                    J0 = (P0 (cos x + sin x) - Q0 (sin x - cos x)) / sqrt(pi x),
+                    J1 = (P1 (sin x - cos x) + Q1 (sin x + cos x)) / sqrt(pi x);
+                    P, Q summed to the smallest term (its remainder is below the first
+                    omitted term, 2e-16 at x = 17 and 3e-17 at x = 18).
+   The switch at 17, measured against GSL (1e5 points per interval, max |diff| in units
+   of sqrt(2/(pi x))): Miller 1.5e-15 to 1.8e-15 all over [12, 20]; Hankel 7e-15 on
+   [15, 16], 1.8e-15 on [16, 17], 7e-16 on [17, 20].
+   Measured (25000 random points, 40-digit mpmath reference): absolute error <= 2.9e-16
+   on [0, 40], <= 5e-17 on [40, 3200]; relative error <= 1e-14 where |J| > 0.1 sqrt(2/(pi x))
+   (only near the zeros is the error relative to |J| larger: it is absolute there).
+   Against GSL on a 1e6 point grid of [0, 1000]: |diff| <= 4.4e-16 (tests/test_cylinder.c).
+   Zeros of J0 (cd_bessel_j0_zero): McMahon's expansion (DLMF 10.21.19, four terms) then
+   Newton (J0' = -J1) to |step| < 1e-15 x; measured relative error <= 1.1e-16 for
+   n <= 1000 (mpmath; GSL's roots polished by a Newton step), and within 1.8e-15 (GSL's
+   own error) of gsl_sf_bessel_zero_J0 for n <= 100000.
+*/
+
+/* ---- Bessel functions J0, J1 (no GSL) ---------------------------------------- */
+
+/* Power series, |x| < 1: J0 = sum (-x^2/4)^k/(k!)^2, J1 = (x/2) sum (-x^2/4)^k/(k!(k+1)!). */
+CD_FN void cd__bessel_series(double x, double *j0, double *j1) {
+    double y = -x * x / 4, t0 = 1, s0 = 1, t1 = x / 2, s1 = x / 2;
+    int k;
+    for (k = 1; k < 30; ++k) {
+        t0 *= y / ((double)k * k);
+        t1 *= y / ((double)k * (k + 1));
+        s0 += t0;
+        s1 += t1;
+        if (fabs(t0) < 1e-17 && fabs(t1) < 1e-17 * fabs(s1)) break;
+    }
+    *j0 = s0;
+    *j1 = s1;
+}
+
+/* Miller's backward recurrence, 1 <= x < 17 (start at k = x + 40: the start's error
+   is then at the rounding level up to x = 30). 2k/x is rounded per step: a single rounded 2/x
+   would act as a coherent shift of x and triple the error. */
+CD_FN void cd__bessel_miller(double x, double *j0, double *j1) {
+    int k, n = 2 * (int)((x + 40) / 2);
+    double jp = 0, j = 1e-30, sum = 0; /* j = J_k, jp = J_{k+1}, unnormalised */
+    for (k = n; k >= 1; --k) {
+        double jm = (2.0 * k / x) * j - jp;
+        jp = j;
+        j = jm;
+        if (k % 2) sum += 2 * j; /* j is J_{k-1}, k-1 even */
+        if (fabs(j) > 1e250) { j *= 1e-250; jp *= 1e-250; sum *= 1e-250; }
+    }
+    sum -= j; /* J0 was counted twice */
+    *j0 = j / sum;
+    *j1 = jp / sum;
+}
+
+/* Hankel's P and Q for mu = 4 nu^2, summed while the terms decrease, to 1e-17. */
+CD_FN void cd__bessel_hankel(double x, double mu, double *p, double *q) {
+    double t = 1, P = 1, Q = 0;
+    int k;
+    for (k = 1; k < 60; ++k) {
+        double tn = t * (mu - (2.0 * k - 1) * (2.0 * k - 1)) / (8.0 * k * x);
+        if (fabs(tn) >= fabs(t)) break;
+        t = tn;
+        if (k % 2) Q += k % 4 == 1 ? t : -t;
+        else P += k % 4 == 0 ? t : -t;
+        if (fabs(t) < 1e-17) break;
+    }
+    *p = P;
+    *q = Q;
+}
+
+/* J0 and J1 of x >= 0 together. */
+CD_FN void cd__bessel_j01(double x, double *j0, double *j1) {
+    if (x < 1) cd__bessel_series(x, j0, j1);
+    else if (x < 17) cd__bessel_miller(x, j0, j1);
+    else if (x - x != 0) { /* +inf */
+        *j0 = 0;
+        *j1 = 0;
+    } else {
+        double p, q, c = cos(x), s = sin(x), r = 1 / sqrt(CD_PI * x);
+        cd__bessel_hankel(x, 0, &p, &q);
+        *j0 = (p * (c + s) - q * (s - c)) * r;
+        cd__bessel_hankel(x, 4, &p, &q);
+        *j1 = (p * (s - c) + q * (s + c)) * r;
+    }
+}
+
+/* Bessel function J0(x), any real x (even); NaN for NaN. */
+CD_FN double cd_bessel_j0(double x) {
+    double j0, j1;
+    if (x != x) return x;
+    cd__bessel_j01(fabs(x), &j0, &j1);
+    return j0;
+}
+
+/* Bessel function J1(x), any real x (odd); NaN for NaN. */
+CD_FN double cd_bessel_j1(double x) {
+    double j0, j1;
+    if (x != x) return x;
+    cd__bessel_j01(fabs(x), &j0, &j1);
+    return x < 0 ? -j1 : j1;
+}
+
+/* The n-th positive root of J0 (n >= 1; NaN otherwise): McMahon's expansion in
+   b = (n - 1/4) pi, j = b + 1/(8b) - 124/(3 (8b)^3) + 120928/(15 (8b)^5)
+   - 401743168/(105 (8b)^7) (error 3e-3 at n = 1, 1e-12 at n = 10), then Newton. */
+CD_FN double cd_bessel_j0_zero(int n) {
+    double b, e, x;
+    int it;
+    if (n < 1) return NAN;
+    b = (n - 0.25) * CD_PI;
+    e = 1 / (8 * b);
+    x = b + e * (1 + e * e * (-124.0 / 3 + e * e * (120928.0 / 15 - e * e * (401743168.0 / 105))));
+    for (it = 0; it < 10; ++it) {
+        double j0, j1, step;
+        cd__bessel_j01(x, &j0, &j1);
+        step = j0 / j1; /* Newton: x - J0/J0', J0' = -J1 */
+        x += step;
+        if (fabs(step) < 1e-15 * x) break;
+    }
+    return x;
+}
+
+/* The first n roots of J0 into alpha[0..n-1]. Returns CD_OK, or
+   CD_ERR_INVALID_ARGUMENT for n < 0 or a NULL alpha with n > 0. */
+CD_FN int cd_bessel_j0_zeros(int n, double *alpha) {
+    int k;
+    if (n < 0 || (n > 0 && !alpha)) return CD_ERR_INVALID_ARGUMENT;
+    for (k = 0; k < n; ++k) alpha[k] = cd_bessel_j0_zero(k + 1);
+    return CD_OK;
+}
+
+/* ---- Crank: the cylinder ------------------------------------------------------ */
+
+/* Below this tau cd_cylinder_loss uses the short-time series. */
+#define CD_CYLINDER_SHORT_TAU 0.01
+/* The most terms cd_cylinder_loss_short uses. */
+#define CD_CYLINDER_SHORT_MAX 40
+/* The most terms of 5.52 cd_cylinder_loss uses. */
+#define CD_CYLINDER_MAX_TERMS 5000
+
+/* How many of the first nterms roots matter at tau: beyond n with
+   ((n - 1/4) pi)^2 tau > 746, e^{-alpha_n^2 tau} is 0 in double. */
+CD_FN int cd__cylinder_terms_used(double tau, int nterms) {
+    double cut;
+    if (!(tau > 0)) return nterms;
+    cut = sqrt(746 / tau) / CD_PI + 1.25;
+    return cut < nterms ? (int)cut : nterms;
+}
+
+/* Crank 5.52 with the first nterms roots, smallest terms first. NaN for tau < 0. */
+CD_FN double cd_cylinder_loss_terms(double tau, int nterms) {
+    double sum = 0;
+    int n;
+    if (!(tau >= 0)) return NAN;
+    for (n = cd__cylinder_terms_used(tau, nterms); n >= 1; --n) {
+        double a = cd_bessel_j0_zero(n);
+        sum += 4 / (a * a) * exp(-a * a * tau);
+    }
+    return 1 - sum;
+}
+
+/* Upper bound on what 5.52 omits after nterms terms (derivation in the doc block):
+   with b = (nterms + 3/4) pi, 4 e^{-b^2 tau}/b^2 + (4/pi) min(1/b, sqrt(pi/tau)
+   erfc(b sqrt tau)/(2 b^2)); nterms < 0 counts as 0. NaN for tau < 0. */
+CD_FN double cd_cylinder_loss_tail(double tau, int nterms) {
+    double b, first, rest;
+    if (!(tau >= 0)) return NAN;
+    b = ((nterms > 0 ? nterms : 0) + 0.75) * CD_PI;
+    first = 4 * exp(-b * b * tau) / (b * b);
+    rest = 1 / b;
+    if (tau > 0) {
+        double e = sqrt(CD_PI / tau) * erfc(b * sqrt(tau)) / (2 * b * b);
+        if (e < rest) rest = e;
+    }
+    return first + 4 / CD_PI * rest;
+}
+
+/* The terms 2 c_k tau^{(k+1)/2} / Gamma((k+3)/2), k = 0..n-1 (n <= CD_CYLINDER_SHORT_MAX + 1),
+   of the short-time series; c_k from the Riccati recurrence of I1/I0 (doc block). */
+CD_FN void cd__cylinder_short_terms(double tau, int n, double *term) {
+    double c[CD_CYLINDER_SHORT_MAX + 1], g0 = sqrt(CD_PI) / 2, g1 = 1, r = sqrt(tau), pw = r;
+    int k, i;
+    for (k = 0; k < n; ++k) {
+        double g;
+        if (k == 0) c[0] = 1;
+        else {
+            double s = 0;
+            for (i = 1; i < k; ++i) s += c[i] * c[k - i];
+            c[k] = ((k - 2) * c[k - 1] - s) / 2;
+        }
+        if (k >= 2) { /* Gamma((k+3)/2) = ((k+1)/2) Gamma((k+1)/2) */
+            double gn = g0 * (k + 1) / 2;
+            g0 = g1;
+            g1 = gn;
+        }
+        g = k == 0 ? g0 : g1;
+        term[k] = 2 * c[k] * pw / g;
+        pw *= r;
+    }
+}
+
+/* The short-time series with nterms terms (0..CD_CYLINDER_SHORT_MAX; more are
+   treated as CD_CYLINDER_SHORT_MAX): Crank 5.23 for nterms = 3. NaN for tau < 0. */
+CD_FN double cd_cylinder_loss_short(double tau, int nterms) {
+    double term[CD_CYLINDER_SHORT_MAX + 1], sum = 0;
+    int k;
+    if (!(tau >= 0)) return NAN;
+    if (nterms > CD_CYLINDER_SHORT_MAX) nterms = CD_CYLINDER_SHORT_MAX;
+    if (nterms < 1) return 0;
+    cd__cylinder_short_terms(tau, nterms, term);
+    for (k = nterms - 1; k >= 0; --k) sum += term[k];
+    return sum;
+}
+
+/* M_t / M_inf to absolute accuracy tol (tol >= 1e-16 is meaningful; <= 0 means 1e-16).
+   tau <= CD_CYLINDER_SHORT_TAU: the short-time series with the fewest terms whose
+   error estimate (2 x the first omitted term) is below tol; above it (or if 40 terms
+   do not suffice) 5.52 with the fewest terms whose tail bound is below tol, at most
+   CD_CYLINDER_MAX_TERMS. NaN for tau < 0. */
+CD_FN double cd_cylinder_loss(double tau, double tol) {
+    int n;
+    if (!(tau >= 0)) return NAN;
+    if (tau == 0) return 0;
+    if (!(tol > 0)) tol = 1e-16;
+    if (tau <= CD_CYLINDER_SHORT_TAU) {
+        double term[CD_CYLINDER_SHORT_MAX + 1];
+        cd__cylinder_short_terms(tau, CD_CYLINDER_SHORT_MAX + 1, term);
+        for (n = 1; n <= CD_CYLINDER_SHORT_MAX; ++n)
+            if (2 * fabs(term[n]) < tol) return cd_cylinder_loss_short(tau, n);
+    }
+    for (n = 1; n < CD_CYLINDER_MAX_TERMS; ++n)
+        if (cd_cylinder_loss_tail(tau, n) < tol) break;
+    return cd_cylinder_loss_terms(tau, n);
+}
+
+/* Crank 5.22 at rho = r/a in [0,1], tau = D t / a^2, with the first nterms roots
+   (at tau = 0 the series converges slowly, like 1/nterms, and not at rho = 1).
+   NaN for tau < 0 or rho outside [0, 1]. */
+CD_FN double cd_cylinder_profile(double rho, double tau, double c0, double c1, int nterms) {
+    double sum = 0;
+    int n;
+    if (!(tau >= 0) || !(rho >= 0 && rho <= 1)) return NAN;
+    for (n = cd__cylinder_terms_used(tau, nterms); n >= 1; --n) {
+        double a = cd_bessel_j0_zero(n), j0, j1, jr, unused;
+        cd__bessel_j01(a, &j0, &j1);
+        cd__bessel_j01(a * rho, &jr, &unused);
+        sum += exp(-a * a * tau) * jr / (a * j1);
+    }
+    return c1 - 2 * (c1 - c0) * sum;
+}
+
+/* The half time tau_1/2 = D t_1/2 / a^2: the root of 5.52 = 1/2, by Newton on
+   20 terms (tail bound at tau = 0.063 below 1e-100) from tau = 0.063. */
+CD_FN double cd_cylinder_half_tau(void) {
+    double alpha[20], tau = 0.063;
+    int it, n;
+    cd_bessel_j0_zeros(20, alpha);
+    for (it = 0; it < 20; ++it) {
+        double f = 0, rate = 0, step;
+        for (n = 19; n >= 0; --n) {
+            double e = exp(-alpha[n] * alpha[n] * tau);
+            f += 4 / (alpha[n] * alpha[n]) * e;
+            rate += 4 * e;
+        }
+        step = (1 - f - 0.5) / rate; /* d(loss)/d tau = sum 4 e^{-alpha^2 tau} */
+        tau -= step;
+        if (fabs(step) < 1e-17 * tau) break;
+    }
+    return tau;
 }
 
 #endif /* COALDIFF_H */

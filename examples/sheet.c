@@ -334,21 +334,31 @@ static int write_fig2(const char *dir, const options *o, const sheet_curve *curv
     return st ? 1 : 0;
 }
 
+/* Dots for the D_p whose run succeeded (D_m > 0). */
+static int add_measured(sup_plot *p, const options *o, const double *dm, const char *colour, const char *label) {
+    double x[16], y[16];
+    int k, n = 0;
+    for (k = 0; k < o->n_dp; ++k)
+        if (dm[k] > 0) { x[n] = o->dp[k]; y[n++] = dm[k]; }
+    return n ? sup_plot_dots(p, n, x, y, colour, label) : -1;
+}
+
 /* Figure 3: D_m against D_p, the line sqrt(3) D_p and the measured dots. */
 static int write_fig3(const char *dir, const options *o, const double *dm_centre, const double *dm_cells,
                       const double *dm_conv) {
     sup_plot p;
     char path[1024];
     double x[2], y[2];
-    int st;
+    int st, k;
     sup_plot_init(&p, "Calibration: D_m from the half time (paper's sample: 68 rows, sealed)", "D_p", "D_m");
-    p.xmin = 0; p.xmax = 110; p.ymin = 0; p.ymax = 190;
-    x[0] = 0; x[1] = 110; y[0] = 0; y[1] = SQRT3 * 110;
+    for (k = 0, x[1] = 0; k < o->n_dp; ++k) if (o->dp[k] > x[1]) x[1] = o->dp[k];
+    x[0] = 0; x[1] *= 1.1; y[0] = 0; y[1] = SQRT3 * x[1];
+    p.xmin = 0; p.xmax = x[1]; p.ymin = 0; p.ymax = y[1];
     sup_plot_line(&p, 2, x, y, "black", "D_m = sqrt(3) D_p (eq. 2)");
-    sup_plot_dots(&p, o->n_dp, o->dp, dm_cells, sup_palette(0), "measured, l = rows x sqrt(3) r");
-    sup_plot_dots(&p, o->n_dp, o->dp, dm_centre, sup_palette(3), "measured, l = centre distance of the fixed rows");
+    add_measured(&p, o, dm_cells, sup_palette(0), "measured, l = rows x sqrt(3) r");
+    add_measured(&p, o, dm_centre, sup_palette(3), "measured, l = centre distance of the fixed rows");
     if (dm_conv) {
-        int s = sup_plot_dots(&p, o->n_dp, o->dp, dm_conv, sup_palette(2), "converged set-up: periodic, 136 rows, l = rows x sqrt(3) r");
+        int s = add_measured(&p, o, dm_conv, sup_palette(2), "converged set-up: periodic, 136 rows, l = rows x sqrt(3) r");
         if (s >= 0) p.series[s].radius = 2;
     }
     p.legend = SUP_LEGEND_TOP_LEFT;
@@ -373,7 +383,7 @@ int main(int argc, char **argv) {
     FILE *csv, *loss_csv;
     char path[1024];
     sup_progress prog;
-    int k, i, st, failures = 0, snap_k = 0;
+    int k, i, st, failures = 0, snap_k = 0, snap_ok = 0;
 
     memset(&o, 0, sizeof o);
     o.rows = 68; o.cols = 30; o.study = 1; o.dt = 0; o.dt_frac = 1;
@@ -407,7 +417,7 @@ int main(int argc, char **argv) {
     }
     printf("sheet: %d particles, %d links, %s sides; tau_1/2 = %.10f (eq. 7: %.10f, paper 0.049)\n",
            g.np, g.nl, paper.periodic ? "periodic" : "sealed", tau_half, cd_sheet_half_tau_closed());
-    for (i = 0; i < 3; ++i) snap_c[i] = malloc(sizeof(double) * (size_t)g.np);
+    for (i = 0; i < 3; ++i) snap_c[i] = calloc((size_t)g.np, sizeof(double));
     snap.n = 3; snap.times = snap_times; snap.c = snap_c;
 
     snprintf(path, sizeof path, "%s/sheet_calibration.csv", o.out);
@@ -433,6 +443,7 @@ int main(int argc, char **argv) {
         curves[k].loss = malloc(sizeof(double) * N_CURVE);
         r = sheet_run(&paper, &g, &curves[k], k == snap_k ? &snap : NULL, &prog);
         if (r.status) { fprintf(stderr, "sheet: D_p=%g: %s\n", o.dp[k], cd_status_message(r.status)); failures++; continue; }
+        if (k == snap_k) snap_ok = 1;
         dm_centre[k] = tau_half * r.l_centre * r.l_centre / r.t_half;
         dm_cells[k] = tau_half * r.l_cells * r.l_cells / r.t_half;
         memset(&ro, 0, sizeof ro);
@@ -505,9 +516,8 @@ int main(int argc, char **argv) {
     fclose(csv);
 
     /* figures */
-    if (write_fig1(o.out, &g, &snap, 2.0 * o.cols, 2 + (o.rows - 1) * SQRT3))
-        failures++;
-    if (write_vtk(o.out, &g, snap_c[2])) failures++;
+    if (snap_ok && write_fig1(o.out, &g, &snap, 2.0 * o.cols, 2 + (o.rows - 1) * SQRT3)) failures++;
+    if (snap_ok && write_vtk(o.out, &g, snap_c[2])) failures++;
     failures += write_fig2(o.out, &o, curves);
     failures += write_fig3(o.out, &o, dm_centre, dm_cells, o.study ? dm_conv : NULL);
     printf("sheet: wrote %s/{sheet_calibration.csv, sheet_loss.csv, fig1_snapshots.png, "
