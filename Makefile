@@ -12,7 +12,7 @@ OUT     ?= out
 
 HEADERS  = coaldiff.h dem.h lbm.h
 SUPPORT  = $(wildcard examples/support/*.h)
-EXAMPLES = sheet cylinder
+EXAMPLES = sheet cylinder minimal
 TESTS    = test_coaldiff test_coaldiff_float test_cylinder test_dem
 BENCHES  = bench_links
 

@@ -8,7 +8,9 @@
        c(1) = 0, c = 1 at t = 0, integrated with gsl_odeiv2 (msbdf, tol 1e-12) on
        50, 100, 200 and 400 intervals and Richardson-extrapolated (h^2, h^4, h^6);
      - Crank 5.23 typed in; gsl_root_fsolver_brent for the half time;
-       gsl_integration_qag for the integral of the profile.
+       gsl_integration_qag for the integral of the profile;
+     - for the particle model on a disc cut from dem.h's hexagonal packing: its own
+       budget, its 6-fold symmetry, and its convergence to cd_cylinder_loss with R.
    Build: gcc -std=c99 -Wall -Wextra -Wpedantic -Werror -O2 -I. tests/test_cylinder.c \
               -lgsl -lgslcblas -lm */
 #include <stdio.h>
@@ -23,6 +25,7 @@
 #include <gsl/gsl_sf_bessel.h>
 
 #include "coaldiff.h"
+#include "dem.h"
 #include "check.h"
 
 /* ======================================================================== */
@@ -491,6 +494,222 @@ static void test_profile(void) {
     CHECK(cd_cylinder_profile(0.5, 0.1, 0.3, 0.8, 0) == 0.8, "profile with 0 terms is C1");
 }
 
+/* ======================================================================== */
+/* the particle model on a circular sample                                    */
+/* ======================================================================== */
+
+/* A disc of radius R (in particle radii) cut from the hexagonal packing of radius-1
+   disks (the idea of disc_build in examples/cylinder.c, rebuilt here): a sealed
+   dem_hex block big enough, centred on the particle nearest its middle; the particles
+   whose centre is within R of it and the links among them are kept; the rim (kept
+   particles with fewer than 6 kept neighbours) is CD_FIXED at C1 = 0, the rest are
+   CD_FREE at C0 = 1. a_cells = sqrt(N_all A / pi), N_all counting the rim;
+   a_rim = the mean distance of the rim centres from the centre. */
+typedef struct disc {
+    int np, nl, n_rim;
+    double *x, *y; /* relative to the centre particle */
+    int *li, *lj;
+    unsigned char *role;
+    double a_cells, a_rim;
+} disc;
+
+static void disc_free(disc *d) {
+    free(d->x); free(d->y); free(d->li); free(d->lj); free(d->role);
+    memset(d, 0, sizeof *d);
+}
+
+/* Returns DEM_OK, a dem status, or 1 when the block would not hold the disc. */
+static int disc_make(double R, disc *d) {
+    const double s3 = sqrt(3.0);
+    dem_hex h;
+    int np, nl, i, k, m, centre = 0, st, *map = NULL, *deg = NULL, *li = NULL, *lj = NULL;
+    double *x = NULL, *y = NULL, cx, cy, best = HUGE_VAL, rim = 0;
+    memset(d, 0, sizeof *d);
+    h.rows = 2 * (int)(R / s3) + 5; h.rows += h.rows % 2 == 0;
+    h.cols = (int)R + 4; h.radius = 1; h.periodic_x = 0;
+    if ((st = dem_hex_counts(&h, &np, &nl)) != DEM_OK) return st;
+    x = malloc(sizeof(double) * (size_t)np); y = malloc(sizeof(double) * (size_t)np);
+    map = malloc(sizeof(int) * (size_t)np); deg = calloc((size_t)np, sizeof(int));
+    li = malloc(sizeof(int) * (size_t)nl); lj = malloc(sizeof(int) * (size_t)nl);
+    if (!x || !y || !map || !deg || !li || !lj) { st = DEM_ERR_CAPACITY; goto out; }
+    if ((st = dem_hex_build(&h, x, y, NULL, np, li, lj, nl)) != DEM_OK) goto out;
+    for (i = 0; i < np; ++i) { /* the particle nearest the middle of the block */
+        double dx = x[i] - dem_hex_width(&h) / 2, dy = y[i] - (1 + (h.rows - 1) * s3) / 2;
+        if (dx * dx + dy * dy < best) { best = dx * dx + dy * dy; centre = i; }
+    }
+    cx = x[centre]; cy = y[centre];
+    /* the block holds the disc with a particle to spare on every side */
+    if (!(cx - R > 2 && dem_hex_width(&h) - cx - R > 2 && cy - R > 2 && 2 + (h.rows - 1) * s3 - cy - R > 2)) {
+        st = 1;
+        goto out;
+    }
+    for (i = 0; i < np; ++i) {
+        double r2 = (x[i] - cx) * (x[i] - cx) + (y[i] - cy) * (y[i] - cy);
+        map[i] = r2 <= R * R * (1 + 1e-12) ? d->np++ : -1;
+    }
+    for (k = 0; k < nl; ++k)
+        if (map[li[k]] >= 0 && map[lj[k]] >= 0) { d->nl++; deg[li[k]]++; deg[lj[k]]++; }
+    d->x = malloc(sizeof(double) * (size_t)d->np); d->y = malloc(sizeof(double) * (size_t)d->np);
+    d->role = malloc((size_t)d->np);
+    d->li = malloc(sizeof(int) * (size_t)d->nl + 1); d->lj = malloc(sizeof(int) * (size_t)d->nl + 1);
+    if (!d->x || !d->y || !d->role || !d->li || !d->lj) { st = DEM_ERR_CAPACITY; goto out; }
+    for (i = 0; i < np; ++i) {
+        if ((m = map[i]) < 0) continue;
+        d->x[m] = x[i] - cx; d->y[m] = y[i] - cy;
+        d->role[m] = deg[i] < 6 ? CD_FIXED : CD_FREE;
+        if (deg[i] < 6) { d->n_rim++; rim += sqrt(d->x[m] * d->x[m] + d->y[m] * d->y[m]); }
+    }
+    for (k = 0, m = 0; k < nl; ++k)
+        if (map[li[k]] >= 0 && map[lj[k]] >= 0) { d->li[m] = map[li[k]]; d->lj[m] = map[lj[k]]; ++m; }
+    d->a_rim = d->n_rim ? rim / d->n_rim : 0;
+    d->a_cells = sqrt(d->np * dem_hex_cell_area(1.0) / M_PI);
+out:
+    free(x); free(y); free(map); free(deg); free(li); free(lj);
+    if (st) disc_free(d);
+    return st;
+}
+
+typedef struct disc_result {
+    double err_cells, err_rim;   /* largest |released/M_inf - eq. 12| at the sampled times */
+    double late_cells, late_rim; /* the same over tau >= 0.05 (each in its own a) */
+    double budget;               /* |held + released - initial| / initial at the end */
+    double worst_out;            /* tau_cells >= 0.3: largest distance outside [eq12(a_cells), eq12(a_rim)] */
+    long steps, samples, late_samples, outside;
+    int status;
+} disc_result;
+
+/* D_p = 6, D_m = sqrt(3) D_p, dt = s.dt_max. Runs max_steps steps (if > 0) or until
+   tau = D_m t / a_cells^2 reaches tau_end, sampling every step while tau < 0.02 and
+   then at least nsample evenly spaced times (every step when dt is coarser). The
+   final concentrations are copied to c_out when it is not NULL. */
+static disc_result disc_run(const disc *d, double tau_end, long max_steps, int nsample, double *c_out) {
+    const double dp = 6, dm = sqrt(3.0) * dp, area = dem_hex_cell_area(1.0);
+    double *c = malloc(sizeof(double) * (size_t)d->np);
+    double *work = malloc(sizeof(double) * cd_work_reals(CD_EULER, d->np));
+    double held0, m_inf = (d->np - d->n_rim) * area * (1.0 - 0.0), t_end, next = 0;
+    double a2c = d->a_cells * d->a_cells, a2r = d->a_rim * d->a_rim;
+    cd_system s = cd_default_system();
+    disc_result r;
+    int i;
+    memset(&r, 0, sizeof r);
+    if (!c || !work) { r.status = CD_ERR_INVALID_ARGUMENT; goto done; }
+    for (i = 0; i < d->np; ++i) c[i] = d->role[i] == CD_FIXED ? 0.0 : 1.0;
+    s.p.n = d->np; s.p.c = c; s.p.measure = NULL; s.p.measure_all = area; s.p.role = d->role;
+    s.l.n = d->nl; s.l.i = d->li; s.l.j = d->lj; s.l.g = NULL; s.l.g_all = dp;
+    if ((r.status = cd_prepare(&s, work)) != CD_OK) goto done;
+    held0 = cd_held(&s);
+    t_end = tau_end * a2c / dm;
+    while (max_steps > 0 ? r.steps < max_steps : r.steps * (double)s.dt_max < t_end * (1 - 1e-12)) {
+        double t, tau_c, tau_r, loss, sc, sr, e;
+        if ((r.status = cd_step(&s, CD_EULER, s.dt_max, work)) != CD_OK) goto done;
+        t = ++r.steps * (double)s.dt_max;
+        tau_c = dm * t / a2c;
+        if (!(tau_c < 0.02 || t >= next)) continue;
+        while (next <= t) next += t_end / nsample;
+        tau_r = dm * t / a2r;
+        loss = s.released / m_inf;
+        sc = cd_cylinder_loss(tau_c, 1e-12);
+        sr = cd_cylinder_loss(tau_r, 1e-12);
+        r.samples++;
+        if ((e = fabs(loss - sc)) > r.err_cells) r.err_cells = e;
+        if (tau_c >= 0.05 && e > r.late_cells) r.late_cells = e;
+        if ((e = fabs(loss - sr)) > r.err_rim) r.err_rim = e;
+        if (tau_r >= 0.05 && e > r.late_rim) r.late_rim = e;
+        if (tau_c >= 0.3) {
+            double lo = sc < sr ? sc : sr, hi = sc < sr ? sr : sc;
+            double out = loss < lo ? lo - loss : loss > hi ? loss - hi : 0;
+            r.late_samples++;
+            r.outside += out > 0;
+            if (out > r.worst_out) r.worst_out = out;
+        }
+    }
+    r.budget = fabs(cd_held(&s) + s.released - held0) / held0;
+    if (c_out) memcpy(c_out, c, sizeof(double) * (size_t)d->np);
+done:
+    free(c); free(work);
+    return r;
+}
+
+/* (vii) the particle model on a circular sample against Crank's eq. 12. */
+static void test_disc_particles(void) {
+    static const double radii[3] = {10, 20, 40};
+    disc_result r[3];
+    int k;
+    for (k = 0; k < 3; ++k) {
+        disc d;
+        int st = disc_make(radii[k], &d);
+        memset(&r[k], 0, sizeof r[k]);
+        r[k].err_cells = r[k].err_rim = NAN;
+        if (!CHECK(st == DEM_OK, "disc R = %g: builder status %d", radii[k], st)) continue;
+        CHECK(d.n_rim > 0 && d.n_rim < d.np && d.a_rim < radii[k] && d.a_cells > radii[k],
+              "R = %g: %d particles, %d rim, a_rim %.4f < R < a_cells %.4f", radii[k], d.np, d.n_rim, d.a_rim,
+              d.a_cells);
+        r[k] = disc_run(&d, 1.0, 0, 2000, NULL);
+        CHECK(r[k].status == CD_OK, "R = %g: %s", radii[k], cd_status_message(r[k].status));
+        CHECK(r[k].budget < 1e-13, "R = %g: |held + released - initial| / initial = %.3g", radii[k], r[k].budget);
+        printf("  R %-3g %5d particles (%3d rim), a_cells %7.4f, a_rim %7.4f, %5ld steps, %5ld samples: "
+               "max |loss - eq. 12| %.4f (a_cells), %.4f (a_rim); tau >= 0.05: %.4f, %.4f; budget %.1e\n",
+               radii[k], d.np, d.n_rim, d.a_cells, d.a_rim, r[k].steps, r[k].samples, r[k].err_cells,
+               r[k].err_rim, r[k].late_cells, r[k].late_rim, r[k].budget);
+        printf("        tau >= 0.3: %ld of %ld samples outside [eq. 12 (a_cells), eq. 12 (a_rim)], by at most %.2g\n",
+               r[k].outside, r[k].late_samples, r[k].worst_out);
+        disc_free(&d);
+    }
+    /* the error falls with R at order ~0.8 approaching 1 (examples/cylinder.c's study) */
+    CHECK(r[0].err_cells > r[1].err_cells && r[1].err_cells > r[2].err_cells,
+          "error falls with R: %.4f, %.4f, %.4f", r[0].err_cells, r[1].err_cells, r[2].err_cells);
+    CHECK(r[0].err_cells / r[1].err_cells >= 1.4, "err(10) / err(20) = %.3f >= 1.4", r[0].err_cells / r[1].err_cells);
+    CHECK(r[1].err_cells / r[2].err_cells >= 1.5, "err(20) / err(40) = %.3f >= 1.5", r[1].err_cells / r[2].err_cells);
+    CHECK(r[2].err_cells < 0.03, "err(40) = %.4f < 0.03", r[2].err_cells);
+    printf("  observed orders: %.2f (10 -> 20), %.2f (20 -> 40)\n", log(r[0].err_cells / r[1].err_cells) / log(2.0),
+           log(r[1].err_cells / r[2].err_cells) / log(2.0));
+    /* Late times. The simulated loss does NOT stay between eq. 12 with a = a_cells and with
+       a = a_rim at tau >= 0.3 (measured: most samples fall just outside, by up to ~8e-4, the
+       line printed above), so what is checked is that a_cells is the better radius there:
+       the largest difference over tau >= 0.05 is smaller with a_cells than with a_rim. */
+    for (k = 1; k < 3; ++k)
+        CHECK(r[k].late_cells < r[k].late_rim, "R = %g, tau >= 0.05: max diff %.4f (a_cells) < %.4f (a_rim)",
+              radii[k], r[k].late_cells, r[k].late_rim);
+    /* the 2D symmetry: after 200 steps the field is 6-fold symmetric about the centre */
+    {
+        disc d;
+        double *c = NULL, worst = 0, worst_pos = 0, lo = HUGE_VAL, hi = -HUGE_VAL;
+        int st = disc_make(20, &d), i, j, bad_role = 0, *hits = NULL;
+        if (CHECK(st == DEM_OK, "disc R = 20: builder status %d", st)) {
+            disc_result rs;
+            c = malloc(sizeof(double) * (size_t)d.np);
+            hits = calloc((size_t)d.np, sizeof(int));
+            rs = disc_run(&d, 1.0, 200, 2000, c);
+            CHECK(rs.status == CD_OK && rs.steps == 200, "R = 20, 200 steps: %s", cd_status_message(rs.status));
+            for (i = 0; i < d.np; ++i) {
+                double xr = 0.5 * d.x[i] - 0.5 * sqrt(3.0) * d.y[i], yr = 0.5 * sqrt(3.0) * d.x[i] + 0.5 * d.y[i];
+                double best = HUGE_VAL;
+                int image = 0;
+                for (j = 0; j < d.np; ++j) {
+                    double e = (d.x[j] - xr) * (d.x[j] - xr) + (d.y[j] - yr) * (d.y[j] - yr);
+                    if (e < best) { best = e; image = j; }
+                }
+                if (sqrt(best) > worst_pos) worst_pos = sqrt(best);
+                hits[image]++;
+                bad_role += d.role[i] != d.role[image];
+                if (fabs(c[i] - c[image]) > worst) worst = fabs(c[i] - c[image]);
+                if (d.role[i] == CD_FREE) { if (c[i] < lo) lo = c[i]; if (c[i] > hi) hi = c[i]; }
+            }
+            for (i = 0, j = 0; i < d.np; ++i) j += hits[i] != 1;
+            CHECK(worst_pos < 1e-9 && j == 0, "rotation by 60 degrees maps the sample onto itself "
+                  "(position error %.2g, %d particles not hit once)", worst_pos, j);
+            CHECK(bad_role == 0, "the rim is 6-fold symmetric: %d roles differ from their image's", bad_role);
+            CHECK(hi > 0.01 && hi - lo > 0.5 * hi, "the field is not flat after 200 steps: free c in [%.3f, %.3f]",
+                  lo, hi);
+            CHECK(worst <= 1e-12, "R = 20, 200 steps: max |c - c(rotated by 60 degrees)| = %.3g", worst);
+            printf("  R 20, 200 steps: max |c - c rotated by 60 degrees| = %.2g (free c in [%.3f, %.3f])\n", worst,
+                   lo, hi);
+            disc_free(&d);
+        }
+        free(c); free(hits);
+    }
+}
+
 int main(void) {
     gsl_set_error_handler_off();
     gsl_zeros_init();
@@ -502,6 +721,7 @@ int main(void) {
     RUN(test_loss);
     RUN(test_half_time);
     RUN(test_profile);
+    RUN(test_disc_particles);
     free(alpha_gsl);
     free(raw_gsl);
     return check_summary();
