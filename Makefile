@@ -53,7 +53,7 @@ test: tests
 	@sh tests/run.sh $(TEST_BINS)
 
 bench: benches
-	@sh bench/run.sh $(BENCH_BINS)
+	@sh bench/run.sh $(BENCH_BINS) --no-proto
 
 install: coaldiff.pc
 	install -d $(DESTDIR)$(PREFIX)/include $(DESTDIR)$(PREFIX)/lib/pkgconfig

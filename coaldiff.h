@@ -386,28 +386,34 @@ CD_FN size_t cd_work_reals(cd_method method, int n_particles) {
 }
 
 /* The link kernel: dn[i] += sum over links of the amount moved into i,
-   q = dt g (c_i - c_j) per link (paper eq. 1). */
+   q = dt g (c_i - c_j) per link (paper eq. 1). Consecutive links that share
+   their first particle (as the packing builders list them) sum its amount in
+   a register: the read-modify-write of dn[] is what bounds this loop, not
+   memory bandwidth (bench/bench_links.c). Correct for links in any order. */
 CD_FN void cd__link_amounts(const cd_links *l, const cd_real *CD_RESTRICT c,
                             cd_real *CD_RESTRICT dn, cd_real dt) {
     const int *CD_RESTRICT li = l->i;
     const int *CD_RESTRICT lj = l->j;
-    int k, nl = l->n;
-    if (l->g) {
-        const cd_real *CD_RESTRICT g = l->g;
-        for (k = 0; k < nl; ++k) {
-            int a = li[k], b = lj[k];
-            cd_real q = dt * g[k] * (c[a] - c[b]);
-            dn[a] -= q;
-            dn[b] += q;
+    const cd_real *CD_RESTRICT g = l->g;
+    cd_real dtg = dt * l->g_all;
+    int k = 0, nl = l->n;
+    while (k < nl) {
+        int a = li[k];
+        cd_real ca = c[a], acc = 0;
+        if (g) {
+            do {
+                cd_real q = dt * g[k] * (ca - c[lj[k]]);
+                acc -= q;
+                dn[lj[k]] += q;
+            } while (++k < nl && li[k] == a);
+        } else {
+            do {
+                cd_real q = dtg * (ca - c[lj[k]]);
+                acc -= q;
+                dn[lj[k]] += q;
+            } while (++k < nl && li[k] == a);
         }
-    } else {
-        cd_real dtg = dt * l->g_all;
-        for (k = 0; k < nl; ++k) {
-            int a = li[k], b = lj[k];
-            cd_real q = dtg * (c[a] - c[b]);
-            dn[a] -= q;
-            dn[b] += q;
-        }
+        dn[a] += acc;
     }
 }
 
@@ -415,42 +421,61 @@ CD_FN void cd__link_amounts(const cd_links *l, const cd_real *CD_RESTRICT c,
    can swallow a change (tracked in s->rounding). */
 #define CD__NARROW (sizeof(cd_real) < sizeof(double))
 
-/* Adds dn/m to c[i]; in narrow builds returns the amount the rounding of
-   c[i] created (m (c_new - c_old) - dn, in double). */
-CD_FN double cd__add_amount(cd_real *c, cd_real dn, cd_real m) {
+/* Adds dn * inv_m to *c; in narrow builds returns the amount the rounding of
+   *c created (m (c_new - c_old) - dn, in double), else 0. */
+CD_FN double cd__add_amount(cd_real *c, cd_real dn, cd_real inv_m, cd_real m) {
     cd_real old = *c;
-    *c = old + dn / m;
+    *c = old + dn * inv_m;
     return CD__NARROW ? (double)m * ((double)*c - (double)old) - (double)dn : 0.0;
 }
 
-/* Applies the amounts dn to the concentrations by role; adds the amount
-   released this step (into fixed particles and to the environment) and the
-   rounding gain to the system's budgets. */
-CD_FN void cd__apply_amounts(cd_system *s, const cd_real *CD_RESTRICT dn, cd_real dt) {
-    cd_particles *p = &s->p;
-    cd_real *CD_RESTRICT c = p->c;
-    double released = 0, rounding = 0;
-    int i, n = p->n;
-    if (!p->role) {
-        if (p->measure) for (i = 0; i < n; ++i) rounding += cd__add_amount(&c[i], dn[i], p->measure[i]);
-        else for (i = 0; i < n; ++i) rounding += cd__add_amount(&c[i], dn[i], p->measure_all);
-    } else {
-        for (i = 0; i < n; ++i) {
-            int r = p->role[i];
-            cd_real m = p->measure ? p->measure[i] : p->measure_all;
-            if (r == CD_FREE) {
-                rounding += cd__add_amount(&c[i], dn[i], m);
-            } else if (r == CD_FIXED) {
-                released += dn[i];
-            } else if (r == CD_EXPOSED) {
-                cd_real out = dt * p->k_env[i] * (c[i] - p->c_env[i]);
-                rounding += cd__add_amount(&c[i], dn[i] - out, m);
-                released += out;
-            } /* other roles cannot pass cd_prepare */
-        }
+/* The caller's particle arrays as restrict locals: a store to c[] cannot
+   change role[] or measure[], so the loop keeps them in registers. */
+typedef struct cd__apply_ctx {
+    cd_real *CD_RESTRICT c;
+    const unsigned char *CD_RESTRICT role;
+    const cd_real *CD_RESTRICT measure;
+    const cd_real *CD_RESTRICT k_env;
+    const cd_real *CD_RESTRICT c_env;
+    cd_real measure_all, inv_all, dt;
+} cd__apply_ctx;
+
+/* Applies the amount dn to particle i by its role; adds what it released to
+   *released and returns the rounding gain. */
+CD_FN double cd__apply_one(const cd__apply_ctx *x, int i, cd_real dn, double *released) {
+    int r = x->role ? (int)x->role[i] : (int)CD_FREE;
+    cd_real m = x->measure ? x->measure[i] : x->measure_all;
+    cd_real inv = x->measure ? 1 / m : x->inv_all; /* uniform: a multiply, not a divide */
+    if (r == CD_FREE) return cd__add_amount(&x->c[i], dn, inv, m);
+    if (r == CD_FIXED) { *released += dn; return 0; }
+    if (r == CD_EXPOSED) {
+        cd_real out = x->dt * x->k_env[i] * (x->c[i] - x->c_env[i]);
+        *released += out;
+        return cd__add_amount(&x->c[i], dn - out, inv, m);
     }
+    return 0; /* other roles cannot pass cd_prepare */
+}
+
+/* Applies the amounts dn to the concentrations by role and adds the amount
+   released this step (into fixed particles and to the environment) and the
+   rounding gain to the system's budgets. Four partial sums keep the
+   rounding budget of float builds off the critical path. */
+CD_FN void cd__apply_amounts(cd_system *s, const cd_real *CD_RESTRICT dn, cd_real dt) {
+    cd__apply_ctx x;
+    double released = 0, r0 = 0, r1 = 0, r2 = 0, r3 = 0;
+    int i = 0, n = s->p.n;
+    x.c = s->p.c; x.role = s->p.role; x.measure = s->p.measure;
+    x.k_env = s->p.k_env; x.c_env = s->p.c_env;
+    x.measure_all = s->p.measure_all; x.inv_all = 1 / s->p.measure_all; x.dt = dt;
+    for (; i + 4 <= n; i += 4) {
+        r0 += cd__apply_one(&x, i, dn[i], &released);
+        r1 += cd__apply_one(&x, i + 1, dn[i + 1], &released);
+        r2 += cd__apply_one(&x, i + 2, dn[i + 2], &released);
+        r3 += cd__apply_one(&x, i + 3, dn[i + 3], &released);
+    }
+    for (; i < n; ++i) r0 += cd__apply_one(&x, i, dn[i], &released);
     s->released += released;
-    s->rounding += rounding;
+    s->rounding += (r0 + r1) + (r2 + r3);
 }
 
 CD_FN int cd__step_guard(const cd_system *s, cd_real dt, const cd_real *work) {
