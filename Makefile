@@ -8,7 +8,6 @@ LDLIBS  ?= -lm
 GSL_LIBS ?= -lgsl -lgslcblas
 PREFIX  ?= /usr/local
 BUILD   ?= build
-OUT     ?= out
 
 HEADERS  = coaldiff.h dem.h lbm.h
 SUPPORT  = $(wildcard examples/support/*.h)
@@ -42,8 +41,8 @@ $(BUILD)/bench_links: bench/bench_links.c bench/bench_links_float.c $(HEADERS) |
 
 # The main job: the paper's plane-sheet calibration, then the cylinder, with their defaults.
 run: $(BUILD)/sheet $(BUILD)/cylinder
-	./$(BUILD)/sheet --out $(OUT)
-	./$(BUILD)/cylinder --out $(OUT)
+	./$(BUILD)/sheet
+	./$(BUILD)/cylinder
 
 # Installs GSL (tests only) when missing, then builds and runs every test.
 deps:
