@@ -46,6 +46,23 @@
    concentrations, so steps above cd_stable_dt() are refused with
    CD_ERR_UNSTABLE and change nothing.
 
+   INTEGRATORS (cd_step with a cd_method; cd_advance to cover any dt)
+     CD_EULER           explicit, dt <= dt_max; positive; first order. cd_advance
+                        sub-cycles: the fewest equal steps <= dt_max.
+     CD_RKL2            Runge-Kutta-Legendre super-time-stepping (Meyer, Balsara,
+                        Aslam 2014): s stages cover dt <= dt_max (s^2+s-2)/4, so
+                        a step of 100 dt_max costs 19 rate evaluations; second
+                        order for a fixed s; not positivity-preserving.
+     CD_BACKWARD_EULER  implicit, any dt; positive (an M-matrix); first order.
+     CD_CRANK_NICOLSON  implicit, any dt; second order; positive for dt <= 2 dt_max.
+   The implicit steps solve (M + theta dt L) x = rhs by conjugate gradients
+   (Jacobi preconditioner, matrix-free on the links) to s.cg_tol relative
+   residual, within s.cg_max_iter iterations or CD_ERR_NO_CONVERGENCE with
+   nothing changed. Every method books the amount that leaves exactly as its
+   own update moves it, so held + released = initial holds for all of them
+   (to round-off; implicit: to the CG residual). Orders and budgets are
+   checked against the exact semi-discrete solution in tests/test_integrators.c.
+
    CRANK'S ANALYTIC SOLUTIONS (plain double, independent of CD_REAL)
    Cylinder of radius a (paper eqs. 11-12, Crank 5.22 and 5.52), tau = D t / a^2:
      M_t/M_inf = 1 - sum_n (4/alpha_n^2) e^{-alpha_n^2 tau}, alpha_n the roots of J0;
@@ -79,7 +96,10 @@
                                             changing links, g, m or k_env
      cd_stable_dt(&s, work)                 the limit itself, without storing it
      cd_work_reals(method, n)               reals of scratch a step needs
-     cd_step(&s, CD_EULER, dt, work)        one step (cd_step_euler directly)
+     cd_step(&s, CD_EULER, dt, work)        one step (or cd_step_euler, cd_step_rkl2,
+                                            cd_step_backward_euler, cd_step_crank_nicolson)
+     cd_advance(&s, method, dt, work)       covers dt: Euler sub-cycles, RKL2 picks
+                                            its stages (cd_rkl2_stages), implicit one step
      cd_held(&s), s.released                bookkeeping
      cd_status_message(status)              text for any status
      cd_sheet_loss(tau, tol), cd_sheet_loss_terms(tau, N), cd_sheet_loss_tail,
@@ -148,7 +168,8 @@ typedef CD_REAL cd_real;
     X(CD_ERR_NON_FINITE, -9, "a concentration, measure, conductance or coefficient is NaN or infinite") \
     X(CD_ERR_BAD_ROLE, -10, "a role is not CD_FREE, CD_FIXED or CD_EXPOSED")             \
     X(CD_ERR_NO_ENVIRONMENT, -11, "a particle is CD_EXPOSED but k_env or c_env is NULL")  \
-    X(CD_ERR_BAD_METHOD, -12, "unknown integration method")
+    X(CD_ERR_BAD_METHOD, -12, "unknown integration method")                            \
+    X(CD_ERR_NO_CONVERGENCE, -13, "the implicit step's conjugate gradients did not reach cg_tol in cg_max_iter iterations; nothing was changed")
 
 enum {
 #define CD__ENUM(name, value, text) name = value,
@@ -160,8 +181,14 @@ enum {
 /* particle roles */
 enum { CD_FREE = 0, CD_FIXED = 1, CD_EXPOSED = 2 };
 
-/* integration methods (cd_step); later methods plug in here */
-typedef enum cd_method { CD_EULER = 0 } cd_method;
+/* integration methods (cd_step, cd_advance) */
+typedef enum cd_method {
+    CD_EULER = 0,          /* explicit Euler, dt <= dt_max: positive, first order */
+    CD_RKL2 = 1,           /* Runge-Kutta-Legendre super-time-stepping: s stages, stable for
+                              dt <= dt_max (s^2 + s - 2)/4, second order, not positivity-proof */
+    CD_BACKWARD_EULER = 2, /* implicit, any dt: positive, first order */
+    CD_CRANK_NICOLSON = 3  /* implicit, any dt: second order, positive for dt <= 2 dt_max */
+} cd_method;
 
 /* ---- views on the caller's arrays ---------------------------------------- */
 
@@ -188,6 +215,9 @@ typedef struct cd_system {
     cd_real dt_max;              /* stability limit, set by cd_prepare(); 0 = not prepared */
     double released;             /* amount that left through fixed and exposed particles */
     double rounding;             /* amount created by rounding c to a float CD_REAL (else 0) */
+    double cg_tol;               /* implicit steps: relative residual of the CG solve (1e-12) */
+    int cg_max_iter;             /* implicit steps: most CG iterations per step (10000) */
+    int last_iterations;         /* CG iterations (implicit) or stages (RKL2) of the last step */
 } cd_system;
 
 /* ---- status text ---------------------------------------------------------- */
@@ -209,6 +239,8 @@ CD_FN cd_system cd_default_system(void) {
     memset(&s, 0, sizeof s);
     s.p.measure_all = 1;
     s.l.g_all = 1;
+    s.cg_tol = 1e-12;
+    s.cg_max_iter = 10000;
     return s;
 }
 
@@ -381,8 +413,12 @@ CD_FN int cd_prepare(cd_system *s, cd_real *work) {
 /* ---- stepping -------------------------------------------------------------- */
 
 CD_FN size_t cd_work_reals(cd_method method, int n_particles) {
-    (void)method;
-    return (size_t)(n_particles > 0 ? n_particles : 0);
+    size_t n = (size_t)(n_particles > 0 ? n_particles : 0);
+    switch (method) {
+    case CD_RKL2: return 5 * n;
+    case CD_BACKWARD_EULER: case CD_CRANK_NICOLSON: return 6 * n;
+    default: return n;
+    }
 }
 
 /* The link kernel: dn[i] += sum over links of the amount moved into i,
@@ -498,11 +534,208 @@ CD_FN int cd_step_euler(cd_system *s, cd_real dt, cd_real *work) {
     return CD_OK;
 }
 
+/* ---- the rate operator, shared by the multi-stage and implicit methods ---- */
+
+CD_FN int cd__fixed(const cd_particles *p, int i) { return p->role && p->role[i] == CD_FIXED; }
+CD_FN cd_real cd__k_env(const cd_particles *p, int i) {
+    return p->role && p->role[i] == CD_EXPOSED ? p->k_env[i] : 0;
+}
+
+/* rate[i] = dc_i/dt at the state y (0 for fixed particles); returns the
+   amount per unit time leaving the sample (into fixed particles and to the
+   environment) at y. */
+CD_FN double cd__rate(const cd_system *s, const cd_real *y, cd_real *rate) {
+    const cd_particles *p = &s->p;
+    double out = 0;
+    int i;
+    memset(rate, 0, sizeof(cd_real) * (size_t)p->n);
+    cd__link_amounts(&s->l, y, rate, 1);
+    for (i = 0; i < p->n; ++i) {
+        cd_real k = cd__k_env(p, i), env = k > 0 ? k * (p->c_env[i] - y[i]) : 0;
+        if (cd__fixed(p, i)) { out += rate[i]; rate[i] = 0; continue; }
+        out -= env;
+        rate[i] = (rate[i] + env) / cd__measure(p, i);
+    }
+    return out;
+}
+
+/* ---- RKL2: Runge-Kutta-Legendre super-time-stepping ------------------------
+   Meyer, Balsara and Aslam, J. Comput. Phys. 257 (2014) 594, eqs. (16)-(18):
+   s stages of the rate operator take one step of size dt, stable for
+   dt <= dt_max (s^2 + s - 2)/4 (dt_max bounds the forward-Euler limit from
+   below), second order in dt. The amount leaving (F) follows the same linear
+   recurrence as the stages, so the budget closes to round-off. */
+
+/* The fewest stages (>= 2) that make a step of dt stable. */
+CD_FN int cd_rkl2_stages(double dt, double dt_max) {
+    double need = dt_max > 0 ? 4 * dt / dt_max : HUGE_VAL;
+    int st = (int)ceil((-1 + sqrt(9 + 4 * need)) / 2); /* s^2 + s - 2 >= need */
+    if (!(need < 4.0e12)) return -1;
+    while ((double)st * st + st - 2 < need) ++st;
+    return st < 2 ? 2 : st;
+}
+
+CD_FN double cd__rkl2_b(int j) { return j < 2 ? 1.0 / 3 : (j * (double)j + j - 2) / (2.0 * j * (j + 1)); }
+
+CD_FN int cd_step_rkl2(cd_system *s, cd_real dt, cd_real *work) {
+    int n = s->p.n, st = cd__step_guard(s, dt, work), stages, j, i;
+    cd_real *y0, *y1, *y2, *r0, *r;
+    double w1, f0, F1, F2, Fj;
+    if (st == CD_ERR_UNSTABLE) st = CD_OK; /* RKL2's own limit is checked below */
+    if (st) return st;
+    if (n == 0 || dt == 0) return CD_OK;
+    stages = cd_rkl2_stages(dt, s->dt_max);
+    if (stages < 0) return CD_ERR_UNSTABLE;
+    y0 = work; y1 = work + n; y2 = work + 2 * n; r0 = work + 3 * n; r = work + 4 * n;
+    w1 = 4.0 / ((double)stages * stages + stages - 2);
+    memcpy(y0, s->p.c, sizeof(cd_real) * (size_t)n);
+    f0 = cd__rate(s, y0, r0);
+    /* stage 1: y1 = y0 + mu~_1 dt M(y0) */
+    for (i = 0; i < n; ++i) y1[i] = y0[i] + (cd_real)(cd__rkl2_b(1) * w1 * dt) * r0[i];
+    F2 = 0; F1 = cd__rkl2_b(1) * w1 * dt * f0;
+    memcpy(y2, y0, sizeof(cd_real) * (size_t)n); /* y_{j-2} for j = 2 */
+    for (j = 2; j <= stages; ++j) {
+        double b = cd__rkl2_b(j), b1 = cd__rkl2_b(j - 1), b2 = cd__rkl2_b(j - 2);
+        double mu = (2.0 * j - 1) / j * b / b1, nu = -(j - 1.0) / j * b / b2;
+        double mut = mu * w1, gat = -(1 - b1) * mut;
+        double f = cd__rate(s, y1, r);
+        cd_real *yj = y2; /* overwrites y_{j-2} */
+        for (i = 0; i < n; ++i)
+            yj[i] = (cd_real)(mu * y1[i] + nu * y2[i] + (1 - mu - nu) * y0[i] + mut * dt * r[i] + gat * dt * r0[i]);
+        Fj = mu * F1 + nu * F2 + mut * dt * f + gat * dt * f0;
+        F2 = F1; F1 = Fj;
+        y2 = y1; y1 = yj; /* now y1 = y_j, y2 = y_{j-1} */
+    }
+    for (i = 0; i < n; ++i) if (cd__finite(y1[i]) == 0) return CD_ERR_NON_FINITE;
+    memcpy(s->p.c, y1, sizeof(cd_real) * (size_t)n);
+    s->released += F1;
+    s->last_iterations = stages;
+    return CD_OK;
+}
+
+/* ---- implicit theta steps: backward Euler (theta = 1), Crank-Nicolson (1/2) ----
+   M (x - c) = dt [theta Q(x) + (1 - theta) Q(c)] for the non-fixed particles
+   (Q the amount rate, fixed particles as Dirichlet values), i.e. the
+   symmetric positive definite system (M + theta dt L) x = rhs, solved by
+   conjugate gradients with a Jacobi preconditioner, matrix-free on the link
+   list. Work: x, r, z, p, q, diag (6 n reals). Nothing is written to c
+   unless CG converges. */
+
+/* out = (M + theta dt L) v for the non-fixed entries of v (fixed entries of v
+   must be 0; out is 0 there). */
+CD_FN void cd__apply_implicit(const cd_system *s, const cd_real *v, cd_real *out, double tdt) {
+    const cd_particles *p = &s->p;
+    int i;
+    memset(out, 0, sizeof(cd_real) * (size_t)p->n);
+    cd__link_amounts(&s->l, v, out, 1); /* out = sum_j g (v_j - v_i) */
+    for (i = 0; i < p->n; ++i)
+        out[i] = cd__fixed(p, i) ? 0
+                                 : (cd_real)(cd__measure(p, i) * v[i] + tdt * (cd__k_env(p, i) * v[i] - out[i]));
+}
+
+CD_FN double cd__dot(const cd_real *a, const cd_real *b, int n) {
+    double d = 0;
+    int i;
+    for (i = 0; i < n; ++i) d += (double)a[i] * b[i];
+    return d;
+}
+
+CD_FN int cd__step_theta(cd_system *s, cd_real dt, cd_real *work, double theta) {
+    const cd_particles *p = &s->p;
+    int n = p->n, i, k, it;
+    cd_real *x = work, *r = work + n, *z = work + 2 * n, *d = work + 3 * n, *q = work + 4 * n, *diag = work + 5 * n;
+    double f_old, f_new, rz, rz0, bnorm, tdt = theta * dt;
+    int st = cd__step_guard(s, dt, work);
+    if (st == CD_ERR_UNSTABLE) st = CD_OK; /* implicit: any dt */
+    if (st) return st;
+    if (n == 0 || dt == 0) return CD_OK;
+    /* rhs = M c + (1 - theta) dt Q(c) + theta dt b, with b the Dirichlet and
+       environment part of Q: Q(c) is in q (as a rate), b from c with the
+       non-fixed entries zeroed. */
+    f_old = cd__rate(s, p->c, q);
+    for (i = 0; i < n; ++i) z[i] = cd__fixed(p, i) ? p->c[i] : 0;
+    memset(r, 0, sizeof(cd_real) * (size_t)n);
+    cd__link_amounts(&s->l, z, r, 1);
+    for (i = 0; i < n; ++i) {
+        cd_real m = cd__measure(p, i), k_env = cd__k_env(p, i);
+        cd_real b = r[i] + (k_env > 0 ? k_env * p->c_env[i] : 0);
+        r[i] = cd__fixed(p, i) ? 0 : (cd_real)(m * p->c[i] + (1 - theta) * dt * m * q[i] + tdt * b);
+    }
+    /* Jacobi preconditioner: diag = m + theta dt (sum g + k) */
+    memset(diag, 0, sizeof(cd_real) * (size_t)n);
+    for (k = 0; k < s->l.n; ++k) {
+        cd_real g = s->l.g ? s->l.g[k] : s->l.g_all;
+        diag[s->l.i[k]] += g;
+        diag[s->l.j[k]] += g;
+    }
+    for (i = 0; i < n; ++i) diag[i] = cd__fixed(p, i) ? 1 : (cd_real)(cd__measure(p, i) + tdt * (diag[i] + cd__k_env(p, i)));
+    /* CG from x = c (non-fixed entries) */
+    for (i = 0; i < n; ++i) x[i] = cd__fixed(p, i) ? 0 : p->c[i];
+    bnorm = sqrt(cd__dot(r, r, n));
+    cd__apply_implicit(s, x, q, tdt);
+    for (i = 0; i < n; ++i) { r[i] -= q[i]; z[i] = r[i] / diag[i]; d[i] = z[i]; }
+    rz = rz0 = cd__dot(r, z, n);
+    for (it = 0; it < s->cg_max_iter && sqrt(cd__dot(r, r, n)) > s->cg_tol * bnorm; ++it) {
+        double alpha, beta, rz_new;
+        cd__apply_implicit(s, d, q, tdt);
+        alpha = rz / cd__dot(d, q, n);
+        for (i = 0; i < n; ++i) { x[i] += (cd_real)(alpha * d[i]); r[i] -= (cd_real)(alpha * q[i]); z[i] = r[i] / diag[i]; }
+        rz_new = cd__dot(r, z, n);
+        beta = rz_new / rz;
+        rz = rz_new;
+        for (i = 0; i < n; ++i) d[i] = (cd_real)(z[i] + beta * d[i]);
+    }
+    (void)rz0;
+    s->last_iterations = it;
+    if (sqrt(cd__dot(r, r, n)) > s->cg_tol * bnorm) return CD_ERR_NO_CONVERGENCE;
+    for (i = 0; i < n; ++i) {
+        if (cd__fixed(p, i)) x[i] = p->c[i];
+        if (!cd__finite(x[i])) return CD_ERR_NON_FINITE;
+    }
+    f_new = cd__rate(s, x, q);
+    memcpy(p->c, x, sizeof(cd_real) * (size_t)n);
+    s->released += dt * (theta * f_new + (1 - theta) * f_old);
+    return CD_OK;
+}
+
+CD_FN int cd_step_backward_euler(cd_system *s, cd_real dt, cd_real *work) { return cd__step_theta(s, dt, work, 1.0); }
+CD_FN int cd_step_crank_nicolson(cd_system *s, cd_real dt, cd_real *work) { return cd__step_theta(s, dt, work, 0.5); }
+
+/* One step of the chosen method. work: cd_work_reals(method, n) reals. */
 CD_FN int cd_step(cd_system *s, cd_method method, cd_real dt, cd_real *work) {
     switch (method) {
     case CD_EULER: return cd_step_euler(s, dt, work);
+    case CD_RKL2: return cd_step_rkl2(s, dt, work);
+    case CD_BACKWARD_EULER: return cd_step_backward_euler(s, dt, work);
+    case CD_CRANK_NICOLSON: return cd_step_crank_nicolson(s, dt, work);
     default: return CD_ERR_BAD_METHOD;
     }
+}
+
+/* Advances by dt with the method: explicit Euler sub-cycles (the fewest equal
+   steps <= dt_max), RKL2 takes one super-step (stages chosen for dt), the
+   implicit methods one step. This is how a host runs diffusion inside a
+   mechanical step (dt_mech > dt_max) or every k mechanical steps (dt = k
+   dt_mech). On failure the state is as after the last successful sub-step. */
+CD_FN int cd_advance(cd_system *s, cd_method method, cd_real dt, cd_real *work) {
+    if (method == CD_EULER) {
+        double n_sub;
+        cd_real h;
+        long k, n;
+        int st = cd__step_guard(s, 0, work);
+        if (st) return st;
+        if (!(dt >= 0) || !cd__finite(dt)) return CD_ERR_INVALID_ARGUMENT;
+        n_sub = ceil(dt / s->dt_max);
+        if (!(n_sub < 1e15)) return CD_ERR_INVALID_ARGUMENT;
+        n = (long)n_sub;
+        h = n > 0 ? (cd_real)(dt / n) : 0;
+        while (n > 0 && h > s->dt_max) h = (cd_real)(h - h * (sizeof(cd_real) < sizeof(double) ? FLT_EPSILON : DBL_EPSILON));
+        for (k = 0; k < n; ++k)
+            if ((st = cd_step_euler(s, h, work)) != CD_OK) return st;
+        s->last_iterations = (int)(n < 2147483647L ? n : 2147483647L);
+        return CD_OK;
+    }
+    return cd_step(s, method, dt, work);
 }
 
 /* Amount held by the non-fixed particles: sum of m_i c_i, in double. */
