@@ -50,6 +50,7 @@ typedef struct sheet_case {
     double dt;         /* absolute time step; 0: dt_frac * stability limit */
     double dt_frac;
     double t_end;      /* 0: stop just after the half time */
+    cd_method method;  /* the diffusion integrator (cd_advance) */
 } sheet_case;
 
 typedef struct sheet_curve { /* optional recording of the loss curve, log-spaced in t */
@@ -108,7 +109,7 @@ static sheet_result sheet_run(const sheet_case *sc, const sheet_geom *g, sheet_c
                               sheet_snap *snap, sup_progress *prog) {
     sheet_result r;
     double *c = malloc(sizeof(double) * (size_t)g->np);
-    double *work = malloc(sizeof(double) * (size_t)g->np);
+    double *work = malloc(sizeof(double) * cd_work_reals(sc->method, g->np));
     unsigned char *role = malloc((size_t)g->np);
     double y_bottom = 1.0, y_top = 1.0 + (sc->rows - 1) * SQRT3;
     double held0, m_inf = 0, t = 0, loss_prev = 0, t_prev = 0;
@@ -145,7 +146,7 @@ static sheet_result sheet_run(const sheet_case *sc, const sheet_geom *g, sheet_c
             dt = snap->times[next_snap] - t; /* land exactly on the snapshot time */
             at_snap = 1;
         }
-        if ((r.status = cd_step_euler(&s, dt, work)) != CD_OK) break;
+        if ((r.status = cd_advance(&s, sc->method, dt, work)) != CD_OK) break;
         t = at_snap ? snap->times[next_snap] : t + dt;
         r.steps++;
         loss = s.released / m_inf;
@@ -176,7 +177,7 @@ done:
 
 typedef struct options {
     int rows, cols, study;
-    const char *sides, *out;
+    const char *sides, *out, *method;
     double dp[16];
     int n_dp;
     double dt, dt_frac;
@@ -189,7 +190,8 @@ static int parse_options(int argc, char **argv, options *o) {
         {"--sides", SUP_OPT_STRING, &o->sides, NULL, 0, "sealed or periodic sides for the paper sample"},
         {"--dp", SUP_OPT_DOUBLE_LIST, o->dp, &o->n_dp, 16, "particle-scale diffusion coefficients D_p"},
         {"--dt", SUP_OPT_DOUBLE, &o->dt, NULL, 0, "absolute time step for every D_p (0: dt-frac x stability limit)"},
-        {"--dt-frac", SUP_OPT_DOUBLE, &o->dt_frac, NULL, 0, "time step as a fraction of cd_stable_dt (<= 1)"},
+        {"--dt-frac", SUP_OPT_DOUBLE, &o->dt_frac, NULL, 0, "time step as a multiple of cd_stable_dt (euler: <= 1)"},
+        {"--method", SUP_OPT_STRING, &o->method, NULL, 0, "integrator for the paper sample: euler, rkl2, backward-euler or crank-nicolson"},
         {"--study", SUP_OPT_INT, &o->study, NULL, 0, "1: also run the convergence study (sizes, sides, time step)"},
         {"--out", SUP_OPT_STRING, &o->out, NULL, 0, "output folder"},
     };
@@ -384,10 +386,12 @@ int main(int argc, char **argv) {
     char path[1024];
     sup_progress prog;
     int k, i, st, failures = 0, snap_k = 0, snap_ok = 0;
+    cd_method method = CD_EULER;
 
     memset(&o, 0, sizeof o);
     o.rows = 68; o.cols = 30; o.study = 1; o.dt = 0; o.dt_frac = 1;
     o.sides = "sealed";
+    o.method = "euler";
     o.out = "out";
     o.n_dp = 5; o.dp[0] = 2; o.dp[1] = 6; o.dp[2] = 10; o.dp[3] = 50; o.dp[4] = 100;
     st = parse_options(argc, argv, &o);
@@ -396,8 +400,17 @@ int main(int argc, char **argv) {
         fprintf(stderr, "sheet: --sides must be sealed or periodic, not '%s'\n", o.sides);
         return 2;
     }
-    if (!(o.dt_frac > 0 && o.dt_frac <= 1) || o.dt < 0 || o.rows < 3) {
-        fprintf(stderr, "sheet: need 0 < --dt-frac <= 1, --dt >= 0 and --rows >= 3\n");
+    if (!strcmp(o.method, "euler")) method = CD_EULER;
+    else if (!strcmp(o.method, "rkl2")) method = CD_RKL2;
+    else if (!strcmp(o.method, "backward-euler")) method = CD_BACKWARD_EULER;
+    else if (!strcmp(o.method, "crank-nicolson")) method = CD_CRANK_NICOLSON;
+    else {
+        fprintf(stderr, "sheet: --method must be euler, rkl2, backward-euler or crank-nicolson, not '%s'\n", o.method);
+        return 2;
+    }
+    if (!(o.dt_frac > 0 && o.dt_frac <= (method == CD_EULER ? 1 : 1e6)) || o.dt < 0 || o.rows < 3) {
+        fprintf(stderr, "sheet: need 0 < --dt-frac (<= 1 for euler, whose steps cd_advance would "
+                        "otherwise sub-cycle), --dt >= 0 and --rows >= 3\n");
         return 2;
     }
     for (k = 0; k < o.n_dp; ++k)
@@ -410,7 +423,7 @@ int main(int argc, char **argv) {
     memset(&paper, 0, sizeof paper);
     paper.name = "paper"; paper.rows = o.rows; paper.cols = o.cols;
     paper.periodic = strcmp(o.sides, "periodic") == 0;
-    paper.dt = o.dt; paper.dt_frac = o.dt_frac;
+    paper.dt = o.dt; paper.dt_frac = o.dt_frac; paper.method = method;
     if ((st = sheet_geom_build(&paper, &g)) != DEM_OK) {
         fprintf(stderr, "sheet: %s\n", dem_status_message(st));
         return 2;
