@@ -527,7 +527,7 @@ CD_FN int cd__step_guard(const cd_system *s, cd_real dt, const cd_real *work) {
 CD_FN int cd_step_euler(cd_system *s, cd_real dt, cd_real *work) {
     int st = cd__step_guard(s, dt, work);
     if (st) return st;
-    if (s->p.n == 0) return CD_OK;
+    if (s->p.n == 0 || !work) return CD_OK; /* (the guard refused a NULL work for n > 0) */
     memset(work, 0, sizeof(cd_real) * (size_t)s->p.n);
     cd__link_amounts(&s->l, s->p.c, work, dt);
     cd__apply_amounts(s, work, dt);
@@ -618,19 +618,22 @@ CD_FN int cd_step_rkl2(cd_system *s, cd_real dt, cd_real *work) {
    (Q the amount rate, fixed particles as Dirichlet values), i.e. the
    symmetric positive definite system (M + theta dt L) x = rhs, solved by
    conjugate gradients with a Jacobi preconditioner, matrix-free on the link
-   list. Work: x, r, z, p, q, diag (6 n reals). Nothing is written to c
-   unless CG converges. */
+   list. The system is solved in scaled units (concentrations divided by their
+   largest magnitude C, rows by the largest diagonal S) so that CG's dot
+   products neither overflow nor underflow for concentrations up to 1e300 or
+   measures from 1e-200 to 1e200. Work: x, r, z, p, q, diag (6 n reals).
+   Nothing is written to c unless CG converges. */
 
-/* out = (M + theta dt L) v for the non-fixed entries of v (fixed entries of v
-   must be 0; out is 0 there). */
-CD_FN void cd__apply_implicit(const cd_system *s, const cd_real *v, cd_real *out, double tdt) {
+/* out = (M + theta dt L) v / S for the non-fixed entries of v (the fixed
+   entries of v must be 0; out is 0 there). */
+CD_FN void cd__apply_implicit(const cd_system *s, const cd_real *v, cd_real *out, double tdt, double inv_s) {
     const cd_particles *p = &s->p;
     int i;
     memset(out, 0, sizeof(cd_real) * (size_t)p->n);
     cd__link_amounts(&s->l, v, out, 1); /* out = sum_j g (v_j - v_i) */
     for (i = 0; i < p->n; ++i)
         out[i] = cd__fixed(p, i) ? 0
-                                 : (cd_real)(cd__measure(p, i) * v[i] + tdt * (cd__k_env(p, i) * v[i] - out[i]));
+                 : (cd_real)(inv_s * (cd__measure(p, i) * v[i] + tdt * (cd__k_env(p, i) * v[i] - out[i])));
 }
 
 CD_FN double cd__dot(const cd_real *a, const cd_real *b, int n) {
@@ -640,61 +643,90 @@ CD_FN double cd__dot(const cd_real *a, const cd_real *b, int n) {
     return d;
 }
 
+/* The scaled amount rate leaving the sample at the scaled state y (link
+   amounts already in q): into fixed particles and to the environment. */
+CD_FN double cd__leaving(const cd_particles *p, const cd_real *y, const cd_real *q, double inv_c) {
+    double f = 0;
+    int i;
+    for (i = 0; i < p->n; ++i) {
+        cd_real k = cd__k_env(p, i);
+        if (cd__fixed(p, i)) f += q[i];
+        else if (k > 0) f += k * (y[i] - inv_c * p->c_env[i]);
+    }
+    return f;
+}
+
 CD_FN int cd__step_theta(cd_system *s, cd_real dt, cd_real *work, double theta) {
     const cd_particles *p = &s->p;
     int n = p->n, i, k, it;
     cd_real *x = work, *r = work + n, *z = work + 2 * n, *d = work + 3 * n, *q = work + 4 * n, *diag = work + 5 * n;
-    double f_old, f_new, rz, rz0, bnorm, tdt = theta * dt;
+    double f_old, f_new, rz, bnorm, rnorm, tdt = theta * dt, cmax = 0, smax = 0, inv_c, inv_s;
     int st = cd__step_guard(s, dt, work);
     if (st == CD_ERR_UNSTABLE) st = CD_OK; /* implicit: any dt */
     if (st) return st;
-    if (n == 0 || dt == 0) return CD_OK;
-    /* rhs = M c + (1 - theta) dt Q(c) + theta dt b, with b the Dirichlet and
-       environment part of Q: Q(c) is in q (as a rate), b from c with the
-       non-fixed entries zeroed. */
-    f_old = cd__rate(s, p->c, q);
-    for (i = 0; i < n; ++i) z[i] = cd__fixed(p, i) ? p->c[i] : 0;
-    memset(r, 0, sizeof(cd_real) * (size_t)n);
-    cd__link_amounts(&s->l, z, r, 1);
-    for (i = 0; i < n; ++i) {
-        cd_real m = cd__measure(p, i), k_env = cd__k_env(p, i);
-        cd_real b = r[i] + (k_env > 0 ? k_env * p->c_env[i] : 0);
-        r[i] = cd__fixed(p, i) ? 0 : (cd_real)(m * p->c[i] + (1 - theta) * dt * m * q[i] + tdt * b);
-    }
-    /* Jacobi preconditioner: diag = m + theta dt (sum g + k) */
+    if (n == 0 || dt == 0 || !work) return CD_OK;
+    /* the scales C (largest concentration) and S (largest diagonal) */
     memset(diag, 0, sizeof(cd_real) * (size_t)n);
     for (k = 0; k < s->l.n; ++k) {
         cd_real g = s->l.g ? s->l.g[k] : s->l.g_all;
         diag[s->l.i[k]] += g;
         diag[s->l.j[k]] += g;
     }
-    for (i = 0; i < n; ++i) diag[i] = cd__fixed(p, i) ? 1 : (cd_real)(cd__measure(p, i) + tdt * (diag[i] + cd__k_env(p, i)));
-    /* CG from x = c (non-fixed entries) */
-    for (i = 0; i < n; ++i) x[i] = cd__fixed(p, i) ? 0 : p->c[i];
+    for (i = 0; i < n; ++i) {
+        cd_real k_env = cd__k_env(p, i);
+        if (fabs((double)p->c[i]) > cmax) cmax = fabs((double)p->c[i]);
+        if (k_env > 0 && fabs((double)p->c_env[i]) > cmax) cmax = fabs((double)p->c_env[i]);
+        diag[i] = cd__fixed(p, i) ? 0 : (cd_real)(cd__measure(p, i) + tdt * (diag[i] + k_env));
+        if (diag[i] > smax) smax = diag[i];
+    }
+    if (!cd__finite(cmax) || !cd__finite(smax)) return CD_ERR_NON_FINITE;
+    inv_c = cmax > 0 ? 1 / cmax : 1;
+    inv_s = smax > 0 ? 1 / smax : 1;
+    for (i = 0; i < n; ++i) diag[i] = cd__fixed(p, i) ? 1 : (cd_real)(diag[i] * inv_s);
+    /* scaled state; q = link amount rates at it; f_old = what leaves at it */
+    for (i = 0; i < n; ++i) x[i] = (cd_real)(p->c[i] * inv_c);
+    memset(q, 0, sizeof(cd_real) * (size_t)n);
+    cd__link_amounts(&s->l, x, q, 1);
+    f_old = cd__leaving(p, x, q, inv_c);
+    /* rhs = (M x + (1 - theta) dt Q(x) + theta dt b) / S, b the Dirichlet and
+       environment part of Q: the link amounts from the fixed values alone */
+    for (i = 0; i < n; ++i) z[i] = cd__fixed(p, i) ? x[i] : 0;
+    memset(r, 0, sizeof(cd_real) * (size_t)n);
+    cd__link_amounts(&s->l, z, r, 1);
+    for (i = 0; i < n; ++i) {
+        cd_real m = cd__measure(p, i), k_env = cd__k_env(p, i);
+        double env_c = k_env > 0 ? inv_c * p->c_env[i] : 0;
+        double qi = q[i] + k_env * (env_c - x[i]), bi = r[i] + k_env * env_c;
+        r[i] = cd__fixed(p, i) ? 0 : (cd_real)(inv_s * (m * x[i] + (1 - theta) * dt * qi + tdt * bi));
+    }
+    /* CG from the old state; the fixed entries of every CG vector stay 0 */
+    for (i = 0; i < n; ++i) if (cd__fixed(p, i)) x[i] = 0;
     bnorm = sqrt(cd__dot(r, r, n));
-    cd__apply_implicit(s, x, q, tdt);
+    cd__apply_implicit(s, x, q, tdt, inv_s);
     for (i = 0; i < n; ++i) { r[i] -= q[i]; z[i] = r[i] / diag[i]; d[i] = z[i]; }
-    rz = rz0 = cd__dot(r, z, n);
-    for (it = 0; it < s->cg_max_iter && sqrt(cd__dot(r, r, n)) > s->cg_tol * bnorm; ++it) {
-        double alpha, beta, rz_new;
-        cd__apply_implicit(s, d, q, tdt);
+    rz = cd__dot(r, z, n);
+    rnorm = sqrt(cd__dot(r, r, n));
+    for (it = 0; it < s->cg_max_iter && rnorm > s->cg_tol * bnorm; ++it) {
+        double alpha, rz_new;
+        cd__apply_implicit(s, d, q, tdt, inv_s);
         alpha = rz / cd__dot(d, q, n);
         for (i = 0; i < n; ++i) { x[i] += (cd_real)(alpha * d[i]); r[i] -= (cd_real)(alpha * q[i]); z[i] = r[i] / diag[i]; }
         rz_new = cd__dot(r, z, n);
-        beta = rz_new / rz;
+        for (i = 0; i < n; ++i) d[i] = (cd_real)(z[i] + rz_new / rz * d[i]);
         rz = rz_new;
-        for (i = 0; i < n; ++i) d[i] = (cd_real)(z[i] + beta * d[i]);
+        rnorm = sqrt(cd__dot(r, r, n));
     }
-    (void)rz0;
     s->last_iterations = it;
-    if (sqrt(cd__dot(r, r, n)) > s->cg_tol * bnorm) return CD_ERR_NO_CONVERGENCE;
+    if (!(rnorm <= s->cg_tol * bnorm)) return CD_ERR_NO_CONVERGENCE; /* (also when NaN) */
     for (i = 0; i < n; ++i) {
-        if (cd__fixed(p, i)) x[i] = p->c[i];
+        if (cd__fixed(p, i)) x[i] = (cd_real)(p->c[i] * inv_c);
         if (!cd__finite(x[i])) return CD_ERR_NON_FINITE;
     }
-    f_new = cd__rate(s, x, q);
-    memcpy(p->c, x, sizeof(cd_real) * (size_t)n);
-    s->released += dt * (theta * f_new + (1 - theta) * f_old);
+    memset(q, 0, sizeof(cd_real) * (size_t)n);
+    cd__link_amounts(&s->l, x, q, 1);
+    f_new = cd__leaving(p, x, q, inv_c);
+    for (i = 0; i < n; ++i) if (!cd__fixed(p, i)) p->c[i] = (cd_real)(x[i] / inv_c);
+    s->released += dt * (theta * f_new + (1 - theta) * f_old) / inv_c;
     return CD_OK;
 }
 
