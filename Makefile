@@ -19,11 +19,11 @@ EXAMPLE_BINS = $(addprefix $(BUILD)/,$(EXAMPLES))
 TEST_BINS    = $(addprefix $(BUILD)/,$(TESTS))
 BENCH_BINS   = $(addprefix $(BUILD)/,$(BENCHES))
 
-.PHONY: all examples tests benches run test bench install uninstall clean deps
+.PHONY: all examples tests benches run test bench install uninstall clean deps tradeoff
 
 all: examples tests benches
 
-examples: $(EXAMPLE_BINS)
+examples: $(EXAMPLE_BINS) $(BUILD)/tradeoff
 tests: deps $(TEST_BINS)
 benches: $(BENCH_BINS)
 
@@ -38,6 +38,14 @@ $(BUILD)/test_%: tests/test_%.c tests/check.h $(HEADERS) | $(BUILD)
 
 $(BUILD)/bench_links: bench/bench_links.c bench/bench_links_float.c $(HEADERS) | $(BUILD)
 	$(CC) $(CFLAGS) -I. bench/bench_links.c bench/bench_links_float.c -o $@ $(LDFLAGS) $(LDLIBS)
+
+# Float and double in one program: two translation units (coaldiff.h has one CD_REAL each).
+$(BUILD)/tradeoff: examples/tradeoff.c examples/tradeoff_float.c examples/tradeoff_scene.h $(HEADERS) $(SUPPORT) | $(BUILD)
+	$(CC) $(CFLAGS) -I. examples/tradeoff.c examples/tradeoff_float.c -o $@ $(LDFLAGS) $(LDLIBS)
+
+# Speed against accuracy for the sheet and the cylinder: every integrator, step and resolution.
+tradeoff: $(BUILD)/tradeoff
+	./$(BUILD)/tradeoff
 
 # The main job: the paper's plane-sheet calibration, then the cylinder, with their defaults.
 run: $(BUILD)/sheet $(BUILD)/cylinder

@@ -25,7 +25,9 @@
    With CD_REAL float a concentration cannot take up a change below its
    resolution: the amount so created or lost is counted in s.rounding
    (held + released - rounding = initial to float round-off, ~1e-9 relative
-   after 1e4 steps, while rounding itself reaches ~1e-5); in double builds it is not
+   after 1e4 steps, while rounding itself reaches ~1e-5). Only the Euler step
+   tracks it: with RKL2 and the implicit steps in float the budget closes to
+   ~5e-5 (examples/tradeoff measures it). In double builds it is not
    tracked (it stays 0, and held + released = initial to ~1e-14 relative
    over 1e5 steps).
 

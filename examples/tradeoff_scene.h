@@ -1,0 +1,271 @@
+/* tradeoff_scene.h - the two scenes of examples/tradeoff, compiled once per
+   precision.
+
+   coaldiff.h has an include guard and one CD_REAL per translation unit, so the
+   double and float runs live in two translation units (tradeoff.c and
+   tradeoff_float.c) that both include this file after coaldiff.h:
+
+     part 1 (always): the run description and result shared by both units, and
+            the prototypes of the two runners;
+     part 2 (only when TR_RUN_NAME is defined): the scene body, which defines
+            the one extern function TR_RUN_NAME (tradeoff_run_double or
+            tradeoff_run_float) with everything else static.
+
+   The geometry (dem.h) is built in double in both; the concentrations,
+   measures, conductances and time steps are cd_real; the budgets (released,
+   rounding) are double in both (coaldiff.h accumulates them in double).
+*/
+
+/* ---- part 1: the interface ------------------------------------------------- */
+#ifndef TRADEOFF_SCENE_API
+#define TRADEOFF_SCENE_API
+
+enum { TR_SHEET = 0, TR_CYLINDER = 1 };
+
+typedef struct tr_spec {
+    int scene;          /* TR_SHEET or TR_CYLINDER */
+    int method;         /* a cd_method */
+    int resolution;     /* sheet: rows; cylinder: radius R in particle radii */
+    int cols;           /* sheet: particles per row (periodic sides) */
+    double dp;          /* D_p */
+    double dt_mult;     /* dt = dt_mult x dt_max (the explicit limit) */
+    double tau_end;     /* cylinder: run to D_m t / a_cells^2 = tau_end */
+    double min_seconds; /* runs shorter than this are repeated ... */
+    int repeats;        /* ... this many times in all, and the median kept */
+} tr_spec;
+
+typedef struct tr_result {
+    int status;         /* CD_OK, a cd status, or -100 (set-up failed) */
+    int np, nl;         /* particles, links */
+    double dt, dt_max;  /* the step taken and the limit (absolute) */
+    double seconds;     /* wall time of the stepping loop (median when repeated) */
+    long steps;
+    double length;      /* sheet: l = rows sqrt(3) r; cylinder: a_cells */
+    double t_half;      /* sheet: half time (linear interpolation) */
+    double dm_error;    /* sheet: |D_m/D_p - sqrt(3)| / sqrt(3) */
+    double loss_error;  /* largest |M_t/M_inf - Crank| at the steps taken */
+    double budget_error;/* |held + released - rounding - initial| / initial */
+    double rounding;    /* s.rounding / initial at the end (0 in double) */
+    long cg_iterations; /* implicit: total CG iterations; RKL2: total stages */
+} tr_result;
+
+int tradeoff_run_double(const tr_spec *spec, tr_result *result);
+int tradeoff_run_float(const tr_spec *spec, tr_result *result);
+
+#endif /* TRADEOFF_SCENE_API */
+
+/* ---- part 2: the body (once per translation unit) --------------------------- */
+#if defined(TR_RUN_NAME) && !defined(TRADEOFF_SCENE_BODY)
+#define TRADEOFF_SCENE_BODY
+
+#define TRS_SQRT3 1.7320508075688772
+#define TRS_PI 3.14159265358979323846
+#define TRS_NARROW (sizeof(cd_real) < sizeof(double))
+
+typedef struct trs_scene {
+    int np, nl;
+    int *li, *lj;
+    unsigned char *role;
+    cd_real *c0;         /* initial concentrations (as rounded to cd_real) */
+    double m_inf;        /* amount released from t = 0 to the steady state */
+    double length;       /* l_cells (sheet) or a_cells (cylinder) */
+} trs_scene;
+
+static void trs_free(trs_scene *g) {
+    free(g->li); free(g->lj); free(g->role); free(g->c0);
+    memset(g, 0, sizeof *g);
+}
+
+/* The sheet: periodic sides, top row fixed at 0.5, bottom at 0.2, interior
+   0.6. M_inf = sum over the free cells of A (c(0) - steady), the steady state
+   linear between the centres of the fixed rows (with their cd_real values). */
+static int trs_sheet(int rows, int cols, trs_scene *g) {
+    const cd_real c1 = (cd_real)0.5, c2 = (cd_real)0.2, c0 = (cd_real)0.6;
+    double area = (double)(cd_real)dem_hex_cell_area(1.0), y_bottom = 1.0, y_top = 1.0 + (rows - 1) * TRS_SQRT3;
+    dem_hex h;
+    double *x = NULL, *y = NULL;
+    int *row = NULL, i, st;
+    memset(g, 0, sizeof *g);
+    h.rows = rows; h.cols = cols; h.radius = 1.0; h.periodic_x = 1;
+    if ((st = dem_hex_counts(&h, &g->np, &g->nl)) != DEM_OK) return st;
+    x = malloc(sizeof(double) * (size_t)g->np); y = malloc(sizeof(double) * (size_t)g->np);
+    row = malloc(sizeof(int) * (size_t)g->np);
+    g->li = malloc(sizeof(int) * (size_t)g->nl + 1); g->lj = malloc(sizeof(int) * (size_t)g->nl + 1);
+    g->role = malloc((size_t)g->np); g->c0 = malloc(sizeof(cd_real) * (size_t)g->np);
+    if (!x || !y || !row || !g->li || !g->lj || !g->role || !g->c0) st = DEM_ERR_CAPACITY;
+    else st = dem_hex_build(&h, x, y, row, g->np, g->li, g->lj, g->nl);
+    if (st == DEM_OK) {
+        for (i = 0; i < g->np; ++i) {
+            int top = row[i] == rows - 1, bottom = row[i] == 0;
+            g->role[i] = top || bottom ? CD_FIXED : CD_FREE;
+            g->c0[i] = top ? c1 : bottom ? c2 : c0;
+            if (!top && !bottom)
+                g->m_inf += area * ((double)c0 - ((double)c2 + ((double)c1 - (double)c2) * (y[i] - y_bottom) / (y_top - y_bottom)));
+        }
+        g->length = rows * TRS_SQRT3;
+    }
+    free(x); free(y); free(row);
+    if (st) trs_free(g);
+    return st;
+}
+
+/* The cylinder: the disc of radius R cut from the packing around a particle
+   (as examples/cylinder.c), the rim (coordination below 6) fixed at 0, the
+   rest at 1; a = a_cells = sqrt(N A / pi). */
+static int trs_cylinder(double R, trs_scene *g) {
+    dem_hex h;
+    int np, nl, i, k, centre = 0, n_rim = 0, *map = NULL, *row = NULL, *li = NULL, *lj = NULL, *deg = NULL;
+    double *x = NULL, *y = NULL, cx, cy, best = HUGE_VAL, area = (double)(cd_real)dem_hex_cell_area(1.0);
+    int st;
+    memset(g, 0, sizeof *g);
+    h.rows = 2 * (int)(R / TRS_SQRT3) + 5; h.rows += h.rows % 2 == 0;
+    h.cols = (int)R + 4; h.radius = 1.0; h.periodic_x = 0;
+    if ((st = dem_hex_counts(&h, &np, &nl)) != DEM_OK) return st;
+    x = malloc(sizeof(double) * (size_t)np); y = malloc(sizeof(double) * (size_t)np);
+    row = malloc(sizeof(int) * (size_t)np); map = malloc(sizeof(int) * (size_t)np);
+    deg = calloc((size_t)np, sizeof(int));
+    li = malloc(sizeof(int) * (size_t)nl); lj = malloc(sizeof(int) * (size_t)nl);
+    if (!x || !y || !row || !map || !deg || !li || !lj) { st = DEM_ERR_CAPACITY; goto out; }
+    if ((st = dem_hex_build(&h, x, y, row, np, li, lj, nl)) != DEM_OK) goto out;
+    cx = h.cols; cy = 1 + (h.rows / 2) * TRS_SQRT3;
+    for (i = 0; i < np; ++i) {
+        double r2 = (x[i] - cx) * (x[i] - cx) + (y[i] - cy) * (y[i] - cy);
+        if (r2 < best) { best = r2; centre = i; }
+    }
+    cx = x[centre]; cy = y[centre];
+    for (i = 0; i < np; ++i) {
+        double r2 = (x[i] - cx) * (x[i] - cx) + (y[i] - cy) * (y[i] - cy);
+        map[i] = r2 <= R * R * (1 + 1e-12) ? g->np++ : -1;
+    }
+    for (k = 0; k < nl; ++k)
+        if (map[li[k]] >= 0 && map[lj[k]] >= 0) { g->nl++; deg[li[k]]++; deg[lj[k]]++; }
+    g->li = malloc(sizeof(int) * (size_t)g->nl + 1); g->lj = malloc(sizeof(int) * (size_t)g->nl + 1);
+    g->role = malloc((size_t)g->np + 1); g->c0 = malloc(sizeof(cd_real) * (size_t)g->np + 1);
+    if (!g->li || !g->lj || !g->role || !g->c0) { st = DEM_ERR_CAPACITY; goto out; }
+    for (i = 0; i < np; ++i) {
+        int m = map[i];
+        if (m < 0) continue;
+        g->role[m] = deg[i] < 6 ? CD_FIXED : CD_FREE;
+        g->c0[m] = deg[i] < 6 ? (cd_real)0 : (cd_real)1;
+        n_rim += deg[i] < 6;
+    }
+    for (k = 0, i = 0; k < nl; ++k)
+        if (map[li[k]] >= 0 && map[lj[k]] >= 0) { g->li[i] = map[li[k]]; g->lj[i] = map[lj[k]]; ++i; }
+    g->m_inf = (g->np - n_rim) * area * 1.0;
+    g->length = sqrt(g->np * dem_hex_cell_area(1.0) / TRS_PI);
+out:
+    free(x); free(y); free(row); free(map); free(deg); free(li); free(lj);
+    if (st) trs_free(g);
+    return st;
+}
+
+/* One integration from the initial state. Times only the stepping loop (the
+   losses are stored per step and compared with Crank afterwards). */
+typedef struct trs_curve { long cap, n; double *t, *loss; } trs_curve;
+
+static int trs_integrate(const trs_scene *g, const tr_spec *sp, cd_real *c, cd_real *work, trs_curve *cv,
+                         tr_result *r, double *seconds) {
+    cd_system s = cd_default_system();
+    double dm = TRS_SQRT3 * sp->dp, t = 0, t_end, held0, loss_prev = 0, t_prev = 0, t0, dt;
+    cd_method method = (cd_method)sp->method;
+    int st;
+    memcpy(c, g->c0, sizeof(cd_real) * (size_t)g->np);
+    s.p.n = g->np; s.p.c = c; s.p.measure_all = (cd_real)dem_hex_cell_area(1.0); s.p.role = g->role;
+    s.l.n = g->nl; s.l.i = g->li; s.l.j = g->lj; s.l.g_all = (cd_real)sp->dp;
+    /* float: a relative CG residual of 1e-12 is below float resolution */
+    s.cg_tol = TRS_NARROW ? 1e-6 : 1e-12;
+    if ((st = cd_prepare(&s, work)) != CD_OK) return st;
+    dt = (double)(cd_real)(sp->dt_mult * (double)s.dt_max);
+    if (method == CD_EULER && dt > (double)s.dt_max) dt = (double)s.dt_max; /* never sub-cycle */
+    r->dt = dt; r->dt_max = (double)s.dt_max;
+    held0 = cd_held(&s);
+    /* sheet: stop after the half crossing (safety bound at 20 x the expected
+       half time); cylinder: land on tau_end exactly */
+    t_end = sp->scene == TR_SHEET ? 20 * cd_sheet_half_tau() * g->length * g->length / dm
+                                  : sp->tau_end * g->length * g->length / dm;
+    cv->n = 0;
+    r->steps = 0; r->cg_iterations = 0; r->t_half = 0;
+    t0 = sup_now();
+    while (t < t_end * (1 - 1e-12)) {
+        double h = dt, loss;
+        int last = 0;
+        if (sp->scene == TR_CYLINDER && t + h >= t_end * (1 - 1e-12)) { h = t_end - t; last = 1; }
+        if ((st = cd_advance(&s, method, (cd_real)h, work)) != CD_OK) break;
+        t = last ? t_end : t + (double)(cd_real)h;
+        r->steps++;
+        r->cg_iterations += s.last_iterations;
+        loss = s.released / g->m_inf;
+        if (cv->n < cv->cap) { cv->t[cv->n] = t; cv->loss[cv->n++] = loss; }
+        if (sp->scene == TR_SHEET && loss >= 0.5 && loss_prev < 0.5) {
+            r->t_half = t_prev + (0.5 - loss_prev) / (loss - loss_prev) * (t - t_prev);
+            break;
+        }
+        loss_prev = loss; t_prev = t;
+    }
+    *seconds = sup_now() - t0;
+    if (st == CD_OK && sp->scene == TR_SHEET && r->t_half == 0) st = CD_ERR_INVALID_ARGUMENT;
+    r->budget_error = fabs(cd_held(&s) + s.released - s.rounding - held0) / held0;
+    r->rounding = s.rounding / held0;
+    return st;
+}
+
+static int trs_cmp_double(const void *a, const void *b) {
+    double x = *(const double *)a, y = *(const double *)b;
+    return x < y ? -1 : x > y;
+}
+
+int TR_RUN_NAME(const tr_spec *sp, tr_result *r) {
+    trs_scene g;
+    trs_curve cv;
+    cd_real *c = NULL, *work = NULL;
+    double dm = TRS_SQRT3 * sp->dp, times[16];
+    long i;
+    int st, k, nrep = sp->repeats < 1 ? 1 : sp->repeats > 16 ? 16 : sp->repeats;
+    memset(r, 0, sizeof *r);
+    memset(&cv, 0, sizeof cv);
+    st = sp->scene == TR_SHEET ? trs_sheet(sp->resolution, sp->cols, &g) : trs_cylinder(sp->resolution, &g);
+    if (st) { r->status = -100; return r->status; }
+    r->np = g.np; r->nl = g.nl; r->length = g.length;
+    c = malloc(sizeof(cd_real) * (size_t)g.np);
+    work = malloc(sizeof(cd_real) * cd_work_reals((cd_method)sp->method, g.np));
+    {   /* room for every step: the explicit limit is A / (6 D_p) on both scenes */
+        double t_end = (sp->scene == TR_SHEET ? 20 * cd_sheet_half_tau() : sp->tau_end) * g.length * g.length / dm;
+        double dt_min = sp->dt_mult * dem_hex_cell_area(1.0) / (6 * sp->dp) * (1 - 1e-3);
+        if (sp->dt_mult > 1 && sp->method == CD_EULER) dt_min = dem_hex_cell_area(1.0) / (6 * sp->dp) * (1 - 1e-3);
+        cv.cap = (long)(t_end / dt_min) + 16;
+        cv.t = malloc(sizeof(double) * (size_t)cv.cap);
+        cv.loss = malloc(sizeof(double) * (size_t)cv.cap);
+    }
+    if (!c || !work || !cv.t || !cv.loss) { r->status = -100; goto done; }
+    st = trs_integrate(&g, sp, c, work, &cv, r, &times[0]);
+    if (st == CD_OK && times[0] < sp->min_seconds && nrep > 1) {
+        tr_result again;
+        for (k = 1; k < nrep && st == CD_OK; ++k) {
+            again = *r;
+            st = trs_integrate(&g, sp, c, work, &cv, &again, &times[k]);
+        }
+        qsort(times, (size_t)nrep, sizeof times[0], trs_cmp_double);
+        r->seconds = times[nrep / 2];
+    } else {
+        r->seconds = times[0];
+    }
+    r->status = st;
+    if (st != CD_OK) goto done;
+    /* the errors, from the stored curve (outside the timing) */
+    r->loss_error = 0;
+    for (i = 0; i < cv.n; ++i) {
+        double tau = dm * cv.t[i] / (g.length * g.length), e;
+        e = fabs(cv.loss[i] - (sp->scene == TR_SHEET ? cd_sheet_loss(tau, 1e-14) : cd_cylinder_loss(tau, 1e-12)));
+        if (e > r->loss_error) r->loss_error = e;
+    }
+    if (sp->scene == TR_SHEET) {
+        double dm_meas = cd_sheet_half_tau() * g.length * g.length / r->t_half;
+        r->dm_error = fabs(dm_meas / sp->dp - TRS_SQRT3) / TRS_SQRT3;
+    }
+done:
+    free(c); free(work); free(cv.t); free(cv.loss);
+    trs_free(&g);
+    return r->status;
+}
+
+#endif /* TR_RUN_NAME body */
