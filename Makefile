@@ -12,14 +12,14 @@ BUILD   ?= build
 HEADERS  = coaldiff.h dem.h lbm.h
 SUPPORT  = $(wildcard examples/support/*.h)
 EXAMPLES = sheet cylinder minimal
-TESTS    = test_coaldiff test_coaldiff_float test_integrators test_extremes test_cylinder test_dem
+TESTS    = test_coaldiff test_coaldiff_float test_integrators test_extremes test_cylinder test_dem test_geometry
 BENCHES  = bench_links
 
 EXAMPLE_BINS = $(addprefix $(BUILD)/,$(EXAMPLES))
 TEST_BINS    = $(addprefix $(BUILD)/,$(TESTS))
 BENCH_BINS   = $(addprefix $(BUILD)/,$(BENCHES))
 
-.PHONY: all examples tests benches run test bench install uninstall clean deps tradeoff
+.PHONY: all examples tests benches run test bench install uninstall clean deps tradeoff fuzz
 
 all: examples tests benches
 
@@ -33,7 +33,7 @@ $(BUILD):
 $(BUILD)/%: examples/%.c $(HEADERS) $(SUPPORT) | $(BUILD)
 	$(CC) $(CFLAGS) -I. $< -o $@ $(LDFLAGS) $(LDLIBS)
 
-$(BUILD)/test_%: tests/test_%.c tests/check.h $(HEADERS) | $(BUILD)
+$(BUILD)/test_%: tests/test_%.c tests/check.h $(HEADERS) $(SUPPORT) | $(BUILD)
 	$(CC) $(CFLAGS) -I. $< -o $@ $(LDFLAGS) $(GSL_LIBS) $(LDLIBS)
 
 $(BUILD)/bench_links: bench/bench_links.c bench/bench_links_float.c $(HEADERS) | $(BUILD)
@@ -61,6 +61,13 @@ test: tests
 
 bench: benches
 	@sh bench/run.sh $(BENCH_BINS) --no-proto
+
+# Fuzzes the geometry reader for 60 s with libFuzzer (clang); new inputs go to
+# $(BUILD)/fuzz_corpus, tests/data seeds it and is never changed.
+fuzz: | $(BUILD)
+	mkdir -p $(BUILD)/fuzz_corpus
+	clang -g -O1 -fsanitize=fuzzer,address,undefined -I. tests/fuzz_geometry.c -o $(BUILD)/fuzz_geometry
+	$(BUILD)/fuzz_geometry -max_total_time=60 -timeout=5 -print_final_stats=1 $(BUILD)/fuzz_corpus tests/data
 
 install: coaldiff.pc
 	install -d $(DESTDIR)$(PREFIX)/include $(DESTDIR)$(PREFIX)/lib/pkgconfig
