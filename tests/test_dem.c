@@ -272,9 +272,11 @@ static void test_geometry_helpers(void) {
 
 /* Every status has its own message; unknown ones still get a message. */
 static void test_status_messages(void) {
-    int codes[] = {DEM_OK, DEM_ERR_INVALID_ARGUMENT, DEM_ERR_CAPACITY, DEM_ERR_TOO_LARGE};
-    int unknown[] = {1, -4, 99, -1000};
-    int i, j, n = 4;
+    int codes[] = {DEM_OK, DEM_ERR_INVALID_ARGUMENT, DEM_ERR_CAPACITY, DEM_ERR_TOO_LARGE, DEM_ERR_NON_FINITE,
+                   DEM_ERR_BLOW_UP, DEM_ERR_BAD_PARTICLE, DEM_ERR_BAD_STATE, DEM_ERR_BAD_BOND, DEM_ERR_BAD_WALL,
+                   DEM_ERR_BAD_PARAMS, DEM_ERR_BAD_STEP, DEM_ERR_NO_WORK};
+    int unknown[] = {1, -99, 99, -1000};
+    int i, j, n = (int)(sizeof codes / sizeof codes[0]);
     for (i = 0; i < n; ++i) {
         const char *m = dem_status_message(codes[i]);
         CHECK(m && m[0], "status %d has no message", codes[i]);

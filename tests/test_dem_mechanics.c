@@ -1,0 +1,737 @@
+/* test_dem_mechanics.c - tests of dem.h's mechanics (disks, bonds, contacts,
+   walls, Verlet list, integrator).
+
+   The references are independent of the code under test: the elastic
+   constants of the triangular spring lattice (derived in dem.h's doc block
+   and re-derived here in closed form), conservation laws, the closed-form
+   strength of a single bond, Newton's second law for a block sliding at the
+   Coulomb limit, and a brute-force O(n^2) pair search.
+   Build: gcc -std=c99 -Wall -Wextra -Wpedantic -Werror -O2 -I. tests/test_dem_mechanics.c -lgsl -lgslcblas -lm */
+#include <stdlib.h>
+#include <string.h>
+
+#include <gsl/gsl_rng.h>
+#include <gsl/gsl_multifit.h>
+
+#include "dem.h"
+#include "check.h"
+
+/* ---- a world: every array a dem_system views, owned by the test ----------- */
+
+typedef struct world {
+    dem_system s;
+    int np, nb, nw, cap;
+    dem_real *rad, *mass, *inertia, *wnx, *wny, *wmass, *wfx, *wfy;
+    unsigned char *flag, *wmode;
+    int *bi, *bj;
+    void *blk[48];
+    int nblk;
+} world;
+
+static void *grab(world *w, size_t bytes) {
+    void *p = calloc(1, bytes ? bytes : 1);
+    w->blk[w->nblk++] = p;
+    return p;
+}
+
+#define REALS(w, n) ((dem_real *)grab((w), sizeof(dem_real) * (size_t)(n)))
+#define INTS(w, n) ((int *)grab((w), sizeof(int) * (size_t)(n)))
+
+static void world_alloc(world *w, int np, int nb, int nw, int cap) {
+    dem_system *s = &w->s;
+    memset(w, 0, sizeof *w);
+    w->s = dem_default_system();
+    w->np = np; w->nb = nb; w->nw = nw; w->cap = cap;
+    s->p.n = np;
+    s->p.x = REALS(w, np); s->p.y = REALS(w, np); s->p.vx = REALS(w, np); s->p.vy = REALS(w, np);
+    s->p.theta = REALS(w, np); s->p.omega = REALS(w, np);
+    s->p.fx = REALS(w, np); s->p.fy = REALS(w, np); s->p.torque = REALS(w, np);
+    s->p.radius = w->rad = REALS(w, np);
+    s->p.mass = w->mass = REALS(w, np);
+    s->p.inertia = w->inertia = REALS(w, np);
+    s->p.flag = w->flag = (unsigned char *)grab(w, (size_t)np);
+    s->b.n = nb;
+    s->b.i = w->bi = INTS(w, nb); s->b.j = w->bj = INTS(w, nb);
+    s->b.rest = REALS(w, nb); s->b.ai = REALS(w, nb); s->b.aj = REALS(w, nb);
+    s->b.broken = (unsigned char *)grab(w, (size_t)nb);
+    s->w.n = nw;
+    s->w.px = REALS(w, nw); s->w.py = REALS(w, nw);
+    s->w.nx = w->wnx = REALS(w, nw); s->w.ny = w->wny = REALS(w, nw);
+    s->w.vx = REALS(w, nw); s->w.vy = REALS(w, nw);
+    s->w.mode = w->wmode = (unsigned char *)grab(w, (size_t)nw);
+    s->w.mass = w->wmass = REALS(w, nw);
+    s->w.fext_x = w->wfx = REALS(w, nw); s->w.fext_y = w->wfy = REALS(w, nw);
+    s->w.fx = REALS(w, nw); s->w.fy = REALS(w, nw);
+    s->c.cap = cap;
+    s->c.i = INTS(w, cap); s->c.j = INTS(w, cap); s->c.bond = INTS(w, cap); s->c.ut = REALS(w, cap);
+    s->iwork = INTS(w, dem_work_ints(np, nb, nw, cap));
+    s->rwork = REALS(w, dem_work_reals(np, nb, nw, cap));
+}
+
+static void world_free(world *w) {
+    int k;
+    for (k = 0; k < w->nblk; ++k) free(w->blk[k]);
+    w->nblk = 0;
+}
+
+static void set_disk(world *w, int i, double x, double y, double r, double m) {
+    w->s.p.x[i] = (dem_real)x; w->s.p.y[i] = (dem_real)y;
+    w->rad[i] = (dem_real)r; w->mass[i] = (dem_real)m; w->inertia[i] = dem_disk_inertia((dem_real)m, (dem_real)r);
+}
+
+static void set_wall(world *w, int k, double px, double py, double nx, double ny) {
+    w->s.w.px[k] = (dem_real)px; w->s.w.py[k] = (dem_real)py;
+    w->wnx[k] = (dem_real)nx; w->wny[k] = (dem_real)ny;
+}
+
+/* A bonded hexagonal lattice of unit disks (r = 1, m = 1), with walls and
+   contact capacity as asked. */
+static int hex_world(world *w, int rows, int cols, int nw, int cap) {
+    dem_hex h;
+    int np, nl, i, st;
+    dem_real *x, *y;
+    h.rows = rows; h.cols = cols; h.radius = 1; h.periodic_x = 0;
+    if ((st = dem_hex_counts(&h, &np, &nl)) != DEM_OK) return st;
+    world_alloc(w, np, nl, nw, cap);
+    x = w->s.p.x; y = w->s.p.y;
+    if ((st = dem_hex_build(&h, x, y, NULL, np, w->bi, w->bj, nl)) != DEM_OK) return st;
+    for (i = 0; i < np; ++i) set_disk(w, i, x[i], y[i], 1, 1);
+    return dem_bonds_init(&w->s);
+}
+
+/* ---- elastic constants of the bonded triangular lattice ---------------------- */
+
+/* Least-squares u = c0 + c1 x0 + c2 y0 over the interior disks (GSL). */
+static void fit_gradient(const double *x0, const double *y0, const double *u, const int *sel, int n,
+                         double *dudx, double *dudy) {
+    int m = 0, i, k;
+    gsl_matrix *X, *cov;
+    gsl_vector *yv, *c;
+    gsl_multifit_linear_workspace *ws;
+    double chi2;
+    for (i = 0; i < n; ++i) m += sel[i];
+    X = gsl_matrix_alloc((size_t)m, 3); yv = gsl_vector_alloc((size_t)m);
+    c = gsl_vector_alloc(3); cov = gsl_matrix_alloc(3, 3);
+    ws = gsl_multifit_linear_alloc((size_t)m, 3);
+    for (i = 0, k = 0; i < n; ++i) {
+        if (!sel[i]) continue;
+        gsl_matrix_set(X, (size_t)k, 0, 1); gsl_matrix_set(X, (size_t)k, 1, x0[i]);
+        gsl_matrix_set(X, (size_t)k, 2, y0[i]); gsl_vector_set(yv, (size_t)k, u[i]); ++k;
+    }
+    gsl_multifit_linear(X, yv, c, cov, &chi2, ws);
+    *dudx = gsl_vector_get(c, 1); *dudy = gsl_vector_get(c, 2);
+    gsl_multifit_linear_free(ws); gsl_matrix_free(X); gsl_matrix_free(cov);
+    gsl_vector_free(yv); gsl_vector_free(c);
+}
+
+/* Compresses a rows x cols lattice between two frictionless walls by the
+   strain eps (top wall velocity-driven, then held), relaxes with local
+   damping, and measures, in the interior (the middle half in x and y):
+   strains by a least-squares fit of the displacements, and the stress by the
+   virial of the bonds, sigma = -(1/A) sum F_j (x) (x_j - x_i), each interior
+   disk taking half of each of its six bonds, A = N_disks A_cell. Also the stress from the top wall's force over the width. */
+static void elastic_run(double kn, double ks, double kb, double *E, double *nu, double *sxx_rel,
+                        double *E_wall, double *f_balance) {
+    world w;
+    dem_system *s = &w.s;
+    int rows = 40, cols = 20, i, k, n, move = 3000, hold = 12000, nbi = 0;
+    double *x0, *y0, *ux, *uy, top, H, eps = 1e-3, dt, sxx = 0, syy = 0, exx, eyy, d1, d2, acell;
+    int *sel;
+    int st0;
+    hex_world(&w, rows, cols, 2, 0);
+    n = w.np;
+    /* room for the bonded pairs (listed too, and skipped while intact) and the wall contacts */
+    world_free(&w);
+    hex_world(&w, rows, cols, 2, 3 * n + 4 * cols);
+    top = 0;
+    for (i = 0; i < n; ++i) if (s->p.y[i] + 1 > top) top = s->p.y[i] + 1;
+    H = top;
+    set_wall(&w, 0, 0, 0, 0, 1);
+    set_wall(&w, 1, 0, top, 0, -1);
+    s->prm.bond_kn = kn; s->prm.bond_ks = ks; s->prm.bond_kb = kb;
+    s->prm.contact_kn = 10 * kn; s->prm.contact_kt = kn;
+    s->prm.wall_friction = 0; s->prm.friction = 0;
+    s->prm.local_damping = 0.7;
+    s->prm.skin = 0.2;
+    dt = 0.2 * dem_critical_dt(s);
+    x0 = (double *)calloc((size_t)n, sizeof(double)); y0 = (double *)calloc((size_t)n, sizeof(double));
+    ux = (double *)calloc((size_t)n, sizeof(double)); uy = (double *)calloc((size_t)n, sizeof(double));
+    sel = (int *)calloc((size_t)n, sizeof(int));
+    for (i = 0; i < n; ++i) { x0[i] = s->p.x[i]; y0[i] = s->p.y[i]; }
+    st0 = dem_prepare(s);
+    CHECK(st0 == DEM_OK, "prepare: %s", dem_status_message(st0));
+    s->w.vy[1] = (dem_real)(-eps * H / (move * dt));
+    for (k = 0; k < move + hold; ++k) {
+        int st;
+        if (k == move) s->w.vy[1] = 0;
+        if ((st = dem_step(s, dt)) != DEM_OK) { CHECK(0, "step %d: %s", k, dem_status_message(st)); break; }
+    }
+    for (i = 0; i < n; ++i) {
+        ux[i] = s->p.x[i] - x0[i]; uy[i] = s->p.y[i] - y0[i];
+        sel[i] = x0[i] > 0.25 * 2 * cols && x0[i] < 0.75 * 2 * cols && y0[i] > 0.25 * H && y0[i] < 0.75 * H;
+    }
+    fit_gradient(x0, y0, ux, sel, n, &exx, &d1);
+    fit_gradient(x0, y0, uy, sel, n, &d2, &eyy);
+    for (k = 0; k < s->b.n; ++k) {
+        dem_bond_state b;
+        int a = w.bi[k], c = w.bj[k];
+        double fjx, fjy, dx, dy, half = 0.5 * (sel[a] + sel[c]);
+        if (half == 0) continue;
+        dem_bond_state_of(s, k, &b);
+        /* force on j: -fn n + fs t; each interior disk takes half of each of its bonds */
+        fjx = -b.fn * b.nx - b.fs * b.ny; fjy = -b.fn * b.ny + b.fs * b.nx;
+        dx = b.d * b.nx; dy = b.d * b.ny;
+        sxx -= half * fjx * dx; syy -= half * fjy * dy;
+    }
+    for (i = 0; i < n; ++i) nbi += sel[i];
+    acell = dem_hex_cell_area(1) * (1 + exx) * (1 + eyy);
+    sxx /= nbi * acell; syy /= nbi * acell;
+    *E = syy / eyy;
+    *nu = -exx / eyy;
+    *sxx_rel = fabs(sxx / syy);
+    *E_wall = (-s->w.fy[1] / (2.0 * cols)) / ((s->w.py[1] - top) / H);
+    *f_balance = fabs(s->w.fy[0] + s->w.fy[1]) / fabs(s->w.fy[1]);
+    (void)d1; (void)d2;
+    free(x0); free(y0); free(ux); free(uy); free(sel);
+    world_free(&w);
+}
+
+static void test_elastic_lattice(void) {
+    double E, nu, sxx, Ew, fb, kn = 1, ks, Eth, nuth;
+    /* central springs only: E = 2 k / sqrt(3), nu = 1/3 */
+    elastic_run(kn, 0, 0, &E, &nu, &sxx, &Ew, &fb);
+    Eth = 2 * kn / sqrt(3.0);
+    printf("  central: E = %.6f (theory %.6f, %.2e rel), nu = %.6f (theory 1/3, %.2e rel), "
+           "|sxx/syy| = %.1e, E from wall force = %.4f, wall force balance %.1e\n",
+           E, Eth, fabs(E / Eth - 1), nu, fabs(3 * nu - 1), sxx, Ew, fb);
+    CHECK_REL(E, Eth, 0.01, "E central springs");
+    CHECK_REL(nu, 1.0 / 3, 0.01, "nu central springs");
+    CHECK(sxx < 0.01, "uniaxial: |sxx/syy| = %g", sxx);
+    CHECK(fb < 1e-3, "the two walls carry equal and opposite forces: %g", fb);
+    CHECK_REL(Ew, Eth, 0.05, "E from the wall force (edges included)");
+    /* normal + shear springs (and a bending spring, idle under uniform strain):
+       E = 2 sqrt(3) kn (kn + ks) / (3 kn + ks), nu = (kn - ks) / (3 kn + ks) */
+    ks = 0.5;
+    elastic_run(kn, ks, 0.1, &E, &nu, &sxx, &Ew, &fb);
+    Eth = 2 * sqrt(3.0) * kn * (kn + ks) / (3 * kn + ks);
+    nuth = (kn - ks) / (3 * kn + ks);
+    printf("  ks = kn/2: E = %.6f (theory %.6f, %.2e rel), nu = %.6f (theory %.6f, %.2e rel)\n",
+           E, Eth, fabs(E / Eth - 1), nu, nuth, fabs(nu / nuth - 1));
+    CHECK_REL(E, Eth, 0.01, "E normal + shear springs");
+    CHECK_REL(nu, nuth, 0.01, "nu normal + shear springs");
+}
+
+
+static void random_disks(world *w, gsl_rng *rng, int n, double box, double rmin, double rmax);
+
+/* ---- conservation without damping ------------------------------------------------ */
+
+static void test_conservation(void) {
+    world w;
+    dem_system *s = &w.s;
+    gsl_rng *rng = gsl_rng_alloc(gsl_rng_mt19937);
+    int i, k, steps = 100000, win = 10000, st = DEM_OK;
+    double dt, e0, m_first = 0, m_last = 0, emax = 0, dp = 0, dl = 0, p0x, p0y, l0;
+    dem_energy en;
+    hex_world(&w, 8, 8, 0, 4 * 60);
+    s->prm.bond_kn = 1; s->prm.bond_ks = 0.5; s->prm.bond_kb = 0.05;
+    s->prm.contact_kn = 1; s->prm.skin = 0.2;
+    gsl_rng_set(rng, 7);
+    for (i = 0; i < w.np; ++i) { /* a random, small disturbance: velocities and spins */
+        s->p.vx[i] = (dem_real)(0.01 * (gsl_rng_uniform(rng) - 0.5));
+        s->p.vy[i] = (dem_real)(0.01 * (gsl_rng_uniform(rng) - 0.5));
+        s->p.omega[i] = (dem_real)(0.01 * (gsl_rng_uniform(rng) - 0.5));
+    }
+    dt = 0.1 * dem_critical_dt(s);
+    CHECK(dem_prepare(s) == DEM_OK, "prepare");
+    dem_energies(s, &en);
+    e0 = en.total; p0x = en.px; p0y = en.py; l0 = en.lz;
+    for (k = 0; k < steps && st == DEM_OK; ++k) {
+        st = dem_step(s, dt);
+        dem_energies(s, &en);
+        if (k < win) m_first += en.total / win;
+        if (k >= steps - win) m_last += en.total / win;
+        if (fabs(en.total - e0) > emax) emax = fabs(en.total - e0);
+        if (fabs(en.px - p0x) + fabs(en.py - p0y) > dp) dp = fabs(en.px - p0x) + fabs(en.py - p0y);
+        if (fabs(en.lz - l0) > dl) dl = fabs(en.lz - l0);
+    }
+    CHECK(st == DEM_OK, "steps: %s", dem_status_message(st));
+    printf("  %d steps at dt = 0.1 dt_crit: drift (mean of the last %d - first %d) / E = %.2e, "
+           "largest |E - E0| / E = %.2e, |dP| = %.1e (P ~ %.1e), |dL| = %.1e (L ~ %.1e)\n",
+           steps, win, win, fabs(m_last - m_first) / e0, emax / e0, dp, fabs(p0x) + fabs(p0y), dl, fabs(l0));
+    CHECK(fabs(m_last - m_first) / e0 < 1e-6, "energy drift %g", fabs(m_last - m_first) / e0);
+    CHECK(emax / e0 < 1e-2, "energy fluctuation %g", emax / e0);
+    CHECK(dp < 1e-13, "linear momentum change %g", dp);
+    CHECK(dl < 1e-11, "angular momentum change %g", dl);
+    world_free(&w);
+    /* colliding frictional disks (dashpots, Coulomb slip, no walls, no damping
+       of free motion): linear momentum is still conserved (Newton's third law) */
+    world_alloc(&w, 200, 0, 0, 4000);
+    random_disks(&w, rng, 200, 40, 0.5, 1.5);
+    s->prm.contact_kn = 100; s->prm.contact_kt = 50; s->prm.restitution = 0.5; s->prm.friction = 0.4;
+    s->prm.skin = 0.2;
+    for (i = 0; i < w.np; ++i) {
+        s->p.vx[i] = (dem_real)(gsl_rng_uniform(rng) - 0.3);
+        s->p.vy[i] = (dem_real)(gsl_rng_uniform(rng) - 0.5);
+        s->p.omega[i] = (dem_real)(gsl_rng_uniform(rng) - 0.5);
+    }
+    dem_prepare(s);
+    dem_energies(s, &en);
+    p0x = en.px; p0y = en.py; e0 = en.total;
+    for (k = 0, st = DEM_OK, dp = 0; k < 3000 && st == DEM_OK; ++k) {
+        st = dem_step(s, 0.005);
+        dem_energies(s, &en);
+        if (fabs(en.px - p0x) + fabs(en.py - p0y) > dp) dp = fabs(en.px - p0x) + fabs(en.py - p0y);
+    }
+    printf("  colliding gas: |dP| = %.1e (P ~ %.1e), energy dissipated %.1f%%\n", dp, fabs(p0x) + fabs(p0y),
+           100 * (1 - en.total / e0));
+    CHECK(st == DEM_OK, "gas steps: %s", dem_status_message(st));
+    CHECK(dp < 1e-11, "linear momentum with contacts: %g", dp);
+    CHECK(en.total < e0, "dashpots and friction dissipate");
+    world_free(&w);
+    gsl_rng_free(rng);
+}
+
+/* ---- a single bond breaks at its strength, not before ----------------------------- */
+
+/* Disk 0 held at the origin, disk 1 (both r = 1) moved at speed v along
+   (cx, cy) from (2, 0); both DEM_FIXED (no rotation). Returns the step at
+   which the bond broke (-1: never) and the displacement there. */
+static int pull_bond(double cx, double cy, double sig_t, double tau_s, double lambda, double v, double dt,
+                     int steps, double *u_at) {
+    world w;
+    dem_system *s = &w.s;
+    int k, broke = -1, st;
+    world_alloc(&w, 2, 1, 0, 8);
+    set_disk(&w, 0, 0, 0, 1, 1);
+    set_disk(&w, 1, 2, 0, 1, 1);
+    w.flag[0] = w.flag[1] = DEM_FIXED;
+    w.bi[0] = 0; w.bj[0] = 1;
+    dem_bonds_init(s);
+    s->prm.bond_kn = 2; s->prm.bond_ks = 3; s->prm.bond_kb = 0.5; s->prm.bond_lambda = lambda;
+    s->prm.bond_tensile_strength = sig_t; s->prm.bond_shear_strength = tau_s;
+    s->p.vx[1] = (dem_real)(v * cx); s->p.vy[1] = (dem_real)(v * cy);
+    dem_prepare(s);
+    for (k = 0; k < steps; ++k) {
+        st = dem_step(s, dt);
+        if (s->n_broken) {
+            broke = k;
+            *u_at = (k + 1) * v * dt;
+            CHECK(st == DEM_OK && s->n_broken == 1 && s->b.broken[0] == 1, "broken state");
+            break;
+        }
+    }
+    if (broke >= 0) { /* stays broken, and pushing back together makes a contact instead */
+        s->p.vx[1] = (dem_real)(-v * cx); s->p.vy[1] = (dem_real)(-v * cy);
+        for (k = 0; k < 2 * broke + 50; ++k) dem_step(s, dt);
+        CHECK(s->b.broken[0] == 1 && s->n_broken_total == 1, "a broken bond stays broken");
+    }
+    world_free(&w);
+    return broke;
+}
+
+static void test_bond_strength(void) {
+    double u = 0, v = 1e-3, dt = 0.01, du = v * dt, ut, lo, hi, Rb = 0.5, A = 2 * Rb;
+    int k;
+    /* tension: sigma = kn (d - d0) / A, A = 2 R_b, R_b = lambda min(r) = 0.5:
+       breaks at the stretch sig_t A / kn = 0.01 * 1 / 2 */
+    k = pull_bond(1, 0, 0.01, HUGE_VAL, 0.5, v, dt, 100000, &u);
+    ut = 0.01 * A / 2;
+    printf("  tension: broke at stretch %.6f, theory %.6f (step %.0e)\n", u, ut, du);
+    CHECK(k >= 0 && u >= ut - 1e-12 && u < ut + du, "tensile break at %g, expected [%g, %g)", u, ut, ut + du);
+    /* shear: disk 1 moved sideways by u with no rotation: the bond turns by
+       phi = atan(u / 2), each disk by -phi relative to it, s = -(r_i + r_j) phi,
+       F_s = ks |s| (r_i + r_j) / d, tau = F_s / A; the root of tau(u) = tau_s by bisection */
+    k = pull_bond(0, 1, HUGE_VAL, 0.02, 0.5, v, dt, 100000, &u);
+    lo = 0; hi = 1;
+    while (hi - lo > 1e-14) {
+        double m = 0.5 * (lo + hi), tau = 3 * 2 * atan(m / 2) * 2 / sqrt(4 + m * m) / A;
+        if (tau < 0.02) lo = m; else hi = m;
+    }
+    printf("  shear: broke at offset %.6f, theory %.6f\n", u, hi);
+    CHECK(k >= 0 && u >= hi - 1e-9 && u < hi + du + 1e-9, "shear break at %g, expected [%g, %g)", u, hi, hi + du);
+    /* compression never breaks a bond in tension mode */
+    k = pull_bond(-1, 0, 0.01, HUGE_VAL, 0.5, v, dt, 500, &u);
+    CHECK(k < 0, "compression did not break the bond");
+}
+
+/* ---- Coulomb sliding on a wall ------------------------------------------------------ */
+
+/* A rigid block (two bonded disks side by side) on a floor, gravity tilted by
+   beta: it sticks when tan beta < mu and otherwise slides with
+   a = g (sin beta - mu cos beta). Returns the measured acceleration and the
+   distance slid over the tilted phase. */
+static void slide(double tanb, double mu, int churn, double *acc, double *dist) {
+    world w;
+    dem_system *s = &w.s;
+    double g = 1, beta = atan(tanb), dt, v1 = 0, x1 = 0, t1 = 0;
+    int k, settle = 4000, tilt = 6000, rebuilds;
+    world_alloc(&w, 3, 1, 1, 8);
+    set_disk(&w, 0, 0, 1, 1, 1);
+    set_disk(&w, 1, 2, 1, 1, 1);
+    /* a far disk, held or (churn) driven fast: it forces Verlet rebuilds, which
+       must carry the block's tangential springs */
+    set_disk(&w, 2, -100, 50, 1, 1);
+    w.flag[2] = DEM_FIXED;
+    w.bi[0] = 0; w.bj[0] = 1;
+    dem_bonds_init(s);
+    set_wall(&w, 0, 0, 0, 0, 1);
+    s->prm.bond_kn = 1e4; s->prm.bond_ks = 1e4; s->prm.bond_kb = 1e4;
+    s->prm.contact_kn = 1e4; s->prm.contact_kt = 1e4; s->prm.restitution = 0.2;
+    s->prm.wall_friction = mu;
+    s->prm.gravity_y = -g;
+    dt = 0.1 * dem_critical_dt(s);
+    dem_prepare(s);
+    for (k = 0; k < settle; ++k) dem_step(s, dt);
+    s->prm.gravity_x = g * sin(beta); s->prm.gravity_y = -g * cos(beta);
+    if (churn) s->p.vx[2] = (dem_real)(0.2 * s->prm.skin / dt);
+    rebuilds = s->rebuilds;
+    for (k = 0; k < tilt; ++k) {
+        dem_step(s, dt);
+        if (k == tilt / 3) { v1 = 0.5 * (s->p.vx[0] + s->p.vx[1]); t1 = s->t; x1 = s->p.x[0]; }
+    }
+    *acc = (0.5 * (s->p.vx[0] + s->p.vx[1]) - v1) / (s->t - t1);
+    *dist = s->p.x[0] - x1;
+    CHECK(fabs(s->w.fy[0] + 2 * g * cos(beta)) < 1e-3 * 2 * g, "wall carries the weight: %g", (double)s->w.fy[0]);
+    if (churn) CHECK(s->rebuilds - rebuilds > 1000, "rebuilds while stuck: %d", s->rebuilds - rebuilds);
+    world_free(&w);
+}
+
+static void test_coulomb_slide(void) {
+    double mu = 0.5, a, d, tb = 0.6, th;
+    slide(0.45, mu, 0, &a, &d);
+    printf("  tan beta = 0.45 < mu: moved %.2e, acceleration %.2e\n", d, a);
+    /* stuck: only the tangential springs' elastic give, mu m g / kt ~ 1e-4 */
+    CHECK(fabs(d) < 1e-4 && fabs(a) < 1e-5, "sticks below the Coulomb limit: moved %g, a %g", d, a);
+    slide(0.45, mu, 1, &a, &d);
+    printf("  the same with a Verlet rebuild every few steps: moved %.2e\n", d);
+    CHECK(fabs(d) < 1e-4 && fabs(a) < 1e-5, "tangential history survives rebuilds: moved %g, a %g", d, a);
+    slide(tb, mu, 0, &a, &d);
+    th = (sin(atan(tb)) - mu * cos(atan(tb)));
+    printf("  tan beta = 0.6 > mu: acceleration %.6f, theory g (sin b - mu cos b) = %.6f\n", a, th);
+    CHECK_REL(a, th, 0.01, "slides at the Coulomb limit");
+}
+
+/* ---- the Verlet list equals brute force ----------------------------------------------- */
+
+static int list_has(const dem_system *s, int i, int j) {
+    int k;
+    for (k = 0; k < s->c.n; ++k)
+        if (s->c.i[k] == i && s->c.j[k] == j) return 1;
+    return 0;
+}
+
+static void random_disks(world *w, gsl_rng *rng, int n, double box, double rmin, double rmax) {
+    int i, j, tries;
+    for (i = 0; i < n; ++i) {
+        double x = 0, y = 0, r = rmin + (rmax - rmin) * gsl_rng_uniform(rng);
+        for (tries = 0; tries < 100000; ++tries) {
+            int ok = 1;
+            x = rmax + (box - 2 * rmax) * gsl_rng_uniform(rng);
+            y = rmax + (box - 2 * rmax) * gsl_rng_uniform(rng);
+            for (j = 0; j < i && ok; ++j) {
+                double dx = x - w->s.p.x[j], dy = y - w->s.p.y[j], c = r + w->rad[j] - 0.2 * rmin;
+                if (dx * dx + dy * dy < c * c) ok = 0;
+            }
+            if (ok) break;
+        }
+        set_disk(w, i, x, y, r, r * r);
+    }
+}
+
+/* Pairs in the list versus all pairs closer than r_i + r_j + skin (and disks
+   within r_i + skin of a wall); bad counts the mismatches either way. */
+static int compare_brute(const dem_system *s, double skin, int *listed) {
+    int i, j, k, bad = 0, want = 0;
+    const dem_particles *p = &s->p;
+    for (i = 0; i < p->n; ++i) {
+        for (j = i + 1; j < p->n; ++j) {
+            double dx = p->x[j] - p->x[i], dy = p->y[j] - p->y[i], c = p->radius[i] + p->radius[j] + skin;
+            if (dx * dx + dy * dy < c * c) { ++want; bad += !list_has(s, i, j); }
+        }
+        for (k = 0; k < s->w.n; ++k) {
+            double g = (p->x[i] - s->w.px[k]) * s->w.nx[k] + (p->y[i] - s->w.py[k]) * s->w.ny[k];
+            if (g < p->radius[i] + skin) { ++want; bad += !list_has(s, i, -1 - k); }
+        }
+    }
+    *listed = s->c.n;
+    return bad + abs(s->c.n - want);
+}
+
+static void test_grid_brute_force(void) {
+    gsl_rng *rng = gsl_rng_alloc(gsl_rng_mt19937);
+    int trial, bad_total = 0, miss_total = 0, listed = 0, rebuilds = 0, touching = 0;
+    gsl_rng_set(rng, 11);
+    for (trial = 0; trial < 6; ++trial) {
+        world w;
+        dem_system *s = &w.s;
+        int n = 300 + 100 * trial, i, k, bad, st;
+        /* dense boxes, and a sparse spread (trial 5: the grid must coarsen) */
+        double box = trial == 5 ? 2000.0 : sqrt(n * 3.0) * 2.0, skin = 0.1 + 0.1 * trial;
+        world_alloc(&w, n, 0, 4, 20 * n);
+        random_disks(&w, rng, n, box, 0.5, 1.5);
+        set_wall(&w, 0, 0, 0, 0, 1); set_wall(&w, 1, 0, box, 0, -1);
+        set_wall(&w, 2, 0, 0, 1, 0); set_wall(&w, 3, box, 0, -1, 0);
+        s->prm.skin = skin; s->prm.contact_kn = 100; s->prm.contact_kt = 50; s->prm.restitution = 0.5;
+        st = dem_prepare(s);
+        CHECK(st == DEM_OK, "prepare: %s", dem_status_message(st));
+        bad = compare_brute(s, skin, &listed);
+        bad_total += bad;
+        /* moving: every touching pair is listed at every step */
+        for (i = 0; i < n; ++i) {
+            s->p.vx[i] = (dem_real)(gsl_rng_uniform(rng) - 0.5);
+            s->p.vy[i] = (dem_real)(gsl_rng_uniform(rng) - 0.5);
+        }
+        for (k = 0; k < 300 && trial < 5; ++k) {
+            int a, b, before = s->rebuilds;
+            st = dem_step(s, 0.01);
+            if (st) { CHECK(0, "step %s", dem_status_message(st)); break; }
+            if (s->rebuilds != before) ++rebuilds;
+            for (a = 0; a < n; ++a)
+                for (b = a + 1; b < n; ++b) {
+                    double dx = s->p.x[b] - s->p.x[a], dy = s->p.y[b] - s->p.y[a], c = s->p.radius[a] + s->p.radius[b];
+                    if (dx * dx + dy * dy < c * c) { ++touching; miss_total += !list_has(s, a, b); }
+                }
+        }
+        world_free(&w);
+    }
+    printf("  6 random packings (300..800 disks, last one sparse): %d mismatches; "
+           "%d rebuilds while moving, %d of %d touching pairs missed\n", bad_total, rebuilds, miss_total, touching);
+    CHECK(bad_total == 0, "list equals brute force (%d mismatches)", bad_total);
+    CHECK(miss_total == 0, "touching pairs always listed (%d missed)", miss_total);
+    CHECK(rebuilds > 0, "the list was rebuilt while moving");
+    CHECK(touching > 1000, "disks collided (%d touching pairs seen)", touching);
+    gsl_rng_free(rng);
+}
+
+/* ---- a force-driven wall (a piston) --------------------------------------------------- */
+
+static void test_force_wall(void) {
+    world w;
+    dem_system *s = &w.s;
+    double F = 2, kn = 100, dt, ov;
+    int k;
+    world_alloc(&w, 1, 0, 2, 8);
+    set_disk(&w, 0, 0, 1, 1, 1);
+    set_wall(&w, 0, 0, 0, 0, 1);
+    set_wall(&w, 1, 0, 2, 0, -1);
+    w.wmode[1] = DEM_WALL_FORCE; w.wmass[1] = 3; w.wfy[1] = (dem_real)(-F);
+    s->prm.contact_kn = kn; s->prm.restitution = 0.3;
+    dt = 0.1 * dem_critical_dt(s);
+    CHECK(dem_prepare(s) == DEM_OK, "prepare");
+    for (k = 0; k < 20000; ++k) if (dem_step(s, dt)) break;
+    ov = F / kn;
+    printf("  piston: floor force %.9f (theory %.1f), piston at %.9f (theory %.9f)\n", (double)s->w.fy[0], -F,
+           (double)s->w.py[1], 2 - 2 * ov);
+    CHECK_NEAR(s->w.fy[0], -F, 1e-6, "floor carries the piston's force");
+    CHECK_NEAR(s->w.fy[1], F, 1e-6, "piston carries its force");
+    CHECK_NEAR(s->w.py[1], 2 - 2 * ov, 1e-8, "piston rests at two overlaps F/kn");
+    world_free(&w);
+}
+
+/* ---- capacity ---------------------------------------------------------------------- */
+
+static void test_capacity(void) {
+    world w;
+    dem_system *s = &w.s;
+    int st, k, n, broken[1];
+    dem_real x5;
+    /* contact list too small at prepare: status, list untouched */
+    hex_world(&w, 4, 4, 0, 5);
+    st = dem_prepare(s);
+    CHECK(st == DEM_ERR_CAPACITY, "prepare with a small contact list: %s", dem_status_message(st));
+    CHECK(s->c.n == 0 && !s->prepared, "nothing listed, not prepared");
+    st = dem_step(s, 0.01);
+    CHECK(st == DEM_ERR_NO_WORK, "step before a successful prepare: %s", dem_status_message(st));
+    n = w.np;
+    world_free(&w);
+    /* a list that fits at prepare (empty, capacity 0), overflowing when a disk
+       comes within the skin of another: the step is refused, nothing changes */
+    world_alloc(&w, 2, 0, 0, 0);
+    set_disk(&w, 0, 0, 0, 1, 1);
+    set_disk(&w, 1, 10, 0, 1, 1);
+    s->p.vx[0] = 1;
+    st = dem_prepare(s);
+    CHECK(st == DEM_OK && s->c.n == 0, "prepare: %s", dem_status_message(st));
+    for (k = 0; k < 10000 && (st = dem_step(s, 0.01)) == DEM_OK; ++k) {}
+    x5 = s->p.x[0];
+    CHECK(st == DEM_ERR_CAPACITY, "contact list overflow in a step: %s", dem_status_message(st));
+    CHECK(s->p.x[1] - s->p.x[0] - 2 < s->prm.skin && s->p.x[1] - s->p.x[0] - 2 > 0, "refused when the pair came within the skin");
+    st = dem_step(s, 0.01);
+    CHECK(st == DEM_ERR_CAPACITY && s->p.x[0] == x5 && s->p.vx[0] == 1 && s->c.n == 0, "a refused step changes nothing");
+    world_free(&w);
+    /* more bonds break in a step than broken_list holds */
+    hex_world(&w, 3, 3, 0, 64);
+    s->prm.bond_tensile_strength = 1e-3;
+    s->broken_list = broken; s->broken_cap = 1;
+    for (k = 0; k < w.np; ++k) s->p.vx[k] = (dem_real)(0.5 * k);
+    dem_prepare(s); /* the forces are evaluated at rest: nothing breaks */
+    CHECK(s->n_broken == 0, "nothing breaks at rest");
+    st = dem_step(s, 0.01);
+    CHECK(st == DEM_ERR_CAPACITY, "broken list overflow: %s", dem_status_message(st));
+    CHECK(s->n_broken > 1 && broken[0] >= 0 && broken[0] < w.nb, "all counted (%d), first listed (%d)", s->n_broken, broken[0]);
+    for (k = 0, n = 0; k < w.nb; ++k) n += s->b.broken[k];
+    CHECK(n == s->n_broken, "every counted bond marked broken (%d vs %d)", n, s->n_broken);
+    world_free(&w);
+}
+
+/* ---- invalid input: each failure its own status --------------------------------------- */
+
+static void test_invalid_input(void) {
+    world w;
+    dem_system *s = &w.s;
+    int where, st, a, b;
+    dem_real save;
+    hex_world(&w, 3, 3, 1, 64);
+    set_wall(&w, 0, 0, 0, 0, 1);
+    CHECK(dem_check(s, 1, &where) == DEM_OK, "a valid system passes");
+    save = w.rad[2]; w.rad[2] = 0;
+    st = dem_check(s, 1, &where);
+    CHECK(st == DEM_ERR_BAD_PARTICLE && where == 2, "zero radius: %s at %d", dem_status_message(st), where);
+    w.rad[2] = save; w.inertia[4] = -1;
+    CHECK(dem_check(s, 1, &where) == DEM_ERR_BAD_PARTICLE && where == 4, "negative inertia");
+    w.inertia[4] = 0.5; w.flag[1] = 7;
+    CHECK(dem_check(s, 1, &where) == DEM_ERR_BAD_PARTICLE && where == 1, "unknown flag");
+    w.flag[1] = 0; s->p.vy[3] = (dem_real)NAN;
+    CHECK(dem_check(s, 1, &where) == DEM_ERR_BAD_STATE && where == 3, "NaN velocity");
+    s->p.vy[3] = 0; s->p.x[0] = (dem_real)HUGE_VAL;
+    CHECK(dem_check(s, 1, &where) == DEM_ERR_BAD_STATE && where == 0, "infinite position");
+    CHECK(dem_prepare(s) == DEM_ERR_BAD_STATE, "prepare refuses a non-finite position");
+    s->p.x[0] = 1; w.bj[1] = w.bi[1];
+    CHECK(dem_check(s, 1, &where) == DEM_ERR_BAD_BOND && where == 1, "self bond");
+    w.bj[1] = 99;
+    CHECK(dem_check(s, 1, &where) == DEM_ERR_BAD_BOND && where == 1, "bond out of range");
+    CHECK(dem_bonds_init(s) == DEM_ERR_BAD_BOND, "bonds_init refuses it too");
+    w.bj[1] = 1; w.bi[1] = 0;
+    dem_bonds_init(s);
+    w.wny[0] = 2;
+    CHECK(dem_check(s, 1, &where) == DEM_ERR_BAD_WALL && where == 0, "wall normal not unit");
+    w.wny[0] = 1; w.wmode[0] = DEM_WALL_FORCE; w.wmass[0] = 0;
+    CHECK(dem_check(s, 1, &where) == DEM_ERR_BAD_WALL, "force-driven wall without mass");
+    w.wmode[0] = DEM_WALL_VELOCITY;
+    s->prm.restitution = 0;
+    CHECK(dem_check(s, 1, &where) == DEM_ERR_BAD_PARAMS && where == -1, "restitution 0");
+    CHECK(dem_prepare(s) == DEM_ERR_BAD_PARAMS, "prepare checks the parameters");
+    s->prm.restitution = 1; s->prm.local_damping = 1;
+    CHECK(dem_check(s, 1, &where) == DEM_ERR_BAD_PARAMS, "local damping 1");
+    s->prm.local_damping = 0; s->prm.skin = 0;
+    CHECK(dem_check(s, 1, &where) == DEM_ERR_BAD_PARAMS, "skin 0");
+    s->prm.skin = 0.1; s->prm.contact_kn = -1;
+    CHECK(dem_check(s, 1, &where) == DEM_ERR_BAD_PARAMS, "negative stiffness");
+    s->prm.contact_kn = 1; s->prm.bond_tensile_strength = 0;
+    CHECK(dem_check(s, 1, &where) == DEM_ERR_BAD_PARAMS, "zero strength");
+    s->prm.bond_tensile_strength = HUGE_VAL;
+    CHECK(dem_check(s, 1, &where) == DEM_OK, "valid again");
+    CHECK(dem_prepare(s) == DEM_OK, "prepare");
+    CHECK(dem_step(s, 0) == DEM_ERR_BAD_STEP && dem_step(s, -1) == DEM_ERR_BAD_STEP &&
+          dem_step(s, NAN) == DEM_ERR_BAD_STEP && dem_step(s, HUGE_VAL) == DEM_ERR_BAD_STEP, "bad time steps");
+    s->p.x = NULL;
+    CHECK(dem_check(s, 1, &where) == DEM_ERR_INVALID_ARGUMENT && dem_step(s, 0.01) == DEM_ERR_INVALID_ARGUMENT &&
+          dem_prepare(s) == DEM_ERR_INVALID_ARGUMENT, "null array");
+    CHECK(dem_check(NULL, 1, &where) == DEM_ERR_INVALID_ARGUMENT, "null system");
+    world_free(&w);
+    /* every status has its own name and text */
+    for (a = DEM_ERR_NO_WORK; a <= 0; ++a) {
+        CHECK(strcmp(dem_status_message(a), "unknown dem status") != 0, "status %d named", a);
+        for (b = a + 1; b <= 0; ++b)
+            CHECK(strcmp(dem_status_message(a), dem_status_message(b)) != 0, "statuses %d %d differ", a, b);
+    }
+    CHECK(strcmp(dem_status_message(-99), "unknown dem status") == 0, "unknown status");
+}
+
+/* ---- a blow-up is a status, never a silent NaN -------------------------------------------- */
+
+static void test_blow_up(void) {
+    double factors[6] = {5, 50, 1e6, 5, 50, 1e6};
+    int f;
+    for (f = 0; f < 6; ++f) {
+        world w;
+        dem_system *s = &w.s;
+        int k, st = DEM_OK, silent_nan = 0, i;
+        double dt;
+        hex_world(&w, 6, 6, 0, 2000);
+        /* a thin skin stops the step before moving; a huge one lets it run to the overlap check */
+        s->prm.skin = f < 3 ? 0.5 : 1e3;
+        for (i = 0; i < w.np; ++i) s->p.vx[i] = (dem_real)(1e-3 * ((i * 7) % 5 - 2));
+        dt = factors[f] * dem_critical_dt(s);
+        dem_prepare(s);
+        for (k = 0; k < 100000 && st == DEM_OK; ++k) {
+            st = dem_step(s, dt);
+            for (i = 0; st == DEM_OK && i < w.np; ++i)
+                if (!(s->p.x[i] == s->p.x[i]) || !(s->p.vx[i] == s->p.vx[i])) silent_nan = 1;
+        }
+        printf("  dt = %g dt_crit, skin %g: %.40s after %d steps\n", factors[f], s->prm.skin, dem_status_message(st), k);
+        CHECK(st == DEM_ERR_BLOW_UP || st == DEM_ERR_NON_FINITE, "reported: %s", dem_status_message(st));
+        CHECK(!silent_nan, "no NaN under an OK status");
+        world_free(&w);
+    }
+}
+
+/* ---- random dense packing ----------------------------------------------------------- */
+
+static int pack(int n, unsigned long long seed, dem_real *x, dem_real *y, dem_real *r, double box[4]) {
+    dem_pack_spec sp;
+    dem_real *rw;
+    int *iw, st;
+    sp.n = n; sp.r_min = 0.5; sp.r_max = 1.0; sp.aspect = 1.0; sp.seed = seed;
+    rw = (dem_real *)calloc(dem_pack_work_reals(n), sizeof(dem_real));
+    iw = (int *)calloc(dem_pack_work_ints(n), sizeof(int));
+    st = dem_random_pack(&sp, x, y, r, rw, iw, box);
+    free(rw); free(iw);
+    return st;
+}
+
+static void test_random_pack(void) {
+    enum { N = 300 };
+    static dem_real x[N], y[N], r[N], x2[N], y2[N], r2[N], x3[N], y3[N], r3[N];
+    double box[4], box2[4], box3[4], area = 0, phi, maxov = 0, rmean = 0, out = 0;
+    int st, i, j, same = 1, differ = 0, z = 0, rattlers = 0;
+    st = pack(N, 42, x, y, r, box);
+    CHECK(st == DEM_OK, "pack: %s", dem_status_message(st));
+    st = pack(N, 42, x2, y2, r2, box2);
+    st |= pack(40, 43, x3, y3, r3, box3);
+    for (i = 0; i < N; ++i) same &= x[i] == x2[i] && y[i] == y2[i] && r[i] == r2[i];
+    for (i = 0; i < 40; ++i) differ |= x[i] != x3[i];
+    CHECK(st == DEM_OK && same && box[2] == box2[2], "deterministic for a seed");
+    CHECK(differ, "another seed, another packing");
+    for (i = 0; i < N; ++i) {
+        int zi = 0;
+        area += DEM__PI * r[i] * r[i];
+        rmean += r[i] / N;
+        if (x[i] - r[i] < box[0] - 0.01 || x[i] + r[i] > box[2] + 0.01 || y[i] - r[i] < box[1] - 0.01 ||
+            y[i] + r[i] > box[3] + 0.01) out += 1;
+        for (j = 0; j < N; ++j) {
+            double dx = x[j] - x[i], dy = y[j] - y[i], ov = r[i] + r[j] - sqrt(dx * dx + dy * dy);
+            if (j == i) continue;
+            if (ov > maxov) maxov = ov;
+            if (ov > -1e-3) ++zi;
+        }
+        zi += (x[i] - r[i] < box[0] + 1e-3) + (x[i] + r[i] > box[2] - 1e-3) + (y[i] - r[i] < box[1] + 1e-3) +
+              (y[i] + r[i] > box[3] - 1e-3);
+        if (zi < 2) ++rattlers; else z += zi;
+    }
+    phi = area / ((box[2] - box[0]) * (box[3] - box[1]));
+    printf("  %d disks, r in [0.5, 1]: area fraction %.4f, largest overlap %.2e, mean contacts %.2f "
+           "(%d rattlers), mean radius %.4f\n", N, phi, maxov, (double)z / (N - rattlers), rattlers, rmean);
+    /* frictionless polydisperse disks jam near phi = 0.84 (O'Hern et al. 2003) */
+    CHECK(phi > 0.80 && phi < 0.88, "dense: area fraction %g", phi);
+    CHECK(maxov < 0.02 * 0.5, "overlaps small: %g", maxov);
+    CHECK(out == 0, "inside the box");
+    /* isostatic frictionless disks: about 4 contacts each (walls counted), rattlers aside */
+    CHECK((double)z / (N - rattlers) > 3.6, "mean contact number %g", (double)z / (N - rattlers));
+    CHECK_NEAR(rmean, 0.75, 4 * 0.5 / sqrt(12.0 * N), "radii uniform in [0.5, 1]");
+}
+
+int main(void) {
+    RUN(test_elastic_lattice);
+    RUN(test_conservation);
+    RUN(test_bond_strength);
+    RUN(test_coulomb_slide);
+    RUN(test_grid_brute_force);
+    RUN(test_force_wall);
+    RUN(test_capacity);
+    RUN(test_invalid_input);
+    RUN(test_blow_up);
+    RUN(test_random_pack);
+    return check_summary();
+}
