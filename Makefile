@@ -11,7 +11,7 @@ BUILD   ?= build
 
 HEADERS  = coaldiff.h dem.h lbm.h
 SUPPORT  = $(wildcard examples/support/*.h)
-EXAMPLES = sheet cylinder minimal
+EXAMPLES = sheet cylinder minimal crush
 TESTS    = test_coaldiff test_coaldiff_float test_integrators test_extremes test_cylinder test_dem test_dem_mechanics test_geometry
 BENCHES  = bench_links
 
@@ -19,7 +19,7 @@ EXAMPLE_BINS = $(addprefix $(BUILD)/,$(EXAMPLES))
 TEST_BINS    = $(addprefix $(BUILD)/,$(TESTS))
 BENCH_BINS   = $(addprefix $(BUILD)/,$(BENCHES))
 
-.PHONY: all examples tests benches run test bench install uninstall clean deps tradeoff fuzz
+.PHONY: all examples tests benches run test bench install uninstall clean deps tradeoff fuzz crush
 
 all: examples tests benches
 
@@ -45,12 +45,16 @@ $(BUILD)/tradeoff: examples/tradeoff.c examples/tradeoff_float.c examples/tradeo
 
 # Speed against accuracy for the sheet and the cylinder: every integrator, step and resolution.
 tradeoff: $(BUILD)/tradeoff
-	./$(BUILD)/tradeoff
+	$(BUILD)/tradeoff
+
+# The paper's Figure 6: the bonded sample crushed while it desorbs, with its defaults.
+crush: $(BUILD)/crush
+	$(BUILD)/crush
 
 # The main job: the paper's plane-sheet calibration, then the cylinder, with their defaults.
 run: $(BUILD)/sheet $(BUILD)/cylinder
-	./$(BUILD)/sheet
-	./$(BUILD)/cylinder
+	$(BUILD)/sheet
+	$(BUILD)/cylinder
 
 # Installs GSL (tests only) when missing, then builds and runs every test.
 deps:
