@@ -44,7 +44,8 @@
        tensile  sigma = F_n / A + |M| R_b / I  >= bond_tensile_strength, M = kb b
        shear    tau   = |F_s| / A              >= bond_shear_strength
    break the bond (checked on every force evaluation, before its force is
-   applied); b.broken[k] = 1 stays set, and a broken pair interacts as two
+   applied; an optional per-bond factor b.strength[k] scales both strengths,
+   for samples with a spread of strengths); b.broken[k] = 1 stays set, and a broken pair interacts as two
    unbonded disks (contact only). s->n_broken counts the bonds broken in the
    last step, s->broken_list (optional, capacity broken_cap) lists them.
    Elastic constants of the bonded triangular lattice (nearest-neighbour
@@ -185,7 +186,7 @@ typedef DEM_REAL dem_real;
     X(DEM_ERR_BLOW_UP, -5, "an overlap exceeded a radius, or a particle or wall would move more than half the skin in one step (time step too large)") \
     X(DEM_ERR_BAD_PARTICLE, -6, "a particle radius, mass or moment of inertia is not positive and finite, or its flag is unknown") \
     X(DEM_ERR_BAD_STATE, -7, "a particle position, angle, velocity or angular velocity is not finite") \
-    X(DEM_ERR_BAD_BOND, -8, "a bond index is out of range, a bond joins a particle to itself, or its rest length is not positive and finite") \
+    X(DEM_ERR_BAD_BOND, -8, "a bond index is out of range, a bond joins a particle to itself, its rest length is not positive and finite, or its strength factor is not positive and finite") \
     X(DEM_ERR_BAD_WALL, -9, "a wall normal is not of unit length, its drive mode is unknown, a force-driven wall has no positive mass, or a wall value is not finite") \
     X(DEM_ERR_BAD_PARAMS, -10, "a parameter is out of range (negative or non-finite stiffness, friction or damping; restitution outside (0,1]; local damping outside [0,1); strength not positive; skin not positive)") \
     X(DEM_ERR_BAD_STEP, -11, "the time step is not positive and finite") \
@@ -327,6 +328,7 @@ typedef struct dem_bonds {
     dem_real *rest;                   /* rest length d0, m       (dem_bonds_init) */
     dem_real *ai, *aj;                /* theta - phi at bonding  (dem_bonds_init) */
     unsigned char *broken;            /* 0 intact, 1 broken; never set back by dem.h */
+    const dem_real *strength;         /* per-bond factor on both strengths (> 0); NULL: all 1 */
 } dem_bonds;
 
 typedef struct dem_walls {
@@ -505,6 +507,8 @@ DEM_FN int dem_check(const dem_system *s, int check_rest, int *where) {
         if (a < 0 || a >= s->p.n || c < 0 || c >= s->p.n || a == c) st = DEM_ERR_BAD_BOND;
         else if (check_rest && (!(s->b.rest[k] > 0) || !dem__finite(s->b.rest[k]) ||
                                 !dem__finite(s->b.ai[k]) || !dem__finite(s->b.aj[k])))
+            st = DEM_ERR_BAD_BOND;
+        else if (s->b.strength && (!(s->b.strength[k] > 0) || !dem__finite(s->b.strength[k])))
             st = DEM_ERR_BAD_BOND;
     }
     for (k = 0; st == DEM_OK && k < s->w.n; ++k) {
@@ -766,7 +770,8 @@ DEM_FN int dem__forces(dem_system *s, double dt) {
         double fjx, fjy;
         if (s->b.broken[k]) continue;
         dem__bond_eval(s, k, &b);
-        if (b.sigma >= q->bond_tensile_strength || b.tau >= q->bond_shear_strength) {
+        double f = s->b.strength ? (double)s->b.strength[k] : 1.0;
+        if (b.sigma >= f * q->bond_tensile_strength || b.tau >= f * q->bond_shear_strength) {
             s->b.broken[k] = 1;
             s->n_broken++;
             if (listed < s->broken_cap) s->broken_list[listed++] = k;

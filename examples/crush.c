@@ -47,13 +47,12 @@
        Verlet skin 0.2 r.
      dt_mech: the largest step <= 0.15 dem_critical_dt that divides t_end
        (0.0017161, 14568 steps).
-   Per-bond strengths: dem.h has one strength for all bonds, so its own
-   criterion is switched off (HUGE_VAL) and this program applies the same
-   criterion (dem_bond_state_of: sigma = F_n/A + |M| R_b/I, tau = |F_s|/A)
-   with each bond's strength after every dem_step, marking b.broken. A bond
-   so breaks one mechanical step (0.15 dt_crit) after the state that broke
-   it, instead of within the step; a broken bond stays broken and the pair
-   then meets through contacts only, as in dem.h.
+   Per-bond strengths: each bond's factor goes to dem.h as b.strength, so
+   dem.h's own criterion (sigma = F_n/A + |M| R_b/I, tau = |F_s|/A against
+   factor x the mean strengths) breaks it within the step; after each step
+   this program updates the links, roles and exposure of the bonds dem.h
+   broke. A broken bond stays broken and the pair then meets through
+   contacts only.
 
    DIFFUSION (coaldiff.h)
    One link per bond, conductance g = D_p (default 6) while the bond is
@@ -237,8 +236,9 @@ static int scene_build(scene *sc, const options *o) {
     sc->s.prm.bond_ks = 0.2 * o->kn;
     sc->s.prm.bond_kb = 0.2 * o->kn; /* r = 1: 0.2 kn r^2 */
     sc->s.prm.bond_lambda = 1;
-    sc->s.prm.bond_tensile_strength = HUGE_VAL; /* per-bond strengths: checked here, see the top */
-    sc->s.prm.bond_shear_strength = HUGE_VAL;
+    sc->s.prm.bond_tensile_strength = o->tensile; /* times each bond's factor b.strength */
+    sc->s.prm.bond_shear_strength = o->shear;
+    sc->s.b.strength = sc->strength;
     sc->s.prm.contact_kn = o->kn;
     sc->s.prm.contact_kt = 0.25 * o->kn;
     sc->s.prm.restitution = 0.5;
@@ -291,17 +291,13 @@ static void scene_free(scene *sc) {
     for (k = 0; k < sizeof v / sizeof v[0]; ++k) free(v[k]);
 }
 
-/* Applies each bond's own strength to the present state; breaks bonds,
-   updates links, roles and exposure. Returns the number broken now. */
+/* For the bonds dem.h broke in the last step (still conducting here):
+   closes their links, updates roles and exposure. Returns how many. */
 static int break_bonds(scene *sc, const options *o) {
     int k, nb = 0;
     for (k = 0; k < sc->nl; ++k) {
-        dem_bond_state b;
         int a, c;
-        if (sc->broken[k]) continue;
-        dem_bond_state_of(&sc->s, k, &b);
-        if (b.sigma < sc->strength[k] * o->tensile && b.tau < sc->strength[k] * o->shear) continue;
-        sc->broken[k] = 1;
+        if (!sc->broken[k] || sc->g[k] == 0) continue;
         sc->g[k] = 0;
         a = sc->li[k]; c = sc->lj[k];
         sc->nbonds[a]--; sc->nbonds[c]--;

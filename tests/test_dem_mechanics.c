@@ -297,10 +297,11 @@ static void test_conservation(void) {
 /* Disk 0 held at the origin, disk 1 (both r = 1) moved at speed v along
    (cx, cy) from (2, 0); both DEM_FIXED (no rotation). Returns the step at
    which the bond broke (-1: never) and the displacement there. */
-static int pull_bond(double cx, double cy, double sig_t, double tau_s, double lambda, double v, double dt,
-                     int steps, double *u_at) {
+static int pull_bond_f(double cx, double cy, double sig_t, double tau_s, double lambda, double v, double dt,
+                       int steps, double *u_at, double factor) {
     world w;
     dem_system *s = &w.s;
+    dem_real f = (dem_real)factor;
     int k, broke = -1, st;
     world_alloc(&w, 2, 1, 0, 8);
     set_disk(&w, 0, 0, 0, 1, 1);
@@ -310,6 +311,7 @@ static int pull_bond(double cx, double cy, double sig_t, double tau_s, double la
     dem_bonds_init(s);
     s->prm.bond_kn = 2; s->prm.bond_ks = 3; s->prm.bond_kb = 0.5; s->prm.bond_lambda = lambda;
     s->prm.bond_tensile_strength = sig_t; s->prm.bond_shear_strength = tau_s;
+    if (factor != 1) s->b.strength = &f; /* the per-bond factor */
     s->p.vx[1] = (dem_real)(v * cx); s->p.vy[1] = (dem_real)(v * cy);
     dem_prepare(s);
     for (k = 0; k < steps; ++k) {
@@ -328,6 +330,11 @@ static int pull_bond(double cx, double cy, double sig_t, double tau_s, double la
     }
     world_free(&w);
     return broke;
+}
+
+static int pull_bond(double cx, double cy, double sig_t, double tau_s, double lambda, double v, double dt,
+                     int steps, double *u_at) {
+    return pull_bond_f(cx, cy, sig_t, tau_s, lambda, v, dt, steps, u_at, 1.0);
 }
 
 static void test_bond_strength(void) {
@@ -350,6 +357,11 @@ static void test_bond_strength(void) {
     }
     printf("  shear: broke at offset %.6f, theory %.6f\n", u, hi);
     CHECK(k >= 0 && u >= hi - 1e-9 && u < hi + du + 1e-9, "shear break at %g, expected [%g, %g)", u, hi, hi + du);
+    /* a per-bond strength factor of 2 doubles the tensile stretch at break */
+    k = pull_bond_f(1, 0, 0.01, HUGE_VAL, 0.5, v, dt, 100000, &u, 2.0);
+    printf("  tension, strength factor 2: broke at stretch %.6f, theory %.6f\n", u, 2 * ut);
+    CHECK(k >= 0 && u >= 2 * ut - 1e-12 && u < 2 * ut + du, "factor-2 tensile break at %g, expected [%g, %g)", u,
+          2 * ut, 2 * ut + du);
     /* compression never breaks a bond in tension mode */
     k = pull_bond(-1, 0, 0.01, HUGE_VAL, 0.5, v, dt, 500, &u);
     CHECK(k < 0, "compression did not break the bond");
