@@ -25,7 +25,7 @@ all: examples tests benches
 
 examples: $(EXAMPLE_BINS) $(BUILD)/tradeoff
 tests: deps $(TEST_BINS)
-benches: $(BENCH_BINS)
+benches: $(BENCH_BINS) $(BUILD)/bench_dem
 
 $(BUILD):
 	mkdir -p $(BUILD)
@@ -51,6 +51,9 @@ tradeoff: $(BUILD)/tradeoff
 crush: $(BUILD)/crush
 	$(BUILD)/crush
 
+$(BUILD)/bench_dem: bench/bench_dem.c $(HEADERS) | $(BUILD)
+	$(CC) $(CFLAGS) -I. bench/bench_dem.c -o $@ $(LDFLAGS) $(LDLIBS)
+
 # The main job: the paper's plane-sheet calibration, then the cylinder, with their defaults.
 run: $(BUILD)/sheet $(BUILD)/cylinder
 	$(BUILD)/sheet
@@ -65,6 +68,8 @@ test: tests
 
 bench: benches
 	@sh bench/run.sh $(BENCH_BINS) --no-proto
+	@$(BUILD)/bench_dem | grep -E '^(bench:|# )'
+	@sh bench/peers/esys_crush.sh $(BUILD)/bench_dem
 
 # Fuzzes the geometry reader for 60 s with libFuzzer (clang); new inputs go to
 # $(BUILD)/fuzz_corpus, tests/data seeds it and is never changed.

@@ -32,7 +32,7 @@
    momentum to round-off, which the tests check. For a bond i-j
    with unit vector n (i -> j), distance d, angle phi, tangent t = (-n_y, n_x), and the
    rotation of each disk relative to the bond line alpha = theta - phi - a0
-   (a0 recorded by dem_bonds_init, wrapped to (-pi, pi]):
+   (a0 recorded by dem_bonds_init, wrapped to [-pi, pi)):
        U = kn (d - d0)^2 / 2 + ks s^2 / 2 + kb b^2 / 2,
        s = r_i alpha_i + r_j alpha_j  (shear displacement at the bond),
        b = alpha_j - alpha_i          (relative rotation, bending),
@@ -566,6 +566,10 @@ typedef struct dem_bond_state {
     double energy;
 } dem_bond_state;
 
+/* x wrapped to [-pi, pi): remainder(x, 2 pi) but for ties, at a fraction of
+   its cost (it was a quarter of a bonded step; bench/bench_dem.c). */
+DEM_FN double dem__wrap(double x) { return x - DEM__TWO_PI * floor(x / DEM__TWO_PI + 0.5); }
+
 DEM_FN void dem__bond_eval(const dem_system *s, int k, dem_bond_state *o) {
     const dem_particles *p = &s->p;
     const dem_params *q = &s->prm;
@@ -573,9 +577,9 @@ DEM_FN void dem__bond_eval(const dem_system *s, int k, dem_bond_state *o) {
     double ri = p->radius[a], rj = p->radius[c];
     double dx = (double)p->x[c] - p->x[a], dy = (double)p->y[c] - p->y[a];
     double d = sqrt(dx * dx + dy * dy), phi = atan2(dy, dx);
-    double al_i = remainder((double)p->theta[a] - phi - s->b.ai[k], DEM__TWO_PI);
-    double al_j = remainder((double)p->theta[c] - phi - s->b.aj[k], DEM__TWO_PI);
-    double sh = ri * al_i + rj * al_j, bend = remainder(al_j - al_i, DEM__TWO_PI);
+    double al_i = dem__wrap((double)p->theta[a] - phi - s->b.ai[k]);
+    double al_j = dem__wrap((double)p->theta[c] - phi - s->b.aj[k]);
+    double sh = ri * al_i + rj * al_j, bend = dem__wrap(al_j - al_i);
     double stretch = d - s->b.rest[k];
     double rb = q->bond_lambda * (ri < rj ? ri : rj), area = 2 * rb, inert = 2 * rb * rb * rb / 3;
     o->d = d;
