@@ -12,7 +12,7 @@ BUILD   ?= build
 HEADERS  = coaldiff.h dem.h lbm.h
 SUPPORT  = $(wildcard examples/support/*.h)
 EXAMPLES = sheet cylinder minimal crush
-TESTS    = test_coaldiff test_coaldiff_float test_integrators test_extremes test_cylinder test_dem test_dem_mechanics test_geometry
+TESTS    = test_coaldiff test_coaldiff_float test_integrators test_extremes test_cylinder test_dem test_dem_mechanics test_geometry test_lbm
 BENCHES  = bench_links
 
 EXAMPLE_BINS = $(addprefix $(BUILD)/,$(EXAMPLES))
@@ -25,7 +25,7 @@ all: examples tests benches
 
 examples: $(EXAMPLE_BINS) $(BUILD)/tradeoff
 tests: deps $(TEST_BINS)
-benches: $(BENCH_BINS) $(BUILD)/bench_dem
+benches: $(BENCH_BINS) $(BUILD)/bench_dem $(BUILD)/bench_lbm $(BUILD)/bench_lbm_float
 
 $(BUILD):
 	mkdir -p $(BUILD)
@@ -54,6 +54,12 @@ crush: $(BUILD)/crush
 $(BUILD)/bench_dem: bench/bench_dem.c $(HEADERS) | $(BUILD)
 	$(CC) $(CFLAGS) -I. bench/bench_dem.c -o $@ $(LDFLAGS) $(LDLIBS)
 
+$(BUILD)/bench_lbm: bench/bench_lbm.c lbm.h | $(BUILD)
+	$(CC) $(CFLAGS) -I. bench/bench_lbm.c -o $@ $(LDFLAGS) $(LDLIBS)
+
+$(BUILD)/bench_lbm_float: bench/bench_lbm.c lbm.h | $(BUILD)
+	$(CC) $(CFLAGS) -I. -DLBM_REAL=float bench/bench_lbm.c -o $@ $(LDFLAGS) $(LDLIBS)
+
 # The main job: the paper's plane-sheet calibration, then the cylinder, with their defaults.
 run: $(BUILD)/sheet $(BUILD)/cylinder
 	$(BUILD)/sheet
@@ -69,6 +75,8 @@ test: tests
 bench: benches
 	@sh bench/run.sh $(BENCH_BINS) --no-proto
 	@$(BUILD)/bench_dem | grep -E '^(bench:|# )'
+	@$(BUILD)/bench_lbm | grep -E '^(bench:|# )'
+	@$(BUILD)/bench_lbm_float | grep -E '^(bench:|# )'
 	@sh bench/peers/esys_crush.sh $(BUILD)/bench_dem
 
 # Fuzzes the geometry reader for 60 s with libFuzzer (clang); new inputs go to

@@ -1,33 +1,195 @@
 /* lbm.h - D2Q9 lattice Boltzmann gas for coaldiff, header-only C99.
 
-   STATUS: NOT WRITTEN YET. This header holds no solver: it declares only its
-   version and its status codes, so that host code can already include it.
-   Nothing here advances a fluid.
+   WHAT IT MODELS
+   The gas released from breaking coal as a weakly compressible, isothermal
+   fluid on a D2Q9 lattice (naming as Krueger et al., The Lattice Boltzmann
+   Method: Principles and Practice, 2017). Everything is in lattice units:
+   dx = dt = 1, c_s^2 = 1/3, kinematic viscosity nu = c_s^2 (tau - 1/2),
+   pressure p = c_s^2 rho. The populations f_i(x, t) move with the velocities
+       i    0   1   2   3   4   5   6   7   8
+       c_i (0,0)(1,0)(0,1)(-1,0)(0,-1)(1,1)(-1,1)(-1,-1)(1,-1)
+       w_i 4/9 1/9 1/9 1/9  1/9  1/36 1/36 1/36  1/36
+   and obey the lattice Boltzmann equation with a body force F (a force density)
+       f_i(x + c_i, t + 1) = f_i + Omega_i(f) + (1 - omega_k/2) S_i        (Krueger 6.14)
+       f_i^eq = w_i rho (1 + 3 c_i.u + (9/2)(c_i.u)^2 - (3/2) u.u)           (3.54)
+       S_i    = w_i [3 (c_i - u) + 9 (c_i.u) c_i] . F       (Guo et al. 2002, Krueger 6.25)
+       rho = sum_i f_i,   rho u = sum_i c_i f_i + F/2        (Guo's half-force correction)
+   Collision Omega_i (lbm_grid.collision):
+     LBM_BGK  Omega_i = -omega (f_i - f_i^eq), omega = 1/tau.
+     LBM_TRT  two relaxation times (Ginzburg 2008, Krueger 10.7.2): the even part
+              f_i^+ = (f_i + f_-i)/2 relaxes with omega+ = 1/tau (sets nu), the odd
+              part f_i^- with omega- given by the magic parameter
+              Lambda = (tau+ - 1/2)(tau- - 1/2) (lbm_grid.magic, default 1/4).
+              Why TRT: with Lambda fixed, the steady solution depends on tau only
+              through nu, so half-way bounce-back walls sit at the same place for
+              every viscosity (BGK's wall moves with tau; Lambda = 3/16 puts a
+              Poiseuille wall exactly half-way), and Lambda = 1/4 keeps the
+              scheme stable down to tau -> 1/2 where BGK blows up. The forcing
+              term is split the same way: S^+ with (1 - omega+/2), S^- with
+              (1 - omega-/2). BGK is run as TRT with omega- = omega+.
+   The stored state f (lbm_grid.f) is the post-collision population of the
+   last step; a step pulls f_i(x - c_i), collides and writes f_next ("pull",
+   fused stream-and-collide, Krueger 13.3.2), then swaps the two buffers.
 
-   WHAT IT WILL MODEL
-   The gas released from breaking coal as a weakly compressible fluid on a
-   D2Q9 lattice (Krueger et al., The Lattice Boltzmann Method, 2017, naming
-   f_i, f_i^eq, tau, omega, c_s^2 as there): a fused stream-and-collide step on
-   caller-owned struct-of-arrays grids (one array per direction and a cell-type
-   array); BGK and a more robust collision operator for low viscosity; Guo's
-   body force; half-way bounce-back walls, moving walls, Zou-He velocity and
-   pressure boundaries, periodic sides and an open outflow that counts the
-   gas leaving; porous cells; the partially saturated (Noble-Torczynski)
-   immersed moving boundary taking plain particle arrays (x, y, r, velocity)
-   and returning forces and torques; mass sources; unit conversion helpers.
-   It will not include dem.h or coaldiff.h.
+   BOUNDARIES
+   - Cell types (lbm_grid.type, one unsigned char per cell, NULL: all fluid):
+       LBM_FLUID        an ordinary fluid cell
+       LBM_SOLID        a resting obstacle: half-way bounce-back, the wall lies
+                        half-way between the solid and the fluid cell centres
+                        (Krueger 5.3.3): f_-i(x, t+1) = f_i*(x, t)
+       LBM_MOVING_WALL  bounce-back with the wall velocity u_w = lbm_grid.u_wall:
+                        f_-i(x, t+1) = f_i*(x, t) - 6 w_i rho_w c_i.u_w (Krueger 5.26),
+                        rho_w = lbm_grid.rho_wall (default 1; a constant, so that
+                        the step stays local)
+       LBM_POROUS       a fluid cell of a porous medium of permeability K: a
+                        Brinkman-type drag F_d = -rho (nu/K) u added to Guo's force
+                        (not partial bounce-back), with u solved implicitly,
+                        u = (j + F/2)/(rho (1 + sigma/2)), sigma = nu/K =
+                        lbm_grid.sigma[c] (or sigma_all), 0 <= sigma < 2. So
+                        nu lap u - sigma u + F/rho = 0 (Brinkman) holds in the
+                        porous region and Navier-Stokes beside it, one model;
+                        Darcy's u = F K/(rho nu) deep inside. Porous cells take
+                        the general (slower) path of the step.
+       LBM_PARTIAL      a cell partly covered by a moving disk (set by lbm_psm_map
+                        from the disks' geometry): the partially saturated method
+                        of Noble and Torczynski (1998), below; the step returns
+                        the force and torque on every disk in the caller's arrays
+                        (lbm_disks.fx, fy, torque).
+     The force the fluid exerts on all solid and moving-wall cells together, by
+     momentum exchange (Krueger 11.2), is left in lbm_grid.wall_force after
+     each step.
+   - y is always periodic (put rows of LBM_SOLID cells for walls).
+   - x is periodic, or each of the two edge columns x = 0 (lbm_grid.left) and
+     x = nx - 1 (lbm_grid.right) is a boundary column of fluid nodes (then
+     nx >= 3) whose three unknown populations (coming from outside) are set by
+       LBM_EDGE_VELOCITY  Zou-He (1997) with a given velocity (ux per row from
+                          ux_profile[y] or ux, and uy)
+       LBM_EDGE_PRESSURE  Zou-He with a given density rho (pressure c_s^2 rho),
+                          tangential velocity uy
+       LBM_EDGE_OUTFLOW   open outflow: the unknowns are copied from the
+                          neighbouring column (zero normal gradient; next to a
+                          solid row, bounced back). It fixes no pressure level:
+                          pair it with a pressure edge or a body force, not with
+                          a velocity inlet alone (the density then drifts).
+     Zou-He here assumes no body force on the edge column (with F the edge
+     velocity is off by F/(2 rho)). Corner nodes next to solid rows are treated
+     like the others (Zou-He overrides what bounce-back gave).
+   - Mass bookkeeping: every step adds to lbm_grid.outflow[0] / [1] the net
+     mass that left through the left / right edge (what streamed out minus
+     what the boundary condition let in), so
+         mass(t) = mass(0) + added - outflow[0] - outflow[1]
+     holds to round-off (moving walls with a wall-normal velocity excepted).
+
+   MOVING DISKS: PARTIALLY SATURATED METHOD (Noble and Torczynski 1998)
+   lbm_psm_map() computes, for every cell, the fraction eps of its unit square
+   covered by a disk (exact 0 / 1 away from the rim, 8 x 8 sub-samples on it;
+   the fractions of a disk sum to pi R^2 to ~1e-3) and marks those cells
+   LBM_PARTIAL. Their collision is
+       f_i <- f_i + (1 - B) [BGK/TRT collision with Guo's force] + B Omega_i^s,
+       Omega_i^s = f_-i - f_-i^eq(rho, u) + f_i^eq(rho, u_s) - f_i,
+       B = eps (tau - 1/2) / ((1 - eps) + (tau - 1/2)),
+   u_s = v + omega x (x - X) the disk's velocity at the cell centre. The disk
+   receives F = -sum_cells B sum_i Omega_i^s c_i and the torque of those cell
+   forces about its centre, so fluid + disks conserve momentum exactly (the
+   host integrates the disks; tests/test_lbm.c settles one). The PSM conserves
+   the mass of every cell. Accuracy (tests): drag of a square array of
+   cylinders (solid fraction 0.05, tau = 1) against Sangani and Acrivos (1982)
+   -21 %, -9.4 %, -6.9 % at R = 2, 4, 6 cells: the hydrodynamic radius lies
+   inside the geometric one by a tau-dependent fraction of a cell (first order
+   in 1/R), so resolve a disk by >= ~10 cells across for a few per cent. The
+   velocity lbm_moments() reports in LBM_PARTIAL cells ignores the solid term.
+
+   STABILITY
+   tau <= 1/2 (zero or negative viscosity) is refused (LBM_ERR_BAD_TAU). A step
+   in which some fluid cell gathers a density <= 0 fails with LBM_ERR_UNSTABLE,
+   one whose moments are NaN or infinite with LBM_ERR_NON_FINITE; a failed step
+   leaves f (the state) and the counters as they were (f_next is scratch).
+   Accuracy needs a small Mach number Ma = max|u|/c_s (errors ~ Ma^2; keep
+   Ma < ~0.1-0.3), reported by lbm_get_stats() with tau and nu.
+
+   MASS SOURCES
+   lbm_add_mass() adds an amount dm at a cell as the rest equilibrium
+   w_i dm (f_0 takes dm minus the sum of the other eight, so the nine
+   increments sum to dm in the floating type): the added gas carries no
+   momentum (it is released at rest; the cell's velocity drops by dm/rho),
+   NOT the equilibrium at the local velocity. Collision conserves mass without
+   the bias of the rounded weights (f_0^eq = rho - sum of the other eight), so
+   a closed box keeps mass(0) + added to ~1e-14 relative over thousands of steps.
+
+   ACCURACY (measured in tests/test_lbm.c)
+   Poiseuille (Guo force, bounce-back): L2 error second order (observed 2.00);
+   BGK's depends on tau, TRT's (Lambda = 1/4) does not, Lambda = 3/16 is exact.
+   Taylor-Green decay: viscosity within 4e-4 of (tau - 1/2)/3 at N = 96.
+   Couette with a moving wall: exact to ~1e-14. Pressure-driven channel
+   (Zou-He density edges): the local gradient is the imposed one to 2e-5, the
+   profile below Poiseuille by 1.9 %, 0.47 %, 0.10 % at H = 8, 16, 32 (second
+   order; TRT with Lambda = 3/16 is exact only for force-driven flow; the test
+   checks H = 16). Brinkman channel: second order (observed 1.99).
+
+   STABILITY
+   tau <= 1/2
+
+   UNITS
+   With a physical cell size dx [m] and time step dt [s]:
+       tau = 1/2 + 3 nu dt / dx^2      (lbm_tau_from_nu; inverse lbm_nu_from_tau)
+       dt  = (tau - 1/2) dx^2 / (3 nu) (lbm_dt_from_tau)
+       u_lattice = u dt/dx,  a_lattice = a dt^2/dx, F_lattice = F dt^2/(rho0 dx)
+       with the lattice density rho = rho_physical / rho0.
+
+   API, IN THE ORDER A USER CALLS IT
+     lbm_population_reals(nx, ny)     reals of one buffer holding f and f_next
+                                      (18 nx ny + 18 x 224 B of padding); lbm_cells = nx ny
+     lbm_grid g = lbm_default_grid(); lbm_attach(&g, nx, ny, buffer, type)
+                                      (or point g.f[i], g.f_next[i] yourself)
+     set g.tau, g.collision, g.magic, g.force, g.u_wall, g.left, g.right,
+         g.sigma / g.sigma_all (porous cells)
+     lbm_init_uniform(&g, rho, ux, uy) or lbm_init_equilibrium(&g, rho[], ux[], uy[])
+     lbm_check(&g, &where)            full validation (types, finiteness, edges)
+     lbm_step(&g)                     one fused stream-collide step; swaps f/f_next
+     lbm_add_mass(&g, n, cell[], dm[]) sources between steps (g.added counts them)
+     lbm_psm_map(&g, &disks, type, frac, owner)  moving disks -> LBM_PARTIAL cells
+                                      (type must be g.type; frac, owner: one per cell);
+                                      again after the disks move; forces out of lbm_step
+     lbm_moments(&g, rho[], ux[], uy[]) macroscopic fields (rho u = sum c f* - F/2)
+     lbm_mass(&g), lbm_get_stats(&g, &s) mass; max |u|, Mach number, tau, nu, rho range
+     lbm_status_message(status)       text for any status
+     lbm_tau_from_nu, lbm_nu_from_tau, lbm_dt_from_tau, lbm_to_lattice_velocity,
+     lbm_to_lattice_accel             unit conversion
+     lbm_equilibrium(rho, ux, uy, feq[9])   the nine f_i^eq
 
    CONFIGURATION (define before including)
-     LBM_REAL   floating type of the populations (default double)
+     LBM_REAL   floating type of the populations (default double). Budgets
+                (outflow, added, wall_force, mass) are accumulated in double.
      LBM_FN     function attributes (default static inline)
+
+   EXAMPLE (host code: the caller allocates)
+     enum { NX = 64, NY = 34 };
+     static double buf[(NX * NY) * 20];  (at least lbm_population_reals(NX, NY) reals)
+     static unsigned char type[NX * NY];
+     int x, t, st = LBM_OK;
+     lbm_grid g = lbm_default_grid();
+     for (x = 0; x < NX; ++x) type[x] = type[x + NX * (NY - 1)] = LBM_SOLID;
+     lbm_attach(&g, NX, NY, buf, type);
+     g.collision = LBM_TRT; g.tau = 0.8; g.force[0] = 1e-6;
+     lbm_init_uniform(&g, 1.0, 0.0, 0.0);
+     for (t = 0; t < 10000 && st == LBM_OK; ++t) st = lbm_step(&g);
+     if (st) fprintf(stderr, "%s\n", lbm_status_message(st));
+
+   NOT YET IN THIS HEADER (planned, see issue 5): Zou-He on the y edges,
+   per-obstacle momentum-exchange forces (only their total), a moving disk's
+   fresh-fluid / covered-fluid mass handling in the PSM (the PSM conserves the
+   fluid mass of the cells; a disk's own volume is not counted).
 
    LICENCE: MIT (see coaldiff.h for the full text).
 */
 #ifndef LBM_H
 #define LBM_H
 
+#include <math.h>
+#include <stddef.h>
+
 #define LBM_VERSION_MAJOR 0
-#define LBM_VERSION_MINOR 0
+#define LBM_VERSION_MINOR 1
 
 #ifndef LBM_REAL
 #define LBM_REAL double
@@ -35,12 +197,22 @@
 #ifndef LBM_FN
 #define LBM_FN static inline
 #endif
+#if defined(__cplusplus)
+#define LBM__RESTRICT __restrict
+#else
+#define LBM__RESTRICT restrict
+#endif
 
 typedef LBM_REAL lbm_real;
 
-#define LBM__STATUS_LIST(X) \
-    X(LBM_OK, 0, "ok")      \
-    X(LBM_ERR_NOT_IMPLEMENTED, -1, "lbm.h has no solver yet")
+#define LBM__STATUS_LIST(X)                                                                  \
+    X(LBM_OK, 0, "ok")                                                                       \
+    X(LBM_ERR_INVALID_ARGUMENT, -1, "invalid argument (null pointer, bad size, cell index out of range or not a fluid cell)") \
+    X(LBM_ERR_BAD_TAU, -2, "tau <= 1/2 (zero or negative viscosity), TRT magic parameter <= 0, or not finite; nothing was changed") \
+    X(LBM_ERR_UNSTABLE, -3, "the step met a density <= 0 (the flow is unstable: lower the velocity, raise tau, or use LBM_TRT); the state is as before the step") \
+    X(LBM_ERR_NON_FINITE, -4, "a population, density or velocity is NaN or infinite; the state is as before the step") \
+    X(LBM_ERR_BAD_CELL_TYPE, -5, "a cell type is not LBM_FLUID, LBM_SOLID, LBM_MOVING_WALL or LBM_POROUS, or a porous drag coefficient is not in [0, 2)")           \
+    X(LBM_ERR_BAD_EDGE, -6, "bad x edge: unknown kind, only one edge periodic, nx < 3 with a non-periodic edge, or a non-positive edge density")
 
 enum {
 #define LBM__ENUM(name, value, text) name = value,
@@ -48,6 +220,65 @@ enum {
 #undef LBM__ENUM
     LBM__STATUS_END
 };
+
+/* cell types */
+enum { LBM_FLUID = 0, LBM_SOLID = 1, LBM_MOVING_WALL = 2, LBM_POROUS = 3, LBM_PARTIAL = 4 };
+
+/* moving disks for the partially saturated method (lbm_psm_map, lbm_step); lattice
+   units, the centre of cell (i, j) at (i, j) */
+typedef struct lbm_disks {
+    int n;                        /* number of disks */
+    const double *x, *y, *r;      /* centres and radii */
+    const double *vx, *vy, *omega;/* velocities and angular velocities (NULL: 0) */
+    double *fx, *fy, *torque;     /* out: hydrodynamic force and torque on each disk in the
+                                     last step (zeroed at the start of each step) */
+} lbm_disks;
+/* collision operators */
+enum { LBM_BGK = 0, LBM_TRT = 1 };
+/* kinds of x edge */
+enum { LBM_EDGE_PERIODIC = 0, LBM_EDGE_VELOCITY = 1, LBM_EDGE_PRESSURE = 2, LBM_EDGE_OUTFLOW = 3 };
+
+typedef struct lbm_edge {
+    int kind;                     /* LBM_EDGE_* */
+    lbm_real rho;                 /* PRESSURE: density on the edge column */
+    lbm_real ux, uy;              /* VELOCITY: velocity; PRESSURE: uy (tangential) */
+    const lbm_real *ux_profile;   /* VELOCITY: ux per row y (ny values); NULL: ux */
+} lbm_edge;
+
+typedef struct lbm_grid {
+    int nx, ny;                   /* cells; cell index c = x + nx y */
+    lbm_real *f[9];               /* state: post-collision populations, f[i][c] */
+    lbm_real *f_next[9];          /* second buffer, written by lbm_step, then swapped */
+    const unsigned char *type;    /* LBM_FLUID / LBM_SOLID / LBM_MOVING_WALL / LBM_POROUS; NULL: all fluid */
+    const lbm_real *sigma;        /* LBM_POROUS cells: Brinkman drag nu/K per cell; NULL: sigma_all */
+    lbm_real sigma_all;           /* drag nu/K of every porous cell when sigma is NULL, in [0, 2) */
+    int collision;                /* LBM_BGK or LBM_TRT */
+    lbm_real tau;                 /* relaxation time, > 1/2; nu = (tau - 1/2)/3 */
+    lbm_real magic;               /* TRT Lambda (default 1/4; 3/16: exact Poiseuille walls) */
+    lbm_real force[2];            /* body force density (Fx, Fy), Guo's scheme */
+    lbm_real u_wall[2];           /* velocity of LBM_MOVING_WALL cells */
+    lbm_real rho_wall;            /* density in the moving-wall term (default 1) */
+    lbm_edge left, right;         /* x = 0 and x = nx - 1 edges */
+    /* partially saturated cells (LBM_PARTIAL), set by lbm_psm_map */
+    const lbm_disks *disks;       /* the disks whose forces the step returns */
+    const lbm_real *psm_frac;     /* solid fraction per cell, in [0, 1] */
+    const int *psm_owner;         /* disk covering each LBM_PARTIAL cell */
+    /* bookkeeping, in double, updated by successful steps and sources */
+    double outflow[2];            /* net mass out through the left / right edge, cumulative */
+    double added;                 /* mass added by lbm_add_mass, cumulative */
+    double wall_force[2];         /* force of the fluid on all solid cells, last step */
+    long steps;                   /* successful steps */
+} lbm_grid;
+
+typedef struct lbm_stats {
+    double mass;                  /* sum of f over fluid cells */
+    double rho_min, rho_max;      /* over fluid cells */
+    double u_max;                 /* max |u| over fluid cells */
+    double mach;                  /* u_max / c_s */
+    double tau, nu;               /* relaxation time and viscosity (lattice units) */
+} lbm_stats;
+
+/* ---- status text ------------------------------------------------------------ */
 
 LBM_FN const char *lbm_status_message(int status) {
     switch (status) {
@@ -57,5 +288,773 @@ LBM_FN const char *lbm_status_message(int status) {
     default: return "unknown lbm status";
     }
 }
+
+/* ---- lattice ------------------------------------------------------------------ */
+
+#define LBM_CS2 (1.0 / 3.0)
+/* lattice constants as functions (the header keeps no data objects) */
+LBM_FN int lbm_cx(int i) { return (i == 1 || i == 5 || i == 8) ? 1 : (i == 3 || i == 6 || i == 7) ? -1 : 0; }
+LBM_FN int lbm_cy(int i) { return (i == 2 || i == 5 || i == 6) ? 1 : (i == 4 || i == 7 || i == 8) ? -1 : 0; }
+LBM_FN int lbm_opposite(int i) { return i == 0 ? 0 : (i <= 4 ? 1 + (i + 1) % 4 : 5 + (i - 3) % 4); }
+LBM_FN lbm_real lbm_weight(int i) {
+    return i == 0 ? (lbm_real)(4.0 / 9.0) : i <= 4 ? (lbm_real)(1.0 / 9.0) : (lbm_real)(1.0 / 36.0);
+}
+
+LBM_FN void lbm_equilibrium(lbm_real rho, lbm_real ux, lbm_real uy, lbm_real *feq) {
+    int i;
+    lbm_real usq = (lbm_real)1.5 * (ux * ux + uy * uy);
+    for (i = 0; i < 9; ++i) {
+        lbm_real cu = (lbm_real)lbm_cx(i) * ux + (lbm_real)lbm_cy(i) * uy;
+        feq[i] = lbm_weight(i) * rho * (1 + 3 * cu + (lbm_real)4.5 * cu * cu - usq);
+    }
+}
+
+/* ---- sizes and set-up ----------------------------------------------------------- */
+
+LBM_FN size_t lbm_cells(int nx, int ny) {
+    if (nx <= 0 || ny <= 0) return 0;
+    if ((size_t)nx > ((size_t)-1) / 32 / (size_t)ny) return 0;
+    return (size_t)nx * (size_t)ny;
+}
+/* lbm_attach places the 18 arrays this many reals apart: the cells plus a pad of
+   224 bytes, so that the 18 streams of a step fall on different cache sets (with
+   power-of-two grids they would otherwise all alias, 4K aliasing) */
+LBM_FN size_t lbm__stride(int nx, int ny) {
+    size_t n = lbm_cells(nx, ny);
+    return n ? n + 224 / sizeof(lbm_real) : 0;
+}
+/* reals of one buffer holding both population buffers (f and f_next) as
+   lbm_attach lays them out (18 nx ny plus padding); 0 if nx or ny is invalid */
+LBM_FN size_t lbm_population_reals(int nx, int ny) { return 18 * lbm__stride(nx, ny); }
+
+LBM_FN lbm_edge lbm__periodic_edge(void) {
+    lbm_edge e;
+    e.kind = LBM_EDGE_PERIODIC;
+    e.rho = 1;
+    e.ux = e.uy = 0;
+    e.ux_profile = NULL;
+    return e;
+}
+
+/* No cells; BGK, tau = 1, Lambda = 1/4, no force, resting walls, periodic x. */
+LBM_FN lbm_grid lbm_default_grid(void) {
+    lbm_grid g;
+    int i;
+    g.nx = g.ny = 0;
+    for (i = 0; i < 9; ++i) g.f[i] = g.f_next[i] = NULL;
+    g.type = NULL;
+    g.sigma = NULL;
+    g.sigma_all = 0;
+    g.disks = NULL;
+    g.psm_frac = NULL;
+    g.psm_owner = NULL;
+    g.collision = LBM_BGK;
+    g.tau = 1;
+    g.magic = (lbm_real)0.25;
+    g.force[0] = g.force[1] = 0;
+    g.u_wall[0] = g.u_wall[1] = 0;
+    g.rho_wall = 1;
+    g.left = g.right = lbm__periodic_edge();
+    g.outflow[0] = g.outflow[1] = 0;
+    g.added = 0;
+    g.wall_force[0] = g.wall_force[1] = 0;
+    g.steps = 0;
+    return g;
+}
+
+/* Splits buffer (lbm_population_reals(nx, ny) reals) into f and f_next. */
+LBM_FN int lbm_attach(lbm_grid *g, int nx, int ny, lbm_real *buffer, const unsigned char *type) {
+    size_t n = lbm__stride(nx, ny);
+    int i;
+    if (!g || !buffer || n == 0) return LBM_ERR_INVALID_ARGUMENT;
+    g->nx = nx;
+    g->ny = ny;
+    for (i = 0; i < 9; ++i) {
+        g->f[i] = buffer + (size_t)i * n;
+        g->f_next[i] = buffer + (size_t)(9 + i) * n;
+    }
+    g->type = type;
+    return LBM_OK;
+}
+
+LBM_FN int lbm__finite(double v) { return v == v && v - v == 0; }
+LBM_FN int lbm__type(const lbm_grid *g, size_t c) { return g->type ? (int)g->type[c] : LBM_FLUID; }
+/* cells that carry fluid: plain and porous */
+LBM_FN int lbm__fluidlike(int t) { return t == LBM_FLUID || t == LBM_POROUS || t == LBM_PARTIAL; }
+LBM_FN lbm_real lbm__sigma(const lbm_grid *g, size_t c) { return g->sigma ? g->sigma[c] : g->sigma_all; }
+
+LBM_FN int lbm__check_views(const lbm_grid *g) {
+    int i;
+    if (!g || lbm_cells(g->nx, g->ny) == 0) return LBM_ERR_INVALID_ARGUMENT;
+    for (i = 0; i < 9; ++i)
+        if (!g->f[i] || !g->f_next[i]) return LBM_ERR_INVALID_ARGUMENT;
+    return LBM_OK;
+}
+
+LBM_FN int lbm__check_params(const lbm_grid *g) {
+    const lbm_edge *e[2];
+    int k;
+    if (!lbm__finite(g->tau) || !(g->tau > 0.5)) return LBM_ERR_BAD_TAU;
+    if (g->collision != LBM_BGK && g->collision != LBM_TRT) return LBM_ERR_INVALID_ARGUMENT;
+    if (g->collision == LBM_TRT && (!lbm__finite(g->magic) || !(g->magic > 0))) return LBM_ERR_BAD_TAU;
+    if (!lbm__finite(g->force[0]) || !lbm__finite(g->force[1]) || !lbm__finite(g->u_wall[0]) ||
+        !lbm__finite(g->u_wall[1]) || !lbm__finite(g->rho_wall))
+        return LBM_ERR_NON_FINITE;
+    e[0] = &g->left;
+    e[1] = &g->right;
+    if ((e[0]->kind == LBM_EDGE_PERIODIC) != (e[1]->kind == LBM_EDGE_PERIODIC)) return LBM_ERR_BAD_EDGE;
+    for (k = 0; k < 2; ++k) {
+        if (e[k]->kind < LBM_EDGE_PERIODIC || e[k]->kind > LBM_EDGE_OUTFLOW) return LBM_ERR_BAD_EDGE;
+        if (e[k]->kind != LBM_EDGE_PERIODIC && g->nx < 3) return LBM_ERR_BAD_EDGE;
+        if (e[k]->kind == LBM_EDGE_PRESSURE && !(e[k]->rho > 0 && lbm__finite(e[k]->rho))) return LBM_ERR_BAD_EDGE;
+        if (e[k]->kind == LBM_EDGE_VELOCITY && e[k]->ux_profile == NULL &&
+            !(fabs((double)e[k]->ux) < 1 && lbm__finite(e[k]->uy)))
+            return LBM_ERR_BAD_EDGE;
+    }
+    return LBM_OK;
+}
+
+/* Full validation, one pass over the grid: views, parameters, cell types, finite
+   populations and edge profiles. *where (may be NULL) gets the offending cell or -1. */
+LBM_FN int lbm_check(const lbm_grid *g, long *where) {
+    size_t n, c;
+    int st, i, k;
+    if (where) *where = -1;
+    st = lbm__check_views(g);
+    if (st) return st;
+    st = lbm__check_params(g);
+    if (st) return st;
+    n = lbm_cells(g->nx, g->ny);
+    for (c = 0; c < n; ++c) {
+        int t = lbm__type(g, c);
+        if (where) *where = (long)c;
+        if (t != LBM_FLUID && t != LBM_SOLID && t != LBM_MOVING_WALL && t != LBM_POROUS && t != LBM_PARTIAL)
+            return LBM_ERR_BAD_CELL_TYPE;
+        if (t == LBM_PARTIAL && (!g->disks || !g->psm_frac || !g->psm_owner)) return LBM_ERR_INVALID_ARGUMENT;
+        if (t == LBM_POROUS && !(lbm__sigma(g, c) >= 0 && lbm__sigma(g, c) < 2)) return LBM_ERR_BAD_CELL_TYPE;
+        if (lbm__fluidlike(t))
+            for (i = 0; i < 9; ++i)
+                if (!lbm__finite((double)g->f[i][c])) return LBM_ERR_NON_FINITE;
+    }
+    for (k = 0; k < 2; ++k) {
+        const lbm_edge *e = k ? &g->right : &g->left;
+        if (e->kind == LBM_EDGE_VELOCITY && e->ux_profile) {
+            int y;
+            for (y = 0; y < g->ny; ++y) {
+                if (where) *where = (long)y;
+                if (!(fabs((double)e->ux_profile[y]) < 1)) return LBM_ERR_BAD_EDGE;
+            }
+        }
+    }
+    if (where) *where = -1;
+    return LBM_OK;
+}
+
+/* ---- initial state ----------------------------------------------------------- */
+
+LBM_FN void lbm__set_cell(lbm_grid *g, size_t c, lbm_real rho, lbm_real ux, lbm_real uy) {
+    lbm_real feq[9];
+    int i;
+    if (!lbm__fluidlike(lbm__type(g, c))) {
+        for (i = 0; i < 9; ++i) g->f[i][c] = g->f_next[i][c] = 0;
+        return;
+    }
+    lbm_equilibrium(rho, ux, uy, feq);
+    for (i = 0; i < 9; ++i) {
+        g->f[i][c] = feq[i];
+        g->f_next[i][c] = 0;
+    }
+}
+
+/* f = f^eq(rho, u) on fluid cells, 0 on solid cells (both buffers). rho, ux, uy:
+   one value per cell (ux, uy may be NULL: 0). The forcing half-term is omitted
+   at t = 0. */
+LBM_FN int lbm_init_equilibrium(lbm_grid *g, const lbm_real *rho, const lbm_real *ux, const lbm_real *uy) {
+    size_t n, c;
+    int st = lbm__check_views(g);
+    if (st) return st;
+    if (!rho) return LBM_ERR_INVALID_ARGUMENT;
+    n = lbm_cells(g->nx, g->ny);
+    for (c = 0; c < n; ++c) lbm__set_cell(g, c, rho[c], ux ? ux[c] : 0, uy ? uy[c] : 0);
+    return LBM_OK;
+}
+
+LBM_FN int lbm_init_uniform(lbm_grid *g, lbm_real rho, lbm_real ux, lbm_real uy) {
+    size_t n, c;
+    int st = lbm__check_views(g);
+    if (st) return st;
+    n = lbm_cells(g->nx, g->ny);
+    for (c = 0; c < n; ++c) lbm__set_cell(g, c, rho, ux, uy);
+    return LBM_OK;
+}
+
+/* ---- collision ------------------------------------------------------------------ */
+
+typedef struct lbm__coll {
+    lbm_real wp, wm;   /* omega+, omega- */
+    lbm_real ap, am;   /* 1 - omega+/2, 1 - omega-/2 (forcing factors) */
+    lbm_real fx, fy;   /* force density */
+} lbm__coll;
+
+LBM_FN lbm__coll lbm__coll_make(const lbm_grid *g) {
+    lbm__coll k;
+    double wp = 1.0 / (double)g->tau, wm = wp;
+    if (g->collision == LBM_TRT) wm = 1.0 / ((double)g->magic / ((double)g->tau - 0.5) + 0.5);
+    k.wp = (lbm_real)wp;
+    k.wm = (lbm_real)wm;
+    k.ap = (lbm_real)(1 - 0.5 * wp);
+    k.am = (lbm_real)(1 - 0.5 * wm);
+    k.fx = g->force[0];
+    k.fy = g->force[1];
+    return k;
+}
+
+/* one pair (i, j = -i) with c_i = (CX, CY), weight W: TRT split into even / odd
+   parts; uses the locals of LBM__COLLIDE (names ending in an underscore) */
+#define LBM__PAIR(fi, fj, CX, CY, W)                                               \
+    do {                                                                           \
+        lbm_real cu_ = (CX) * ux_ + (CY) * uy_, cf_ = (CX) * fx_ + (CY) * fy_;     \
+        lbm_real eqp_ = (W) * rho_ * (1 + (lbm_real)4.5 * cu_ * cu_ - u15_);       \
+        lbm_real eqm_ = (W) * rho_ * 3 * cu_;                                      \
+        lbm_real sp_ = (W) * (9 * cu_ * cf_ - 3 * uf_);                            \
+        lbm_real sm_ = (W) * 3 * cf_;                                              \
+        lbm_real dp_ = ap_ * sp_ - wp_ * ((lbm_real)0.5 * ((fi) + (fj)) - eqp_);   \
+        lbm_real dm_ = am_ * sm_ - wm_ * ((lbm_real)0.5 * ((fi) - (fj)) - eqm_);   \
+        (fi) += dp_ + dm_;                                                         \
+        (fj) += dp_ - dm_;                                                         \
+        seq_ += eqp_;                                                              \
+        ssp_ += sp_;                                                               \
+    } while (0)
+
+/* Collides f0..f8 (lvalues) in place; sets rho_out and usq_out = |u|^2. */
+#define LBM__COLLIDE(k, f0, f1, f2, f3, f4, f5, f6, f7, f8, rho_out, usq_out)          \
+    do {                                                                               \
+        const lbm_real wp_ = (k).wp, wm_ = (k).wm, ap_ = (k).ap, am_ = (k).am;         \
+        const lbm_real fx_ = (k).fx, fy_ = (k).fy;                                     \
+        lbm_real rho_, jx_, jy_, inv_, ux_, uy_, u15_, uf_, seq_, ssp_;                          \
+        rho_ = f0 + f1 + f2 + f3 + f4 + f5 + f6 + f7 + f8;                             \
+        jx_ = f1 - f3 + f5 - f6 - f7 + f8;                                             \
+        jy_ = f2 - f4 + f5 + f6 - f7 - f8;                                             \
+        inv_ = 1 / rho_;                                                               \
+        ux_ = (jx_ + (lbm_real)0.5 * fx_) * inv_;                                      \
+        uy_ = (jy_ + (lbm_real)0.5 * fy_) * inv_;                                      \
+        rho_out = rho_;                                                                \
+        usq_out = ux_ * ux_ + uy_ * uy_;                                               \
+        u15_ = (lbm_real)1.5 * (ux_ * ux_ + uy_ * uy_);                                \
+        uf_ = ux_ * fx_ + uy_ * fy_;                                                   \
+        seq_ = 0;                                                                      \
+        ssp_ = 0;                                                                      \
+        LBM__PAIR(f1, f3, 1, 0, (lbm_real)(1.0 / 9.0));                                \
+        LBM__PAIR(f2, f4, 0, 1, (lbm_real)(1.0 / 9.0));                                \
+        LBM__PAIR(f5, f7, 1, 1, (lbm_real)(1.0 / 36.0));                               \
+        LBM__PAIR(f6, f8, -1, 1, (lbm_real)(1.0 / 36.0));                              \
+        /* rest: f_0^eq = rho - sum of the others, S_0 = -sum of the others, so that */ \
+        /* mass is conserved without the bias of the rounded weights */                \
+        f0 += ap_ * (-2 * ssp_) - wp_ * (f0 - (rho_ - 2 * seq_));                      \
+    } while (0)
+
+/* ---- the step ------------------------------------------------------------------- */
+
+#ifndef LBM__BLOCK
+#define LBM__BLOCK 16
+#endif
+
+LBM_FN void lbm__psm(const lbm_grid *g, const lbm__coll *k, int x, int y, size_t c, lbm_real *f,
+                     lbm_real *rho_out, lbm_real *usq_out);
+
+typedef struct lbm__acc {
+    double out[2], in[2];   /* mass streamed out / let in through left, right edge */
+    double wf[2];           /* momentum given to solid cells */
+    int neg, nonfinite;
+} lbm__acc;
+
+/* The fast kernel: cells j < n (n = LBM__BLOCK for the fixed-length version) whose
+   populations are pulled from s0..s8 (already offset by -c_i) and written to d0..d8.
+   Restrict-qualified parameters, no branches and a known trip count let compilers
+   vectorise it (also gcc at -O2, whose "very cheap" cost model needs all three). */
+#define LBM__KERNEL_PARAMS                                                                \
+    const lbm_real *LBM__RESTRICT s0, const lbm_real *LBM__RESTRICT s1,                   \
+    const lbm_real *LBM__RESTRICT s2, const lbm_real *LBM__RESTRICT s3,                   \
+    const lbm_real *LBM__RESTRICT s4, const lbm_real *LBM__RESTRICT s5,                   \
+    const lbm_real *LBM__RESTRICT s6, const lbm_real *LBM__RESTRICT s7,                   \
+    const lbm_real *LBM__RESTRICT s8, lbm_real *LBM__RESTRICT d0,                         \
+    lbm_real *LBM__RESTRICT d1, lbm_real *LBM__RESTRICT d2, lbm_real *LBM__RESTRICT d3,   \
+    lbm_real *LBM__RESTRICT d4, lbm_real *LBM__RESTRICT d5, lbm_real *LBM__RESTRICT d6,   \
+    lbm_real *LBM__RESTRICT d7, lbm_real *LBM__RESTRICT d8, const lbm__coll *k
+#define LBM__KERNEL_BODY(N)                                                               \
+    const lbm__coll kk = *k;                                                              \
+    int j, neg = 0, nonfinite = 0;                                                        \
+    for (j = 0; j < (N); ++j) {                                                           \
+        lbm_real f0 = s0[j], f1 = s1[j], f2 = s2[j], f3 = s3[j], f4 = s4[j];              \
+        lbm_real f5 = s5[j], f6 = s6[j], f7 = s7[j], f8 = s8[j], rho, usq;                \
+        LBM__COLLIDE(kk, f0, f1, f2, f3, f4, f5, f6, f7, f8, rho, usq);                   \
+        neg |= !(rho > 0);                                                                \
+        nonfinite |= !(usq <= (lbm_real)1e30);                                            \
+        d0[j] = f0; d1[j] = f1; d2[j] = f2; d3[j] = f3; d4[j] = f4;                       \
+        d5[j] = f5; d6[j] = f6; d7[j] = f7; d8[j] = f8;                                   \
+    }                                                                                     \
+    return neg | (nonfinite << 1)
+
+LBM_FN int lbm__kernel_block(LBM__KERNEL_PARAMS) { LBM__KERNEL_BODY(LBM__BLOCK); }
+LBM_FN int lbm__kernel_n(LBM__KERNEL_PARAMS, int n) { LBM__KERNEL_BODY(n); }
+
+/* Interior run [xa, xb) of row y whose cells and eight neighbours are all fluid.
+   rm, r0, rp: first cell of rows y-1, y, y+1. */
+LBM_FN void lbm__run_fast(const lbm_grid *g, const lbm__coll *k, size_t rm, size_t r0, size_t rp,
+                          int xa, int xb, lbm__acc *a) {
+    lbm_real *const *s = g->f, *const *d = g->f_next;
+    int x = xa, fl = 0;
+    for (; x <= xb - LBM__BLOCK; x += LBM__BLOCK) {
+        size_t o = (size_t)x;
+        fl |= lbm__kernel_block(s[0] + r0 + o, s[1] + r0 + o - 1, s[2] + rm + o, s[3] + r0 + o + 1,
+                                s[4] + rp + o, s[5] + rm + o - 1, s[6] + rm + o + 1, s[7] + rp + o + 1,
+                                s[8] + rp + o - 1, d[0] + r0 + o, d[1] + r0 + o, d[2] + r0 + o,
+                                d[3] + r0 + o, d[4] + r0 + o, d[5] + r0 + o, d[6] + r0 + o,
+                                d[7] + r0 + o, d[8] + r0 + o, k);
+    }
+    if (x < xb) {
+        size_t o = (size_t)x;
+        fl |= lbm__kernel_n(s[0] + r0 + o, s[1] + r0 + o - 1, s[2] + rm + o, s[3] + r0 + o + 1,
+                            s[4] + rp + o, s[5] + rm + o - 1, s[6] + rm + o + 1, s[7] + rp + o + 1,
+                            s[8] + rp + o - 1, d[0] + r0 + o, d[1] + r0 + o, d[2] + r0 + o,
+                            d[3] + r0 + o, d[4] + r0 + o, d[5] + r0 + o, d[6] + r0 + o,
+                            d[7] + r0 + o, d[8] + r0 + o, k, xb - x);
+    }
+    a->neg |= fl & 1;
+    a->nonfinite |= fl >> 1;
+}
+
+/* Pulled value of population i at cell (x, y): streamed from x - c_i, or bounced
+   back if that cell is solid (momentum exchange into a->wf). Returns 0 when the
+   source lies outside a non-periodic x edge (the boundary condition sets it). */
+LBM_FN int lbm__pull(const lbm_grid *g, int x, int y, int i, lbm__acc *a, lbm_real *v) {
+    int nx = g->nx, ny = g->ny, cx = lbm_cx(i), cy = lbm_cy(i), xs = x - cx, ys = y - cy, t;
+    size_t s, c = (size_t)x + (size_t)nx * (size_t)y;
+    if (xs < 0 || xs >= nx) {
+        if (g->left.kind != LBM_EDGE_PERIODIC) return 0;
+        xs = xs < 0 ? xs + nx : xs - nx;
+    }
+    if (ys < 0) ys += ny;
+    if (ys >= ny) ys -= ny;
+    s = (size_t)xs + (size_t)nx * (size_t)ys;
+    t = lbm__type(g, s);
+    if (lbm__fluidlike(t)) {
+        *v = g->f[i][s];
+    } else {
+        lbm_real back = g->f[lbm_opposite(i)][c], val = back;
+        if (t == LBM_MOVING_WALL)
+            val += 6 * lbm_weight(i) * g->rho_wall * ((lbm_real)cx * g->u_wall[0] + (lbm_real)cy * g->u_wall[1]);
+        *v = val;
+        if (a) {
+            a->wf[0] -= (double)cx * ((double)back + (double)val);
+            a->wf[1] -= (double)cy * ((double)back + (double)val);
+        }
+    }
+    return 1;
+}
+
+/* Zou-He for the edge column; side 0: x = 0 (unknowns 1, 5, 8), 1: x = nx-1 (3, 6, 7). */
+LBM_FN void lbm__zou_he(const lbm_edge *e, int side, int y, lbm_real *f) {
+    lbm_real ux, uy = e->uy, rho, known = f[0] + f[2] + f[4], tr = (lbm_real)0.5 * (f[2] - f[4]);
+    if (side == 0) {
+        lbm_real out = known + 2 * (f[3] + f[6] + f[7]);
+        if (e->kind == LBM_EDGE_VELOCITY) {
+            ux = e->ux_profile ? e->ux_profile[y] : e->ux;
+            rho = out / (1 - ux);
+        } else {
+            rho = e->rho;
+            ux = 1 - out / rho;
+        }
+        f[1] = f[3] + (lbm_real)(2.0 / 3.0) * rho * ux;
+        f[5] = f[7] - tr + (lbm_real)(1.0 / 6.0) * rho * ux + (lbm_real)0.5 * rho * uy;
+        f[8] = f[6] + tr + (lbm_real)(1.0 / 6.0) * rho * ux - (lbm_real)0.5 * rho * uy;
+    } else {
+        lbm_real out = known + 2 * (f[1] + f[5] + f[8]);
+        if (e->kind == LBM_EDGE_VELOCITY) {
+            ux = e->ux_profile ? e->ux_profile[y] : e->ux;
+            rho = out / (1 + ux);
+        } else {
+            rho = e->rho;
+            ux = out / rho - 1;
+        }
+        f[3] = f[1] - (lbm_real)(2.0 / 3.0) * rho * ux;
+        f[7] = f[5] + tr - (lbm_real)(1.0 / 6.0) * rho * ux - (lbm_real)0.5 * rho * uy;
+        f[6] = f[8] - tr - (lbm_real)(1.0 / 6.0) * rho * ux + (lbm_real)0.5 * rho * uy;
+    }
+}
+
+/* Any cell: solid cells get zeros; fluid cells gather with bounce-back, edges. */
+LBM_FN void lbm__cell(const lbm_grid *g, const lbm__coll *k, int x, int y, lbm__acc *a) {
+    size_t c = (size_t)x + (size_t)g->nx * (size_t)y;
+    lbm_real f[9], rho, usq;
+    int i, side, t = lbm__type(g, c);
+    if (!lbm__fluidlike(t)) {
+        for (i = 0; i < 9; ++i) g->f_next[i][c] = 0;
+        return;
+    }
+    for (i = 0; i < 9; ++i)
+        if (!lbm__pull(g, x, y, i, a, &f[i])) f[i] = 0;
+    side = -1;
+    if (g->left.kind != LBM_EDGE_PERIODIC) {
+        if (x == 0) side = 0;
+        else if (x == g->nx - 1) side = 1;
+    }
+    if (side >= 0) {
+        const lbm_edge *e = side ? &g->right : &g->left;
+        int un[3], ou[3], j;
+        if (side == 0) { un[0] = 1; un[1] = 5; un[2] = 8; ou[0] = 3; ou[1] = 6; ou[2] = 7; }
+        else { un[0] = 3; un[1] = 6; un[2] = 7; ou[0] = 1; ou[1] = 5; ou[2] = 8; }
+        if (e->kind == LBM_EDGE_OUTFLOW) {
+            /* the ghost column outside copies the edge column: an unknown whose ghost
+               source lies in a solid row is bounced back here; the others are copied
+               from the neighbouring column (zero gradient) */
+            int xn = side ? x - 1 : x + 1;
+            for (j = 0; j < 3; ++j) {
+                int i = un[j], ys = y - lbm_cy(i);
+                if (ys < 0) ys += g->ny;
+                if (ys >= g->ny) ys -= g->ny;
+                if (!lbm__fluidlike(lbm__type(g, (size_t)x + (size_t)g->nx * (size_t)ys)))
+                    f[i] = g->f[lbm_opposite(i)][c];
+                else if (!lbm__pull(g, xn, y, i, NULL, &f[i]))
+                    f[i] = 0;
+            }
+        } else {
+            lbm__zou_he(e, side, y, f);
+        }
+        for (j = 0; j < 3; ++j) {
+            a->out[side] += (double)g->f[ou[j]][c];
+            a->in[side] += (double)f[un[j]];
+        }
+    }
+    if (t == LBM_PARTIAL) {
+        lbm__psm(g, k, x, y, c, f, &rho, &usq);
+    } else if (t == LBM_POROUS) {
+        /* Brinkman drag F_d = -rho sigma u inside Guo's force; with u = (j + (F_b + F_d)/2)/rho
+           solved for u: u = (j + F_b/2) / (rho (1 + sigma/2)) */
+        lbm__coll kp = *k;
+        lbm_real jx = 0, jy = 0, sg = lbm__sigma(g, c), den;
+        for (i = 0; i < 9; ++i) {
+            jx += (lbm_real)lbm_cx(i) * f[i];
+            jy += (lbm_real)lbm_cy(i) * f[i];
+        }
+        den = 1 + (lbm_real)0.5 * sg;
+        kp.fx = k->fx - sg * (jx + (lbm_real)0.5 * k->fx) / den;
+        kp.fy = k->fy - sg * (jy + (lbm_real)0.5 * k->fy) / den;
+        LBM__COLLIDE(kp, f[0], f[1], f[2], f[3], f[4], f[5], f[6], f[7], f[8], rho, usq);
+    } else {
+        LBM__COLLIDE(*k, f[0], f[1], f[2], f[3], f[4], f[5], f[6], f[7], f[8], rho, usq);
+    }
+    a->neg |= !(rho > 0);
+    a->nonfinite |= !(usq <= (lbm_real)1e30);
+    for (i = 0; i < 9; ++i) g->f_next[i][c] = f[i];
+}
+
+LBM_FN int lbm__fluid3(const unsigned char *tm, const unsigned char *t0, const unsigned char *tp, int x) {
+    return !(tm[x - 1] | tm[x] | tm[x + 1] | t0[x - 1] | t0[x] | t0[x + 1] | tp[x - 1] | tp[x] | tp[x + 1]);
+}
+
+/* One fused stream-and-collide step (pull), then swaps f and f_next. On failure
+   (a status < 0) f, the counters and steps are unchanged. */
+LBM_FN int lbm_step(lbm_grid *g) {
+    lbm__acc a;
+    lbm__coll k;
+    int nx, ny, y, i, st = lbm__check_views(g);
+    if (st) return st;
+    st = lbm__check_params(g);
+    if (st) return st;
+    k = lbm__coll_make(g);
+    nx = g->nx;
+    ny = g->ny;
+    a.out[0] = a.out[1] = a.in[0] = a.in[1] = a.wf[0] = a.wf[1] = 0;
+    a.neg = a.nonfinite = 0;
+    if (g->disks) {
+        const lbm_disks *d = g->disks;
+        int q;
+        if (!g->psm_frac || !g->psm_owner || (d->n > 0 && (!d->fx || !d->fy || !d->torque || !d->x || !d->y)))
+            return LBM_ERR_INVALID_ARGUMENT;
+        for (q = 0; q < d->n; ++q) d->fx[q] = d->fy[q] = d->torque[q] = 0;
+    }
+    for (y = 0; y < ny; ++y) {
+        size_t rm = (size_t)nx * (size_t)(y == 0 ? ny - 1 : y - 1);
+        size_t r0 = (size_t)nx * (size_t)y;
+        size_t rp = (size_t)nx * (size_t)(y == ny - 1 ? 0 : y + 1);
+        int x;
+        if (nx < 3) {
+            for (x = 0; x < nx; ++x) lbm__cell(g, &k, x, y, &a);
+            continue;
+        }
+        lbm__cell(g, &k, 0, y, &a);
+        if (!g->type) {
+            lbm__run_fast(g, &k, rm, r0, rp, 1, nx - 1, &a);
+        } else {
+            const unsigned char *tm = g->type + rm, *t0 = g->type + r0, *tp = g->type + rp;
+            x = 1;
+            while (x < nx - 1) {
+                if (lbm__fluid3(tm, t0, tp, x)) {
+                    int xa = x;
+                    while (x < nx - 1 && lbm__fluid3(tm, t0, tp, x)) ++x;
+                    lbm__run_fast(g, &k, rm, r0, rp, xa, x, &a);
+                } else {
+                    lbm__cell(g, &k, x, y, &a);
+                    ++x;
+                }
+            }
+        }
+        lbm__cell(g, &k, nx - 1, y, &a);
+    }
+    if ((a.nonfinite || a.neg) && g->disks) {
+        int q;
+        for (q = 0; q < g->disks->n; ++q) g->disks->fx[q] = g->disks->fy[q] = g->disks->torque[q] = 0;
+    }
+    if (a.nonfinite) return LBM_ERR_NON_FINITE;
+    if (a.neg) return LBM_ERR_UNSTABLE;
+    for (i = 0; i < 9; ++i) {
+        lbm_real *t = g->f[i];
+        g->f[i] = g->f_next[i];
+        g->f_next[i] = t;
+    }
+    g->outflow[0] += a.out[0] - a.in[0];
+    g->outflow[1] += a.out[1] - a.in[1];
+    g->wall_force[0] = a.wf[0];
+    g->wall_force[1] = a.wf[1];
+    g->steps += 1;
+    return LBM_OK;
+}
+
+/* ---- partially saturated method (Noble and Torczynski 1998) ------------------------- */
+
+/* Fraction of cell (cx, cy) (unit square centred there) inside the disk (X, Y, R):
+   exact 0 or 1 when the cell is wholly outside or inside, else the fraction of an
+   8 x 8 grid of sub-cell centres inside (error <= ~1/64 per cut cell; the total
+   solid area is far more accurate, the sub-sampling errors averaging out). */
+LBM_FN double lbm__disk_fraction(double cx, double cy, double X, double Y, double R) {
+    double dx = fabs(cx - X), dy = fabs(cy - Y), nx_ = dx > 0.5 ? dx - 0.5 : 0, ny_ = dy > 0.5 ? dy - 0.5 : 0;
+    int i, j, in = 0;
+    if (nx_ * nx_ + ny_ * ny_ >= R * R) return 0;
+    if ((dx + 0.5) * (dx + 0.5) + (dy + 0.5) * (dy + 0.5) <= R * R) return 1;
+    for (i = 0; i < 8; ++i)
+        for (j = 0; j < 8; ++j) {
+            double px = cx - 0.5 + (i + 0.5) / 8 - X, py = cy - 0.5 + (j + 0.5) / 8 - Y;
+            in += px * px + py * py < R * R;
+        }
+    return in / 64.0;
+}
+
+/* Marks the cells the disks cover: for every LBM_FLUID or LBM_PARTIAL cell, frac[c] =
+   the covered fraction of the cell (of the disk covering most of it, owner[c]) and
+   type[c] = LBM_PARTIAL where frac > 0, LBM_FLUID elsewhere (cells of other types are
+   left alone). x wraps when the edges are periodic, y always. Then point g->disks,
+   g->psm_frac = frac, g->psm_owner = owner; call again whenever the disks move. */
+LBM_FN int lbm_psm_map(lbm_grid *g, const lbm_disks *d, unsigned char *type, lbm_real *frac, int *owner) {
+    size_t n, c;
+    int q;
+    if (!g || !d || !type || !frac || !owner || lbm_cells(g->nx, g->ny) == 0 || g->type != type)
+        return LBM_ERR_INVALID_ARGUMENT;
+    if (d->n > 0 && (!d->x || !d->y || !d->r)) return LBM_ERR_INVALID_ARGUMENT;
+    for (q = 0; q < d->n; ++q)
+        if (!lbm__finite(d->x[q]) || !lbm__finite(d->y[q]) || !(d->r[q] >= 0 && lbm__finite(d->r[q])))
+            return LBM_ERR_NON_FINITE;
+    n = lbm_cells(g->nx, g->ny);
+    for (c = 0; c < n; ++c) {
+        if (type[c] == LBM_PARTIAL) type[c] = LBM_FLUID;
+        frac[c] = 0;
+        owner[c] = -1;
+    }
+    for (q = 0; q < d->n; ++q) {
+        int i0 = (int)floor(d->x[q] - d->r[q]) - 1, i1 = (int)ceil(d->x[q] + d->r[q]) + 1;
+        int j0 = (int)floor(d->y[q] - d->r[q]) - 1, j1 = (int)ceil(d->y[q] + d->r[q]) + 1, i, j;
+        for (j = j0; j <= j1; ++j)
+            for (i = i0; i <= i1; ++i) {
+                int xi = i, yj = ((j % g->ny) + g->ny) % g->ny;
+                double e;
+                if (g->left.kind == LBM_EDGE_PERIODIC) xi = ((i % g->nx) + g->nx) % g->nx;
+                else if (i < 0 || i >= g->nx) continue;
+                c = (size_t)xi + (size_t)g->nx * (size_t)yj;
+                if (type[c] != LBM_FLUID && type[c] != LBM_PARTIAL) continue;
+                e = lbm__disk_fraction(i, j, d->x[q], d->y[q], d->r[q]);
+                if (e > (double)frac[c]) {
+                    frac[c] = (lbm_real)e;
+                    owner[c] = q;
+                    type[c] = LBM_PARTIAL;
+                }
+            }
+    }
+    g->disks = d;
+    g->psm_frac = frac;
+    g->psm_owner = owner;
+    return LBM_OK;
+}
+
+/* Noble-Torczynski collision of a cell with solid fraction eps of disk q:
+     f_i <- f_i + (1 - B) [collision of f_i with Guo's force] + B Omega_i^s,
+     Omega_i^s = f_-i - f_-i^eq(rho, u) + f_i^eq(rho, u_s) - f_i    (the superposition rule),
+     B = eps (tau - 1/2) / ((1 - eps) + (tau - 1/2)),
+   u_s = v_q + omega_q x (x - X_q) the solid's velocity at the cell centre. The disk
+   receives the momentum the solid term takes from the fluid, -B sum_i Omega_i^s c_i,
+   and its torque (x - X_q) x that force. */
+LBM_FN void lbm__psm(const lbm_grid *g, const lbm__coll *k, int x, int y, size_t c, lbm_real *f,
+                     lbm_real *rho_out, lbm_real *usq_out) {
+    const lbm_disks *d = g->disks;
+    int q = d && g->psm_owner && g->psm_frac ? g->psm_owner[c] : -1, i;
+    double eps, tm = (double)g->tau - 0.5, B;
+    double rx, ry, usx, usy, Fx = 0, Fy = 0;
+    lbm_real fc[9], f0[9], feq[9], feqs[9], rho = 0, jx = 0, jy = 0, ux, uy, usq;
+    if (q < 0 || q >= d->n) {
+        LBM__COLLIDE(*k, f[0], f[1], f[2], f[3], f[4], f[5], f[6], f[7], f[8], *rho_out, *usq_out);
+        return;
+    }
+    eps = (double)g->psm_frac[c];
+    B = eps * tm / ((1 - eps) + tm);
+    rx = x - d->x[q];
+    ry = y - d->y[q];
+    if (g->left.kind == LBM_EDGE_PERIODIC) rx -= g->nx * floor(rx / g->nx + 0.5);
+    ry -= g->ny * floor(ry / g->ny + 0.5);
+    usx = (d->vx ? d->vx[q] : 0) - (d->omega ? d->omega[q] : 0) * ry;
+    usy = (d->vy ? d->vy[q] : 0) + (d->omega ? d->omega[q] : 0) * rx;
+    for (i = 0; i < 9; ++i) {
+        fc[i] = f[i];
+        rho += f[i];
+        jx += (lbm_real)lbm_cx(i) * f[i];
+        jy += (lbm_real)lbm_cy(i) * f[i];
+    }
+    ux = (jx + (lbm_real)0.5 * k->fx) / rho;
+    uy = (jy + (lbm_real)0.5 * k->fy) / rho;
+    lbm_equilibrium(rho, ux, uy, feq);
+    lbm_equilibrium(rho, (lbm_real)usx, (lbm_real)usy, feqs);
+    LBM__COLLIDE(*k, fc[0], fc[1], fc[2], fc[3], fc[4], fc[5], fc[6], fc[7], fc[8], rho, usq);
+    for (i = 0; i < 9; ++i) f0[i] = f[i];
+    for (i = 0; i < 9; ++i) {
+        int o = lbm_opposite(i);
+        double om = (double)f0[o] - (double)feq[o] + (double)feqs[i] - (double)f0[i];
+        f[i] = (lbm_real)((double)f0[i] + (1 - B) * ((double)fc[i] - (double)f0[i]) + B * om);
+        Fx -= B * om * lbm_cx(i);
+        Fy -= B * om * lbm_cy(i);
+    }
+    d->fx[q] += Fx;
+    d->fy[q] += Fy;
+    d->torque[q] += rx * Fy - ry * Fx;
+    *rho_out = rho;
+    *usq_out = usq;
+}
+
+/* ---- sources ----------------------------------------------------------------------- */
+
+/* Adds dm[k] at fluid cell cell[k] (k < n) as the rest equilibrium w_i dm (see the
+   doc block). All indices are checked first: on failure nothing is changed. */
+LBM_FN int lbm_add_mass(lbm_grid *g, int n, const long *cell, const lbm_real *dm) {
+    size_t nc;
+    int k, i;
+    int st = lbm__check_views(g);
+    if (st) return st;
+    if (n < 0 || (n > 0 && (!cell || !dm))) return LBM_ERR_INVALID_ARGUMENT;
+    nc = lbm_cells(g->nx, g->ny);
+    for (k = 0; k < n; ++k) {
+        if (cell[k] < 0 || (size_t)cell[k] >= nc || !lbm__fluidlike(lbm__type(g, (size_t)cell[k])))
+            return LBM_ERR_INVALID_ARGUMENT;
+        if (!lbm__finite((double)dm[k])) return LBM_ERR_NON_FINITE;
+    }
+    for (k = 0; k < n; ++k) {
+        size_t c = (size_t)cell[k];
+        lbm_real m = dm[k], a1 = m * (lbm_real)(1.0 / 9.0), a5 = m * (lbm_real)(1.0 / 36.0);
+        lbm_real a0 = m - (4 * a1 + 4 * a5);
+        g->f[0][c] += a0;
+        for (i = 1; i <= 4; ++i) g->f[i][c] += a1;
+        for (i = 5; i <= 8; ++i) g->f[i][c] += a5;
+        g->added += (double)a0 + 4.0 * (double)a1 + 4.0 * (double)a5;
+    }
+    return LBM_OK;
+}
+
+/* ---- read-back ------------------------------------------------------------------------ */
+
+/* rho, ux, uy per cell (any may be NULL). Fluid cells: rho = sum f, rho u = sum c f - F/2
+   (f post-collision); solid cells: rho = 0 and the wall velocity. */
+LBM_FN int lbm_moments(const lbm_grid *g, lbm_real *rho, lbm_real *ux, lbm_real *uy) {
+    size_t n, c;
+    int st = lbm__check_views(g);
+    if (st) return st;
+    n = lbm_cells(g->nx, g->ny);
+    for (c = 0; c < n; ++c) {
+        int t = lbm__type(g, c);
+        lbm_real r = 0, jx = 0, jy = 0;
+        if (lbm__fluidlike(t)) {
+            int i;
+            lbm_real den = t == LBM_POROUS ? 1 - (lbm_real)0.5 * lbm__sigma(g, c) : 1;
+            for (i = 0; i < 9; ++i) {
+                lbm_real v = g->f[i][c];
+                r += v;
+                jx += (lbm_real)lbm_cx(i) * v;
+                jy += (lbm_real)lbm_cy(i) * v;
+            }
+            jx = (jx - (lbm_real)0.5 * g->force[0]) / (r * den);
+            jy = (jy - (lbm_real)0.5 * g->force[1]) / (r * den);
+        } else if (t == LBM_MOVING_WALL) {
+            jx = g->u_wall[0];
+            jy = g->u_wall[1];
+        }
+        if (rho) rho[c] = r;
+        if (ux) ux[c] = jx;
+        if (uy) uy[c] = jy;
+    }
+    return LBM_OK;
+}
+
+/* Total mass (sum of f over fluid cells), in double. */
+LBM_FN double lbm_mass(const lbm_grid *g) {
+    size_t n, c;
+    double m = 0;
+    if (lbm__check_views(g)) return 0;
+    n = lbm_cells(g->nx, g->ny);
+    for (c = 0; c < n; ++c) {
+        int i;
+        if (!lbm__fluidlike(lbm__type(g, c))) continue;
+        for (i = 0; i < 9; ++i) m += (double)g->f[i][c];
+    }
+    return m;
+}
+
+LBM_FN int lbm_get_stats(const lbm_grid *g, lbm_stats *s) {
+    size_t n, c;
+    int st = lbm__check_views(g);
+    double u2max = 0;
+    if (!s) return LBM_ERR_INVALID_ARGUMENT;
+    s->mass = s->rho_min = s->rho_max = s->u_max = s->mach = s->tau = s->nu = 0;
+    if (st) return st;
+    s->rho_min = HUGE_VAL;
+    s->rho_max = -HUGE_VAL;
+    n = lbm_cells(g->nx, g->ny);
+    for (c = 0; c < n; ++c) {
+        double r = 0, jx = 0, jy = 0, u2, den;
+        int i, t = lbm__type(g, c);
+        if (!lbm__fluidlike(t)) continue;
+        den = t == LBM_POROUS ? 1 - 0.5 * (double)lbm__sigma(g, c) : 1;
+        for (i = 0; i < 9; ++i) {
+            double v = (double)g->f[i][c];
+            r += v;
+            jx += lbm_cx(i) * v;
+            jy += lbm_cy(i) * v;
+        }
+        s->mass += r;
+        if (r < s->rho_min) s->rho_min = r;
+        if (r > s->rho_max) s->rho_max = r;
+        jx = (jx - 0.5 * (double)g->force[0]) / (r * den);
+        jy = (jy - 0.5 * (double)g->force[1]) / (r * den);
+        u2 = jx * jx + jy * jy;
+        if (!(u2 <= u2max)) u2max = u2; /* NaN propagates */
+    }
+    s->u_max = sqrt(u2max);
+    s->mach = s->u_max / sqrt(LBM_CS2);
+    s->tau = (double)g->tau;
+    s->nu = LBM_CS2 * ((double)g->tau - 0.5);
+    return LBM_OK;
+}
+
+/* ---- unit conversion (physical SI <-> lattice) --------------------------------------- */
+
+LBM_FN double lbm_tau_from_nu(double nu, double dx, double dt) { return 0.5 + 3.0 * nu * dt / (dx * dx); }
+LBM_FN double lbm_nu_from_tau(double tau, double dx, double dt) { return (tau - 0.5) * dx * dx / (3.0 * dt); }
+LBM_FN double lbm_dt_from_tau(double nu, double dx, double tau) { return (tau - 0.5) * dx * dx / (3.0 * nu); }
+LBM_FN double lbm_to_lattice_velocity(double u, double dx, double dt) { return u * dt / dx; }
+LBM_FN double lbm_to_lattice_accel(double a, double dx, double dt) { return a * dt * dt / dx; }
 
 #endif /* LBM_H */

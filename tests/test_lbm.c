@@ -1,0 +1,690 @@
+/* test_lbm.c - lbm.h against analytic solutions of the Navier-Stokes equations.
+
+   Groups (all in lattice units, dx = dt = 1):
+     poiseuille      body-force (Guo) channel between bounce-back walls: the L2 error of
+                     the steady profile against u(y) = F/(2 rho nu) y'(H - y') (y' from the
+                     half-way wall) falls at second order (H = 8, 16, 32, 64) for BGK and
+                     TRT (Lambda = 1/4); TRT with Lambda = 3/16 is exact to round-off; the
+                     momentum-exchange wall force balances the total body force.
+     taylor_green    decay of the kinetic energy E ~ exp(-4 nu k^2 t) on a periodic box:
+                     measured nu against (tau - 1/2)/3 within 0.5 %.
+     couette         moving top wall: the linear profile, exact to round-off (BGK, TRT).
+     pressure        Zou-He density inlet/outlet: Poiseuille profile for the imposed
+                     pressure gradient c_s^2 (rho_in - rho_out)/(nx - 1).
+     outflow_budget  Zou-He velocity inlet + Zou-He pressure outlet, and a force-driven
+                     channel with a velocity inlet + open outflow: mass(t) = mass(0) -
+                     outflows to 1e-13, steady in-flux = out-flux.
+     sources         closed periodic box with an obstacle and sources: mass conserved to
+                     1e-13 relative; invalid sources refused with nothing changed.
+     low_viscosity   tau = 1/2 + 1e-6, uniform flow U = 0.2 with a perturbation: BGK's
+                     failure is a status with the state left finite; TRT runs the same
+                     steps, bounded.
+     brinkman        channel filled with a porous medium (Brinkman drag via Guo's force):
+                     against the analytic cosh profile, second order at fixed r H.
+     psm             Noble-Torczynski partially saturated disks: drag of a fixed disk in a
+                     periodic square array against Sangani and Acrivos (1982) as the
+                     resolution grows, momentum balance in steady state, and fluid + disk
+                     momentum = m g t for a disk settling under gravity.
+     checks          tau <= 1/2 refused, lbm_check, statistics (Mach), unit conversion. */
+#include <stdlib.h>
+#include <string.h>
+
+#include "lbm.h"
+#include "check.h"
+
+#define PI 3.14159265358979323846
+
+typedef struct tgrid {
+    lbm_grid g;
+    lbm_real *buf;
+    unsigned char *type;
+} tgrid;
+
+static void tg_make(tgrid *t, int nx, int ny, int with_type) {
+    size_t n = lbm_cells(nx, ny);
+    t->buf = (lbm_real *)calloc(lbm_population_reals(nx, ny), sizeof(lbm_real));
+    t->type = with_type ? (unsigned char *)calloc(n, 1) : NULL;
+    t->g = lbm_default_grid();
+    lbm_attach(&t->g, nx, ny, t->buf, t->type);
+}
+static void tg_free(tgrid *t) {
+    free(t->buf);
+    free(t->type);
+}
+/* solid rows at y = 0 and y = ny - 1 (top row of kind top) */
+static void tg_walls(tgrid *t, int top) {
+    int x, nx = t->g.nx, ny = t->g.ny;
+    for (x = 0; x < nx; ++x) {
+        t->type[x] = LBM_SOLID;
+        t->type[x + (size_t)nx * (ny - 1)] = (unsigned char)top;
+    }
+}
+
+/* runs until the x velocity of column xc changes by less than tol (absolute) over
+   `every` steps; returns the status */
+static int run_steady(lbm_grid *g, int xc, double tol, int every, long max_steps, double *prof) {
+    int ny = g->ny, y, st = LBM_OK;
+    size_t n = lbm_cells(g->nx, g->ny);
+    lbm_real *ux = (lbm_real *)malloc(n * sizeof(lbm_real));
+    long s;
+    for (y = 0; y < ny; ++y) prof[y] = 0;
+    for (s = 0; s < max_steps; s += every) {
+        double dmax = 0;
+        int k;
+        for (k = 0; k < every && st == LBM_OK; ++k) st = lbm_step(g);
+        if (st) break;
+        lbm_moments(g, NULL, ux, NULL);
+        for (y = 0; y < ny; ++y) {
+            double u = ux[xc + (size_t)g->nx * y], d = fabs(u - prof[y]);
+            if (d > dmax) dmax = d;
+            prof[y] = u;
+        }
+        if (dmax < tol) break;
+    }
+    free(ux);
+    return st;
+}
+
+/* Poiseuille between walls, H fluid rows; returns the L2 relative error; *fb the
+   relative mismatch of wall force and total body force */
+static double poiseuille(int H, int collision, double tau, double magic, double *fb, int *status) {
+    tgrid t;
+    int nx = 4, ny = H + 2, y;
+    double nu = (tau - 0.5) / 3, umax = 0.01, F = 8 * nu * umax / ((double)H * H);
+    double *prof = (double *)malloc((size_t)ny * sizeof(double)), e2 = 0, a2 = 0;
+    tg_make(&t, nx, ny, 1);
+    tg_walls(&t, LBM_SOLID);
+    t.g.collision = collision;
+    t.g.tau = (lbm_real)tau;
+    t.g.magic = (lbm_real)magic;
+    t.g.force[0] = (lbm_real)F;
+    lbm_init_uniform(&t.g, 1, 0, 0);
+    *status = run_steady(&t.g, 1, 1e-13 * umax, 500, 4000000, prof);
+    for (y = 1; y <= H; ++y) {
+        double yy = y - 0.5, ua = F / (2 * nu) * yy * (H - yy);
+        e2 += (prof[y] - ua) * (prof[y] - ua);
+        a2 += ua * ua;
+    }
+    *fb = fabs(t.g.wall_force[0] - F * nx * H) / (F * nx * H) + fabs(t.g.wall_force[1]) / (F * nx * H);
+    free(prof);
+    tg_free(&t);
+    return sqrt(e2 / a2);
+}
+
+static void test_poiseuille(void) {
+    const int Hs[4] = {8, 16, 32, 64};
+    const char *name[3] = {"BGK tau=0.8", "TRT L=1/4 tau=0.8", "TRT L=1/4 tau=2"};
+    const int coll[3] = {LBM_BGK, LBM_TRT, LBM_TRT};
+    const double taus[3] = {0.8, 0.8, 2.0};
+    int m, k, st;
+    double fb, err;
+    for (m = 0; m < 3; ++m) {
+        double e[4], order;
+        for (k = 0; k < 4; ++k) {
+            e[k] = poiseuille(Hs[k], coll[m], taus[m], 0.25, &fb, &st);
+            CHECK(st == LBM_OK, "%s H=%d: %s", name[m], Hs[k], lbm_status_message(st));
+            CHECK(fb < 1e-9, "%s H=%d: force balance off by %.3g", name[m], Hs[k], fb);
+        }
+        order = log(e[0] / e[3]) / log(8.0);
+        printf("  poiseuille %-18s L2 errors %.3e %.3e %.3e %.3e, order %.3f, force balance %.1e\n",
+               name[m], e[0], e[1], e[2], e[3], order, fb);
+        CHECK_NEAR(order, 2.0, 0.3, "Poiseuille observed order");
+        for (k = 0; k < 3; ++k)
+            CHECK_NEAR(log(e[k] / e[k + 1]) / log(2.0), 2.0, 0.3, "Poiseuille order per halving");
+    }
+    /* TRT with Lambda = 3/16: walls exactly half-way, the parabola exact */
+    err = poiseuille(16, LBM_TRT, 1.3, 3.0 / 16.0, &fb, &st);
+    printf("  poiseuille TRT L=3/16 tau=1.3 H=16: L2 error %.2e\n", err);
+    CHECK(st == LBM_OK && err < 1e-10, "TRT Lambda=3/16 Poiseuille error %.3g", err);
+}
+
+static double kinetic_energy(const lbm_grid *g, lbm_real *ux, lbm_real *uy) {
+    size_t n = lbm_cells(g->nx, g->ny), c;
+    double e = 0;
+    lbm_moments(g, NULL, ux, uy);
+    for (c = 0; c < n; ++c) e += (double)ux[c] * ux[c] + (double)uy[c] * uy[c];
+    return e;
+}
+
+static void test_taylor_green(void) {
+    const int N = 96;
+    const char *name[3] = {"BGK tau=0.8", "TRT tau=0.8", "TRT tau=0.55"};
+    const int coll[3] = {LBM_BGK, LBM_TRT, LBM_TRT};
+    const double taus[3] = {0.8, 0.8, 0.55};
+    size_t n = (size_t)N * N;
+    lbm_real *rho = (lbm_real *)malloc(n * sizeof(lbm_real));
+    lbm_real *ux = (lbm_real *)malloc(n * sizeof(lbm_real));
+    lbm_real *uy = (lbm_real *)malloc(n * sizeof(lbm_real));
+    int m;
+    for (m = 0; m < 3; ++m) {
+        tgrid t;
+        double k = 2 * PI / N, u0 = 0.01, nu = (taus[m] - 0.5) / 3, e1, e2, numeas;
+        int x, y, s, st = LBM_OK, t1 = 100, t2;
+        t2 = t1 + (int)(0.5 / (4 * nu * k * k)); /* energy falls by e^-0.5 */
+        tg_make(&t, N, N, 0);
+        t.g.collision = coll[m];
+        t.g.tau = (lbm_real)taus[m];
+        for (y = 0; y < N; ++y)
+            for (x = 0; x < N; ++x) {
+                size_t c = (size_t)x + (size_t)N * y;
+                ux[c] = (lbm_real)(-u0 * cos(k * x) * sin(k * y));
+                uy[c] = (lbm_real)(u0 * sin(k * x) * cos(k * y));
+                rho[c] = (lbm_real)(1 - 3 * u0 * u0 / 4 * (cos(2 * k * x) + cos(2 * k * y)));
+            }
+        lbm_init_equilibrium(&t.g, rho, ux, uy);
+        for (s = 0; s < t1 && st == LBM_OK; ++s) st = lbm_step(&t.g);
+        e1 = kinetic_energy(&t.g, ux, uy);
+        for (; s < t2 && st == LBM_OK; ++s) st = lbm_step(&t.g);
+        e2 = kinetic_energy(&t.g, ux, uy);
+        CHECK(st == LBM_OK, "%s", lbm_status_message(st));
+        numeas = -log(e2 / e1) / (4 * k * k * (t2 - t1));
+        printf("  taylor-green %-12s N=%d: nu measured %.6f, (tau-1/2)/3 = %.6f, rel. error %.2e\n",
+               name[m], N, numeas, nu, numeas / nu - 1);
+        CHECK_REL(numeas, nu, 0.005, "Taylor-Green viscosity");
+        tg_free(&t);
+    }
+    free(rho);
+    free(ux);
+    free(uy);
+}
+
+static void test_couette(void) {
+    int m;
+    for (m = 0; m < 2; ++m) {
+        tgrid t;
+        int H = 16, nx = 5, ny = H + 2, y, st;
+        double U = 0.05, *prof = (double *)malloc((size_t)ny * sizeof(double)), emax = 0;
+        tg_make(&t, nx, ny, 1);
+        tg_walls(&t, LBM_MOVING_WALL);
+        t.g.collision = m ? LBM_TRT : LBM_BGK;
+        t.g.tau = (lbm_real)(m ? 0.6 : 1.7);
+        t.g.u_wall[0] = (lbm_real)U;
+        lbm_init_uniform(&t.g, 1, 0, 0);
+        st = run_steady(&t.g, 2, 1e-15 * U, 2000, 400000, prof);
+        CHECK(st == LBM_OK, "%s", lbm_status_message(st));
+        for (y = 1; y <= H; ++y) {
+            double d = fabs(prof[y] - U * (y - 0.5) / H);
+            if (d > emax) emax = d;
+        }
+        printf("  couette %s tau=%.1f H=%d: max |u - U y/H| / U = %.2e\n", m ? "TRT" : "BGK",
+               (double)t.g.tau, H, emax / U);
+        CHECK(emax / U < 1e-12, "Couette profile error %.3g", emax / U);
+        free(prof);
+        tg_free(&t);
+    }
+}
+
+static void test_pressure(void) {
+    tgrid t;
+    int H = 16, nx = 81, ny = H + 2, y, st, xc = 40;
+    double tau = 0.8, nu = (tau - 0.5) / 3, rin = 1.0005, rout = 0.9995;
+    double G = (rin - rout) / 3 / (nx - 1), e2 = 0, a2 = 0, *prof = (double *)malloc((size_t)ny * sizeof(double));
+    lbm_real *rho = (lbm_real *)malloc(lbm_cells(nx, ny) * sizeof(lbm_real));
+    tg_make(&t, nx, ny, 1);
+    tg_walls(&t, LBM_SOLID);
+    t.g.collision = LBM_TRT;
+    t.g.magic = (lbm_real)(3.0 / 16.0);
+    t.g.tau = (lbm_real)tau;
+    t.g.left.kind = LBM_EDGE_PRESSURE;
+    t.g.left.rho = (lbm_real)rin;
+    t.g.right.kind = LBM_EDGE_PRESSURE;
+    t.g.right.rho = (lbm_real)rout;
+    lbm_init_uniform(&t.g, 1, 0, 0);
+    st = run_steady(&t.g, xc, 1e-15, 500, 400000, prof);
+    CHECK(st == LBM_OK, "%s", lbm_status_message(st));
+    lbm_moments(&t.g, rho, NULL, NULL);
+    for (y = 1; y <= H; ++y) {
+        double yy = y - 0.5, r = rho[xc + (size_t)nx * y], ua = G / (2 * r * nu) * yy * (H - yy);
+        e2 += (prof[y] - ua) * (prof[y] - ua);
+        a2 += ua * ua;
+    }
+    {
+        double gl = (rho[xc - 1 + (size_t)nx * (H / 2)] - rho[xc + 1 + (size_t)nx * (H / 2)]) / 6;
+        printf("  pressure channel rho %.4f -> %.4f, %d x %d, TRT: L2 error vs Poiseuille %.2e (u_max %.3e);"
+               " local gradient / imposed %.6f\n", rin, rout, nx, H, sqrt(e2 / a2), prof[H / 2], gl / G);
+    }
+    CHECK(sqrt(e2 / a2) < 1e-2, "pressure-driven profile L2 error %.3g", sqrt(e2 / a2));
+    free(prof);
+    free(rho);
+    tg_free(&t);
+}
+
+/* one channel (with an obstacle) with edges of the given kinds, force-driven when F != 0
+   (a velocity inlet + open outflow is left out on purpose: it has no pressure level,
+   and the density drifts). Checks the mass budget and steady in-flux = out-flux. */
+static void outflow_case(int left_kind, int right_kind, double F, const char *what) {
+    tgrid t;
+    int H = 12, nx = 40, ny = H + 2, s, st = LBM_OK, y;
+    double m0, m1, o0, o1, tau = 0.7, nu = (tau - 0.5) / 3, umax = 0.03;
+    lbm_real *uin = (lbm_real *)calloc((size_t)ny, sizeof(lbm_real));
+    tg_make(&t, nx, ny, 1);
+    tg_walls(&t, LBM_SOLID);
+    t.type[20 + (size_t)nx * 6] = LBM_SOLID; /* an obstacle */
+    for (y = 1; y <= H; ++y) uin[y] = (lbm_real)(umax * 4 * (y - 0.5) * (H - y + 0.5) / (H * H));
+    t.g.collision = LBM_TRT;
+    t.g.tau = (lbm_real)tau;
+    t.g.force[0] = (lbm_real)(F != 0 ? 8 * nu * umax / (H * H) : 0);
+    t.g.left.kind = left_kind;
+    t.g.left.ux_profile = uin;
+    t.g.left.rho = 1;
+    t.g.right.kind = right_kind;
+    t.g.right.rho = 1;
+    lbm_init_uniform(&t.g, 1, 0, 0);
+    m0 = lbm_mass(&t.g);
+    for (s = 0; s < 20000 && st == LBM_OK; ++s) st = lbm_step(&t.g);
+    CHECK(st == LBM_OK, "%s: %s", what, lbm_status_message(st));
+    m1 = lbm_mass(&t.g);
+    printf("  %s: mass %.12g -> %.12g, net out left %.6g right %.6g, budget error %.2e\n", what, m0, m1,
+           t.g.outflow[0], t.g.outflow[1], (m1 - (m0 - t.g.outflow[0] - t.g.outflow[1])) / m0);
+    CHECK_NEAR(m1, m0 - t.g.outflow[0] - t.g.outflow[1], 1e-13 * (m0 + fabs(t.g.outflow[0]) + fabs(t.g.outflow[1])),
+               "mass budget through open edges (relative to mass + throughput)");
+    CHECK(t.g.outflow[0] < 0 && t.g.outflow[1] > 0, "gas enters left, leaves right");
+    o0 = t.g.outflow[0];
+    o1 = t.g.outflow[1];
+    st = lbm_step(&t.g);
+    printf("  %s: steady flux in %.10g out %.10g\n", what, -(t.g.outflow[0] - o0), t.g.outflow[1] - o1);
+    CHECK_REL(t.g.outflow[1] - o1, -(t.g.outflow[0] - o0), 1e-6, "steady: out flux = in flux");
+    free(uin);
+    tg_free(&t);
+}
+
+static void test_outflow_budget(void) {
+    outflow_case(LBM_EDGE_VELOCITY, LBM_EDGE_PRESSURE, 0, "velocity inlet -> pressure outlet");
+    outflow_case(LBM_EDGE_PRESSURE, LBM_EDGE_OUTFLOW, 1, "forced, pressure inlet -> open outflow");
+}
+
+static void test_sources(void) {
+    tgrid t;
+    int N = 32, s, st = LBM_OK, x, y, i;
+    long cells[4];
+    lbm_real dm[4];
+    double m0, m1, added = 0;
+    tg_make(&t, N, N, 1);
+    for (y = 12; y < 18; ++y)
+        for (x = 10; x < 14; ++x) t.type[x + N * y] = LBM_SOLID;
+    t.g.collision = LBM_TRT;
+    t.g.tau = (lbm_real)0.9;
+    t.g.force[0] = (lbm_real)2e-5;
+    t.g.force[1] = (lbm_real)-1e-5;
+    lbm_init_uniform(&t.g, 1, 0, 0);
+    m0 = lbm_mass(&t.g);
+    cells[0] = 9 + N * 12;
+    cells[1] = 0;
+    cells[2] = N * N - 1;
+    cells[3] = 20 + N * 16;
+    for (s = 0; s < 2000 && st == LBM_OK; ++s) {
+        for (i = 0; i < 4; ++i) {
+            dm[i] = (lbm_real)(1e-4 * (1 + 0.37 * i) * (1 + sin(0.01 * s)));
+            added += dm[i];
+        }
+        st = lbm_add_mass(&t.g, 4, cells, dm);
+        if (st == LBM_OK) st = lbm_step(&t.g);
+    }
+    CHECK(st == LBM_OK, "%s", lbm_status_message(st));
+    m1 = lbm_mass(&t.g);
+    printf("  sources: mass %.15g + added %.6g -> %.15g, relative error %.2e\n", m0, added, m1,
+           (m1 - (m0 + added)) / m1);
+    CHECK_REL(m1, m0 + added, 1e-13, "closed box mass with sources");
+    CHECK_REL(t.g.added, added, 1e-13, "g.added counts the sources");
+    /* refused sources change nothing */
+    cells[1] = 11 + N * 13; /* solid */
+    st = lbm_add_mass(&t.g, 4, cells, dm);
+    CHECK(st == LBM_ERR_INVALID_ARGUMENT, "source on a solid cell refused: %d", st);
+    cells[1] = -3;
+    CHECK(lbm_add_mass(&t.g, 4, cells, dm) == LBM_ERR_INVALID_ARGUMENT, "negative cell refused");
+    CHECK_REL(lbm_mass(&t.g), m1, 1e-15, "refused sources left the state alone");
+    tg_free(&t);
+}
+
+/* Channel filled with a porous medium (Brinkman): nu u'' - sigma u + F = 0 between
+   no-slip walls at y' = 0, H: u = (F/sigma) [1 - cosh(r (y' - H/2)) / cosh(r H/2)],
+   r = sqrt(sigma/nu); and a half-porous channel's Darcy velocity F/sigma deep inside. */
+static double brinkman(int H, double sigma, int collision, double magic) {
+    tgrid t;
+    int nx = 4, ny = H + 2, y, x, st;
+    double tau = 0.8, nu = (tau - 0.5) / 3, F = 1e-5, r = sqrt(sigma / nu), e2 = 0, a2 = 0;
+    double *prof = (double *)malloc((size_t)ny * sizeof(double));
+    tg_make(&t, nx, ny, 1);
+    tg_walls(&t, LBM_SOLID);
+    for (y = 1; y <= H; ++y)
+        for (x = 0; x < nx; ++x) t.type[x + (size_t)nx * y] = LBM_POROUS;
+    t.g.sigma_all = (lbm_real)sigma;
+    t.g.collision = collision;
+    t.g.magic = (lbm_real)magic;
+    t.g.tau = (lbm_real)tau;
+    t.g.force[0] = (lbm_real)F;
+    lbm_init_uniform(&t.g, 1, 0, 0);
+    st = run_steady(&t.g, 1, 1e-13 * F / sigma, 500, 400000, prof);
+    CHECK(st == LBM_OK, "%s", lbm_status_message(st));
+    for (y = 1; y <= H; ++y) {
+        double yy = y - 0.5, ua = F / sigma * (1 - cosh(r * (yy - 0.5 * H)) / cosh(0.5 * r * H));
+        e2 += (prof[y] - ua) * (prof[y] - ua);
+        a2 += ua * ua;
+    }
+    free(prof);
+    tg_free(&t);
+    return sqrt(e2 / a2);
+}
+
+static void test_brinkman(void) {
+    long where;
+    double e16 = brinkman(16, 0.004, LBM_TRT, 0.25), e32 = brinkman(32, 0.001, LBM_TRT, 0.25);
+    double e3 = brinkman(32, 0.001, LBM_TRT, 3.0 / 16.0);
+    /* r H = 4.9 in both (sigma scaled with 1/H^2): the same flow at two resolutions */
+    printf("  brinkman TRT L=1/4: L2 error %.3e (H=16), %.3e (H=32), order %.2f; L=3/16 H=32: %.3e\n", e16, e32,
+           log(e16 / e32) / log(2.0), e3);
+    CHECK(e32 < 2e-3, "Brinkman profile L2 error %.3g", e32);
+    CHECK_NEAR(log(e16 / e32) / log(2.0), 2.0, 0.3, "Brinkman observed order");
+    {
+        tgrid t;
+        tg_make(&t, 4, 4, 1);
+        t.type[5] = LBM_POROUS;
+        t.g.sigma_all = (lbm_real)2.5;
+        lbm_init_uniform(&t.g, 1, 0, 0);
+        CHECK(lbm_check(&t.g, &where) == LBM_ERR_BAD_CELL_TYPE && where == 5, "sigma >= 2 refused by lbm_check");
+        tg_free(&t);
+    }
+}
+
+/* Fixed disk at the centre of a periodic L x L box (a square array of cylinders, solid
+   fraction phi = pi R^2 / L^2 = 0.05), driven by a body force. Reference: Sangani and
+   Acrivos (1982), square array, F / (mu U) = 4 pi / (-ln(phi)/2 - 0.738 + phi - 0.887 phi^2
+   + 2.039 phi^3), U the mean (superficial) velocity. Also the momentum balance:
+   steady disk force = body force on the fluid part, sum_c (1 - B_c) F_b. */
+static double psm_array(int L, int collision, double tau, double *balance) {
+    tgrid t;
+    size_t n = (size_t)L * L, c;
+    double phi = 0.05, R = L * sqrt(phi / PI), X = 0.5 * L - 0.3, Y = 0.5 * L + 0.2, nu = (tau - 0.5) / 3;
+    double Fb = 1e-6 * 32.0 / L * 32.0 / L, fx = 0, fy = 0, tq = 0, U = 0, fluid = 0, K, Ksa;
+    /* the slowest mode, the mean flow, relaxes at ~ 12 nu / L^2 (drag coefficient F/(mu U)
+       ~ 12 at phi = 0.05): 3 L^2 / nu steps are ~ 36 e-folds */
+    long steps = (long)(3.0 * L * L / nu), k;
+    lbm_real *frac = (lbm_real *)malloc(n * sizeof(lbm_real)), *ux = (lbm_real *)malloc(n * sizeof(lbm_real));
+    int *owner = (int *)malloc(n * sizeof(int)), st;
+    lbm_disks d;
+    memset(&d, 0, sizeof d);
+    d.n = 1;
+    d.x = &X;
+    d.y = &Y;
+    d.r = &R;
+    d.fx = &fx;
+    d.fy = &fy;
+    d.torque = &tq;
+    tg_make(&t, L, L, 1);
+    t.g.collision = collision;
+    t.g.tau = (lbm_real)tau;
+    t.g.force[0] = (lbm_real)Fb;
+    CHECK(lbm_psm_map(&t.g, &d, t.type, frac, owner) == LBM_OK, "psm map");
+    lbm_init_uniform(&t.g, 1, 0, 0);
+    for (k = 0, st = LBM_OK; k < steps && st == LBM_OK; ++k) st = lbm_step(&t.g);
+    CHECK(st == LBM_OK, "%s", lbm_status_message(st));
+    lbm_moments(&t.g, NULL, ux, NULL);
+    for (c = 0; c < n; ++c) {
+        double e = (double)frac[c], B = e * (tau - 0.5) / ((1 - e) + (tau - 0.5));
+        U += (1 - e) * ux[c];
+        fluid += 1 - B;
+    }
+    U /= (double)n;
+    *balance = fabs(fx - Fb * fluid) / (Fb * fluid) + fabs(fy) / (Fb * fluid);
+    K = fx / (nu * U);
+    Ksa = 4 * PI / (-0.5 * log(phi) - 0.738 + phi - 0.887 * phi * phi + 2.039 * phi * phi * phi);
+    free(frac);
+    free(ux);
+    free(owner);
+    tg_free(&t);
+    return K / Ksa - 1;
+}
+
+/* A disk released in a periodic box at rest, pulled by gravity g (host integration,
+   v += (F_hydro + m g) dt / m, x += v dt, re-mapped every step): the momentum of fluid
+   + disk grows as m g t exactly (to round-off); and it approaches a terminal speed. */
+static void psm_settling(void) {
+    tgrid t;
+    int L = 48, s, st = LBM_OK, i;
+    size_t n = (size_t)L * L, c;
+    double X = 24, Y = 30, R = 5, vx = 0, vy = 0, om = 0, fx, fy, tq, m = 2.0 * PI * R * R, grav = -2e-6;
+    double p0, p1, pd = 0;
+    lbm_real *frac = (lbm_real *)malloc(n * sizeof(lbm_real));
+    int *owner = (int *)malloc(n * sizeof(int));
+    lbm_disks d;
+    memset(&d, 0, sizeof d);
+    d.n = 1;
+    d.x = &X;
+    d.y = &Y;
+    d.r = &R;
+    d.vx = &vx;
+    d.vy = &vy;
+    d.omega = &om;
+    d.fx = &fx;
+    d.fy = &fy;
+    d.torque = &tq;
+    tg_make(&t, L, L, 1);
+    t.g.collision = LBM_TRT;
+    t.g.tau = (lbm_real)0.8;
+    lbm_init_uniform(&t.g, 1, 0, 0);
+    for (s = 0; s < 3000 && st == LBM_OK; ++s) {
+        lbm_psm_map(&t.g, &d, t.type, frac, owner);
+        st = lbm_step(&t.g);
+        vx += fx / m;
+        vy += fy / m + grav;
+        om += tq / (0.5 * m * R * R);
+        X += vx;
+        Y += vy;
+        if (Y < 0) Y += L;
+    }
+    CHECK(st == LBM_OK, "%s", lbm_status_message(st));
+    p0 = 0;
+    p1 = m * vy;
+    for (c = 0; c < n; ++c)
+        for (i = 0; i < 9; ++i) p1 += lbm_cy(i) * (double)t.g.f[i][c];
+    pd = m * grav * s;
+    printf("  psm settling disk R=%g in %dx%d: v = (%.3e, %.3e) after %d steps; momentum fluid + disk %.12e,"
+           " m g t = %.12e\n", R, L, L, vx, vy, s, p1, pd);
+    CHECK_NEAR(p1 - p0, pd, 1e-10 * fabs(pd), "fluid + disk momentum = m g t");
+    CHECK(vy < 0 && fabs(vx) < 1e-3 * fabs(vy), "settles straight down");
+    free(frac);
+    free(owner);
+    tg_free(&t);
+}
+
+static void test_psm(void) {
+    const int Ls[3] = {16, 32, 48};
+    double e[3], bal;
+    int k;
+    for (k = 0; k < 3; ++k) {
+        e[k] = psm_array(Ls[k], LBM_TRT, 1.0, &bal);
+        printf("  psm periodic array phi=0.05, tau=1, L=%d (R=%.2f): drag / Sangani-Acrivos - 1 = %+.4f, momentum balance %.1e\n",
+               Ls[k], Ls[k] * sqrt(0.05 / PI), e[k], bal);
+        CHECK(bal < 1e-10, "disk force balances the body force: %.3g", bal);
+    }
+    /* the PSM's hydrodynamic radius lies inside the geometric one by a viscosity-dependent
+       amount of order one cell, so the drag error falls like 1/R (first order) */
+    CHECK(fabs(e[2]) < fabs(e[1]) && fabs(e[1]) < 0.6 * fabs(e[0]) && fabs(e[2]) < 0.08,
+          "drag converges to Sangani-Acrivos: %.3g %.3g %.3g", e[0], e[1], e[2]);
+    psm_settling();
+    {   /* a disk spinning in fluid at rest feels a torque against its rotation, no net force */
+        tgrid t;
+        double X = 20, Y = 20, R = 6, om = 1e-3, fx, fy, tq;
+        lbm_real frac[40 * 40];
+        int owner[40 * 40], s, st = LBM_OK;
+        lbm_disks d;
+        memset(&d, 0, sizeof d);
+        d.n = 1;
+        d.x = &X;
+        d.y = &Y;
+        d.r = &R;
+        d.omega = &om;
+        d.fx = &fx;
+        d.fy = &fy;
+        d.torque = &tq;
+        tg_make(&t, 40, 40, 1);
+        t.g.collision = LBM_TRT;
+        lbm_psm_map(&t.g, &d, t.type, frac, owner);
+        lbm_init_uniform(&t.g, 1, 0, 0);
+        for (s = 0; s < 300 && st == LBM_OK; ++s) st = lbm_step(&t.g);
+        printf("  psm spinning disk R=6, omega=1e-3: torque %.4e, force (%.1e, %.1e)\n", tq, fx, fy);
+        CHECK(st == LBM_OK && tq < 0, "torque opposes the spin: %g", tq);
+        CHECK(fabs(fx) + fabs(fy) < 1e-6 * fabs(tq) / R, "no net force on a centred spinning disk");
+        tg_free(&t);
+    }
+    {   /* the solid fractions add up to the disk's area */
+        tgrid t;
+        double X = 10.3, Y = 0.7, R = 6.4, sum = 0, fx, fy, tq;
+        lbm_real frac[32 * 24];
+        int owner[32 * 24], c, bad = 0;
+        lbm_disks d;
+        memset(&d, 0, sizeof d);
+        d.n = 1;
+        d.x = &X;
+        d.y = &Y;
+        d.r = &R;
+        d.fx = &fx;
+        d.fy = &fy;
+        d.torque = &tq;
+        tg_make(&t, 32, 24, 1);
+        CHECK(lbm_psm_map(&t.g, &d, t.type, frac, owner) == LBM_OK, "psm map across the periodic y edge");
+        for (c = 0; c < 32 * 24; ++c) {
+            sum += frac[c];
+            bad += (frac[c] > 0) != (t.type[c] == LBM_PARTIAL && owner[c] == 0);
+        }
+        CHECK(bad == 0, "%d cells marked wrongly", bad);
+        CHECK_REL(sum, PI * R * R, 2e-3, "sum of solid fractions = disk area");
+        tg_free(&t);
+    }
+}
+
+static int all_finite(const lbm_grid *g) {
+    size_t n = lbm_cells(g->nx, g->ny), c;
+    int i;
+    for (i = 0; i < 9; ++i)
+        for (c = 0; c < n; ++c)
+            if (!(fabs((double)g->f[i][c]) < 1e300)) return 0;
+    return 1;
+}
+
+/* Uniform flow U = 0.2 along x with a small multi-mode perturbation (amplitude 1e-3 in
+   uy and rho) on a periodic box at tau = 1/2 + 1e-6. BGK is linearly unstable for
+   such advection velocities as tau -> 1/2 (it fails after ~1800 steps here; at
+   U <= 0.1 it survives 5000 steps, a double shear layer makes both fail, the
+   zero-viscosity flow itself steepening); TRT with Lambda = 1/4 runs on. */
+static void test_low_viscosity(void) {
+    const int N = 64, steps = 3000;
+    size_t n = (size_t)N * N;
+    lbm_real *rho = (lbm_real *)malloc(n * sizeof(lbm_real));
+    lbm_real *ux = (lbm_real *)malloc(n * sizeof(lbm_real));
+    lbm_real *uy = (lbm_real *)malloc(n * sizeof(lbm_real));
+    int m, fail_step[2] = {-1, -1}, status[2] = {0, 0};
+    double umax[2] = {0, 0}, U = 0.2;
+    for (m = 0; m < 2; ++m) {
+        tgrid t;
+        int x, y, s, st = LBM_OK, k;
+        lbm_stats sts;
+        tg_make(&t, N, N, 0);
+        t.g.collision = m ? LBM_TRT : LBM_BGK;
+        t.g.tau = (lbm_real)(0.5 + 1e-6);
+        for (y = 0; y < N; ++y)
+            for (x = 0; x < N; ++x) {
+                size_t c = (size_t)x + (size_t)N * y;
+                double p = 0;
+                for (k = 1; k < 32; k += 6) p += sin(2 * PI * k * (x + 2 * y) / N + k);
+                ux[c] = (lbm_real)U;
+                uy[c] = (lbm_real)(1e-3 * p);
+                rho[c] = (lbm_real)(1 + 1e-3 * p);
+            }
+        lbm_init_equilibrium(&t.g, rho, ux, uy);
+        for (s = 0; s < steps; ++s) {
+            st = lbm_step(&t.g);
+            if (st) break;
+        }
+        status[m] = st;
+        fail_step[m] = st ? s : -1;
+        lbm_get_stats(&t.g, &sts);
+        umax[m] = sts.u_max;
+        CHECK(all_finite(&t.g), "%s: state finite after the run (status %d)", m ? "TRT" : "BGK", st);
+        tg_free(&t);
+    }
+    printf("  tau = 1/2 + 1e-6, uniform flow U = %.2f + perturbation, N = %d: BGK status %d at step %d;"
+           " TRT status %d after %d steps, max |u| = %.4f\n",
+           U, N, status[0], fail_step[0], status[1], steps, umax[1]);
+    CHECK(status[0] == LBM_ERR_UNSTABLE || status[0] == LBM_ERR_NON_FINITE, "BGK failure is a status: %d",
+          status[0]);
+    CHECK(status[1] == LBM_OK, "TRT runs on: %s", lbm_status_message(status[1]));
+    CHECK(umax[1] < 1.1 * U, "TRT stays bounded: max |u| = %.3g", umax[1]);
+    free(rho);
+    free(ux);
+    free(uy);
+}
+
+static void test_checks(void) {
+    tgrid t;
+    lbm_stats s;
+    long where;
+    double m0, dx = 1e-4, dt = 1e-5, nu = 1.5e-5, tau;
+    tg_make(&t, 8, 6, 1);
+    lbm_init_uniform(&t.g, 1, (lbm_real)0.05, 0);
+    m0 = lbm_mass(&t.g);
+    t.g.tau = (lbm_real)0.5;
+    CHECK(lbm_step(&t.g) == LBM_ERR_BAD_TAU, "tau = 1/2 refused");
+    t.g.tau = (lbm_real)0.3;
+    CHECK(lbm_step(&t.g) == LBM_ERR_BAD_TAU, "tau < 1/2 refused");
+    t.g.tau = (lbm_real)NAN;
+    CHECK(lbm_step(&t.g) == LBM_ERR_BAD_TAU, "tau NaN refused");
+    CHECK(t.g.steps == 0 && lbm_mass(&t.g) == m0, "refused steps change nothing");
+    t.g.tau = 1;
+    CHECK(lbm_check(&t.g, &where) == LBM_OK, "valid grid passes lbm_check");
+    t.type[13] = 7;
+    CHECK(lbm_check(&t.g, &where) == LBM_ERR_BAD_CELL_TYPE && where == 13, "bad cell type found at %ld", where);
+    t.type[13] = LBM_FLUID;
+    t.g.f[3][5] = (lbm_real)NAN;
+    CHECK(lbm_check(&t.g, &where) == LBM_ERR_NON_FINITE && where == 5, "NaN population found at %ld", where);
+    CHECK(lbm_step(&t.g) == LBM_ERR_NON_FINITE, "a step on a NaN state reports it");
+    t.g.f[3][5] = (lbm_real)(1.0 / 9.0);
+    t.g.left.kind = LBM_EDGE_OUTFLOW;
+    CHECK(lbm_step(&t.g) == LBM_ERR_BAD_EDGE, "one periodic edge only is refused");
+    t.g.left.kind = LBM_EDGE_PERIODIC;
+    t.g.f[0][9] = -5;
+    CHECK(lbm_step(&t.g) == LBM_ERR_UNSTABLE, "negative density reported");
+    t.g.f[0][9] = (lbm_real)(4.0 / 9.0);
+    lbm_init_uniform(&t.g, 1, (lbm_real)0.05, 0);
+    CHECK(lbm_get_stats(&t.g, &s) == LBM_OK, "stats");
+    CHECK_REL(s.u_max, 0.05, 1e-12, "stats max |u|");
+    CHECK_REL(s.mach, 0.05 * sqrt(3.0), 1e-12, "stats Mach number");
+    CHECK_REL(s.nu, 1.0 / 6.0, 1e-15, "stats nu");
+    CHECK_REL(s.mass, 48.0, 1e-14, "stats mass");
+    tau = lbm_tau_from_nu(nu, dx, dt);
+    CHECK_REL(tau, 0.5 + 3 * nu * dt / (dx * dx), 1e-15, "tau from nu");
+    CHECK_REL(lbm_nu_from_tau(tau, dx, dt), nu, 1e-14, "nu from tau round trip");
+    CHECK_REL(lbm_dt_from_tau(nu, dx, tau), dt, 1e-14, "dt from tau");
+    CHECK_REL(lbm_to_lattice_velocity(2.0, dx, dt), 0.2, 1e-15, "velocity to lattice");
+    CHECK_REL(lbm_to_lattice_accel(9.81, dx, dt), 9.81e-6, 1e-14, "acceleration to lattice");
+    CHECK(strncmp(lbm_status_message(LBM_ERR_UNSTABLE), "LBM_ERR_UNSTABLE", 16) == 0, "status text");
+    CHECK(lbm_population_reals(0, 5) == 0 && lbm_population_reals(3, 4) == 18 * (12 + 224 / sizeof(lbm_real)), "buffer sizes");
+    {
+        lbm_real feq[9];
+        double r = 0, jx = 0;
+        int i;
+        lbm_equilibrium((lbm_real)1.2, (lbm_real)0.1, (lbm_real)-0.05, feq);
+        for (i = 0; i < 9; ++i) {
+            r += feq[i];
+            jx += lbm_cx(i) * feq[i];
+            CHECK(lbm_opposite(lbm_opposite(i)) == i && lbm_cx(lbm_opposite(i)) == -lbm_cx(i), "opposites");
+        }
+        CHECK_REL(r, 1.2, 1e-15, "equilibrium density");
+        CHECK_REL(jx, 0.12, 1e-14, "equilibrium momentum");
+    }
+    tg_free(&t);
+}
+
+int main(void) {
+    RUN(test_checks);
+    RUN(test_couette);
+    RUN(test_poiseuille);
+    RUN(test_taylor_green);
+    RUN(test_pressure);
+    RUN(test_outflow_budget);
+    RUN(test_sources);
+    RUN(test_brinkman);
+    RUN(test_psm);
+    RUN(test_low_viscosity);
+    return check_summary();
+}
