@@ -11,7 +11,7 @@ BUILD   ?= build
 
 HEADERS  = coaldiff.h dem.h lbm.h
 SUPPORT  = $(wildcard examples/support/*.h)
-EXAMPLES = sheet cylinder minimal crush
+EXAMPLES = sheet cylinder minimal crush crush_fluid
 TESTS    = test_coaldiff test_coaldiff_float test_integrators test_extremes test_cylinder test_dem test_dem_mechanics test_geometry test_lbm
 BENCHES  = bench_links
 
@@ -19,7 +19,7 @@ EXAMPLE_BINS = $(addprefix $(BUILD)/,$(EXAMPLES))
 TEST_BINS    = $(addprefix $(BUILD)/,$(TESTS))
 BENCH_BINS   = $(addprefix $(BUILD)/,$(BENCHES))
 
-.PHONY: all examples tests benches run test bench install uninstall clean deps tradeoff fuzz crush
+.PHONY: all examples tests benches run test bench install uninstall clean deps tradeoff fuzz crush crush-fluid
 
 all: examples tests benches
 
@@ -59,6 +59,10 @@ $(BUILD)/bench_lbm: bench/bench_lbm.c lbm.h | $(BUILD)
 
 $(BUILD)/bench_lbm_float: bench/bench_lbm.c lbm.h | $(BUILD)
 	$(CC) $(CFLAGS) -I. -DLBM_REAL=float bench/bench_lbm.c -o $@ $(LDFLAGS) $(LDLIBS)
+
+# The paper's Figure 7: the crushing scene inside a D2Q9 gas, coupled both ways (~2 minutes).
+crush-fluid: $(BUILD)/crush_fluid
+	$(BUILD)/crush_fluid
 
 # The main job: the paper's plane-sheet calibration, then the cylinder, with their defaults.
 run: $(BUILD)/sheet $(BUILD)/cylinder

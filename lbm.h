@@ -126,9 +126,6 @@
    order; TRT with Lambda = 3/16 is exact only for force-driven flow; the test
    checks H = 16). Brinkman channel: second order (observed 1.99).
 
-   STABILITY
-   tau <= 1/2
-
    UNITS
    With a physical cell size dx [m] and time step dt [s]:
        tau = 1/2 + 3 nu dt / dx^2      (lbm_tau_from_nu; inverse lbm_nu_from_tau)
@@ -211,7 +208,7 @@ typedef LBM_REAL lbm_real;
     X(LBM_ERR_BAD_TAU, -2, "tau <= 1/2 (zero or negative viscosity), TRT magic parameter <= 0, or not finite; nothing was changed") \
     X(LBM_ERR_UNSTABLE, -3, "the step met a density <= 0 (the flow is unstable: lower the velocity, raise tau, or use LBM_TRT); the state is as before the step") \
     X(LBM_ERR_NON_FINITE, -4, "a population, density or velocity is NaN or infinite; the state is as before the step") \
-    X(LBM_ERR_BAD_CELL_TYPE, -5, "a cell type is not LBM_FLUID, LBM_SOLID, LBM_MOVING_WALL or LBM_POROUS, or a porous drag coefficient is not in [0, 2)")           \
+    X(LBM_ERR_BAD_CELL_TYPE, -5, "a cell type is not LBM_FLUID, LBM_SOLID, LBM_MOVING_WALL, LBM_POROUS or LBM_PARTIAL, or a porous drag coefficient is not in [0, 2)")           \
     X(LBM_ERR_BAD_EDGE, -6, "bad x edge: unknown kind, only one edge periodic, nx < 3 with a non-periodic edge, or a non-positive edge density")
 
 enum {
@@ -249,7 +246,7 @@ typedef struct lbm_grid {
     int nx, ny;                   /* cells; cell index c = x + nx y */
     lbm_real *f[9];               /* state: post-collision populations, f[i][c] */
     lbm_real *f_next[9];          /* second buffer, written by lbm_step, then swapped */
-    const unsigned char *type;    /* LBM_FLUID / LBM_SOLID / LBM_MOVING_WALL / LBM_POROUS; NULL: all fluid */
+    const unsigned char *type;    /* LBM_FLUID / SOLID / MOVING_WALL / POROUS / PARTIAL; NULL: all fluid */
     const lbm_real *sigma;        /* LBM_POROUS cells: Brinkman drag nu/K per cell; NULL: sigma_all */
     lbm_real sigma_all;           /* drag nu/K of every porous cell when sigma is NULL, in [0, 2) */
     int collision;                /* LBM_BGK or LBM_TRT */

@@ -1,0 +1,991 @@
+/* crush_fluid.c - the crushing scene of examples/crush.c inside a D2Q9
+   lattice Boltzmann gas, coupled both ways (the paper's Figure 7).
+
+   THE SCENE
+   The crush sample of examples/crush.c, unchanged (its set-up code is
+   copied here, not included): 2006 bonded disks of radius r = 1 in 68 hex
+   rows, 5824 bonds with seeded strength factors (seed 1, spread 0.3), two
+   plates closing at 0.05 each, the same mechanics, the same diffusion in
+   the coal (bond conductance D_p = 6 while intact, 0 once broken; a face
+   without an intact bond is exposed with the conductance of a bond). What
+   changes: the environment of the exposed particles is no longer a
+   perfect sink but the gas of a D2Q9 lattice Boltzmann fluid (lbm.h)
+   around and through the sample, and the gas pushes on the disks.
+
+   THE FLUID BOX
+   x from -margin to 60 + margin (margin 10 r), y between the plates; one
+   lattice cell = dx = 0.5 r (a disk is 2 cells in radius), 161 x 239
+   cells. Cell (i, j) has its centre at (-margin + i dx, (j - 1/2) dx).
+   Left and right edges: LBM_EDGE_PRESSURE at rho = rho0 = 1 on both
+   (ambient pressure; an open outflow would need a pressure edge or a body
+   force on the other side anyway, and two pressure edges keep the level
+   fixed symmetrically and stably); what crosses them is counted in
+   lbm_grid.outflow[0], [1]. Top and bottom (y is periodic in lbm.h): the
+   plates are rows of LBM_SOLID cells that follow the DEM walls: a cell
+   whose centre lies beyond a plate line is solid (resting half-way
+   bounce-back: the wall sits half a cell outside the last fluid row, the
+   plate's 0.05 r per time unit = 3e-4 lattice units of wall speed is not
+   imposed, since lbm.h has a single u_wall for all moving-wall cells and
+   the plates move in opposite directions). When a plate covers a cell, the
+   cell's excess mass rho - rho0 (its coal gas) goes to the next cell inward
+   (lbm_add_mass) and its rho0 (ambient gas in the plate's volume) to a
+   ledger, so no coal gas is lost or created by the moving plates.
+
+   UNITS (DEM length r, DEM time unit; lbm.h's unit helpers)
+   dx = 0.5 r, lattice dt = --lbm-every x dt_mech (default 1: one lattice
+   step per mechanical step, 0.0017153). Gas viscosity nu = 24 r^2 per time
+   unit -> tau = lbm_tau_from_nu(nu, dx, dt) = 0.994 (TRT, Lambda 1/4).
+   Velocities: u_lattice = lbm_to_lattice_velocity(u, dx, dt) (the disks'
+   v and omega dt go to lbm_disks), the lattice velocity unit dx / dt is
+   291.5 r per time unit, the sound speed 168 r per time unit (the
+   longitudinal wave speed of the lattice of disks is 124). A lattice mass
+   unit (rho = 1 on one cell) is rho_gas dx^2 of DEM mass, rho_gas = 1e-3
+   of the disks' density (a light gas); so a lattice force is
+   rho_gas dx^3 / dt^2 = 42.5 DEM force units, a lattice torque
+   rho_gas dx^4 / dt^2 = 21.2. tau and the highest Mach number are printed;
+   the run fails if Mach >= 0.1.
+
+   THE GAS: c_env AND WHERE THE DESORBED GAS ENTERS
+   Concentration and fluid density: c_env = (rho - rho0) / rho_scale,
+   rho_scale = 0.1 (a fluid 0.1 denser than ambient is in equilibrium with
+   coal at c = 1; c and c_env are both amounts per unit area, so an amount
+   N of gas is N rho_scale / dx^2 of lattice mass). Every step, for each
+   exposed particle, the fluid-like cells whose centre lies within R + 1
+   cells of the disk's centre are its neighbourhood, each weighted by its
+   uncovered fraction 1 - eps (eps from lbm_psm_map; cells fully inside a
+   disk weigh 0); c_env is the weighted mean of (rho - rho0) / rho_scale
+   there, and the particle's release of the step, dt k_env (c - c_env)
+   (exactly the expression of cd_advance's Euler step, evaluated before
+   the step), is added with lbm_add_mass to those cells in proportion to
+   the weights. So gas enters the pores and cracks next to the face it
+   leaves from and the open gas outside the sample; where gas accumulates
+   (a narrow crack, the gap along a plate) c_env rises and the particle
+   desorbs more slowly; a negative release (fluid richer than the coal)
+   re-adsorbs.
+
+   MOVING DISKS AND THE FLUID FORCE
+   All disks are LBM_PARTIAL disks: lbm_psm_map before every lattice step
+   with the DEM positions, velocities and spins; lbm_step returns the
+   hydrodynamic force and torque on each (lbm_disks.fx, fy, torque),
+   converted to DEM units. dem.h has no external-force input: dem_step
+   zeroes the accumulators (to m g) inside its force evaluation. What it
+   does read is the accumulators as they stand at its start, for the
+   first half kick v += dt/2 F/m. So before each dem_step this program adds
+   2 F_fluid (and 2 T_fluid) to p.fx, p.fy, p.torque: the first half kick
+   then carries the whole impulse dt F_fluid / m, the fluid force entering
+   as a kick before the drift (first order in the coupling, like the
+   lattice step it comes from), the DEM forces by velocity Verlet as
+   before. With rho_gas = 1e-3 the fluid force on a disk stays below ~1
+   DEM force unit against bond forces ~100: the gas hardly loads the
+   sample (as in a real gas); --rho-gas raises it.
+
+   ORDER OF ONE STEP: sources (at c, c_env of the step's start) ->
+   cd_advance (Euler, dt_mech) -> 2 F_fluid into the accumulators ->
+   dem_step -> broken bonds (links, exposure, cd_prepare) -> plates rows,
+   lbm_psm_map, lbm_step (every --lbm-every steps) -> c_env from the fluid.
+
+   CONSERVATION (checked at every CSV row)
+     in_particles = cd_held, in_fluid = sum over fluid-like cells of
+     (rho - rho0) minus its value at t = 0, times dx^2 / rho_scale,
+     outflow = (outflow[0] + outflow[1]) dx^2 / rho_scale;
+     in_particles + in_fluid + outflow = initial amount.
+   in_fluid is "lbm_mass minus the initial fluid mass" with the background
+   rho0 taken off cell by cell before summing: lbm_mass's plain sum of
+   ~4e4 unit densities carries ~1e-7 of rounding, ~1e-11 of the coal gas,
+   which the printed second figure shows. Fails if worse than 1e-10.
+
+   OUTPUTS (in --out, default out/)
+     crush_fluid_gas.csv   t,in_particles,in_fluid,outflow,broken_bonds,max_speed
+                           every 0.25 (amounts in coaldiff units, max_speed: the
+                           highest fluid |u|, r per time unit)
+     fig7_velocity.png     fluid speed |u| at t = 10, 20, 25 (sup_colormap, one
+                           scale, colour bar), disk centres as dots, broken bonds
+                           as white crack faces, plates grey
+     crush_fluid_grid_NNNN.vtk       STRUCTURED_POINTS, cell data density,
+                                     speed, solid_fraction, every 2.5
+     crush_fluid_particles_NNNN.vtk  POLYDATA disks: radius, concentration,
+                                     c_env, exposed, fluid_force
+   Progress on stderr; --help lists the options.
+
+   RESULT (defaults, gcc -O2, ~100 s: 14568 mechanical and lattice steps;
+   the cost split printed at the end: lbm_step 54 s, plate rows and
+   lbm_psm_map 38 s, sources and c_env 3 s, DEM 4 s, diffusion 0.2 s)
+   tau 0.994, highest Mach number 0.005. At t = 25: 15.3 % of the gas still
+   in the coal, 7.6 % in the fluid, 77.2 % gone out through the edges
+   (38.6 % left, 38.5 % right); released in all 84.7 %, against 91.4 % in
+   crush.c, whose environment is a perfect sink (here c_env reaches up to
+   0.32 next to exposed faces). Bonds: 0
+   broken at t = 10, 160 at t = 20, 1159 at t = 25 (crush.c: 0, 150, 1089:
+   the gas force, below 0.9 per disk, and round-off move the crack
+   pattern a little, not its picture). Worst budget error 5.5e-14 (3.0e-11
+   with lbm_mass). Figure 7: at t = 10 the gas is fastest (~0.1) just
+   outside the free sides, where it leaves the surface for the edges; at
+   t = 20 at the mouths of the first cracks on the free sides; at t = 25
+   along the two shear bands and where they reach the free sides. Inside
+   the sample the speed shown is that of the gas in the cells the disks
+   cover, which moves with the solid: the hottest cells (up to 0.73) sit on
+   fragments the failure throws sideways (the fastest disk moves at 0.70);
+   in cells no disk covers the gas reaches 0.10, 0.26 and 0.38 at
+   t = 10, 20, 25. The lattice dt sets the gas's sound speed (c_s =
+   dx / (sqrt 3 dt) = 168 here, its isothermal pressure p = c_s^2 rho):
+   --lbm-every 2 halves it, needs twice the density excess to push the gas
+   out and so gives a higher c_env (released 0.18 against 0.20 at t = 2).
+
+   NOTES ON THE HEADERS (what this program had to work around)
+   dem.h has no external force or torque on the disks (dem__forces resets
+   the accumulators to m g): the fluid force goes in through the
+   accumulators before dem_step (above). lbm.h: one u_wall for all
+   LBM_MOVING_WALL cells (two plates moving apart or together cannot both
+   be moving walls), no helper to turn a fluid cell solid with its mass
+   kept (done here by hand), lbm_mass's plain sum loses ~1e-7 on a grid of
+   unit densities, lbm_psm_map (8 x 8 sub-samples of every rim cell of every
+   disk, every step) costs 70 % of lbm_step here. coaldiff.h reports only the total released, not each
+   particle's: the per-particle release is recomputed here with cd_advance's
+   Euler expression (it would not match a scheme other than CD_EULER).
+*/
+#define _POSIX_C_SOURCE 200809L
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "../coaldiff.h"
+#include "../dem.h"
+#include "../lbm.h"
+#include "support/cli.h"
+#include "support/fs.h"
+#include "support/png.h"
+#include "support/progress.h"
+#include "support/vtk.h"
+
+#define SQRT3 1.7320508075688772
+#define PI 3.14159265358979323846
+#define N_SNAP 3
+#define NEIGH_CAP 512 /* cells of a disk's neighbourhood: pi (R + 1)^2 with R = 5 cells at --cell 0.2 */
+
+typedef struct options {
+    double speed, dp, t_end, spread, tensile, shear, kn, damping, dt_frac, csv_every, vtk_every;
+    double cell, margin, nu, rho_scale, rho_gas;
+    int seed, lbm_every;
+    const char *out;
+} options;
+
+/* splitmix64: a small, seeded, portable generator */
+static double rng_uniform(unsigned long long *state) {
+    unsigned long long z = (*state += 0x9E3779B97F4A7C15ULL);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+    z ^= z >> 31;
+    return (double)(z >> 11) * (1.0 / 9007199254740992.0);
+}
+
+/* ---- the scene --------------------------------------------------------------- */
+
+typedef struct scene {
+    int np, nl, cap;
+    /* mechanics */
+    double *x, *y, *vx, *vy, *th, *om, *fx, *fy, *tq, *rad, *mass, *inert;
+    double *rest, *ai, *aj, *strength; /* strength: each bond's factor */
+    unsigned char *broken;
+    int *li, *lj, *ci, *cj, *cb, *iwork;
+    double *cut, *rwork;
+    double wpx[2], wpy[2], wnx[2], wny[2], wvx[2], wvy[2], wfx[2], wfy[2];
+    dem_system s;
+    /* diffusion */
+    double *c, *g, *kenv, *cenv, *work;
+    unsigned char *role;
+    int *nbonds;
+    cd_system d;
+    double held0, width, h0;
+} scene;
+
+static void *xcalloc(size_t n, size_t size, int *fail) {
+    void *p = calloc(n ? n : 1, size);
+    if (!p) *fail = 1;
+    return p;
+}
+
+/* Roles and exposure of particle i from its intact bond count. */
+static void set_exposure(int i, const int *nbonds, double dp, unsigned char *role, double *kenv) {
+    int missing = 6 - nbonds[i];
+    role[i] = missing > 0 ? CD_EXPOSED : CD_FREE;
+    kenv[i] = missing > 0 ? missing * dp : 0;
+}
+
+static int scene_build(scene *sc, const options *o) {
+    dem_hex h;
+    int st, i, k, fail = 0;
+    unsigned long long rng = (unsigned long long)o->seed * 0x2545F4914F6CDD1DULL + 12345;
+    size_t n, nl;
+    memset(sc, 0, sizeof *sc);
+    h.rows = 68; h.cols = 30; h.radius = 1.0; h.periodic_x = 0;
+    if ((st = dem_hex_counts(&h, &sc->np, &sc->nl)) != DEM_OK) return st;
+    n = (size_t)sc->np; nl = (size_t)sc->nl;
+    sc->cap = 8 * sc->np + 256;
+    sc->x = xcalloc(n, sizeof(double), &fail); sc->y = xcalloc(n, sizeof(double), &fail);
+    sc->vx = xcalloc(n, sizeof(double), &fail); sc->vy = xcalloc(n, sizeof(double), &fail);
+    sc->th = xcalloc(n, sizeof(double), &fail); sc->om = xcalloc(n, sizeof(double), &fail);
+    sc->fx = xcalloc(n, sizeof(double), &fail); sc->fy = xcalloc(n, sizeof(double), &fail);
+    sc->tq = xcalloc(n, sizeof(double), &fail); sc->rad = xcalloc(n, sizeof(double), &fail);
+    sc->mass = xcalloc(n, sizeof(double), &fail); sc->inert = xcalloc(n, sizeof(double), &fail);
+    sc->rest = xcalloc(nl, sizeof(double), &fail); sc->ai = xcalloc(nl, sizeof(double), &fail);
+    sc->aj = xcalloc(nl, sizeof(double), &fail); sc->strength = xcalloc(nl, sizeof(double), &fail);
+    sc->broken = xcalloc(nl, 1, &fail);
+    sc->li = xcalloc(nl, sizeof(int), &fail); sc->lj = xcalloc(nl, sizeof(int), &fail);
+    sc->ci = xcalloc((size_t)sc->cap, sizeof(int), &fail); sc->cj = xcalloc((size_t)sc->cap, sizeof(int), &fail);
+    sc->cb = xcalloc((size_t)sc->cap, sizeof(int), &fail); sc->cut = xcalloc((size_t)sc->cap, sizeof(double), &fail);
+    sc->iwork = xcalloc(dem_work_ints(sc->np, sc->nl, 2, sc->cap), sizeof(int), &fail);
+    sc->rwork = xcalloc(dem_work_reals(sc->np, sc->nl, 2, sc->cap), sizeof(double), &fail);
+    sc->c = xcalloc(n, sizeof(double), &fail); sc->g = xcalloc(nl, sizeof(double), &fail);
+    sc->kenv = xcalloc(n, sizeof(double), &fail); sc->cenv = xcalloc(n, sizeof(double), &fail);
+    sc->work = xcalloc(cd_work_reals(CD_EULER, sc->np), sizeof(double), &fail);
+    sc->role = xcalloc(n, 1, &fail);
+    sc->nbonds = xcalloc(n, sizeof(int), &fail);
+    if (fail) return DEM_ERR_CAPACITY;
+    if ((st = dem_hex_build(&h, sc->x, sc->y, NULL, sc->np, sc->li, sc->lj, sc->nl)) != DEM_OK) return st;
+    sc->width = dem_hex_width(&h);
+    sc->h0 = 2 + (h.rows - 1) * SQRT3;
+    for (i = 0; i < sc->np; ++i) {
+        sc->rad[i] = 1.0;
+        sc->mass[i] = PI;
+        sc->inert[i] = dem_disk_inertia(sc->mass[i], sc->rad[i]);
+    }
+    for (k = 0; k < sc->nl; ++k) sc->strength[k] = 1 + o->spread * (2 * rng_uniform(&rng) - 1);
+
+    /* mechanics */
+    sc->s = dem_default_system();
+    sc->s.p.n = sc->np; sc->s.p.x = sc->x; sc->s.p.y = sc->y; sc->s.p.vx = sc->vx; sc->s.p.vy = sc->vy;
+    sc->s.p.theta = sc->th; sc->s.p.omega = sc->om; sc->s.p.fx = sc->fx; sc->s.p.fy = sc->fy;
+    sc->s.p.torque = sc->tq; sc->s.p.radius = sc->rad; sc->s.p.mass = sc->mass;
+    sc->s.p.inertia = sc->inert; sc->s.p.flag = NULL;
+    sc->s.b.n = sc->nl; sc->s.b.i = sc->li; sc->s.b.j = sc->lj; sc->s.b.rest = sc->rest;
+    sc->s.b.ai = sc->ai; sc->s.b.aj = sc->aj; sc->s.b.broken = sc->broken;
+    /* wall 0: bottom plate (normal up, moving up); wall 1: top plate (normal down, moving down) */
+    sc->wpx[0] = 0; sc->wpy[0] = 0; sc->wnx[0] = 0; sc->wny[0] = 1; sc->wvx[0] = 0; sc->wvy[0] = o->speed;
+    sc->wpx[1] = 0; sc->wpy[1] = sc->h0; sc->wnx[1] = 0; sc->wny[1] = -1; sc->wvx[1] = 0; sc->wvy[1] = -o->speed;
+    sc->s.w.n = 2; sc->s.w.px = sc->wpx; sc->s.w.py = sc->wpy; sc->s.w.nx = sc->wnx; sc->s.w.ny = sc->wny;
+    sc->s.w.vx = sc->wvx; sc->s.w.vy = sc->wvy; sc->s.w.mode = NULL;
+    sc->s.w.fx = sc->wfx; sc->s.w.fy = sc->wfy;
+    sc->s.c.cap = sc->cap; sc->s.c.i = sc->ci; sc->s.c.j = sc->cj; sc->s.c.bond = sc->cb; sc->s.c.ut = sc->cut;
+    sc->s.iwork = sc->iwork; sc->s.rwork = sc->rwork;
+    sc->s.prm.bond_kn = o->kn;
+    sc->s.prm.bond_ks = 0.2 * o->kn;
+    sc->s.prm.bond_kb = 0.2 * o->kn; /* r = 1: 0.2 kn r^2 */
+    sc->s.prm.bond_lambda = 1;
+    sc->s.prm.bond_tensile_strength = o->tensile; /* times each bond's factor b.strength */
+    sc->s.prm.bond_shear_strength = o->shear;
+    sc->s.b.strength = sc->strength;
+    sc->s.prm.contact_kn = o->kn;
+    sc->s.prm.contact_kt = 0.25 * o->kn;
+    sc->s.prm.restitution = 0.5;
+    sc->s.prm.friction = 0.5;
+    sc->s.prm.wall_friction = 0.5;
+    sc->s.prm.local_damping = o->damping;
+    sc->s.prm.viscous_damping = 0;
+    sc->s.prm.skin = 0.2;
+    if ((st = dem_bonds_init(&sc->s)) != DEM_OK) return st;
+    if ((st = dem_check(&sc->s, 1, NULL)) != DEM_OK) return st;
+
+    /* diffusion: the intact sample, c = 1 everywhere */
+    for (k = 0; k < sc->nl; ++k) { sc->g[k] = o->dp; sc->nbonds[sc->li[k]]++; sc->nbonds[sc->lj[k]]++; }
+    for (i = 0; i < sc->np; ++i) {
+        sc->c[i] = 1;
+        sc->cenv[i] = 0;
+        set_exposure(i, sc->nbonds, o->dp, sc->role, sc->kenv);
+    }
+    sc->d = cd_default_system();
+    sc->d.p.n = sc->np; sc->d.p.c = sc->c; sc->d.p.measure = NULL;
+    sc->d.p.measure_all = dem_hex_cell_area(1.0);
+    sc->d.p.role = sc->role; sc->d.p.k_env = sc->kenv; sc->d.p.c_env = sc->cenv;
+    sc->d.l.n = sc->nl; sc->d.l.i = sc->li; sc->d.l.j = sc->lj; sc->d.l.g = sc->g;
+    {
+        int *ciw = malloc(sizeof(int) * cd_check_work_ints(sc->np, sc->nl)), w = 0;
+        if (!ciw) return DEM_ERR_CAPACITY;
+        st = cd_check(&sc->d, ciw, &w);
+        free(ciw);
+        if (st) { fprintf(stderr, "crush_fluid: %s (at %d)\n", cd_status_message(st), w); return DEM_ERR_INVALID_ARGUMENT; }
+    }
+    if ((st = cd_prepare(&sc->d, sc->work)) != CD_OK) {
+        fprintf(stderr, "crush_fluid: %s\n", cd_status_message(st));
+        return DEM_ERR_INVALID_ARGUMENT;
+    }
+    sc->held0 = cd_held(&sc->d);
+    return DEM_OK;
+}
+
+static void scene_free(scene *sc) {
+    void *v[] = {sc->x, sc->y, sc->vx, sc->vy, sc->th, sc->om, sc->fx, sc->fy, sc->tq, sc->rad, sc->mass,
+                 sc->inert, sc->rest, sc->ai, sc->aj, sc->strength, sc->broken, sc->li, sc->lj, sc->ci,
+                 sc->cj, sc->cb, sc->iwork, sc->cut, sc->rwork, sc->c, sc->g, sc->kenv, sc->cenv,
+                 sc->work, sc->role, sc->nbonds};
+    size_t k;
+    for (k = 0; k < sizeof v / sizeof v[0]; ++k) free(v[k]);
+}
+
+/* For the bonds dem.h broke in the last step (still conducting here):
+   closes their links, updates roles and exposure. Returns how many. */
+static int break_bonds(scene *sc, const options *o) {
+    int k, nb = 0;
+    for (k = 0; k < sc->nl; ++k) {
+        int a, c;
+        if (!sc->broken[k] || sc->g[k] == 0) continue;
+        sc->g[k] = 0;
+        a = sc->li[k]; c = sc->lj[k];
+        sc->nbonds[a]--; sc->nbonds[c]--;
+        set_exposure(a, sc->nbonds, o->dp, sc->role, sc->kenv);
+        set_exposure(c, sc->nbonds, o->dp, sc->role, sc->kenv);
+        ++nb;
+    }
+    return nb;
+}
+
+/* ---- the gas: D2Q9 lattice (lbm.h) ------------------------------------------ */
+
+typedef struct fluid {
+    int nx, ny;
+    double dx, dt, xlo, ylo;   /* cell size and lattice step in DEM units; centre of cell (0, 0) */
+    double rho0, rho_scale, rho_gas;
+    double mu, fu, tu;          /* DEM mass of a lattice mass unit; DEM force, torque per lattice unit */
+    lbm_real *buf, *frac;
+    unsigned char *type;
+    int *owner;
+    lbm_grid g;
+    lbm_disks d;
+    double *X, *Y, *R, *VX, *VY, *OM, *FX, *FY, *TQ; /* the disks in lattice units */
+    double *ffx, *ffy, *ftq;    /* fluid force and torque on each disk, DEM units */
+    long *cell;                 /* mass sources of one step */
+    lbm_real *dm;
+    int cap_src;
+    double m0, e0;              /* lattice mass and fluid_excess at t = 0 */
+    double ambient_removed;     /* rho0 of every cell a plate covered (ambient gas, not coal gas) */
+    double injected;            /* coal gas put into the fluid, in coaldiff amounts */
+} fluid;
+
+/* density of a fluid-like cell from the stored populations */
+static double cell_rho(const fluid *fl, size_t c) {
+    double r = 0;
+    int i;
+    for (i = 0; i < 9; ++i) r += (double)fl->g.f[i][c];
+    return r;
+}
+
+/* Plates: cells whose centre lies beyond a DEM plate line are LBM_SOLID (rows 0
+   and ny - 1 always). A cell a plate covers gives its excess mass (rho - rho0)
+   to the next cell inward (lbm_add_mass) and its rho0 to the ambient ledger.
+   Returns an lbm status. */
+static int fluid_plates(fluid *fl, double y_lo, double y_hi) {
+    int i, j, st;
+    for (j = 0; j < fl->ny; ++j) {
+        double yc = fl->ylo + j * fl->dx;
+        int solid = j == 0 || j == fl->ny - 1 || yc < y_lo || yc > y_hi;
+        for (i = 0; i < fl->nx; ++i) {
+            size_t c = (size_t)i + (size_t)fl->nx * (size_t)j;
+            if (solid && fl->type[c] != LBM_SOLID) {
+                int jn = yc < 0.5 * (y_lo + y_hi) ? j + 1 : j - 1, q;
+                long cn = (long)i + (long)fl->nx * jn;
+                lbm_real ex = (lbm_real)(cell_rho(fl, c) - fl->rho0);
+                if (fl->type[cn] == LBM_SOLID) return LBM_ERR_INVALID_ARGUMENT; /* the plates met */
+                for (q = 0; q < 9; ++q) fl->g.f[q][c] = fl->g.f_next[q][c] = 0;
+                fl->type[c] = LBM_SOLID;
+                fl->ambient_removed += fl->rho0;
+                if ((st = lbm_add_mass(&fl->g, 1, &cn, &ex)) != LBM_OK) return st;
+            }
+        }
+    }
+    return LBM_OK;
+}
+
+/* The disks, from the DEM state, in lattice units; then the partially saturated map. */
+static int fluid_map(fluid *fl, const scene *sc) {
+    int i;
+    for (i = 0; i < sc->np; ++i) {
+        fl->X[i] = (sc->x[i] - fl->xlo) / fl->dx;
+        fl->Y[i] = (sc->y[i] - fl->ylo) / fl->dx;
+        fl->R[i] = sc->rad[i] / fl->dx;
+        fl->VX[i] = lbm_to_lattice_velocity(sc->vx[i], fl->dx, fl->dt);
+        fl->VY[i] = lbm_to_lattice_velocity(sc->vy[i], fl->dx, fl->dt);
+        fl->OM[i] = sc->om[i] * fl->dt;
+    }
+    return lbm_psm_map(&fl->g, &fl->d, fl->type, fl->frac, fl->owner);
+}
+
+/* The cells gas from disk q enters and where its c_env is read: the fluid-like
+   cells whose centre lies within R + 1 cells of the disk's centre, each with
+   the weight of its uncovered fraction 1 - eps. Fills cell[] and w[], returns
+   the count (at most cap) and the sum of the weights. */
+static int fluid_neigh(const fluid *fl, int q, long *cell, double *w, int cap, double *wsum) {
+    double X = fl->X[q], Y = fl->Y[q], R = fl->R[q] + 1;
+    int i0 = (int)floor(X - R), i1 = (int)ceil(X + R), j0 = (int)floor(Y - R), j1 = (int)ceil(Y + R), i, j, n = 0;
+    *wsum = 0;
+    if (i0 < 0) i0 = 0;
+    if (i1 > fl->nx - 1) i1 = fl->nx - 1;
+    if (j0 < 0) j0 = 0;
+    if (j1 > fl->ny - 1) j1 = fl->ny - 1;
+    for (j = j0; j <= j1; ++j)
+        for (i = i0; i <= i1; ++i) {
+            size_t c = (size_t)i + (size_t)fl->nx * (size_t)j;
+            double e;
+            if ((i - X) * (i - X) + (j - Y) * (j - Y) > R * R || fl->type[c] == LBM_SOLID) continue;
+            e = fl->type[c] == LBM_PARTIAL ? (double)fl->frac[c] : 0;
+            if (!(e < 1) || n >= cap) continue;
+            cell[n] = (long)c;
+            w[n] = 1 - e;
+            *wsum += w[n];
+            ++n;
+        }
+    if (n == 0) { /* no uncovered fluid in reach: the cell at the centre (if fluid) */
+        i = (int)floor(X + 0.5); j = (int)floor(Y + 0.5);
+        if (i >= 0 && i < fl->nx && j >= 0 && j < fl->ny && fl->type[(size_t)i + (size_t)fl->nx * (size_t)j] != LBM_SOLID) {
+            cell[0] = (long)i + (long)fl->nx * j;
+            w[0] = 1;
+            *wsum = 1;
+            n = 1;
+        }
+    }
+    return n;
+}
+
+/* c_env of every exposed particle: the weighted mean density excess of its
+   neighbourhood, c_env = (rho - rho0) / rho_scale. */
+static void fluid_cenv(const fluid *fl, scene *sc) {
+    long cell[NEIGH_CAP];
+    double w[NEIGH_CAP], ws;
+    int i, k, n;
+    for (i = 0; i < sc->np; ++i) {
+        double acc = 0;
+        if (sc->role[i] != CD_EXPOSED) { sc->cenv[i] = 0; continue; }
+        n = fluid_neigh(fl, i, cell, w, NEIGH_CAP, &ws);
+        for (k = 0; k < n; ++k) acc += w[k] * (cell_rho(fl, (size_t)cell[k]) - fl->rho0);
+        sc->cenv[i] = n > 0 && ws > 0 ? acc / ws / fl->rho_scale : 0;
+    }
+}
+
+/* The amount each exposed particle releases in the Euler step of dt (the
+   expression cd_advance uses, dt k_env (c - c_env), at the state before the
+   step), spread over its neighbourhood as lattice mass amount rho_scale / dx^2.
+   Call BEFORE cd_advance. Returns an lbm status. */
+static int fluid_sources(fluid *fl, const scene *sc, double dt) {
+    long cell[NEIGH_CAP];
+    double w[NEIGH_CAP], ws;
+    int i, k, n, m = 0;
+    double conv = fl->rho_scale / (fl->dx * fl->dx);
+    for (i = 0; i < sc->np; ++i) {
+        double out;
+        if (sc->role[i] != CD_EXPOSED || !(sc->kenv[i] > 0)) continue;
+        out = dt * sc->kenv[i] * (sc->c[i] - sc->cenv[i]);
+        n = fluid_neigh(fl, i, cell, w, NEIGH_CAP, &ws);
+        if (n == 0 || !(ws > 0)) return LBM_ERR_INVALID_ARGUMENT;
+        if (m + n > fl->cap_src) return LBM_ERR_INVALID_ARGUMENT;
+        for (k = 0; k < n; ++k) {
+            fl->cell[m] = cell[k];
+            fl->dm[m] = (lbm_real)(out * conv * w[k] / ws);
+            ++m;
+        }
+    }
+    {
+        double before = fl->g.added;
+        int st = lbm_add_mass(&fl->g, m, fl->cell, fl->dm);
+        if (st) return st;
+        fl->injected += (fl->g.added - before) / conv;
+    }
+    return LBM_OK;
+}
+
+/* sum over fluid-like cells of rho - rho0: the same as lbm_mass minus rho0 per
+   cell, but the background is taken off cell by cell before the sum (lbm_mass
+   sums ~4e4 unit densities, whose rounding, ~1e-7 absolute, is ~1e-11 of the
+   coal gas) */
+static double fluid_excess(const fluid *fl) {
+    size_t n = lbm_cells(fl->nx, fl->ny), c;
+    double e = 0;
+    for (c = 0; c < n; ++c)
+        if (fl->type[c] != LBM_SOLID) e += cell_rho(fl, c) - fl->rho0;
+    return e;
+}
+
+/* coal gas in the fluid and out of it, in coaldiff amounts */
+static double fluid_gas(const fluid *fl) {
+    return (fluid_excess(fl) - fl->e0) * fl->dx * fl->dx / fl->rho_scale;
+}
+/* the same from lbm_mass() (for the record) */
+static double fluid_gas_lbm_mass(const fluid *fl) {
+    return (lbm_mass(&fl->g) - (fl->m0 - fl->ambient_removed)) * fl->dx * fl->dx / fl->rho_scale;
+}
+static double fluid_out(const fluid *fl) {
+    return (fl->g.outflow[0] + fl->g.outflow[1]) * fl->dx * fl->dx / fl->rho_scale;
+}
+
+static void fluid_free(fluid *fl) {
+    void *v[] = {fl->buf, fl->frac, fl->type, fl->owner, fl->X, fl->Y, fl->R, fl->VX, fl->VY, fl->OM,
+                 fl->FX, fl->FY, fl->TQ, fl->ffx, fl->ffy, fl->ftq, fl->cell, fl->dm};
+    size_t k;
+    for (k = 0; k < sizeof v / sizeof v[0]; ++k) free(v[k]);
+}
+
+static int fluid_build(fluid *fl, const scene *sc, const options *o, double dt_mech) {
+    int fail = 0, st;
+    size_t n, np = (size_t)sc->np;
+    long where;
+    memset(fl, 0, sizeof *fl);
+    fl->dx = o->cell;
+    fl->dt = dt_mech * o->lbm_every;
+    fl->rho0 = 1;
+    fl->rho_scale = o->rho_scale;
+    fl->rho_gas = o->rho_gas;
+    fl->xlo = -o->margin;
+    fl->nx = (int)floor((sc->width + 2 * o->margin) / fl->dx + 0.5) + 1;
+    /* cell 0's centre half a cell below the bottom plate: the half-way wall is the plate */
+    fl->ylo = -0.5 * fl->dx;
+    fl->ny = (int)ceil(sc->h0 / fl->dx) + 2;
+    /* a lattice mass unit is rho_gas dx^2 of DEM mass; force and torque units follow */
+    fl->mu = fl->rho_gas * fl->dx * fl->dx;
+    fl->fu = fl->mu * fl->dx / (fl->dt * fl->dt);
+    fl->tu = fl->fu * fl->dx;
+    n = lbm_cells(fl->nx, fl->ny);
+    if (n == 0) return LBM_ERR_INVALID_ARGUMENT;
+    fl->buf = xcalloc(lbm_population_reals(fl->nx, fl->ny), sizeof(lbm_real), &fail);
+    fl->frac = xcalloc(n, sizeof(lbm_real), &fail);
+    fl->type = xcalloc(n, 1, &fail);
+    fl->owner = xcalloc(n, sizeof(int), &fail);
+    fl->X = xcalloc(np, sizeof(double), &fail); fl->Y = xcalloc(np, sizeof(double), &fail);
+    fl->R = xcalloc(np, sizeof(double), &fail); fl->VX = xcalloc(np, sizeof(double), &fail);
+    fl->VY = xcalloc(np, sizeof(double), &fail); fl->OM = xcalloc(np, sizeof(double), &fail);
+    fl->FX = xcalloc(np, sizeof(double), &fail); fl->FY = xcalloc(np, sizeof(double), &fail);
+    fl->TQ = xcalloc(np, sizeof(double), &fail);
+    fl->ffx = xcalloc(np, sizeof(double), &fail); fl->ffy = xcalloc(np, sizeof(double), &fail);
+    fl->ftq = xcalloc(np, sizeof(double), &fail);
+    fl->cap_src = NEIGH_CAP * sc->np;
+    fl->cell = xcalloc((size_t)fl->cap_src, sizeof(long), &fail);
+    fl->dm = xcalloc((size_t)fl->cap_src, sizeof(lbm_real), &fail);
+    if (fail) return LBM_ERR_INVALID_ARGUMENT;
+    fl->g = lbm_default_grid();
+    if ((st = lbm_attach(&fl->g, fl->nx, fl->ny, fl->buf, fl->type)) != LBM_OK) return st;
+    fl->g.collision = LBM_TRT;
+    fl->g.tau = (lbm_real)lbm_tau_from_nu(o->nu, fl->dx, fl->dt);
+    fl->g.left.kind = LBM_EDGE_PRESSURE; fl->g.left.rho = (lbm_real)fl->rho0; fl->g.left.uy = 0;
+    fl->g.right.kind = LBM_EDGE_PRESSURE; fl->g.right.rho = (lbm_real)fl->rho0; fl->g.right.uy = 0;
+    fl->d.n = sc->np;
+    fl->d.x = fl->X; fl->d.y = fl->Y; fl->d.r = fl->R;
+    fl->d.vx = fl->VX; fl->d.vy = fl->VY; fl->d.omega = fl->OM;
+    fl->d.fx = fl->FX; fl->d.fy = fl->FY; fl->d.torque = fl->TQ;
+    {   /* the plate rows first (nothing to move yet), then the fluid at rest */
+        int j, i;
+        for (j = 0; j < fl->ny; ++j) {
+            double yc = fl->ylo + j * fl->dx;
+            int solid = j == 0 || j == fl->ny - 1 || yc < sc->wpy[0] || yc > sc->wpy[1];
+            for (i = 0; i < fl->nx; ++i) fl->type[(size_t)i + (size_t)fl->nx * (size_t)j] = solid ? LBM_SOLID : LBM_FLUID;
+        }
+    }
+    if ((st = fluid_map(fl, sc)) != LBM_OK) return st;
+    if ((st = lbm_init_uniform(&fl->g, (lbm_real)fl->rho0, 0, 0)) != LBM_OK) return st;
+    if ((st = lbm_check(&fl->g, &where)) != LBM_OK) {
+        fprintf(stderr, "crush_fluid: lbm_check at %ld\n", where);
+        return st;
+    }
+    fl->m0 = lbm_mass(&fl->g);
+    fl->e0 = fluid_excess(fl);
+    return LBM_OK;
+}
+
+/* One lattice step: plates, disk map, step, forces back in DEM units.
+   tm[0] += the coupling's time (plates, map), tm[1] += lbm_step's. */
+static int fluid_step(fluid *fl, const scene *sc, double *tm) {
+    int st, i;
+    double t0 = sup_now(), t1;
+    if ((st = fluid_plates(fl, sc->wpy[0], sc->wpy[1])) != LBM_OK) return st;
+    if ((st = fluid_map(fl, sc)) != LBM_OK) return st;
+    t1 = sup_now();
+    st = lbm_step(&fl->g);
+    tm[0] += t1 - t0;
+    tm[1] += sup_now() - t1;
+    if (st != LBM_OK) return st;
+    for (i = 0; i < sc->np; ++i) {
+        fl->ffx[i] = fl->FX[i] * fl->fu;
+        fl->ffy[i] = fl->FY[i] * fl->fu;
+        fl->ftq[i] = fl->TQ[i] * fl->tu;
+    }
+    return LBM_OK;
+}
+
+/* ---- outputs ------------------------------------------------------------------- */
+
+typedef struct snapshot {
+    double t, y_lo, y_hi;
+    double *x, *y, *speed; /* disk centres; fluid speed per cell in DEM units (-1: solid) */
+    unsigned char *broken;
+} snapshot;
+
+/* speed (DEM units) and density of every cell; solid cells: speed -1, density 0 */
+static int fluid_fields(const fluid *fl, double *speed, double *rho) {
+    size_t n = lbm_cells(fl->nx, fl->ny), c;
+    lbm_real *r = malloc(sizeof(lbm_real) * n), *ux = malloc(sizeof(lbm_real) * n), *uy = malloc(sizeof(lbm_real) * n);
+    double s = fl->dx / fl->dt;
+    if (!r || !ux || !uy) { free(r); free(ux); free(uy); return 1; }
+    lbm_moments(&fl->g, r, ux, uy);
+    for (c = 0; c < n; ++c) {
+        int solid = fl->type[c] == LBM_SOLID;
+        if (speed) speed[c] = solid ? -1 : s * sqrt((double)ux[c] * ux[c] + (double)uy[c] * uy[c]);
+        if (rho) rho[c] = solid ? 0 : (double)r[c];
+    }
+    free(r); free(ux); free(uy);
+    return 0;
+}
+
+static int write_vtk(const char *dir, int frame, const scene *sc, const fluid *fl, double t) {
+    char path[1024], title[128];
+    size_t n = lbm_cells(fl->nx, fl->ny), c;
+    double *speed = malloc(sizeof(double) * n), *rho = malloc(sizeof(double) * n), *eps = malloc(sizeof(double) * n);
+    double *exp_ = malloc(sizeof(double) * (size_t)sc->np), *fmag = malloc(sizeof(double) * (size_t)sc->np);
+    int rc = 1, i;
+    if (speed && rho && eps && exp_ && fmag && !fluid_fields(fl, speed, rho)) {
+        const char *gn[] = {"density", "speed", "solid_fraction"};
+        const double *gs[3];
+        const char *pn[] = {"concentration", "c_env", "exposed", "fluid_force"};
+        const double *ps[4];
+        for (c = 0; c < n; ++c) {
+            if (speed[c] < 0) speed[c] = 0;
+            eps[c] = fl->type[c] == LBM_SOLID ? 1 : (double)fl->frac[c];
+        }
+        for (i = 0; i < sc->np; ++i) {
+            exp_[i] = sc->role[i] == CD_EXPOSED;
+            fmag[i] = sqrt(fl->ffx[i] * fl->ffx[i] + fl->ffy[i] * fl->ffy[i]);
+        }
+        gs[0] = rho; gs[1] = speed; gs[2] = eps;
+        ps[0] = sc->c; ps[1] = sc->cenv; ps[2] = exp_; ps[3] = fmag;
+        snprintf(title, sizeof title, "coaldiff crush_fluid gas, t = %.6g (DEM length and time units)", t);
+        snprintf(path, sizeof path, "%s/crush_fluid_grid_%04d.vtk", dir, frame);
+        rc = sup_vtk_grid(path, title, fl->nx, fl->ny, fl->xlo - 0.5 * fl->dx, fl->ylo - 0.5 * fl->dx, fl->dx, 3, gn, gs) != 0;
+        if (!rc) {
+            snprintf(title, sizeof title, "coaldiff crush_fluid particles, t = %.6g", t);
+            snprintf(path, sizeof path, "%s/crush_fluid_particles_%04d.vtk", dir, frame);
+            rc = sup_vtk_particles(path, title, sc->np, sc->x, sc->y, sc->rad, 4, pn, ps, 0, NULL, NULL) != 0;
+        }
+        if (rc) fprintf(stderr, "crush_fluid: cannot write %s\n", path);
+    }
+    free(speed); free(rho); free(eps); free(exp_); free(fmag);
+    return rc;
+}
+
+static int cmp_double(const void *a, const void *b) {
+    double x = *(const double *)a, y = *(const double *)b;
+    return x < y ? -1 : x > y;
+}
+
+/* Figure 7: fluid speed at three times, disks as small dots, cracks white. */
+static int write_fig7(const char *dir, const scene *sc, const fluid *fl, const snapshot *sn, int nsnap) {
+    const double scale = 5.0, margin = 20, bar = 110;
+    double x_lo = fl->xlo - 0.5 * fl->dx, x_hi = fl->xlo + (fl->nx - 0.5) * fl->dx;
+    double y_lo = fl->ylo - 0.5 * fl->dx, y_hi = fl->ylo + (fl->ny - 0.5) * fl->dx, vmax = 0;
+    int panel_w = (int)((x_hi - x_lo) * scale), panel_h = (int)((y_hi - y_lo) * scale);
+    int w = (int)(nsnap * (panel_w + margin) + margin + bar), h = panel_h + (int)margin + 40;
+    sup_image im = sup_image_alloc(w, h);
+    char path[1024], label[96], label2[160];
+    size_t n = lbm_cells(fl->nx, fl->ny), c;
+    int k, i, j, st;
+    double vtop = 0, *all = malloc(sizeof(double) * (n * (size_t)(nsnap > 0 ? nsnap : 1)));
+    size_t na = 0;
+    if (!im.rgb || !all) { free(all); sup_image_free(&im); return 1; }
+    /* one colour scale for the three panels: up to the 99.5th percentile of the
+       fluid speeds (a few cells beside fast-moving fragments would otherwise
+       leave the rest dark); faster cells saturate red */
+    for (k = 0; k < nsnap; ++k)
+        for (c = 0; c < n; ++c)
+            if (sn[k].speed[c] >= 0) {
+                all[na++] = sn[k].speed[c];
+                if (sn[k].speed[c] > vtop) vtop = sn[k].speed[c];
+            }
+    if (na > 0) {
+        qsort(all, na, sizeof(double), cmp_double);
+        vmax = all[(size_t)(0.995 * (double)(na - 1))];
+    }
+    free(all);
+    if (!(vmax > 0)) vmax = 1;
+    sup_fill(&im, 255, 255, 255);
+    for (k = 0; k < nsnap; ++k) {
+        const snapshot *s = &sn[k];
+        double ox = margin + k * (panel_w + margin), oy = 40;
+        int nbk = 0;
+#define PX(xx) (ox + ((xx) - x_lo) * scale)
+#define PY(yy) (oy + (y_hi - (yy)) * scale)
+        for (i = 0; i < sc->nl; ++i) nbk += s->broken[i];
+        snprintf(label, sizeof label, "t = %g  (%d broken)", s->t, nbk);
+        sup_text(&im, (int)ox, 10, 2, label, 0, 0, 0);
+        for (j = 0; j < fl->ny; ++j)
+            for (i = 0; i < fl->nx; ++i) {
+                double v = s->speed[(size_t)i + (size_t)fl->nx * (size_t)j];
+                double xc = fl->xlo + i * fl->dx, yc = fl->ylo + j * fl->dx;
+                int x0 = (int)floor(PX(xc - 0.5 * fl->dx)), x1 = (int)floor(PX(xc + 0.5 * fl->dx)) - 1;
+                int y0 = (int)floor(PY(yc + 0.5 * fl->dx)), y1 = (int)floor(PY(yc - 0.5 * fl->dx)) - 1;
+                unsigned char rgb[3];
+                if (v < 0) { rgb[0] = rgb[1] = rgb[2] = 110; }
+                else sup_colormap(v < vmax ? v / vmax : 1, rgb);
+                sup_rect(&im, x0, y0, x1, y1, rgb[0], rgb[1], rgb[2]);
+            }
+        for (i = 0; i < sc->np; ++i) { /* the disks: small dark dots, half transparent */
+            int px = (int)floor(PX(s->x[i]) + 0.5), py = (int)floor(PY(s->y[i]) + 0.5), a, b;
+            for (a = -1; a <= 1; ++a)
+                for (b = -1; b <= 1; ++b)
+                    if (px + a >= 0 && px + a < im.w && py + b >= 0 && py + b < im.h)
+                        sup_blend(&im, px + a, py + b, 0, 0, 0, (a == 0 || b == 0) ? 0.55 : 0.25);
+        }
+        for (i = 0; i < sc->nl; ++i) { /* broken bonds: their shared cell face, white */
+            int a = sc->li[i], b = sc->lj[i];
+            double mx, my, dx, dy, d, hx, hy;
+            if (!s->broken[i]) continue;
+            mx = 0.5 * (s->x[a] + s->x[b]); my = 0.5 * (s->y[a] + s->y[b]);
+            dx = s->x[b] - s->x[a]; dy = s->y[b] - s->y[a];
+            d = sqrt(dx * dx + dy * dy);
+            if (!(d > 0)) continue;
+            hx = -dy / d / SQRT3; hy = dx / d / SQRT3;
+            sup_line(&im, PX(mx - hx), PY(my - hy), PX(mx + hx), PY(my + hy), 1.0, 255, 255, 255);
+        }
+#undef PX
+#undef PY
+    }
+    sup_colorbar(&im, w - (int)bar + 20, 60, w - (int)bar + 45, 60 + panel_h / 2, 0, vmax, 6, "|u|");
+    snprintf(label2, sizeof label2, "gas speed |u|\n(radius per\ntime unit)\nred: >= %.3g\n(99.5th\npercentile;\nmax %.3g)",
+             vmax, vtop);
+    sup_text(&im, w - (int)bar + 4, 80 + panel_h / 2, 1,
+             label2, 0, 0, 0);
+    sup_text(&im, w - (int)bar + 4, 200 + panel_h / 2, 1, "dots: disk\ncentres\nwhite: broken\nbonds\ngrey: plates\n\nleft, right:\npressure\nedges", 0, 0, 0);
+    snprintf(path, sizeof path, "%s/fig7_velocity.png", dir);
+    st = sup_png_write(path, &im);
+    if (st) fprintf(stderr, "crush_fluid: cannot write %s\n", path);
+    sup_image_free(&im);
+    return st ? 1 : 0;
+}
+
+/* ---- main ------------------------------------------------------------------------ */
+
+int main(int argc, char **argv) {
+    options o;
+    scene sc;
+    fluid fl;
+    snapshot snap[N_SNAP];
+    static const double snap_t[N_SNAP] = {10, 20, 25};
+    sup_option opts[] = {
+        {"--speed", SUP_OPT_DOUBLE, &o.speed, NULL, 0, "plate speed (each plate; the gap closes at twice this)"},
+        {"--dp", SUP_OPT_DOUBLE, &o.dp, NULL, 0, "particle-scale diffusion coefficient D_p (bond and face conductance)"},
+        {"--t-end", SUP_OPT_DOUBLE, &o.t_end, NULL, 0, "end time"},
+        {"--seed", SUP_OPT_INT, &o.seed, NULL, 0, "seed of the bond strengths"},
+        {"--spread", SUP_OPT_DOUBLE, &o.spread, NULL, 0, "bond strength spread: factor uniform in [1 - spread, 1 + spread)"},
+        {"--tensile", SUP_OPT_DOUBLE, &o.tensile, NULL, 0, "mean bond tensile strength"},
+        {"--shear", SUP_OPT_DOUBLE, &o.shear, NULL, 0, "mean bond shear strength"},
+        {"--kn", SUP_OPT_DOUBLE, &o.kn, NULL, 0, "bond and contact normal stiffness (ks = 0.2 kn, kb = 0.2 kn r^2, kt = 0.25 kn)"},
+        {"--damping", SUP_OPT_DOUBLE, &o.damping, NULL, 0, "local (Cundall) damping in [0, 1)"},
+        {"--dt-frac", SUP_OPT_DOUBLE, &o.dt_frac, NULL, 0, "mechanical step as a fraction of dem_critical_dt"},
+        {"--cell", SUP_OPT_DOUBLE, &o.cell, NULL, 0, "lattice cell size in disk radii"},
+        {"--margin", SUP_OPT_DOUBLE, &o.margin, NULL, 0, "gas between the sample's free sides and the pressure edges (radii)"},
+        {"--lbm-every", SUP_OPT_INT, &o.lbm_every, NULL, 0, "mechanical steps per lattice step (lattice dt = this x dt_mech)"},
+        {"--nu", SUP_OPT_DOUBLE, &o.nu, NULL, 0, "gas kinematic viscosity (radius^2 per time unit; sets tau)"},
+        {"--rho-scale", SUP_OPT_DOUBLE, &o.rho_scale, NULL, 0, "lattice density excess per unit concentration: c_env = (rho - 1) / rho_scale"},
+        {"--rho-gas", SUP_OPT_DOUBLE, &o.rho_gas, NULL, 0, "gas density at lattice rho = 1 over the disks' density (scales the fluid force)"},
+        {"--csv-every", SUP_OPT_DOUBLE, &o.csv_every, NULL, 0, "time between rows of crush_fluid_gas.csv (and budget checks)"},
+        {"--vtk-every", SUP_OPT_DOUBLE, &o.vtk_every, NULL, 0, "time between VTK frames"},
+        {"--out", SUP_OPT_STRING, &o.out, NULL, 0, "output folder"},
+    };
+    FILE *csv;
+    char path[1024];
+    sup_progress prog;
+    double ta = 0, tb = 0, t_dem = 0, t_diff = 0, t_couple = 0, tm[2] = {0, 0};
+    double dt, t_next_csv, t_next_vtk, worst = 0, worst_mass = 0, t0, mach_max = 0, fmax = 0, cenv_max = 0;
+    int st, k, i, next_snap = 0, frame = 0, failures = 0, broken_total = 0;
+    long step = 0, n_steps;
+    size_t ncell;
+
+    memset(&o, 0, sizeof o);
+    o.speed = 0.05; o.dp = 6; o.t_end = 25; o.seed = 1; o.spread = 0.3;
+    o.tensile = 60; o.shear = 70; o.kn = 1e4; o.damping = 0.7; o.dt_frac = 0.15;
+    o.cell = 0.5; o.margin = 10; o.lbm_every = 1; o.nu = 24; o.rho_scale = 0.1; o.rho_gas = 1e-3;
+    o.csv_every = 0.25; o.vtk_every = 2.5; o.out = "out";
+    st = sup_parse(argc, argv, "crush_fluid",
+                   "The crushed coal sample of crush.c inside a D2Q9 lattice Boltzmann gas, coupled both ways "
+                   "(paper Fig. 7).",
+                   opts, (int)(sizeof opts / sizeof opts[0]));
+    if (st) return st > 0 ? 0 : 2;
+    if (!(o.speed >= 0) || !(o.dp > 0) || !(o.t_end > 0) || !(o.spread >= 0 && o.spread < 1) ||
+        !(o.tensile > 0) || !(o.shear > 0) || !(o.kn > 0) || !(o.damping >= 0 && o.damping < 1) ||
+        !(o.dt_frac > 0 && o.dt_frac <= 0.5) || !(o.csv_every > 0) || !(o.vtk_every > 0) ||
+        o.t_end / o.vtk_every > 1000 || !(o.cell >= 0.2 && o.cell <= 1) || !(o.margin >= 2) ||
+        o.lbm_every < 1 || !(o.nu > 0) || !(o.rho_scale > 0) || !(o.rho_gas >= 0)) {
+        fprintf(stderr, "crush_fluid: need --speed >= 0, --dp, --t-end, --tensile, --shear, --kn, --csv-every, "
+                        "--nu, --rho-scale > 0, --rho-gas >= 0, 0 <= --spread < 1, 0 <= --damping < 1, "
+                        "0 < --dt-frac <= 0.5, 0.2 <= --cell <= 1, --margin >= 2, --lbm-every >= 1, "
+                        "at most 1000 VTK frames\n");
+        return 2;
+    }
+    if (sup_mkdir_p(o.out)) return 1;
+    if ((st = scene_build(&sc, &o)) != DEM_OK) {
+        fprintf(stderr, "crush_fluid: %s\n", dem_status_message(st));
+        scene_free(&sc);
+        return 1;
+    }
+    n_steps = (long)ceil(o.t_end / (o.dt_frac * dem_critical_dt(&sc.s)) - 1e-9);
+    dt = o.t_end / (double)n_steps;
+    if ((st = dem_prepare(&sc.s)) != DEM_OK) {
+        fprintf(stderr, "crush_fluid: %s\n", dem_status_message(st));
+        scene_free(&sc);
+        return 1;
+    }
+    if ((st = fluid_build(&fl, &sc, &o, dt)) != LBM_OK) {
+        fprintf(stderr, "crush_fluid: %s\n", lbm_status_message(st));
+        fluid_free(&fl); scene_free(&sc);
+        return 1;
+    }
+    ncell = lbm_cells(fl.nx, fl.ny);
+    printf("crush_fluid: %d disks, %d bonds, width %g, height %.4f; plates at %g each; dt_mech %.5g, %ld steps\n",
+           sc.np, sc.nl, sc.width, sc.h0, o.speed, dt, n_steps);
+    printf("crush_fluid: lattice %d x %d cells of dx = %g r (disk radius %g cells), x in [%g, %g], "
+           "lattice dt = %d dt_mech = %.5g\n", fl.nx, fl.ny, fl.dx, 1 / fl.dx, fl.xlo, fl.xlo + (fl.nx - 1) * fl.dx,
+           o.lbm_every, fl.dt);
+    printf("crush_fluid: nu %g r^2/time -> tau %.4f (lbm_tau_from_nu; TRT, Lambda 1/4); sound speed %.4g r/time; "
+           "velocity unit dx/dt %.4g r/time\n", o.nu, (double)fl.g.tau, sqrt(LBM_CS2) * fl.dx / fl.dt, fl.dx / fl.dt);
+    printf("crush_fluid: c_env = (rho - 1) / %g; amount -> lattice mass x %g (rho_scale / dx^2); "
+           "gas density %g: force unit %.4g, torque unit %.4g (DEM)\n", fl.rho_scale,
+           fl.rho_scale / (fl.dx * fl.dx), fl.rho_gas, fl.fu, fl.tu);
+    printf("crush_fluid: left and right edges LBM_EDGE_PRESSURE at rho = 1; plates: LBM_SOLID rows stepping with "
+           "the DEM plates\n");
+    for (k = 0; k < N_SNAP; ++k) {
+        snap[k].x = malloc(sizeof(double) * (size_t)sc.np);
+        snap[k].y = malloc(sizeof(double) * (size_t)sc.np);
+        snap[k].speed = malloc(sizeof(double) * ncell);
+        snap[k].broken = malloc((size_t)sc.nl);
+        snap[k].t = -1;
+        if (!snap[k].x || !snap[k].y || !snap[k].speed || !snap[k].broken) {
+            fprintf(stderr, "crush_fluid: out of memory\n");
+            return 1;
+        }
+    }
+    csv = sup_open_out(o.out, "crush_fluid_gas.csv", path, sizeof path);
+    if (!csv) return 1;
+    fprintf(csv, "t,in_particles,in_fluid,outflow,broken_bonds,max_speed\n");
+    t_next_csv = 0; t_next_vtk = 0;
+    t0 = sup_now();
+    sup_progress_start(&prog, "crush_fluid", (double)n_steps);
+    st = DEM_OK;
+    fluid_cenv(&fl, &sc);
+    for (step = 0;; ++step) {
+        double t = step * dt;
+        int last = step >= n_steps;
+        if (t >= t_next_csv - 1e-9 * dt || last) {
+            double held = cd_held(&sc.d), inf = fluid_gas(&fl), out = fluid_out(&fl);
+            double e = fabs(held + inf + out - sc.held0) / sc.held0;
+            double e2 = fabs(held + fluid_gas_lbm_mass(&fl) + out - sc.held0) / sc.held0;
+            lbm_stats ls;
+            lbm_get_stats(&fl.g, &ls);
+            if (ls.mach > mach_max) mach_max = ls.mach;
+            if (e > worst) worst = e;
+            if (e2 > worst_mass) worst_mass = e2;
+            fprintf(csv, "%.6g,%.17g,%.17g,%.17g,%d,%.10g\n", t, held, inf, out, broken_total,
+                    ls.u_max * fl.dx / fl.dt);
+            t_next_csv += o.csv_every;
+        }
+        if ((t >= t_next_vtk - 1e-9 * dt || last) && frame < 10000) {
+            failures += write_vtk(o.out, frame++, &sc, &fl, t);
+            t_next_vtk += o.vtk_every;
+        }
+        while (next_snap < N_SNAP && (t >= snap_t[next_snap] - 0.5 * dt || last)) {
+            snapshot *s = &snap[next_snap++];
+            lbm_stats ls;
+            s->t = fabs(t - snap_t[next_snap - 1]) <= dt ? snap_t[next_snap - 1] : t;
+            s->y_lo = sc.wpy[0]; s->y_hi = sc.wpy[1];
+            memcpy(s->x, sc.x, sizeof(double) * (size_t)sc.np);
+            memcpy(s->y, sc.y, sizeof(double) * (size_t)sc.np);
+            memcpy(s->broken, sc.broken, (size_t)sc.nl);
+            fluid_fields(&fl, s->speed, NULL);
+            lbm_get_stats(&fl.g, &ls);
+            {
+                double vd = 0, vo = 0;
+                size_t c;
+                for (i = 0; i < sc.np; ++i) {
+                    double v = sqrt(sc.vx[i] * sc.vx[i] + sc.vy[i] * sc.vy[i]);
+                    if (v > vd) vd = v;
+                }
+                for (c = 0; c < ncell; ++c) /* gas clear of the disks */
+                    if (fl.type[c] == LBM_FLUID && s->speed[c] > vo) vo = s->speed[c];
+                fprintf(stderr, "crush_fluid: t = %g, %d bonds broken, in particles %.4f, in fluid %.4f, out %.4f "
+                        "(of the initial), max |u| %.4g (Mach %.3g; in cells no disk covers %.4g), fastest disk "
+                        "%.4g, rho %.5f..%.5f\n", s->t, broken_total, cd_held(&sc.d) / sc.held0,
+                        fluid_gas(&fl) / sc.held0, fluid_out(&fl) / sc.held0, ls.u_max * fl.dx / fl.dt, ls.mach,
+                        vo, vd, ls.rho_min, ls.rho_max);
+            }
+        }
+        if (last) break;
+        /* gas: sources into the fluid at the step's start state, then the Euler step */
+        ta = sup_now();
+        if ((st = fluid_sources(&fl, &sc, dt)) != LBM_OK) {
+            fprintf(stderr, "crush_fluid: sources at t = %g: %s\n", t, lbm_status_message(st));
+            break;
+        }
+        tb = sup_now();
+        t_couple += tb - ta;
+        if ((st = cd_advance(&sc.d, CD_EULER, dt, sc.work)) != CD_OK) {
+            fprintf(stderr, "crush_fluid: diffusion at t = %g: %s\n", t, cd_status_message(st));
+            break;
+        }
+        /* the fluid force: added to the accumulators dem_step's first half kick reads,
+           twice (so the kick is dt F / m: see the doc block) */
+        ta = sup_now();
+        t_diff += ta - tb;
+        for (i = 0; i < sc.np; ++i) {
+            sc.fx[i] += 2 * fl.ffx[i];
+            sc.fy[i] += 2 * fl.ffy[i];
+            sc.tq[i] += 2 * fl.ftq[i];
+        }
+        if ((st = dem_step(&sc.s, dt)) != DEM_OK) {
+            fprintf(stderr, "crush_fluid: step %ld (t = %g): %s\n", step, t, dem_status_message(st));
+            break;
+        }
+        k = break_bonds(&sc, &o);
+        tb = sup_now();
+        t_dem += tb - ta;
+        if (k > 0) {
+            broken_total += k;
+            if ((st = cd_prepare(&sc.d, sc.work)) != CD_OK) break;
+        }
+        ta = sup_now();
+        t_diff += ta - tb;
+        if ((step + 1) % o.lbm_every == 0) {
+            if ((st = fluid_step(&fl, &sc, tm)) != LBM_OK) {
+                fprintf(stderr, "crush_fluid: lattice step at t = %g: %s\n", t, lbm_status_message(st));
+                break;
+            }
+            for (i = 0; i < sc.np; ++i) {
+                double f = sqrt(fl.ffx[i] * fl.ffx[i] + fl.ffy[i] * fl.ffy[i]);
+                if (f > fmax) fmax = f;
+            }
+        }
+        ta = sup_now();
+        fluid_cenv(&fl, &sc);
+        for (i = 0; i < sc.np; ++i) if (sc.cenv[i] > cenv_max) cenv_max = sc.cenv[i];
+        t_couple += sup_now() - ta;
+        if (step % 64 == 0) sup_progress_update(&prog, (double)step);
+    }
+    sup_progress_end(&prog);
+    fclose(csv);
+    if (st) failures++;
+    printf("crush_fluid: %ld mechanical and %ld lattice steps in %.2f s; %d of %d bonds broken (%.1f%%)\n", step,
+           fl.g.steps, sup_now() - t0, broken_total, sc.nl, 100.0 * broken_total / sc.nl);
+    printf("crush_fluid: cost: DEM %.1f s, diffusion %.2f s, coupling %.1f s (sources, c_env, fluid force: %.1f s; "
+           "plate rows and lbm_psm_map: %.1f s), fluid (lbm_step) %.1f s\n", t_dem, t_diff, t_couple + tm[0],
+           t_couple, tm[0], tm[1]);
+    printf("crush_fluid: at t = %g: in particles %.4f, in the gas %.4f, out through the edges %.4f "
+           "(left %.4f, right %.4f) of the initial amount\n", step * dt, cd_held(&sc.d) / sc.held0,
+           fluid_gas(&fl) / sc.held0, fluid_out(&fl) / sc.held0,
+           fl.g.outflow[0] * fl.dx * fl.dx / fl.rho_scale / sc.held0,
+           fl.g.outflow[1] * fl.dx * fl.dx / fl.rho_scale / sc.held0);
+    printf("crush_fluid: tau %.4f, highest Mach number at the output times %.3g (keep < 0.1); highest c_env %.4g; "
+           "largest fluid force on a disk %.3g (DEM units)\n", (double)fl.g.tau, mach_max, cenv_max, fmax);
+    printf("crush_fluid: worst |in particles + in fluid + outflow - initial| / initial at the output times: %.2e "
+           "(in fluid from lbm_mass - initial mass: %.2e)\n", worst, worst_mass);
+    if (worst > 1e-10) { fprintf(stderr, "crush_fluid: the amount budget is off by more than 1e-10\n"); failures++; }
+    if (mach_max >= 0.1) { fprintf(stderr, "crush_fluid: Mach number %.3g >= 0.1\n", mach_max); failures++; }
+    for (k = 0; k < N_SNAP && snap[k].t >= 0; ++k) {}
+    failures += write_fig7(o.out, &sc, &fl, snap, k);
+    printf("crush_fluid: wrote %s/{crush_fluid_gas.csv, fig7_velocity.png, crush_fluid_grid_0000..%04d.vtk, "
+           "crush_fluid_particles_0000..%04d.vtk}\n", o.out, frame - 1, frame - 1);
+    for (k = 0; k < N_SNAP; ++k) { free(snap[k].x); free(snap[k].y); free(snap[k].speed); free(snap[k].broken); }
+    fluid_free(&fl);
+    scene_free(&sc);
+    return failures ? 1 : 0;
+}
