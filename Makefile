@@ -30,7 +30,7 @@ benches: $(BENCH_BINS) $(BUILD)/bench_dem $(BUILD)/bench_lbm $(BUILD)/bench_lbm_
 $(BUILD):
 	mkdir -p $(BUILD)
 
-$(BUILD)/%: examples/%.c $(HEADERS) $(SUPPORT) | $(BUILD)
+$(BUILD)/%: examples/%.c $(HEADERS) $(SUPPORT) examples/crush_scene.h | $(BUILD)
 	$(CC) $(CFLAGS) -I. $< -o $@ $(LDFLAGS) $(LDLIBS)
 
 $(BUILD)/test_%: tests/test_%.c tests/check.h $(HEADERS) $(SUPPORT) | $(BUILD)

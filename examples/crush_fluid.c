@@ -170,173 +170,15 @@ typedef struct options {
     const char *out;
 } options;
 
-/* splitmix64: a small, seeded, portable generator */
-static double rng_uniform(unsigned long long *state) {
-    unsigned long long z = (*state += 0x9E3779B97F4A7C15ULL);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
-    z ^= z >> 31;
-    return (double)(z >> 11) * (1.0 / 9007199254740992.0);
-}
+#include "crush_scene.h"
 
-/* ---- the scene --------------------------------------------------------------- */
-
-typedef struct scene {
-    int np, nl, cap;
-    /* mechanics */
-    double *x, *y, *vx, *vy, *th, *om, *fx, *fy, *tq, *rad, *mass, *inert;
-    double *rest, *ai, *aj, *strength; /* strength: each bond's factor */
-    unsigned char *broken;
-    int *li, *lj, *ci, *cj, *cb, *iwork;
-    double *cut, *rwork;
-    double wpx[2], wpy[2], wnx[2], wny[2], wvx[2], wvy[2], wfx[2], wfy[2];
-    dem_system s;
-    /* diffusion */
-    double *c, *g, *kenv, *cenv, *work;
-    unsigned char *role;
-    int *nbonds;
-    cd_system d;
-    double held0, width, h0;
-} scene;
-
-static void *xcalloc(size_t n, size_t size, int *fail) {
-    void *p = calloc(n ? n : 1, size);
-    if (!p) *fail = 1;
+/* The scene parameters from the options (no reference run here). */
+static crush_params params_of(const options *o) {
+    crush_params p;
+    p.speed = o->speed; p.dp = o->dp; p.spread = o->spread; p.tensile = o->tensile; p.shear = o->shear;
+    p.kn = o->kn; p.damping = o->damping; p.seed = o->seed;
+    p.with_reference = 0; p.name = "crush_fluid";
     return p;
-}
-
-/* Roles and exposure of particle i from its intact bond count. */
-static void set_exposure(int i, const int *nbonds, double dp, unsigned char *role, double *kenv) {
-    int missing = 6 - nbonds[i];
-    role[i] = missing > 0 ? CD_EXPOSED : CD_FREE;
-    kenv[i] = missing > 0 ? missing * dp : 0;
-}
-
-static int scene_build(scene *sc, const options *o) {
-    dem_hex h;
-    int st, i, k, fail = 0;
-    unsigned long long rng = (unsigned long long)o->seed * 0x2545F4914F6CDD1DULL + 12345;
-    size_t n, nl;
-    memset(sc, 0, sizeof *sc);
-    h.rows = 68; h.cols = 30; h.radius = 1.0; h.periodic_x = 0;
-    if ((st = dem_hex_counts(&h, &sc->np, &sc->nl)) != DEM_OK) return st;
-    n = (size_t)sc->np; nl = (size_t)sc->nl;
-    sc->cap = 8 * sc->np + 256;
-    sc->x = xcalloc(n, sizeof(double), &fail); sc->y = xcalloc(n, sizeof(double), &fail);
-    sc->vx = xcalloc(n, sizeof(double), &fail); sc->vy = xcalloc(n, sizeof(double), &fail);
-    sc->th = xcalloc(n, sizeof(double), &fail); sc->om = xcalloc(n, sizeof(double), &fail);
-    sc->fx = xcalloc(n, sizeof(double), &fail); sc->fy = xcalloc(n, sizeof(double), &fail);
-    sc->tq = xcalloc(n, sizeof(double), &fail); sc->rad = xcalloc(n, sizeof(double), &fail);
-    sc->mass = xcalloc(n, sizeof(double), &fail); sc->inert = xcalloc(n, sizeof(double), &fail);
-    sc->rest = xcalloc(nl, sizeof(double), &fail); sc->ai = xcalloc(nl, sizeof(double), &fail);
-    sc->aj = xcalloc(nl, sizeof(double), &fail); sc->strength = xcalloc(nl, sizeof(double), &fail);
-    sc->broken = xcalloc(nl, 1, &fail);
-    sc->li = xcalloc(nl, sizeof(int), &fail); sc->lj = xcalloc(nl, sizeof(int), &fail);
-    sc->ci = xcalloc((size_t)sc->cap, sizeof(int), &fail); sc->cj = xcalloc((size_t)sc->cap, sizeof(int), &fail);
-    sc->cb = xcalloc((size_t)sc->cap, sizeof(int), &fail); sc->cut = xcalloc((size_t)sc->cap, sizeof(double), &fail);
-    sc->iwork = xcalloc(dem_work_ints(sc->np, sc->nl, 2, sc->cap), sizeof(int), &fail);
-    sc->rwork = xcalloc(dem_work_reals(sc->np, sc->nl, 2, sc->cap), sizeof(double), &fail);
-    sc->c = xcalloc(n, sizeof(double), &fail); sc->g = xcalloc(nl, sizeof(double), &fail);
-    sc->kenv = xcalloc(n, sizeof(double), &fail); sc->cenv = xcalloc(n, sizeof(double), &fail);
-    sc->work = xcalloc(cd_work_reals(CD_EULER, sc->np), sizeof(double), &fail);
-    sc->role = xcalloc(n, 1, &fail);
-    sc->nbonds = xcalloc(n, sizeof(int), &fail);
-    if (fail) return DEM_ERR_CAPACITY;
-    if ((st = dem_hex_build(&h, sc->x, sc->y, NULL, sc->np, sc->li, sc->lj, sc->nl)) != DEM_OK) return st;
-    sc->width = dem_hex_width(&h);
-    sc->h0 = 2 + (h.rows - 1) * SQRT3;
-    for (i = 0; i < sc->np; ++i) {
-        sc->rad[i] = 1.0;
-        sc->mass[i] = PI;
-        sc->inert[i] = dem_disk_inertia(sc->mass[i], sc->rad[i]);
-    }
-    for (k = 0; k < sc->nl; ++k) sc->strength[k] = 1 + o->spread * (2 * rng_uniform(&rng) - 1);
-
-    /* mechanics */
-    sc->s = dem_default_system();
-    sc->s.p.n = sc->np; sc->s.p.x = sc->x; sc->s.p.y = sc->y; sc->s.p.vx = sc->vx; sc->s.p.vy = sc->vy;
-    sc->s.p.theta = sc->th; sc->s.p.omega = sc->om; sc->s.p.fx = sc->fx; sc->s.p.fy = sc->fy;
-    sc->s.p.torque = sc->tq; sc->s.p.radius = sc->rad; sc->s.p.mass = sc->mass;
-    sc->s.p.inertia = sc->inert; sc->s.p.flag = NULL;
-    sc->s.b.n = sc->nl; sc->s.b.i = sc->li; sc->s.b.j = sc->lj; sc->s.b.rest = sc->rest;
-    sc->s.b.ai = sc->ai; sc->s.b.aj = sc->aj; sc->s.b.broken = sc->broken;
-    /* wall 0: bottom plate (normal up, moving up); wall 1: top plate (normal down, moving down) */
-    sc->wpx[0] = 0; sc->wpy[0] = 0; sc->wnx[0] = 0; sc->wny[0] = 1; sc->wvx[0] = 0; sc->wvy[0] = o->speed;
-    sc->wpx[1] = 0; sc->wpy[1] = sc->h0; sc->wnx[1] = 0; sc->wny[1] = -1; sc->wvx[1] = 0; sc->wvy[1] = -o->speed;
-    sc->s.w.n = 2; sc->s.w.px = sc->wpx; sc->s.w.py = sc->wpy; sc->s.w.nx = sc->wnx; sc->s.w.ny = sc->wny;
-    sc->s.w.vx = sc->wvx; sc->s.w.vy = sc->wvy; sc->s.w.mode = NULL;
-    sc->s.w.fx = sc->wfx; sc->s.w.fy = sc->wfy;
-    sc->s.c.cap = sc->cap; sc->s.c.i = sc->ci; sc->s.c.j = sc->cj; sc->s.c.bond = sc->cb; sc->s.c.ut = sc->cut;
-    sc->s.iwork = sc->iwork; sc->s.rwork = sc->rwork;
-    sc->s.prm.bond_kn = o->kn;
-    sc->s.prm.bond_ks = 0.2 * o->kn;
-    sc->s.prm.bond_kb = 0.2 * o->kn; /* r = 1: 0.2 kn r^2 */
-    sc->s.prm.bond_lambda = 1;
-    sc->s.prm.bond_tensile_strength = o->tensile; /* times each bond's factor b.strength */
-    sc->s.prm.bond_shear_strength = o->shear;
-    sc->s.b.strength = sc->strength;
-    sc->s.prm.contact_kn = o->kn;
-    sc->s.prm.contact_kt = 0.25 * o->kn;
-    sc->s.prm.restitution = 0.5;
-    sc->s.prm.friction = 0.5;
-    sc->s.prm.wall_friction = 0.5;
-    sc->s.prm.local_damping = o->damping;
-    sc->s.prm.viscous_damping = 0;
-    sc->s.prm.skin = 0.2;
-    if ((st = dem_bonds_init(&sc->s)) != DEM_OK) return st;
-    if ((st = dem_check(&sc->s, 1, NULL)) != DEM_OK) return st;
-
-    /* diffusion: the intact sample, c = 1 everywhere */
-    for (k = 0; k < sc->nl; ++k) { sc->g[k] = o->dp; sc->nbonds[sc->li[k]]++; sc->nbonds[sc->lj[k]]++; }
-    for (i = 0; i < sc->np; ++i) {
-        sc->c[i] = 1;
-        sc->cenv[i] = 0;
-        set_exposure(i, sc->nbonds, o->dp, sc->role, sc->kenv);
-    }
-    sc->d = cd_default_system();
-    sc->d.p.n = sc->np; sc->d.p.c = sc->c; sc->d.p.measure = NULL;
-    sc->d.p.measure_all = dem_hex_cell_area(1.0);
-    sc->d.p.role = sc->role; sc->d.p.k_env = sc->kenv; sc->d.p.c_env = sc->cenv;
-    sc->d.l.n = sc->nl; sc->d.l.i = sc->li; sc->d.l.j = sc->lj; sc->d.l.g = sc->g;
-    {
-        int *ciw = malloc(sizeof(int) * cd_check_work_ints(sc->np, sc->nl)), w = 0;
-        if (!ciw) return DEM_ERR_CAPACITY;
-        st = cd_check(&sc->d, ciw, &w);
-        free(ciw);
-        if (st) { fprintf(stderr, "crush_fluid: %s (at %d)\n", cd_status_message(st), w); return DEM_ERR_INVALID_ARGUMENT; }
-    }
-    if ((st = cd_prepare(&sc->d, sc->work)) != CD_OK) {
-        fprintf(stderr, "crush_fluid: %s\n", cd_status_message(st));
-        return DEM_ERR_INVALID_ARGUMENT;
-    }
-    sc->held0 = cd_held(&sc->d);
-    return DEM_OK;
-}
-
-static void scene_free(scene *sc) {
-    void *v[] = {sc->x, sc->y, sc->vx, sc->vy, sc->th, sc->om, sc->fx, sc->fy, sc->tq, sc->rad, sc->mass,
-                 sc->inert, sc->rest, sc->ai, sc->aj, sc->strength, sc->broken, sc->li, sc->lj, sc->ci,
-                 sc->cj, sc->cb, sc->iwork, sc->cut, sc->rwork, sc->c, sc->g, sc->kenv, sc->cenv,
-                 sc->work, sc->role, sc->nbonds};
-    size_t k;
-    for (k = 0; k < sizeof v / sizeof v[0]; ++k) free(v[k]);
-}
-
-/* For the bonds dem.h broke in the last step (still conducting here):
-   closes their links, updates roles and exposure. Returns how many. */
-static int break_bonds(scene *sc, const options *o) {
-    int k, nb = 0;
-    for (k = 0; k < sc->nl; ++k) {
-        int a, c;
-        if (!sc->broken[k] || sc->g[k] == 0) continue;
-        sc->g[k] = 0;
-        a = sc->li[k]; c = sc->lj[k];
-        sc->nbonds[a]--; sc->nbonds[c]--;
-        set_exposure(a, sc->nbonds, o->dp, sc->role, sc->kenv);
-        set_exposure(c, sc->nbonds, o->dp, sc->role, sc->kenv);
-        ++nb;
-    }
-    return nb;
 }
 
 /* ---- the gas: D2Q9 lattice (lbm.h) ------------------------------------------ */
@@ -760,6 +602,7 @@ static int write_fig7(const char *dir, const scene *sc, const fluid *fl, const s
 int main(int argc, char **argv) {
     options o;
     scene sc;
+    crush_params cp;
     fluid fl;
     snapshot snap[N_SNAP];
     static const double snap_t[N_SNAP] = {10, 20, 25};
@@ -815,7 +658,8 @@ int main(int argc, char **argv) {
         return 2;
     }
     if (sup_mkdir_p(o.out)) return 1;
-    if ((st = scene_build(&sc, &o)) != DEM_OK) {
+    cp = params_of(&o);
+    if ((st = scene_build(&sc, &cp)) != DEM_OK) {
         fprintf(stderr, "crush_fluid: %s\n", dem_status_message(st));
         scene_free(&sc);
         return 1;
@@ -936,7 +780,7 @@ int main(int argc, char **argv) {
             fprintf(stderr, "crush_fluid: step %ld (t = %g): %s\n", step, t, dem_status_message(st));
             break;
         }
-        k = break_bonds(&sc, &o);
+        k = break_bonds(&sc, &cp);
         tb = sup_now();
         t_dem += tb - ta;
         if (k > 0) {
