@@ -17,7 +17,8 @@
 
    DISKS (dem_particles, struct-of-arrays views on the caller's arrays)
    x, y, vx, vy, theta, omega, force and torque accumulators fx, fy, torque,
-   radius, mass, inertia and a flag: DEM_FREE disks move under their forces;
+   radius, mass, inertia, optional external forces and torques (fx_ext,
+   fy_ext, torque_ext: a host's fluid drag, held over the step) and a flag: DEM_FREE disks move under their forces;
    DEM_FIXED disks move at their own (vx, vy, omega), which forces never change
    (zero: held in place; else a prescribed boundary row).
 
@@ -185,7 +186,7 @@ typedef DEM_REAL dem_real;
     X(DEM_ERR_NON_FINITE, -4, "a position or velocity became NaN or infinite in this step (the state is kept for inspection)") \
     X(DEM_ERR_BLOW_UP, -5, "an overlap exceeded a radius, or a particle or wall would move more than half the skin in one step (time step too large)") \
     X(DEM_ERR_BAD_PARTICLE, -6, "a particle radius, mass or moment of inertia is not positive and finite, or its flag is unknown") \
-    X(DEM_ERR_BAD_STATE, -7, "a particle position, angle, velocity or angular velocity is not finite") \
+    X(DEM_ERR_BAD_STATE, -7, "a particle position, angle, velocity, angular velocity or external force is not finite") \
     X(DEM_ERR_BAD_BOND, -8, "a bond index is out of range, a bond joins a particle to itself, its rest length is not positive and finite, or its strength factor is not positive and finite") \
     X(DEM_ERR_BAD_WALL, -9, "a wall normal is not of unit length, its drive mode is unknown, a force-driven wall has no positive mass, or a wall value is not finite") \
     X(DEM_ERR_BAD_PARAMS, -10, "a parameter is out of range (negative or non-finite stiffness, friction or damping; restitution outside (0,1]; local damping outside [0,1); strength not positive; skin not positive)") \
@@ -320,6 +321,9 @@ typedef struct dem_particles {
     const dem_real *mass;             /* kg, > 0 (used in contacts even when fixed) */
     const dem_real *inertia;          /* kg m^2, > 0; a uniform disk has m r^2 / 2 */
     const unsigned char *flag;        /* DEM_FREE / DEM_FIXED; NULL: all free */
+    const dem_real *fx_ext, *fy_ext;  /* optional external force (N) per disk, e.g. a fluid's
+                                         drag; added at every force evaluation; NULL: none */
+    const dem_real *torque_ext;       /* optional external torque (N m); NULL: none */
 } dem_particles;
 
 typedef struct dem_bonds {
@@ -497,7 +501,9 @@ DEM_FN int dem_check(const dem_system *s, int check_rest, int *where) {
             !dem__finite(p->mass[k]) || !(p->inertia[k] > 0) || !dem__finite(p->inertia[k]) ||
             (f != DEM_FREE && f != DEM_FIXED)) { st = DEM_ERR_BAD_PARTICLE; break; }
         if (!dem__finite(p->x[k]) || !dem__finite(p->y[k]) || !dem__finite(p->vx[k]) ||
-            !dem__finite(p->vy[k]) || !dem__finite(p->theta[k]) || !dem__finite(p->omega[k])) {
+            !dem__finite(p->vy[k]) || !dem__finite(p->theta[k]) || !dem__finite(p->omega[k]) ||
+            (p->fx_ext && !dem__finite(p->fx_ext[k])) || (p->fy_ext && !dem__finite(p->fy_ext[k])) ||
+            (p->torque_ext && !dem__finite(p->torque_ext[k]))) {
             st = DEM_ERR_BAD_STATE; break;
         }
     }
@@ -762,9 +768,9 @@ DEM_FN int dem__forces(dem_system *s, double dt) {
     s->n_broken = 0;
     s->n_touching = 0;
     for (i = 0; i < n; ++i) {
-        p->fx[i] = (dem_real)(p->mass[i] * q->gravity_x);
-        p->fy[i] = (dem_real)(p->mass[i] * q->gravity_y);
-        p->torque[i] = 0;
+        p->fx[i] = (dem_real)(p->mass[i] * q->gravity_x + (p->fx_ext ? (double)p->fx_ext[i] : 0.0));
+        p->fy[i] = (dem_real)(p->mass[i] * q->gravity_y + (p->fy_ext ? (double)p->fy_ext[i] : 0.0));
+        p->torque[i] = p->torque_ext ? p->torque_ext[i] : 0;
     }
     for (k = 0; k < s->w.n; ++k) { s->w.fx[k] = 0; s->w.fy[k] = 0; }
     /* bonds */

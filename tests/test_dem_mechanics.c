@@ -734,6 +734,32 @@ static void test_random_pack(void) {
     CHECK_NEAR(rmean, 0.75, 4 * 0.5 / sqrt(12.0 * N), "radii uniform in [0.5, 1]");
 }
 
+/* ---- external forces ------------------------------------------------------------ */
+
+/* A free disk under a constant external force and torque (no contacts):
+   velocity Verlet is exact for a constant force, v = F t / m, x = F t^2 / (2m). */
+static void test_external_force(void) {
+    world w;
+    dem_system *s = &w.s;
+    dem_real fx = 0.3, fy = -0.2, tq = 0.05;
+    double dt = 1e-3, t;
+    int k;
+    world_alloc(&w, 1, 0, 0, 8);
+    set_disk(&w, 0, 0, 0, 1, 2);
+    s->p.fx_ext = &fx; s->p.fy_ext = &fy; s->p.torque_ext = &tq;
+    dem_prepare(s);
+    for (k = 0; k < 1000; ++k) dem_step(s, dt);
+    t = 1000 * dt;
+    CHECK_REL(s->p.vx[0], fx * t / 2, 1e-12, "vx = F t / m");
+    CHECK_REL(s->p.y[0], fy * t * t / 4, 1e-10, "y = F t^2 / (2 m)");
+    CHECK_REL(s->p.omega[0], tq * t / s->p.inertia[0], 1e-12, "omega = T t / I");
+    printf("  constant external force: vx %.12f (exact %.12f), y %.12f (exact %.12f)\n", (double)s->p.vx[0],
+           fx * t / 2, (double)s->p.y[0], fy * t * t / 4);
+    fx = NAN;
+    CHECK(dem_check(s, 0, NULL) == DEM_ERR_BAD_STATE, "a NaN external force is caught by dem_check");
+    world_free(&w);
+}
+
 int main(void) {
     RUN(test_elastic_lattice);
     RUN(test_conservation);
@@ -745,5 +771,6 @@ int main(void) {
     RUN(test_invalid_input);
     RUN(test_blow_up);
     RUN(test_random_pack);
+    RUN(test_external_force);
     return check_summary();
 }
