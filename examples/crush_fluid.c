@@ -67,15 +67,10 @@
    All disks are LBM_PARTIAL disks: lbm_psm_map before every lattice step
    with the DEM positions, velocities and spins; lbm_step returns the
    hydrodynamic force and torque on each (lbm_disks.fx, fy, torque),
-   converted to DEM units. dem.h has no external-force input: dem_step
-   zeroes the accumulators (to m g) inside its force evaluation. What it
-   does read is the accumulators as they stand at its start, for the
-   first half kick v += dt/2 F/m. So before each dem_step this program adds
-   2 F_fluid (and 2 T_fluid) to p.fx, p.fy, p.torque: the first half kick
-   then carries the whole impulse dt F_fluid / m, the fluid force entering
-   as a kick before the drift (first order in the coupling, like the
-   lattice step it comes from), the DEM forces by velocity Verlet as
-   before. With rho_gas = 1e-3 the fluid force on a disk stays below ~1
+   converted to DEM units, and handed to dem.h as the disks' external
+   forces and torques (p.fx_ext, fy_ext, torque_ext): held over the next
+   mechanical step, entering both of velocity Verlet's half kicks as the
+   DEM forces do. before. With rho_gas = 1e-3 the fluid force on a disk stays below ~1
    DEM force unit against bond forces ~100: the gas hardly loads the
    sample (as in a real gas); --rho-gas raises it.
 
@@ -132,9 +127,7 @@
    out and so gives a higher c_env (released 0.18 against 0.20 at t = 2).
 
    NOTES ON THE HEADERS (what this program had to work around)
-   dem.h has no external force or torque on the disks (dem__forces resets
-   the accumulators to m g): the fluid force goes in through the
-   accumulators before dem_step (above). lbm.h: one u_wall for all
+   lbm.h: one u_wall for all
    LBM_MOVING_WALL cells (two plates moving apart or together cannot both
    be moving walls), no helper to turn a fluid cell solid with its mass
    kept (done here by hand), lbm_mass's plain sum loses ~1e-7 on a grid of
@@ -676,6 +669,7 @@ int main(int argc, char **argv) {
         fluid_free(&fl); scene_free(&sc);
         return 1;
     }
+    sc.s.p.fx_ext = fl.ffx; sc.s.p.fy_ext = fl.ffy; sc.s.p.torque_ext = fl.ftq; /* the gas drags the disks */
     ncell = lbm_cells(fl.nx, fl.ny);
     printf("crush_fluid: %d disks, %d bonds, width %g, height %.4f; plates at %g each; dt_mech %.5g, %ld steps\n",
            sc.np, sc.nl, sc.width, sc.h0, o.speed, dt, n_steps);
@@ -767,15 +761,10 @@ int main(int argc, char **argv) {
             fprintf(stderr, "crush_fluid: diffusion at t = %g: %s\n", t, cd_status_message(st));
             break;
         }
-        /* the fluid force: added to the accumulators dem_step's first half kick reads,
-           twice (so the kick is dt F / m: see the doc block) */
+        /* the fluid force and torque enter dem_step as the disks' external forces
+           (sc.s.p.fx_ext = fl.ffx, ...: set once, the arrays are refreshed each step) */
         ta = sup_now();
         t_diff += ta - tb;
-        for (i = 0; i < sc.np; ++i) {
-            sc.fx[i] += 2 * fl.ffx[i];
-            sc.fy[i] += 2 * fl.ffy[i];
-            sc.tq[i] += 2 * fl.ftq[i];
-        }
         if ((st = dem_step(&sc.s, dt)) != DEM_OK) {
             fprintf(stderr, "crush_fluid: step %ld (t = %g): %s\n", step, t, dem_status_message(st));
             break;
