@@ -22,6 +22,9 @@
                  concentration c_env[i] through the conductance k_env[i];
                  what flows out to the environment is released.
    So, at any time, held + released = initial, to round-off (cd_held()).
+   Where it left is kept too if p.released_each is set: every method adds
+   each particle's part (its sum is s.released to round-off), which is what
+   a host hands to a fluid next to the particle (examples/crush_fluid.c).
    With CD_REAL float a concentration cannot take up a change below its
    resolution: the amount so created or lost is counted in s.rounding
    (held + released - rounding = initial to float round-off, ~1e-9 relative
@@ -102,7 +105,7 @@
                                             cd_step_backward_euler, cd_step_crank_nicolson)
      cd_advance(&s, method, dt, work)       covers dt: Euler sub-cycles, RKL2 picks
                                             its stages (cd_rkl2_stages), implicit one step
-     cd_held(&s), s.released                bookkeeping
+     cd_held(&s), s.released                bookkeeping (and p.released_each[i], optional)
      cd_status_message(status)              text for any status
      cd_sheet_loss(tau, tol), cd_sheet_loss_terms(tau, N), cd_sheet_loss_tail,
      cd_sheet_loss_short(tau, N), cd_sheet_profile(xi, tau, C0, C1, C2, N),
@@ -202,6 +205,9 @@ typedef struct cd_particles {
     const unsigned char *role;   /* CD_FREE / CD_FIXED / CD_EXPOSED; NULL: all CD_FREE */
     const cd_real *k_env;        /* exposed only: conductance to the environment (as g) */
     const cd_real *c_env;        /* exposed only: environment concentration */
+    double *released_each;       /* optional: amount each particle released, added to by every
+                                    step (fixed: what flowed in; exposed: what left to the
+                                    environment; free: 0); NULL: not kept (no cost) */
 } cd_particles;
 
 typedef struct cd_links {
@@ -417,7 +423,7 @@ CD_FN int cd_prepare(cd_system *s, cd_real *work) {
 CD_FN size_t cd_work_reals(cd_method method, int n_particles) {
     size_t n = (size_t)(n_particles > 0 ? n_particles : 0);
     switch (method) {
-    case CD_RKL2: return 5 * n;
+    case CD_RKL2: return 8 * n; /* 5 n, and 3 n for the per-particle release (released_each) */
     case CD_BACKWARD_EULER: case CD_CRANK_NICOLSON: return 6 * n;
     default: return n;
     }
@@ -475,6 +481,7 @@ typedef struct cd__apply_ctx {
     const cd_real *CD_RESTRICT measure;
     const cd_real *CD_RESTRICT k_env;
     const cd_real *CD_RESTRICT c_env;
+    double *CD_RESTRICT each;
     cd_real measure_all, inv_all, dt;
 } cd__apply_ctx;
 
@@ -485,10 +492,15 @@ CD_FN double cd__apply_one(const cd__apply_ctx *x, int i, cd_real dn, double *re
     cd_real m = x->measure ? x->measure[i] : x->measure_all;
     cd_real inv = x->measure ? 1 / m : x->inv_all; /* uniform: a multiply, not a divide */
     if (r == CD_FREE) return cd__add_amount(&x->c[i], dn, inv, m);
-    if (r == CD_FIXED) { *released += dn; return 0; }
+    if (r == CD_FIXED) {
+        *released += dn;
+        if (x->each) x->each[i] += dn;
+        return 0;
+    }
     if (r == CD_EXPOSED) {
         cd_real out = x->dt * x->k_env[i] * (x->c[i] - x->c_env[i]);
         *released += out;
+        if (x->each) x->each[i] += out;
         return cd__add_amount(&x->c[i], dn - out, inv, m);
     }
     return 0; /* other roles cannot pass cd_prepare */
@@ -503,7 +515,7 @@ CD_FN void cd__apply_amounts(cd_system *s, const cd_real *CD_RESTRICT dn, cd_rea
     double released = 0, r0 = 0, r1 = 0, r2 = 0, r3 = 0;
     int i = 0, n = s->p.n;
     x.c = s->p.c; x.role = s->p.role; x.measure = s->p.measure;
-    x.k_env = s->p.k_env; x.c_env = s->p.c_env;
+    x.k_env = s->p.k_env; x.c_env = s->p.c_env; x.each = s->p.released_each;
     x.measure_all = s->p.measure_all; x.inv_all = 1 / s->p.measure_all; x.dt = dt;
     for (; i + 4 <= n; i += 4) {
         r0 += cd__apply_one(&x, i, dn[i], &released);
@@ -545,8 +557,9 @@ CD_FN cd_real cd__k_env(const cd_particles *p, int i) {
 
 /* rate[i] = dc_i/dt at the state y (0 for fixed particles); returns the
    amount per unit time leaving the sample (into fixed particles and to the
-   environment) at y. */
-CD_FN double cd__rate(const cd_system *s, const cd_real *y, cd_real *rate) {
+   environment) at y, and, if each is not NULL, adds scale times each
+   particle's part of it to each[i]. */
+CD_FN double cd__rate(const cd_system *s, const cd_real *y, cd_real *rate, cd_real *each, double scale) {
     const cd_particles *p = &s->p;
     double out = 0;
     int i;
@@ -554,8 +567,14 @@ CD_FN double cd__rate(const cd_system *s, const cd_real *y, cd_real *rate) {
     cd__link_amounts(&s->l, y, rate, 1);
     for (i = 0; i < p->n; ++i) {
         cd_real k = cd__k_env(p, i), env = k > 0 ? k * (p->c_env[i] - y[i]) : 0;
-        if (cd__fixed(p, i)) { out += rate[i]; rate[i] = 0; continue; }
+        if (cd__fixed(p, i)) {
+            out += rate[i];
+            if (each) each[i] += (cd_real)(scale * rate[i]);
+            rate[i] = 0;
+            continue;
+        }
         out -= env;
+        if (each) each[i] -= (cd_real)(scale * env);
         rate[i] = (rate[i] + env) / cd__measure(p, i);
     }
     return out;
@@ -581,7 +600,7 @@ CD_FN double cd__rkl2_b(int j) { return j < 2 ? 1.0 / 3 : (j * (double)j + j - 2
 
 CD_FN int cd_step_rkl2(cd_system *s, cd_real dt, cd_real *work) {
     int n = s->p.n, st = cd__step_guard(s, dt, work), stages, j, i;
-    cd_real *y0, *y1, *y2, *r0, *r;
+    cd_real *y0, *y1, *y2, *r0, *r, *e0 = NULL, *e1 = NULL, *e2 = NULL;
     double w1, f0, F1, F2, Fj;
     if (st == CD_ERR_UNSTABLE) st = CD_OK; /* RKL2's own limit is checked below */
     if (st) return st;
@@ -590,18 +609,28 @@ CD_FN int cd_step_rkl2(cd_system *s, cd_real dt, cd_real *work) {
     if (stages < 0) return CD_ERR_UNSTABLE;
     y0 = work; y1 = work + n; y2 = work + 2 * n; r0 = work + 3 * n; r = work + 4 * n;
     w1 = 4.0 / ((double)stages * stages + stages - 2);
+    if (s->p.released_each) { /* each particle's f0, F_{j-1}, F_{j-2}: F's recurrence, per particle */
+        e0 = work + 5 * n; e1 = work + 6 * n; e2 = work + 7 * n;
+        memset(e0, 0, sizeof(cd_real) * (size_t)n);
+    }
     memcpy(y0, s->p.c, sizeof(cd_real) * (size_t)n);
-    f0 = cd__rate(s, y0, r0);
+    f0 = cd__rate(s, y0, r0, e0, 1);
     /* stage 1: y1 = y0 + mu~_1 dt M(y0) */
     for (i = 0; i < n; ++i) y1[i] = y0[i] + (cd_real)(cd__rkl2_b(1) * w1 * dt) * r0[i];
     F2 = 0; F1 = cd__rkl2_b(1) * w1 * dt * f0;
+    if (e0) for (i = 0; i < n; ++i) { e1[i] = (cd_real)(cd__rkl2_b(1) * w1 * dt * e0[i]); e2[i] = 0; }
     memcpy(y2, y0, sizeof(cd_real) * (size_t)n); /* y_{j-2} for j = 2 */
     for (j = 2; j <= stages; ++j) {
         double b = cd__rkl2_b(j), b1 = cd__rkl2_b(j - 1), b2 = cd__rkl2_b(j - 2);
         double mu = (2.0 * j - 1) / j * b / b1, nu = -(j - 1.0) / j * b / b2;
-        double mut = mu * w1, gat = -(1 - b1) * mut;
-        double f = cd__rate(s, y1, r);
+        double mut = mu * w1, gat = -(1 - b1) * mut, f;
         cd_real *yj = y2; /* overwrites y_{j-2} */
+        if (e0) {
+            cd_real *t = e2; /* F_j = mu F_{j-1} + nu F_{j-2} + gat dt f0 + mut dt f(y_{j-1}) */
+            for (i = 0; i < n; ++i) e2[i] = (cd_real)(mu * e1[i] + nu * e2[i] + gat * dt * e0[i]);
+            e2 = e1; e1 = t;
+        }
+        f = cd__rate(s, y1, r, e1, mut * dt);
         for (i = 0; i < n; ++i)
             yj[i] = (cd_real)(mu * y1[i] + nu * y2[i] + (1 - mu - nu) * y0[i] + mut * dt * r[i] + gat * dt * r0[i]);
         Fj = mu * F1 + nu * F2 + mut * dt * f + gat * dt * f0;
@@ -611,6 +640,7 @@ CD_FN int cd_step_rkl2(cd_system *s, cd_real dt, cd_real *work) {
     for (i = 0; i < n; ++i) if (cd__finite(y1[i]) == 0) return CD_ERR_NON_FINITE;
     memcpy(s->p.c, y1, sizeof(cd_real) * (size_t)n);
     s->released += F1;
+    if (e0) for (i = 0; i < n; ++i) s->p.released_each[i] += e1[i];
     s->last_iterations = stages;
     return CD_OK;
 }
@@ -656,6 +686,26 @@ CD_FN double cd__leaving(const cd_particles *p, const cd_real *y, const cd_real 
         else if (k > 0) f += k * (y[i] - inv_c * p->c_env[i]);
     }
     return f;
+}
+
+/* Each particle's release over a theta step, dt (theta f_i(x) + (1 - theta)
+   f_i(c)) in real units: x the new scaled state with its link amounts q,
+   z and r scratch for the old state's (c is still the old state here). */
+CD_FN void cd__released_each_theta(cd_system *s, const cd_real *x, const cd_real *q, cd_real *z,
+                                   cd_real *r, double dt, double theta, double inv_c) {
+    const cd_particles *p = &s->p;
+    int i, n = p->n;
+    for (i = 0; i < n; ++i) z[i] = (cd_real)(p->c[i] * inv_c);
+    memset(r, 0, sizeof(cd_real) * (size_t)n);
+    cd__link_amounts(&s->l, z, r, 1);
+    for (i = 0; i < n; ++i) {
+        cd_real k = cd__k_env(p, i);
+        double f1, f0;
+        if (cd__fixed(p, i)) { f1 = q[i]; f0 = r[i]; }
+        else if (k > 0) { f1 = k * (x[i] - inv_c * p->c_env[i]); f0 = k * (z[i] - inv_c * p->c_env[i]); }
+        else continue;
+        p->released_each[i] += dt * (theta * f1 + (1 - theta) * f0) / inv_c;
+    }
 }
 
 CD_FN int cd__step_theta(cd_system *s, cd_real dt, cd_real *work, double theta) {
@@ -727,6 +777,7 @@ CD_FN int cd__step_theta(cd_system *s, cd_real dt, cd_real *work, double theta) 
     memset(q, 0, sizeof(cd_real) * (size_t)n);
     cd__link_amounts(&s->l, x, q, 1);
     f_new = cd__leaving(p, x, q, inv_c);
+    if (p->released_each) cd__released_each_theta(s, x, q, z, r, dt, theta, inv_c);
     for (i = 0; i < n; ++i) if (!cd__fixed(p, i)) p->c[i] = (cd_real)(x[i] / inv_c);
     s->released += dt * (theta * f_new + (1 - theta) * f_old) / inv_c;
     return CD_OK;

@@ -92,6 +92,11 @@
    (dashpot, friction increment, damping) see the half-step velocity.
    Damping of free disks, both optional: local (Cundall) F -= alpha |F| sign(v)
    per component, and viscous F -= gamma m v (torque -= gamma I omega).
+   What a step pays for is what the scene uses: with prm.rotation = 0 no
+   torque is summed and theta, omega are not integrated; central bonds
+   (bond_ks = bond_kb = 0) skip the bond angles (atan2, the largest cost of a
+   bonded step); friction 0 or contact_kt = 0 skips the tangential springs;
+   infinite strengths skip the breaking test; restitution 1 skips the dashpot.
    Critical step (dem_critical_dt):
        dt_crit = min_i min( sqrt(m_i / k), sqrt(I_i / (k r_i^2 + kb)) ),
        k = max(contact_kn, contact_kt, bond_kn, bond_ks);
@@ -118,7 +123,7 @@
      pairs yourself, e.g. gap below 1e-2 r, and dem_bonds_init)
    Defaults (dem_default_params): kn = kt = 1 N/m, e = 1, mu = 0.5 (walls too),
    bond kn = ks = 1 N/m, kb = 0, lambda = 1, strengths HUGE_VAL (unbreakable),
-   no damping, no gravity, skin 0.1 m: set every field in your units.
+   no damping, no gravity, skin 0.1 m, rotation on: set every field in your units.
 
    EXAMPLE (a bonded hexagonal sample squeezed by a wall)
      dem_system s = dem_default_system();
@@ -374,6 +379,10 @@ typedef struct dem_params {
     double viscous_damping;  /* gamma, 1/s: F -= gamma m v, torque -= gamma I omega */
     double gravity_x, gravity_y; /* body acceleration, m/s^2 */
     double skin;             /* Verlet skin, m, > 0 */
+    int rotation;            /* 1: disks rotate (torques, theta, omega); 0: they only
+                                translate: no torque is summed, theta and omega stay as
+                                they are and contacts ignore omega (a step pays nothing
+                                for rotation) */
 } dem_params;
 
 typedef struct dem_system {
@@ -407,6 +416,7 @@ DEM_FN dem_params dem_default_params(void) {
     q.local_damping = 0; q.viscous_damping = 0;
     q.gravity_x = 0; q.gravity_y = 0;
     q.skin = 0.1;
+    q.rotation = 1;
     return q;
 }
 
@@ -481,6 +491,7 @@ DEM_FN int dem__check_params(const dem_params *q) {
     if (!(q->bond_lambda > 0)) return DEM_ERR_BAD_PARAMS;
     if (!dem__finite(q->gravity_x) || !dem__finite(q->gravity_y)) return DEM_ERR_BAD_PARAMS;
     if (!(q->skin > 0) || !dem__finite(q->skin)) return DEM_ERR_BAD_PARAMS;
+    if (q->rotation != 0 && q->rotation != 1) return DEM_ERR_BAD_PARAMS;
     return DEM_OK;
 }
 
@@ -576,17 +587,26 @@ typedef struct dem_bond_state {
    its cost (it was a quarter of a bonded step; bench/bench_dem.c). */
 DEM_FN double dem__wrap(double x) { return x - DEM__TWO_PI * floor(x / DEM__TWO_PI + 0.5); }
 
+/* Whether bonds need their angles: a central bond (ks = kb = 0) has no
+   shear or bending term, so its step skips the atan2 that is the largest
+   single cost of a bonded step (bench/bench_dem.c, dem_feature lines). */
+DEM_FN int dem__bonds_angular(const dem_params *q) { return q->bond_ks != 0 || q->bond_kb != 0; }
+
 DEM_FN void dem__bond_eval(const dem_system *s, int k, dem_bond_state *o) {
     const dem_particles *p = &s->p;
     const dem_params *q = &s->prm;
     int a = s->b.i[k], c = s->b.j[k];
     double ri = p->radius[a], rj = p->radius[c];
     double dx = (double)p->x[c] - p->x[a], dy = (double)p->y[c] - p->y[a];
-    double d = sqrt(dx * dx + dy * dy), phi = atan2(dy, dx);
-    double al_i = dem__wrap((double)p->theta[a] - phi - s->b.ai[k]);
-    double al_j = dem__wrap((double)p->theta[c] - phi - s->b.aj[k]);
-    double sh = ri * al_i + rj * al_j, bend = dem__wrap(al_j - al_i);
+    double d = sqrt(dx * dx + dy * dy), sh = 0, bend = 0;
     double stretch = d - s->b.rest[k];
+    if (dem__bonds_angular(q)) {
+        double phi = atan2(dy, dx);
+        double al_i = dem__wrap((double)p->theta[a] - phi - s->b.ai[k]);
+        double al_j = dem__wrap((double)p->theta[c] - phi - s->b.aj[k]);
+        sh = ri * al_i + rj * al_j;
+        bend = dem__wrap(al_j - al_i);
+    }
     double rb = q->bond_lambda * (ri < rj ? ri : rj), area = 2 * rb, inert = 2 * rb * rb * rb / 3;
     o->d = d;
     o->nx = d > 0 ? dx / d : 1;
@@ -763,14 +783,15 @@ DEM_FN double dem__zeta(double e) {
 DEM_FN int dem__forces(dem_system *s, double dt) {
     dem_particles *p = &s->p;
     const dem_params *q = &s->prm;
-    int n = p->n, i, k, st = DEM_OK, listed = 0;
+    int n = p->n, i, k, st = DEM_OK, listed = 0, rot = q->rotation;
+    int breaks = q->bond_tensile_strength < HUGE_VAL || q->bond_shear_strength < HUGE_VAL;
     double zeta = dem__zeta(q->restitution);
     s->n_broken = 0;
     s->n_touching = 0;
     for (i = 0; i < n; ++i) {
         p->fx[i] = (dem_real)(p->mass[i] * q->gravity_x + (p->fx_ext ? (double)p->fx_ext[i] : 0.0));
         p->fy[i] = (dem_real)(p->mass[i] * q->gravity_y + (p->fy_ext ? (double)p->fy_ext[i] : 0.0));
-        p->torque[i] = p->torque_ext ? p->torque_ext[i] : 0;
+        p->torque[i] = rot && p->torque_ext ? p->torque_ext[i] : 0;
     }
     for (k = 0; k < s->w.n; ++k) { s->w.fx[k] = 0; s->w.fy[k] = 0; }
     /* bonds */
@@ -778,10 +799,11 @@ DEM_FN int dem__forces(dem_system *s, double dt) {
         dem_bond_state b;
         int a, c;
         double fjx, fjy;
+        double f;
         if (s->b.broken[k]) continue;
         dem__bond_eval(s, k, &b);
-        double f = s->b.strength ? (double)s->b.strength[k] : 1.0;
-        if (b.sigma >= f * q->bond_tensile_strength || b.tau >= f * q->bond_shear_strength) {
+        f = s->b.strength ? (double)s->b.strength[k] : 1.0;
+        if (breaks && (b.sigma >= f * q->bond_tensile_strength || b.tau >= f * q->bond_shear_strength)) {
             s->b.broken[k] = 1;
             s->n_broken++;
             if (listed < s->broken_cap) s->broken_list[listed++] = k;
@@ -793,8 +815,10 @@ DEM_FN int dem__forces(dem_system *s, double dt) {
         fjy = -b.fn * b.ny + b.fs * b.nx;
         p->fx[c] += (dem_real)fjx; p->fy[c] += (dem_real)fjy;
         p->fx[a] -= (dem_real)fjx; p->fy[a] -= (dem_real)fjy;
-        p->torque[a] += (dem_real)(-q->bond_ks * b.s_shear * p->radius[a] + b.m);
-        p->torque[c] += (dem_real)(-q->bond_ks * b.s_shear * p->radius[c] - b.m);
+        if (rot) {
+            p->torque[a] += (dem_real)(-q->bond_ks * b.s_shear * p->radius[a] + b.m);
+            p->torque[c] += (dem_real)(-q->bond_ks * b.s_shear * p->radius[c] - b.m);
+        }
     }
     s->n_broken_total += s->n_broken;
     /* contacts (disk-disk and disk-wall) */
@@ -810,8 +834,8 @@ DEM_FN int dem__forces(dem_system *s, double dt) {
             if (ov <= 0) { s->c.ut[k] = 0; continue; }
             nx = -s->w.nx[w]; ny = -s->w.ny[w];
             tx = -ny; ty = nx;
-            vrx = s->w.vx[w] - p->vx[a] - p->omega[a] * ri * tx;
-            vry = s->w.vy[w] - p->vy[a] - p->omega[a] * ri * ty;
+            vrx = s->w.vx[w] - p->vx[a] - (rot ? p->omega[a] * ri * tx : 0);
+            vry = s->w.vy[w] - p->vy[a] - (rot ? p->omega[a] * ri * ty : 0);
             meff = p->mass[a];
             mu = q->wall_friction;
             rj = 0;
@@ -824,8 +848,8 @@ DEM_FN int dem__forces(dem_system *s, double dt) {
             if (ov <= 0) { s->c.ut[k] = 0; continue; }
             if (d > 0) { nx = dx / d; ny = dy / d; } else { nx = 1; ny = 0; }
             tx = -ny; ty = nx;
-            vrx = p->vx[c] - p->vx[a] - (p->omega[a] * ri + p->omega[c] * rj) * tx;
-            vry = p->vy[c] - p->vy[a] - (p->omega[a] * ri + p->omega[c] * rj) * ty;
+            vrx = p->vx[c] - p->vx[a] - (rot ? (p->omega[a] * ri + p->omega[c] * rj) * tx : 0);
+            vry = p->vy[c] - p->vy[a] - (rot ? (p->omega[a] * ri + p->omega[c] * rj) * ty : 0);
             meff = (double)p->mass[a] * p->mass[c] / ((double)p->mass[a] + p->mass[c]);
             mu = q->friction;
             rmin = ri < rj ? ri : rj;
@@ -833,28 +857,33 @@ DEM_FN int dem__forces(dem_system *s, double dt) {
         s->n_touching++;
         if (ov > rmin) st = DEM_ERR_BLOW_UP;
         vn = vrx * nx + vry * ny;
-        vt = vrx * tx + vry * ty;
-        fn = q->contact_kn * ov - 2 * zeta * sqrt(meff * q->contact_kn) * vn;
+        fn = zeta > 0 ? q->contact_kn * ov - 2 * zeta * sqrt(meff * q->contact_kn) * vn : q->contact_kn * ov;
         if (fn < 0) fn = 0;
-        ut = s->c.ut[k] + vt * dt;
-        ft = -q->contact_kt * ut;
-        lim = mu * fn;
-        if (fabs(ft) > lim) { /* slip: the spring is cut back to the Coulomb limit */
-            ft = ft > 0 ? lim : -lim;
-            ut = q->contact_kt > 0 ? -ft / q->contact_kt : 0;
+        ft = 0;
+        if (mu > 0 && q->contact_kt > 0) { /* friction off: no tangential spring to keep */
+            vt = vrx * tx + vry * ty;
+            ut = s->c.ut[k] + vt * dt;
+            ft = -q->contact_kt * ut;
+            lim = mu * fn;
+            if (fabs(ft) > lim) { /* slip: the spring is cut back to the Coulomb limit */
+                ft = ft > 0 ? lim : -lim;
+                ut = -ft / q->contact_kt;
+            }
+            s->c.ut[k] = (dem_real)ut;
+        } else {
+            s->c.ut[k] = 0;
         }
-        s->c.ut[k] = (dem_real)ut;
         /* force on the second body: fn n + ft t; torques -r ft on both */
         p->fx[a] -= (dem_real)(fn * nx + ft * tx);
         p->fy[a] -= (dem_real)(fn * ny + ft * ty);
-        p->torque[a] -= (dem_real)(ri * ft);
+        if (rot) p->torque[a] -= (dem_real)(ri * ft);
         if (wall) {
             s->w.fx[-1 - c] += (dem_real)(fn * nx + ft * tx);
             s->w.fy[-1 - c] += (dem_real)(fn * ny + ft * ty);
         } else {
             p->fx[c] += (dem_real)(fn * nx + ft * tx);
             p->fy[c] += (dem_real)(fn * ny + ft * ty);
-            p->torque[c] -= (dem_real)(rj * ft);
+            if (rot) p->torque[c] -= (dem_real)(rj * ft);
         }
     }
     /* damping (free disks only) */
@@ -867,6 +896,7 @@ DEM_FN int dem__forces(dem_system *s, double dt) {
             p->fx[i] = (dem_real)(f0 - al * fabs(f0) * (v > 0 ? 1 : v < 0 ? -1 : 0) - ga * p->mass[i] * v);
             v = p->vy[i]; f0 = p->fy[i];
             p->fy[i] = (dem_real)(f0 - al * fabs(f0) * (v > 0 ? 1 : v < 0 ? -1 : 0) - ga * p->mass[i] * v);
+            if (!rot) continue;
             v = p->omega[i]; f0 = p->torque[i];
             p->torque[i] = (dem_real)(f0 - al * fabs(f0) * (v > 0 ? 1 : v < 0 ? -1 : 0) - ga * p->inertia[i] * v);
         }
@@ -951,13 +981,13 @@ DEM_FN double dem_critical_dt(const dem_system *s) {
 DEM_FN int dem_step(dem_system *s, double dt) {
     dem_particles *p;
     dem__work wk;
-    int n, i, k, st;
+    int n, i, k, st, rot;
     double h, maxd = 0, maxstep = 0, half;
     int bad = 0;
     if ((st = dem__check_views(s)) != DEM_OK) return st;
     if (!(dt > 0) || !dem__finite(dt)) return DEM_ERR_BAD_STEP;
     if (!dem__ok_work(s)) return DEM_ERR_NO_WORK;
-    p = &s->p; n = p->n; h = 0.5 * dt; half = 0.5 * s->prm.skin;
+    p = &s->p; n = p->n; h = 0.5 * dt; half = 0.5 * s->prm.skin; rot = s->prm.rotation;
     wk = dem__layout(s);
     /* predicted displacements, without writing anything */
     for (i = 0; i < n; ++i) {
@@ -993,11 +1023,11 @@ DEM_FN int dem_step(dem_system *s, double dt) {
         if (dem__flag(p, i) == DEM_FREE) {
             p->vx[i] += (dem_real)(h * p->fx[i] / p->mass[i]);
             p->vy[i] += (dem_real)(h * p->fy[i] / p->mass[i]);
-            p->omega[i] += (dem_real)(h * p->torque[i] / p->inertia[i]);
+            if (rot) p->omega[i] += (dem_real)(h * p->torque[i] / p->inertia[i]);
         }
         p->x[i] += (dem_real)(dt * p->vx[i]);
         p->y[i] += (dem_real)(dt * p->vy[i]);
-        p->theta[i] += (dem_real)(dt * p->omega[i]);
+        if (rot) p->theta[i] += (dem_real)(dt * p->omega[i]);
     }
     for (k = 0; k < s->w.n; ++k) {
         if (dem__wmode(&s->w, k) == DEM_WALL_FORCE) {
@@ -1013,7 +1043,7 @@ DEM_FN int dem_step(dem_system *s, double dt) {
         if (dem__flag(p, i) == DEM_FREE) {
             p->vx[i] += (dem_real)(h * p->fx[i] / p->mass[i]);
             p->vy[i] += (dem_real)(h * p->fy[i] / p->mass[i]);
-            p->omega[i] += (dem_real)(h * p->torque[i] / p->inertia[i]);
+            if (rot) p->omega[i] += (dem_real)(h * p->torque[i] / p->inertia[i]);
         }
         if (!dem__finite((double)p->x[i] + p->y[i] + p->vx[i] + p->vy[i] + p->omega[i] + p->theta[i]))
             st = DEM_ERR_NON_FINITE;

@@ -215,7 +215,7 @@ static void test_no_convergence(void) {
    m dc/dt = k (c_env - c), is reproduced at each method's order. */
 static void test_exposed(void) {
     static const cd_method ms[3] = {CD_RKL2, CD_BACKWARD_EULER, CD_CRANK_NICOLSON};
-    double c[1], m = 2, k = 3, c_env = 0.25, work[6];
+    double c[1], m = 2, k = 3, c_env = 0.25, work[8];
     unsigned char role = CD_EXPOSED;
     int j;
     for (j = 0; j < 3; ++j) {
@@ -255,6 +255,69 @@ static void test_extremes(void) {
     }
 }
 
+/* released_each: every method's per-particle release sums to s.released, is
+   0 for free particles, and for exposed ones matches the release computed
+   here from the concentrations before and after each step (Euler: dt k (c_old
+   - c_env); the theta methods: dt k (theta c_new + (1 - theta) c_old - c_env);
+   RKL2 against Euler at a hundredth of its step, to their time errors). */
+static const cd_method METHODS[4] = {CD_EULER, CD_RKL2, CD_BACKWARD_EULER, CD_CRANK_NICOLSON};
+static const char *const METHOD_NAMES[4] = {"euler", "rkl2", "backward-euler", "crank-nicolson"};
+
+static void test_released_each(void) {
+    static const double mult[4] = {0.9, 5, 5, 5};
+    int m;
+    for (m = 0; m < 4; ++m) {
+        sheet sh;
+        double *each, *kenv, *cenv, *own, *cold, *work, sum = 0, worst = 0, scale = 0;
+        int i, k, st = CD_OK, free_zero = 1;
+        unsigned char *role;
+        sheet_init(&sh, 12, 8, 1.0);
+        each = calloc(sh.np, sizeof *each); own = calloc(sh.np, sizeof *own);
+        kenv = calloc(sh.np, sizeof *kenv); cenv = calloc(sh.np, sizeof *cenv);
+        cold = malloc(sizeof(double) * sh.np); role = sh.role;
+        work = malloc(sizeof(double) * cd_work_reals(CD_RKL2, sh.np));
+        for (i = 0; i < sh.np; ++i)
+            if (sh.row[i] == 5 || sh.row[i] == 8) { role[i] = CD_EXPOSED; kenv[i] = 0.5 + 0.1 * (i % 3); cenv[i] = 0.05 * (i % 4); }
+        sh.s.p.k_env = kenv; sh.s.p.c_env = cenv; sh.s.p.released_each = each;
+        cd_prepare(&sh.s, sh.work);
+        for (k = 0; k < 20 && st == CD_OK; ++k) {
+            double dt = mult[m] * sh.s.dt_max, th = METHODS[m] == CD_BACKWARD_EULER ? 1 : METHODS[m] == CD_EULER ? 0 : 0.5;
+            memcpy(cold, sh.c, sizeof(double) * sh.np);
+            st = cd_step(&sh.s, METHODS[m], dt, METHODS[m] == CD_RKL2 ? work : sh.work);
+            for (i = 0; i < sh.np; ++i)
+                if (role[i] == CD_EXPOSED) own[i] += dt * kenv[i] * (th * sh.c[i] + (1 - th) * cold[i] - cenv[i]);
+        }
+        CHECK(st == CD_OK, "%s: %s", METHOD_NAMES[m], cd_status_message(st));
+        if (METHODS[m] == CD_RKL2) { /* RKL2's own: against Euler at 1/100 of its step */
+            sheet ref;
+            double dt = mult[m] * sh.s.dt_max / 100;
+            sheet_init(&ref, 12, 8, 1.0);
+            for (i = 0; i < sh.np; ++i) { ref.role[i] = role[i]; own[i] = 0; }
+            ref.s.p.k_env = kenv; ref.s.p.c_env = cenv; ref.s.p.released_each = own;
+            cd_prepare(&ref.s, ref.work);
+            for (k = 0; k < 2000 && st == CD_OK; ++k) st = cd_step(&ref.s, CD_EULER, dt, ref.work);
+            sheet_free(&ref);
+        }
+        for (i = 0; i < sh.np; ++i) {
+            sum += each[i];
+            if (role[i] == CD_FREE && each[i] != 0) free_zero = 0;
+            if (role[i] == CD_EXPOSED) {
+                if (fabs(each[i] - own[i]) > worst) worst = fabs(each[i] - own[i]);
+                if (fabs(own[i]) > scale) scale = fabs(own[i]);
+            }
+        }
+        CHECK(fabs(sum - sh.s.released) <= 1e-13 * fabs(sh.s.released), "%s: sum %.17g, released %.17g",
+              METHOD_NAMES[m], sum, sh.s.released);
+        CHECK(free_zero, "%s: a free particle released something", METHOD_NAMES[m]);
+        CHECK(worst <= (METHODS[m] == CD_RKL2 ? 5e-4 : 1e-13) * scale, "%s: exposed release off by %.3g of %.3g",
+              METHOD_NAMES[m], worst, scale);
+        printf("released_each %s: sum - released %.2g, exposed vs own %.2g of %.3g\n", METHOD_NAMES[m],
+               sum - sh.s.released, worst, scale);
+        free(each); free(own); free(kenv); free(cenv); free(cold); free(work);
+        sheet_free(&sh);
+    }
+}
+
 int main(void) {
     RUN(test_orders);
     RUN(test_long_steps);
@@ -262,5 +325,6 @@ int main(void) {
     RUN(test_no_convergence);
     RUN(test_exposed);
     RUN(test_extremes);
+    RUN(test_released_each);
     return check_summary();
 }
