@@ -25,7 +25,7 @@ all: examples tests benches
 
 examples: $(EXAMPLE_BINS) $(BUILD)/tradeoff
 tests: deps $(TEST_BINS)
-benches: $(BENCH_BINS) $(BUILD)/bench_dem $(BUILD)/bench_lbm $(BUILD)/bench_lbm_float
+benches: $(BENCH_BINS) $(BUILD)/bench_dem $(BUILD)/bench_lbm $(BUILD)/bench_lbm_float $(BUILD)/bench_scene
 
 $(BUILD):
 	mkdir -p $(BUILD)
@@ -54,6 +54,10 @@ crush: $(BUILD)/crush
 $(BUILD)/bench_dem: bench/bench_dem.c $(HEADERS) | $(BUILD)
 	$(CC) $(CFLAGS) -I. bench/bench_dem.c -o $@ $(LDFLAGS) $(LDLIBS)
 
+# What each feature of the crushing scene costs (features switched off one at a time).
+$(BUILD)/bench_scene: bench/bench_scene.c examples/crush_scene.h $(HEADERS) | $(BUILD)
+	$(CC) $(CFLAGS) -I. bench/bench_scene.c -o $@ $(LDFLAGS) $(LDLIBS)
+
 $(BUILD)/bench_lbm: bench/bench_lbm.c lbm.h | $(BUILD)
 	$(CC) $(CFLAGS) -I. bench/bench_lbm.c -o $@ $(LDFLAGS) $(LDLIBS)
 
@@ -79,6 +83,7 @@ test: tests
 bench: benches
 	@sh bench/run.sh $(BENCH_BINS) --no-proto
 	@$(BUILD)/bench_dem | grep -E '^(bench:|# )'
+	@$(BUILD)/bench_scene | grep -E '^(bench:|# )'
 	@$(BUILD)/bench_lbm | grep -E '^(bench:|# )'
 	@$(BUILD)/bench_lbm_float | grep -E '^(bench:|# )'
 	@sh bench/peers/esys_crush.sh $(BUILD)/bench_dem

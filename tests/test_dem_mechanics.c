@@ -760,6 +760,82 @@ static void test_external_force(void) {
     world_free(&w);
 }
 
+/* ---- switching a feature off: the lean path gives what the full path gives ---- */
+
+/* A bonded 6 x 6 lattice squeezed by two walls, with spins, stepped 3000
+   times; out: positions (and theta) at the end. */
+static void squeeze_run(double ks, double kb, double mu, double strength, int rotation, double *xy,
+                        double *theta_change, double *max_torque) {
+    world w;
+    dem_system *s = &w.s;
+    int i, k;
+    double dt;
+    hex_world(&w, 6, 6, 2, 600);
+    set_wall(&w, 0, 0, 0, 0, 1); set_wall(&w, 1, 0, 1 + 5 * sqrt(3.0) + 1, 0, -1);
+    s->w.vy[0] = 0.002; s->w.vy[1] = -0.002;
+    s->prm.bond_kn = 1; s->prm.bond_ks = ks; s->prm.bond_kb = kb; s->prm.contact_kn = 1;
+    s->prm.contact_kt = 0.5; s->prm.friction = mu; s->prm.wall_friction = mu; s->prm.restitution = 0.7;
+    s->prm.bond_tensile_strength = strength; s->prm.bond_shear_strength = strength;
+    s->prm.rotation = rotation; s->prm.skin = 0.2;
+    for (i = 0; i < w.np; ++i) { s->p.omega[i] = (dem_real)(0.01 * ((i * 7) % 5 - 2)); s->p.vx[i] = (dem_real)(0.001 * (i % 3 - 1)); }
+    dem_bonds_init(s);
+    dt = 0.1 * dem_critical_dt(s);
+    CHECK(dem_prepare(s) == DEM_OK, "prepare");
+    *theta_change = 0; *max_torque = 0;
+    for (k = 0; k < 3000; ++k) {
+        int st = dem_step(s, dt);
+        if (st != DEM_OK) { CHECK(st == DEM_OK, "step %d: %s", k, dem_status_message(st)); break; }
+        for (i = 0; i < w.np; ++i) if (fabs(s->p.torque[i]) > *max_torque) *max_torque = fabs(s->p.torque[i]);
+    }
+    for (i = 0; i < w.np; ++i) {
+        xy[2 * i] = s->p.x[i]; xy[2 * i + 1] = s->p.y[i];
+        if (fabs(s->p.theta[i]) > *theta_change) *theta_change = fabs(s->p.theta[i]);
+    }
+    world_free(&w);
+}
+
+static double max_diff(const double *a, const double *b, int n) {
+    double d = 0;
+    int i;
+    for (i = 0; i < n; ++i) if (fabs(a[i] - b[i]) > d) d = fabs(a[i] - b[i]);
+    return d;
+}
+
+static void test_feature_switches(void) {
+    enum { N = 2 * 33 };
+    double a[N], b[N], th, tq, th2, tq2, d;
+    world w;
+    /* central bonds (ks = kb = 0) skip the angles: same as a 1e-300 shear spring */
+    squeeze_run(0, 0, 0.5, HUGE_VAL, 1, a, &th, &tq);
+    squeeze_run(1e-300, 1e-300, 0.5, HUGE_VAL, 1, b, &th2, &tq2);
+    d = max_diff(a, b, N);
+    printf("  central bonds, lean path vs angles with ks = kb = 1e-300: positions differ by %.1e\n", d);
+    CHECK(d <= 1e-14, "central bonds: %g", d);
+    /* friction 0 skips the tangential springs: same as mu = 1e-300 */
+    squeeze_run(0.5, 0.05, 0, HUGE_VAL, 1, a, &th, &tq);
+    squeeze_run(0.5, 0.05, 1e-300, HUGE_VAL, 1, b, &th2, &tq2);
+    d = max_diff(a, b, N);
+    printf("  friction off vs mu = 1e-300: positions differ by %.1e\n", d);
+    CHECK(d <= 1e-14, "friction off: %g", d);
+    /* infinite strengths skip the breaking test: same as strengths 1e300 */
+    squeeze_run(0.5, 0.05, 0.5, HUGE_VAL, 1, a, &th, &tq);
+    squeeze_run(0.5, 0.05, 0.5, 1e300, 1, b, &th2, &tq2);
+    d = max_diff(a, b, N);
+    CHECK(d == 0, "breaking off: %g", d);
+    /* rotation off: theta stays 0, no torque is summed; with rotation the same
+       run turns the disks */
+    squeeze_run(0.5, 0.05, 0.5, HUGE_VAL, 0, a, &th, &tq);
+    squeeze_run(0.5, 0.05, 0.5, HUGE_VAL, 1, b, &th2, &tq2);
+    printf("  rotation off: largest |theta| %.1e, |torque| %.1e (on: %.1e, %.1e)\n", th, tq, th2, tq2);
+    CHECK(th == 0 && tq == 0, "rotation off: theta %g, torque %g", th, tq);
+    CHECK(th2 > 1e-4 && tq2 > 0, "rotation on turns the disks: %g", th2);
+    world_alloc(&w, 1, 0, 0, 4);
+    set_disk(&w, 0, 0, 0, 1, 1);
+    w.s.prm.rotation = 2;
+    CHECK(dem_prepare(&w.s) == DEM_ERR_BAD_PARAMS, "rotation = 2 is refused");
+    world_free(&w);
+}
+
 int main(void) {
     RUN(test_elastic_lattice);
     RUN(test_conservation);
@@ -772,5 +848,6 @@ int main(void) {
     RUN(test_blow_up);
     RUN(test_random_pack);
     RUN(test_external_force);
+    RUN(test_feature_switches);
     return check_summary();
 }
