@@ -94,8 +94,8 @@
    per component, and viscous F -= gamma m v (torque -= gamma I omega).
    What a step pays for is what the scene uses: with prm.rotation = 0 no
    torque is summed and theta, omega are not integrated; central bonds
-   (bond_ks = bond_kb = 0) skip the bond angles (atan2, the largest cost of a
-   bonded step); friction 0 or contact_kt = 0 skips the tangential springs;
+   (bond_ks = bond_kb = 0) skip the bond angles (tracked from step to step
+   without atan2 in double builds, see dem__bond_eval_tracked); friction 0 or contact_kt = 0 skips the tangential springs;
    infinite strengths skip the breaking test; restitution 1 skips the dashpot.
    Critical step (dem_critical_dt):
        dt_crit = min_i min( sqrt(m_i / k), sqrt(I_i / (k r_i^2 + kb)) ),
@@ -444,12 +444,12 @@ DEM_FN size_t dem_work_ints(int n_particles, int n_bonds, int n_walls, int cap_c
     return dem__cells_max(n_particles) + 1 + n + (n + 1) + 2 * (size_t)(n_bonds > 0 ? n_bonds : 0) +
            (n + 1) + 3 * (size_t)(cap_contacts > 0 ? cap_contacts : 0);
 }
-/* Reals: reference positions of the disks (2n) and walls (2 n_walls), and
-   the new list's tangential springs (cap). */
+/* Reals: reference positions of the disks (2n) and walls (2 n_walls), the
+   new list's tangential springs (cap), and each bond's tracked angle and
+   direction (3 n_bonds). */
 DEM_FN size_t dem_work_reals(int n_particles, int n_bonds, int n_walls, int cap_contacts) {
-    (void)n_bonds;
     return 2 * (size_t)(n_particles > 0 ? n_particles : 0) + 2 * (size_t)(n_walls > 0 ? n_walls : 0) +
-           (size_t)(cap_contacts > 0 ? cap_contacts : 0);
+           (size_t)(cap_contacts > 0 ? cap_contacts : 0) + 3 * (size_t)(n_bonds > 0 ? n_bonds : 0);
 }
 
 /* ---- validation ------------------------------------------------------------ */
@@ -588,8 +588,8 @@ typedef struct dem_bond_state {
 DEM_FN double dem__wrap(double x) { return x - DEM__TWO_PI * floor(x / DEM__TWO_PI + 0.5); }
 
 /* Whether bonds need their angles: a central bond (ks = kb = 0) has no
-   shear or bending term, so its step skips the atan2 that is the largest
-   single cost of a bonded step (bench/bench_dem.c, dem_feature lines). */
+   shear or bending term, so its step skips the angles altogether
+   (bench/bench_scene.c, feature_bond_angles). */
 DEM_FN int dem__bonds_angular(const dem_params *q) { return q->bond_ks != 0 || q->bond_kb != 0; }
 
 DEM_FN void dem__bond_eval(const dem_system *s, int k, dem_bond_state *o) {
@@ -639,6 +639,7 @@ DEM_FN int dem__ok_work(const dem_system *s) {
 typedef struct dem__work {
     int *cell_start, *cell_list, *bond_start, *bond_adj, *old_start, *ni, *nj, *nbond;
     dem_real *xref, *yref, *wref, *nut;
+    dem_real *bphi, *bux, *buy; /* each bond's angle phi (continuous) and unit direction */
     size_t ncells_max;
 } dem__work;
 
@@ -658,6 +659,9 @@ DEM_FN dem__work dem__layout(const dem_system *s) {
     k.yref = k.xref + n;
     k.wref = k.yref + n;
     k.nut = k.wref + 2 * (size_t)s->w.n;
+    k.bphi = k.nut + s->c.cap;
+    k.bux = k.bphi + s->b.n;
+    k.buy = k.bux + s->b.n;
     return k;
 }
 
@@ -770,6 +774,70 @@ DEM_FN int dem__rebuild(dem_system *s) {
 
 /* ---- forces ------------------------------------------------------------------ */
 
+/* The bond's angle phi without atan2, for the stepping path: the angle
+   turned since the last evaluation, delta, from the cross and dot products of
+   the last and the present unit directions (sin delta, cos delta), as
+   asin(sin delta) by its series while |sin delta| < 1e-2 (the s^9 term is
+   below 4e-20: exact to rounding; a disk moves far less than that in a
+   stable step), else atan2. phi is continuous (not wrapped), so alpha =
+   theta - phi - a0 is wrapped only when it leaves [-pi, pi]. Double builds
+   only: in float an accumulated angle would drift, so float builds keep
+   atan2. The result equals dem__bond_eval's to rounding (tests). */
+DEM_FN double dem__wrap_rare(double x) { return x > DEM__PI || x < -DEM__PI ? dem__wrap(x) : x; }
+
+DEM_FN void dem__bond_eval_tracked(const dem_system *s, const dem__work *wk, int k, dem_bond_state *o) {
+    const dem_particles *p = &s->p;
+    const dem_params *q = &s->prm;
+    int a = s->b.i[k], c = s->b.j[k];
+    double ri = p->radius[a], rj = p->radius[c];
+    double dx = (double)p->x[c] - p->x[a], dy = (double)p->y[c] - p->y[a];
+    double d = sqrt(dx * dx + dy * dy), sh = 0, bend = 0, nx = 1, ny = 0;
+    double stretch = d - s->b.rest[k];
+    double rb = q->bond_lambda * (ri < rj ? ri : rj), area = 2 * rb, inert = 2 * rb * rb * rb / 3;
+    if (d > 0) { double inv = 1 / d; nx = dx * inv; ny = dy * inv; }
+    if (dem__bonds_angular(q)) {
+        double ux = wk->bux[k], uy = wk->buy[k], sn = ux * ny - uy * nx, cs = ux * nx + uy * ny, dphi, phi;
+        if (cs > 0 && sn < 1e-2 && sn > -1e-2) {
+            double s2 = sn * sn;
+            dphi = sn * (1 + s2 * (1.0 / 6 + s2 * (3.0 / 40 + s2 * (5.0 / 112))));
+        } else {
+            dphi = atan2(sn, cs);
+        }
+        phi = wk->bphi[k] + dphi;
+        wk->bphi[k] = (dem_real)phi; wk->bux[k] = (dem_real)nx; wk->buy[k] = (dem_real)ny;
+        {
+            double al_i = dem__wrap_rare((double)p->theta[a] - phi - s->b.ai[k]);
+            double al_j = dem__wrap_rare((double)p->theta[c] - phi - s->b.aj[k]);
+            sh = ri * al_i + rj * al_j;
+            bend = dem__wrap_rare(al_j - al_i);
+        }
+    }
+    o->d = d; o->nx = nx; o->ny = ny;
+    o->fn = q->bond_kn * stretch;
+    o->fs = d > 0 ? q->bond_ks * sh * (ri + rj) / d : 0;
+    o->m = q->bond_kb * bend;
+    o->s_shear = sh;
+    o->bend = bend;
+    o->sigma = o->fn / area + fabs(o->m) * rb / inert;
+    o->tau = fabs(o->fs) / area;
+    o->energy = 0; /* (not needed by the step) */
+}
+
+/* Starts every bond's tracked angle at its exact value (dem_prepare). */
+DEM_FN void dem__bond_track_init(const dem_system *s, const dem__work *wk) {
+    const dem_particles *p = &s->p;
+    int k;
+    for (k = 0; k < s->b.n; ++k) {
+        int a = s->b.i[k], c = s->b.j[k];
+        double dx = (double)p->x[c] - p->x[a], dy = (double)p->y[c] - p->y[a], d = sqrt(dx * dx + dy * dy);
+        wk->bphi[k] = (dem_real)atan2(dy, dx);
+        wk->bux[k] = (dem_real)(d > 0 ? dx / d : 1);
+        wk->buy[k] = (dem_real)(d > 0 ? dy / d : 0);
+    }
+}
+
+#define DEM__TRACK_ANGLES (sizeof(dem_real) >= sizeof(double))
+
 DEM_FN double dem__zeta(double e) {
     double l = log(e);
     return e >= 1 ? 0 : -l / sqrt(DEM__PI * DEM__PI + l * l);
@@ -786,6 +854,7 @@ DEM_FN int dem__forces(dem_system *s, double dt) {
     int n = p->n, i, k, st = DEM_OK, listed = 0, rot = q->rotation;
     int breaks = q->bond_tensile_strength < HUGE_VAL || q->bond_shear_strength < HUGE_VAL;
     double zeta = dem__zeta(q->restitution);
+    dem__work wk = dem__layout(s);
     s->n_broken = 0;
     s->n_touching = 0;
     for (i = 0; i < n; ++i) {
@@ -801,7 +870,8 @@ DEM_FN int dem__forces(dem_system *s, double dt) {
         double fjx, fjy;
         double f;
         if (s->b.broken[k]) continue;
-        dem__bond_eval(s, k, &b);
+        if (DEM__TRACK_ANGLES) dem__bond_eval_tracked(s, &wk, k, &b);
+        else dem__bond_eval(s, k, &b);
         f = s->b.strength ? (double)s->b.strength[k] : 1.0;
         if (breaks && (b.sigma >= f * q->bond_tensile_strength || b.tau >= f * q->bond_shear_strength)) {
             s->b.broken[k] = 1;
@@ -931,6 +1001,7 @@ DEM_FN int dem_prepare(dem_system *s) {
     s->rebuilds = 0;
     s->n_broken_total = 0;
     if ((st = dem__rebuild(s)) != DEM_OK) { s->prepared = 0; return st; }
+    { dem__work wk = dem__layout(s); dem__bond_track_init(s, &wk); }
     st = dem__forces(s, 0);
     return st == DEM_ERR_CAPACITY ? DEM_OK : st;
 }

@@ -151,8 +151,7 @@ static void bond_peaks(const scene *sc, double *smax, double *tmax) {
     *smax = 0; *tmax = 0;
     for (k = 0; k < sc->nl; ++k) {
         dem_bond_state b;
-        if (sc->broken[k]) continue;
-        dem_bond_state_of(&sc->s, k, &b);
+        if (sc->broken[k] || dem_bond_state_of(&sc->s, k, &b) != DEM_OK) continue;
         if (b.sigma / sc->strength[k] > *smax) *smax = b.sigma / sc->strength[k];
         if (b.tau / sc->strength[k] > *tmax) *tmax = b.tau / sc->strength[k];
     }

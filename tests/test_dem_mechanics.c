@@ -836,6 +836,45 @@ static void test_feature_switches(void) {
     world_free(&w);
 }
 
+/* The stepping path tracks each bond's angle without atan2: a bonded pair
+   that spins through several turns (slow: the series; fast: more than 0.01
+   rad a step, the atan2 fallback) ends with the same bond forces as the
+   exact read-back (dem_bond_state_of, atan2 of the present positions). */
+static void test_tracked_bond_angle(void) {
+    static const double spins[2] = {0.1, 0.5};
+    int m;
+    for (m = 0; m < 2; ++m) {
+        world w;
+        dem_system *s = &w.s;
+        dem_bond_state b;
+        double dt, turns, fx, fy, err, scale;
+        int k, st = DEM_OK;
+        world_alloc(&w, 2, 1, 0, 8);
+        set_disk(&w, 0, -1, 0, 1, 1); set_disk(&w, 1, 1, 0, 1, 1);
+        w.bi[0] = 0; w.bj[0] = 1;
+        s->prm.bond_kn = 1; s->prm.bond_ks = 0.5; s->prm.bond_kb = 0.1; s->prm.skin = 0.5;
+        dem_bonds_init(s);
+        /* rigid spin of the pair about its centre, plus a twist and a stretch */
+        s->p.vy[0] = (dem_real)-spins[m]; s->p.vy[1] = (dem_real)spins[m];
+        s->p.omega[0] = (dem_real)(spins[m] + 0.01); s->p.omega[1] = (dem_real)(spins[m] - 0.02);
+        s->p.vx[1] = 0.01;
+        dt = 0.05 * dem_critical_dt(s);
+        CHECK(dem_prepare(s) == DEM_OK, "prepare");
+        for (k = 0; k < 20000 && st == DEM_OK; ++k) st = dem_step(s, dt);
+        CHECK(st == DEM_OK, "spin %g: %s", spins[m], dem_status_message(st));
+        dem_bond_state_of(s, 0, &b);
+        fx = -b.fn * b.nx - b.fs * b.ny; fy = -b.fn * b.ny + b.fs * b.nx;
+        err = fabs(fx - s->p.fx[1]) + fabs(fy - s->p.fy[1]);
+        scale = fabs(b.fn) + fabs(b.fs);
+        turns = fabs(s->p.theta[1]) / (2 * 3.14159265358979323846);
+        printf("  spin %g rad/s, %.1f turns, %.3g rad a step: tracked vs atan2 bond force differ by %.1e of %.1e\n",
+               spins[m], turns, spins[m] * dt, err, scale);
+        CHECK(turns > 1, "the pair turned %g times", turns);
+        CHECK(err <= 1e-9 * scale, "tracked bond force off by %g of %g", err, scale);
+        world_free(&w);
+    }
+}
+
 int main(void) {
     RUN(test_elastic_lattice);
     RUN(test_conservation);
@@ -849,5 +888,6 @@ int main(void) {
     RUN(test_random_pack);
     RUN(test_external_force);
     RUN(test_feature_switches);
+    RUN(test_tracked_bond_angle);
     return check_summary();
 }
