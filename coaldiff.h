@@ -28,9 +28,11 @@
    With CD_REAL float a concentration cannot take up a change below its
    resolution: the amount so created or lost is counted in s.rounding
    (held + released - rounding = initial to float round-off, ~1e-9 relative
-   after 1e4 steps, while rounding itself reaches ~1e-5). Only the Euler step
-   tracks it: with RKL2 and the implicit steps in float the budget closes to
-   ~5e-5 (examples/tradeoff measures it). In double builds it is not
+   after 1e4 steps, while rounding itself reaches ~1e-5). The Euler step
+   counts it particle by particle; RKL2 and the implicit steps count the
+   difference between the amount held after the step and before it less what
+   left (one extra pass in float builds), which for them also holds the CG
+   solve's residual. In double builds it is not
    tracked (it stays 0, and held + released = initial to ~1e-14 relative
    over 1e5 steps).
 
@@ -420,6 +422,16 @@ CD_FN int cd_prepare(cd_system *s, cd_real *work) {
 
 /* ---- stepping -------------------------------------------------------------- */
 
+/* Amount held by the non-fixed particles: sum of m_i c_i, in double. */
+CD_FN double cd_held(const cd_system *s) {
+    double held = 0;
+    int i;
+    for (i = 0; i < s->p.n; ++i)
+        if (cd__role(&s->p, i) != CD_FIXED) held += (double)cd__measure(&s->p, i) * s->p.c[i];
+    return held;
+}
+
+
 CD_FN size_t cd_work_reals(cd_method method, int n_particles) {
     size_t n = (size_t)(n_particles > 0 ? n_particles : 0);
     switch (method) {
@@ -601,7 +613,7 @@ CD_FN double cd__rkl2_b(int j) { return j < 2 ? 1.0 / 3 : (j * (double)j + j - 2
 CD_FN int cd_step_rkl2(cd_system *s, cd_real dt, cd_real *work) {
     int n = s->p.n, st = cd__step_guard(s, dt, work), stages, j, i;
     cd_real *y0, *y1, *y2, *r0, *r, *e0 = NULL, *e1 = NULL, *e2 = NULL;
-    double w1, f0, F1, F2, Fj;
+    double w1, f0, F1, F2, Fj, held0;
     if (st == CD_ERR_UNSTABLE) st = CD_OK; /* RKL2's own limit is checked below */
     if (st) return st;
     if (n == 0 || dt == 0) return CD_OK;
@@ -609,6 +621,7 @@ CD_FN int cd_step_rkl2(cd_system *s, cd_real dt, cd_real *work) {
     if (stages < 0) return CD_ERR_UNSTABLE;
     y0 = work; y1 = work + n; y2 = work + 2 * n; r0 = work + 3 * n; r = work + 4 * n;
     w1 = 4.0 / ((double)stages * stages + stages - 2);
+    held0 = CD__NARROW ? cd_held(s) : 0;
     if (s->p.released_each) { /* each particle's f0, F_{j-1}, F_{j-2}: F's recurrence, per particle */
         e0 = work + 5 * n; e1 = work + 6 * n; e2 = work + 7 * n;
         memset(e0, 0, sizeof(cd_real) * (size_t)n);
@@ -640,6 +653,7 @@ CD_FN int cd_step_rkl2(cd_system *s, cd_real dt, cd_real *work) {
     for (i = 0; i < n; ++i) if (cd__finite(y1[i]) == 0) return CD_ERR_NON_FINITE;
     memcpy(s->p.c, y1, sizeof(cd_real) * (size_t)n);
     s->released += F1;
+    if (CD__NARROW) s->rounding += cd_held(s) - held0 + F1; /* 0 but for the float stages' rounding */
     if (e0) for (i = 0; i < n; ++i) s->p.released_each[i] += e1[i];
     s->last_iterations = stages;
     return CD_OK;
@@ -712,7 +726,7 @@ CD_FN int cd__step_theta(cd_system *s, cd_real dt, cd_real *work, double theta) 
     const cd_particles *p = &s->p;
     int n = p->n, i, k, it;
     cd_real *x = work, *r = work + n, *z = work + 2 * n, *d = work + 3 * n, *q = work + 4 * n, *diag = work + 5 * n;
-    double f_old, f_new, rz, bnorm, rnorm, tdt = theta * dt, cmax = 0, smax = 0, inv_c, inv_s;
+    double f_old, f_new, rz, bnorm, rnorm, tdt = theta * dt, cmax = 0, smax = 0, inv_c, inv_s, held0, out;
     int st = cd__step_guard(s, dt, work);
     if (st == CD_ERR_UNSTABLE) st = CD_OK; /* implicit: any dt */
     if (st) return st;
@@ -778,8 +792,11 @@ CD_FN int cd__step_theta(cd_system *s, cd_real dt, cd_real *work, double theta) 
     cd__link_amounts(&s->l, x, q, 1);
     f_new = cd__leaving(p, x, q, inv_c);
     if (p->released_each) cd__released_each_theta(s, x, q, z, r, dt, theta, inv_c);
+    held0 = CD__NARROW ? cd_held(s) : 0;
     for (i = 0; i < n; ++i) if (!cd__fixed(p, i)) p->c[i] = (cd_real)(x[i] / inv_c);
-    s->released += dt * (theta * f_new + (1 - theta) * f_old) / inv_c;
+    out = dt * (theta * f_new + (1 - theta) * f_old) / inv_c;
+    s->released += out;
+    if (CD__NARROW) s->rounding += cd_held(s) - held0 + out; /* float rounding and CG's residual */
     return CD_OK;
 }
 
@@ -823,14 +840,6 @@ CD_FN int cd_advance(cd_system *s, cd_method method, cd_real dt, cd_real *work) 
     return cd_step(s, method, dt, work);
 }
 
-/* Amount held by the non-fixed particles: sum of m_i c_i, in double. */
-CD_FN double cd_held(const cd_system *s) {
-    double held = 0;
-    int i;
-    for (i = 0; i < s->p.n; ++i)
-        if (cd__role(&s->p, i) != CD_FIXED) held += (double)cd__measure(&s->p, i) * s->p.c[i];
-    return held;
-}
 
 /* ---- Crank: the plane sheet ----------------------------------------------- */
 

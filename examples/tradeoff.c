@@ -49,7 +49,8 @@
    implicit steps' CG cannot reach 1e-12 in float, so float uses 1e-6: part
    of float's speed-up on the implicit methods is that looser solve. The
    budget check printed at the end shows how far each method's budget closes
-   (s.rounding is accumulated by the Euler step's update only).
+   (Euler counts s.rounding particle by particle; RKL2 and the implicit steps
+   as the held amount's change less what left, which also holds CG's residual).
 
    Wall time: sup_now() (monotonic) around the stepping loop only (set-up and
    the comparison with Crank are outside it); runs shorter than --min-seconds

@@ -191,11 +191,40 @@ static void test_float_calibration(void) {
     }
 }
 
+/* RKL2 and the implicit steps count float rounding too: held + released -
+   rounding = initial to double round-off, at 10 dt_max for 300 steps. */
+static void test_float_budget_other_methods(void) {
+    static const cd_method ms[3] = {CD_RKL2, CD_BACKWARD_EULER, CD_CRANK_NICOLSON};
+    static const char *const names[3] = {"rkl2", "backward-euler", "crank-nicolson"};
+    int m;
+    for (m = 0; m < 3; ++m) {
+        sheet sh;
+        float *work;
+        double initial, err;
+        int k, st = CD_OK;
+        sheet_init(&sh, 1, 6.0);
+        work = malloc(sizeof(float) * cd_work_reals(CD_RKL2, sh.np) + sizeof(float) * cd_work_reals(CD_CRANK_NICOLSON, sh.np));
+        sh.s.cg_tol = 1e-6; /* what float CG can reach */
+        CHECK(cd_prepare(&sh.s, work) == CD_OK, "prepare");
+        initial = cd_held(&sh.s);
+        for (k = 0; k < 300 && st == CD_OK; ++k) st = cd_step(&sh.s, ms[m], 10 * sh.s.dt_max, work);
+        err = fabs(cd_held(&sh.s) + sh.s.released - sh.s.rounding - initial) / initial;
+        CHECK(st == CD_OK, "%s: %s", names[m], cd_status_message(st));
+        CHECK(err < 1e-13, "%s: |held + released - rounding - initial| / initial = %.3g", names[m], err);
+        CHECK(fabs(sh.s.rounding) / initial < 1e-4, "%s: rounding %.3g", names[m], sh.s.rounding / initial);
+        printf("  float %s: budget with rounding %.1e, rounding itself %.1e of the initial amount\n", names[m], err,
+               sh.s.rounding / initial);
+        free(work);
+        sheet_free(&sh);
+    }
+}
+
 int main(void) {
     RUN(test_float_type);
     RUN(test_float_conservation);
     RUN(test_float_dt_max);
     RUN(test_float_frozen_state);
     RUN(test_float_calibration);
+    RUN(test_float_budget_other_methods);
     return check_summary();
 }
