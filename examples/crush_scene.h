@@ -46,7 +46,7 @@ typedef struct scene {
     double *x, *y, *vx, *vy, *th, *om, *fx, *fy, *tq, *rad, *mass, *inert;
     double *rest, *ai, *aj, *strength; /* strength: each bond's factor */
     unsigned char *broken;
-    int *li, *lj, *ci, *cj, *cb, *iwork;
+    int *li, *lj, *ci, *cj, *cb, *iwork, *blist; /* blist: the bonds broken in the last step */
     double *cut, *rwork;
     double wpx[2], wpy[2], wnx[2], wny[2], wvx[2], wvy[2], wfx[2], wfy[2];
     dem_system s;
@@ -91,6 +91,7 @@ static int scene_build(scene *sc, const crush_params *o) {
     sc->aj = xcalloc(nl, sizeof(double), &fail); sc->strength = xcalloc(nl, sizeof(double), &fail);
     sc->broken = xcalloc(nl, 1, &fail);
     sc->li = xcalloc(nl, sizeof(int), &fail); sc->lj = xcalloc(nl, sizeof(int), &fail);
+    sc->blist = xcalloc(nl, sizeof(int), &fail);
     sc->ci = xcalloc((size_t)sc->cap, sizeof(int), &fail); sc->cj = xcalloc((size_t)sc->cap, sizeof(int), &fail);
     sc->cb = xcalloc((size_t)sc->cap, sizeof(int), &fail); sc->cut = xcalloc((size_t)sc->cap, sizeof(double), &fail);
     sc->iwork = xcalloc(dem_work_ints(sc->np, sc->nl, 2, sc->cap), sizeof(int), &fail);
@@ -131,6 +132,7 @@ static int scene_build(scene *sc, const crush_params *o) {
     sc->s.w.fx = sc->wfx; sc->s.w.fy = sc->wfy;
     sc->s.c.cap = sc->cap; sc->s.c.i = sc->ci; sc->s.c.j = sc->cj; sc->s.c.bond = sc->cb; sc->s.c.ut = sc->cut;
     sc->s.iwork = sc->iwork; sc->s.rwork = sc->rwork;
+    sc->s.broken_list = sc->blist; sc->s.broken_cap = sc->nl; /* room for every bond: never short */
     sc->s.prm.bond_kn = o->kn;
     sc->s.prm.bond_ks = 0.2 * o->kn;
     sc->s.prm.bond_kb = 0.2 * o->kn; /* r = 1: 0.2 kn r^2 */
@@ -191,17 +193,18 @@ static void scene_free(scene *sc) {
     void *v[] = {sc->x, sc->y, sc->vx, sc->vy, sc->th, sc->om, sc->fx, sc->fy, sc->tq, sc->rad, sc->mass,
                  sc->inert, sc->rest, sc->ai, sc->aj, sc->strength, sc->broken, sc->li, sc->lj, sc->ci,
                  sc->cj, sc->cb, sc->iwork, sc->cut, sc->rwork, sc->c, sc->g, sc->kenv, sc->cenv,
-                 sc->work, sc->c_ref, sc->kenv_ref, sc->role, sc->role_ref, sc->nbonds};
+                 sc->work, sc->c_ref, sc->kenv_ref, sc->role, sc->role_ref, sc->nbonds, sc->blist};
     size_t k;
     for (k = 0; k < sizeof v / sizeof v[0]; ++k) free(v[k]);
 }
 
-/* For the bonds dem.h broke in the last step (still conducting here):
-   closes their links, updates roles and exposure. Returns how many. */
+/* For the bonds dem.h broke in the last step (its broken_list; call after
+   every dem_step): closes their links, updates roles and exposure. Returns
+   how many. */
 static int break_bonds(scene *sc, const crush_params *o) {
-    int k, nb = 0;
-    for (k = 0; k < sc->nl; ++k) {
-        int a, c;
+    int e, nb = 0;
+    for (e = 0; e < sc->s.n_broken; ++e) {
+        int a, c, k = sc->blist[e];
         if (!sc->broken[k] || sc->g[k] == 0) continue;
         sc->g[k] = 0;
         a = sc->li[k]; c = sc->lj[k];
