@@ -11,7 +11,7 @@ BUILD   ?= build
 
 HEADERS  = coaldiff.h dem.h lbm.h
 SUPPORT  = $(wildcard examples/support/*.h)
-EXAMPLES = sheet cylinder minimal crush crush_fluid
+EXAMPLES = sheet cylinder minimal crush crush_fluid dp_cost
 TESTS    = test_coaldiff test_coaldiff_float test_integrators test_extremes test_cylinder test_dem test_dem_mechanics test_geometry test_lbm
 BENCHES  = bench_links
 
@@ -19,7 +19,7 @@ EXAMPLE_BINS = $(addprefix $(BUILD)/,$(EXAMPLES))
 TEST_BINS    = $(addprefix $(BUILD)/,$(TESTS))
 BENCH_BINS   = $(addprefix $(BUILD)/,$(BENCHES))
 
-.PHONY: all examples tests benches run test bench install uninstall clean deps tradeoff fuzz crush crush-fluid
+.PHONY: all examples tests benches run test bench install uninstall clean deps tradeoff fuzz crush crush-fluid dp-cost
 
 all: examples tests benches
 
@@ -46,6 +46,10 @@ $(BUILD)/tradeoff: examples/tradeoff.c examples/tradeoff_float.c examples/tradeo
 # Speed against accuracy for the sheet and the cylinder: every integrator, step and resolution.
 tradeoff: $(BUILD)/tradeoff
 	$(BUILD)/tradeoff
+
+# What small D_p costs at a fixed mechanical step, per integrator: the sheet and the crushing scene (~35 s).
+dp-cost: $(BUILD)/dp_cost
+	$(BUILD)/dp_cost
 
 # The paper's Figure 6: the bonded sample crushed while it desorbs, with its defaults.
 crush: $(BUILD)/crush
