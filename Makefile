@@ -91,6 +91,7 @@ bench: benches
 	@$(BUILD)/bench_lbm | grep -E '^(bench:|# )'
 	@$(BUILD)/bench_lbm_float | grep -E '^(bench:|# )'
 	@sh bench/peers/esys_crush.sh $(BUILD)/bench_dem
+	@sh bench/peers/liggghts_sheet.sh
 
 # Fuzzes the geometry reader for 60 s with libFuzzer (clang); new inputs go to
 # $(BUILD)/fuzz_corpus, tests/data seeds it and is never changed.
