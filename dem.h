@@ -62,7 +62,11 @@
    touching a wall (delta = r_i - (x - p) . n_wall > 0):
        normal      F_n = max(0, kn delta - c v_n),  c = 2 zeta sqrt(m_eff kn),
                    zeta = -ln e / sqrt(pi^2 + ln^2 e) (e: restitution; e = 1 no
-                   dashpot; m_eff = m_i m_j / (m_i + m_j), m_i for a wall)
+                   dashpot; m_eff = m_i m_j / (m_i + m_j), m_i for a wall).
+                   The force is cut at zero (no pull as the disks part), so
+                   the rebound is above e: e = 0.5 rebounds at 0.55, and as
+                   e -> 0 it tends to e^-2 = 0.135, the critically damped
+                   limit (tests/test_extremes_mech.c)
        tangential  u_t += v_t dt (v_t the sliding velocity of the contact
                    points, rotation included), F_t = -kt u_t, and when
                    |F_t| > mu F_n the spring is cut back to |F_t| = mu F_n
@@ -1041,7 +1045,8 @@ DEM_FN double dem_critical_dt(const dem_system *s) {
    The Verlet list is rebuilt first, at the present positions, when some disk
    or wall would end the step more than skin/2 from where it was at the last
    rebuild. Statuses:
-     DEM_ERR_BAD_STEP, DEM_ERR_NO_WORK, DEM_ERR_CAPACITY (contact list full:
+     DEM_ERR_BAD_PARAMS (s.prm changed to a bad value since dem_prepare:
+       nothing changed), DEM_ERR_BAD_STEP, DEM_ERR_NO_WORK, DEM_ERR_CAPACITY (contact list full:
        nothing changed), DEM_ERR_BLOW_UP before moving (a disk or wall would
        move more than skin/2 in this step: nothing changed);
      after moving (the step is taken, the state kept for inspection):
@@ -1056,6 +1061,8 @@ DEM_FN int dem_step(dem_system *s, double dt) {
     double h, maxd = 0, maxstep = 0, half;
     int bad = 0;
     if ((st = dem__check_views(s)) != DEM_OK) return st;
+    /* parameters may change between steps: O(1) to check, and a bad one must not run */
+    if ((st = dem__check_params(&s->prm)) != DEM_OK) return st;
     if (!(dt > 0) || !dem__finite(dt)) return DEM_ERR_BAD_STEP;
     if (!dem__ok_work(s)) return DEM_ERR_NO_WORK;
     p = &s->p; n = p->n; h = 0.5 * dt; half = 0.5 * s->prm.skin; rot = s->prm.rotation;
