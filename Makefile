@@ -23,7 +23,7 @@ BENCH_BINS   = $(addprefix $(BUILD)/,$(BENCHES))
 
 all: examples tests benches
 
-examples: $(EXAMPLE_BINS) $(BUILD)/tradeoff
+examples: $(EXAMPLE_BINS) $(BUILD)/tradeoff $(BUILD)/tradeoff_fluid
 tests: deps $(TEST_BINS)
 benches: $(BENCH_BINS) $(BUILD)/bench_dem $(BUILD)/bench_lbm $(BUILD)/bench_lbm_float $(BUILD)/bench_scene
 
@@ -43,9 +43,14 @@ $(BUILD)/bench_links: bench/bench_links.c bench/bench_links_float.c $(HEADERS) |
 $(BUILD)/tradeoff: examples/tradeoff.c examples/tradeoff_float.c examples/tradeoff_scene.h $(HEADERS) $(SUPPORT) | $(BUILD)
 	$(CC) $(CFLAGS) -I. examples/tradeoff.c examples/tradeoff_float.c -o $@ $(LDFLAGS) $(LDLIBS)
 
-# Speed against accuracy for the sheet and the cylinder: every integrator, step and resolution.
-tradeoff: $(BUILD)/tradeoff
+$(BUILD)/tradeoff_fluid: examples/tradeoff_fluid.c examples/tradeoff_fluid_float.c examples/tradeoff_fluid_scene.h lbm.h $(SUPPORT) | $(BUILD)
+	$(CC) $(CFLAGS) -I. examples/tradeoff_fluid.c examples/tradeoff_fluid_float.c -o $@ $(LDFLAGS) $(LDLIBS)
+
+# Speed against accuracy: the sheet and the cylinder (every integrator, step and
+# resolution, ~10 s), then the fluid (BGK, TRT, float, resolution, tau, ~40 s).
+tradeoff: $(BUILD)/tradeoff $(BUILD)/tradeoff_fluid
 	$(BUILD)/tradeoff
+	$(BUILD)/tradeoff_fluid
 
 # What small D_p costs at a fixed mechanical step, per integrator: the sheet and the crushing scene (~35 s).
 dp-cost: $(BUILD)/dp_cost

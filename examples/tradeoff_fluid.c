@@ -1,0 +1,674 @@
+/* tradeoff_fluid.c - speed against accuracy for the fluid (issue 6): BGK
+   against TRT, float against double, grid resolution and tau against the
+   error of two test flows with an analytic answer (lbm.h, D2Q9).
+
+   THE FLOWS (lattice units dx = dt = 1 inside lbm.h)
+     poiseuille    N fluid rows between two rows of LBM_SOLID cells (half-way
+                   bounce-back walls), a periodic strip of --nx columns, Guo
+                   body force F = 8 nu u_max / N^2, from rest to steady state.
+                   error: max_y |u(y) - u_a(y)| / u_max, u_a = F/(2 nu) y (N - y)
+                   with y = j - 1/2 the distance of fluid row j from the wall.
+     taylor-green  an N x N periodic box, k = 2 pi / N, the decaying vortex
+                   u = u0 (-cos kx sin ky, sin kx cos ky) exp(-2 nu k^2 t)
+                   with its pressure (density) field, run to the step nearest
+                   t_end = 1/(2 nu k^2) (the amplitude falls by 1/e).
+                   error: the relative L2 error of the velocity field there,
+                   sqrt(sum |u - u_a|^2 / sum |u_a|^2).
+
+   THE SAME PHYSICAL FLOW AT EVERY N AND TAU (diffusive scaling). Each flow
+   has a fixed Reynolds number Re (--re-poiseuille, u_max H / nu, and --re-tg,
+   u0 L / nu with L the box side; both 10 by default), so the lattice
+   velocity is u = Re nu / N with nu = (tau - 1/2)/3: refining the grid or
+   lowering tau lowers the Mach number. In the scene's own units (H or L = 1,
+   nu = 1) the cell is dx = 1/N and the lattice step
+       dt = (tau - 1/2) / (3 N^2)       (in H^2/nu or L^2/nu)
+   which is the `dt` column of the CSV (tau = 1/2 + 3 N^2 dt).
+
+   THE WALL SLIP OF BOUNCE-BACK (derived in the linear steady regime; the
+   derivation is in the report of issue 6 and summarised here). In steady,
+   x-invariant flow every TRT population pair (c_x = 1, c_y = s) satisfies the
+   bulk recurrence exactly with a parabolic u: n+ = -3 w tau+ s u', the odd
+   non-equilibrium part constant, and the momentum sum gives nu u'' = -F for
+   any tau+, tau-. Half-way bounce-back at the first fluid row asks that the
+   bulk solution extended to the ghost row 0 stream into row 1 what row 1
+   reflects; this closes as
+       u(0) + u(1) = u'' (1/2 - 4 Lambda / 3),   Lambda = (tau+ - 1/2)(tau- - 1/2)
+   so the profile is the exact parabola shifted by the constant slip
+       u_s = F (16 Lambda - 3) / (24 nu),   u_s / u_max = (16 Lambda - 3) / (3 N^2).
+   TRT with Lambda = 3/16 has no slip (exact); TRT with Lambda = 1/4 has
+   1/(3 N^2); BGK (tau- = tau+) has Lambda = (tau - 1/2)^2: -1/N^2 near
+   tau = 1/2, 0 at tau = 1/2 + sqrt(3)/4 = 0.933, 1/(3 N^2) at tau = 1,
+   11/N^2 at tau = 2. The error of the poiseuille scene is |u_s|/u_max to
+   round-off in double; the program prints the largest deviation of the
+   measured error from this formula over the double runs.
+
+   THE SHEAR-WAVE DECAY ERROR (taylor-green). The linear D2Q9 TRT operator
+   (von Neumann analysis: the eigenvalue of the shear mode of
+   diag(exp(-i K.c_i)) x collision, computed for this issue) decays a mode of
+   wavenumber (k, k) at a rate whose relative viscosity error is, to leading
+   order,
+       dnu / nu = (k^2 / 3) (2 (tau+ - 1/2)^2 - Lambda),   k = 2 pi / N,
+   within 1-3 % at N = 64 (the program prints measured / this for the
+   double runs with N >= 32). So BGK (Lambda = (tau - 1/2)^2) is off by
+   +(tau - 1/2)^2 k^2 / 3 and turns fourth order as tau -> 1/2; TRT with a
+   fixed Lambda has a zero at tau+ = 1/2 + sqrt(Lambda / 2) (0.854 for 1/4,
+   0.806 for 3/16) and -Lambda k^2 / 3 as tau+ -> 1/2. At t_end the velocity
+   error is |dnu / nu| (2 nu k^2 t_end = 1). On top of it comes the
+   compressibility (Mach) error, u0^2 = (Re nu / N)^2: at Re = 1 the
+   measured errors are this formula (ratio 0.99 .. 1.28 over N >= 32); at the
+   default Re = 10 they scatter around it (0.77 .. 9), largest where the
+   leading term is small, and at Ma ~ 1 (N = 8, tau = 2) the run is wrong by
+   O(1) without failing. (Poiseuille has no Mach error: it is unidirectional,
+   and its double errors are the same for Re = 1 and 10 to all digits.)
+   Starting from f^eq alone (--tg-eq) adds an initial-layer error of up to
+   ~ k^2 / 6 as tau -> 1/2 (1.6e-3 at N = 64, tau = 0.6, Re = 1: 50 x the
+   error with the default start; none at tau = 1, where BGK's post-collision
+   state is f^eq anyway); the default start adds the Chapman-Enskog
+   non-equilibrium part -(tau+ - 1)(w_i / c_s^2) rho Q_i : grad u to the
+   stored (post-collision) populations.
+
+   STEADY STATE: every T1/10 steps (T1 = N^2/(pi^2 nu), the decay time of the
+   slowest mode) the profile is compared with the previous check; the distance
+   still to go is estimated as d r / (1 - r), d the largest change / u_max,
+   r = exp(-check / T1). The run stops when that is below --steady-tol (1e-7,
+   100 x below the smallest error target), or, after 2 T1, when d is above 0.6
+   of its value one T1 (10 checks) earlier ("stalled": exact arithmetic cuts
+   it by e^-1 = 0.37 per T1; this is float's rounding noise), or after
+   --max-t1 (40) T1. The wall time includes the checks.
+
+   FLOAT: lbm.h stores the full populations f_i ~ w_i (4/9, 1/9, 1/36), not
+   their deviations from w_i (checked: lbm_init_* writes f^eq, the collision
+   works on f), so float resolves a population to ulp(1/9) = 7.5e-9, a
+   relative eps = 6.7e-8, while the flow lives in deviations of order 3 w_i u.
+   Near a steady state the step moves the slowest mode by 1/T1 of its
+   remaining amplitude; once that move is below half an ulp the state stops
+   converging (and wanders), so the float floor is of order
+       c eps T1 / (6 u),   c mostly 0.03 .. 0.13 (0.004 .. 0.5 over the 14
+                           default runs where the bound exceeds 1e-4),
+   T1 = N^2 / (pi^2 nu) steps (poiseuille; taylor-green: its t_end), u the
+   lattice velocity: ~ N^3 / (Re nu^2), rising with N and falling with tau.
+   At N = 64, tau = 1 it is 2.4e-3, 2.4e-4, 1.2e-4 for Re = 1, 10, 100 (float
+   TRT 3/16, exact in double; long runs). Where the bound is below ~1e-5
+   (N <= 32, large tau) float still ends at 7e-7 .. 2e-5: the level at which
+   the run stalls (a long float run at N = 8, tau = 2 wanders between 1.3e-7
+   and 1.6e-6). The floor only shows where the scheme's own error is
+   smaller: TRT 3/16 on Poiseuille everywhere, BGK tau = 0.51 on Taylor-
+   Green. Storing f_i - w_i would shrink eps by about 1/(3u) (an estimate,
+   not measured here). Float steps are only 1.0-1.6 x faster here (three
+   runs on a shared machine): these grids fit in cache, and the 4-column
+   Poiseuille strip runs half its cells through the general path (edge
+   columns, wall rows); bench_lbm's 3 x is for large, memory-bound grids.
+
+   Wall time: sup_now() around the stepping loop only (set-up and error
+   evaluation outside, the convergence checks inside); runs shorter than
+   --min-seconds are repeated and the median of --repeats kept. Runs whose
+   estimated cost (cells x steps) exceeds --max-updates are skipped (listed on
+   stderr): the default sweep takes 40-50 s on two shared cores.
+
+   Outputs (in --out, default out/): tradeoff_fluid.csv (header
+   scene,method,precision,resolution,dt,seconds,error; one row per run),
+   tradeoff_fluid.svg (poiseuille) and tradeoff_fluid_tg.svg (taylor-green):
+   error against wall time, log-log, all runs as faint dots and the Pareto
+   front of each method and precision; on stdout the error of every run by
+   N and tau, the fastest run per error target (1e-2 .. 1e-5) and the float
+   floors. Run with --help for the options; --quick for a small sweep.
+*/
+#define _POSIX_C_SOURCE 200809L
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "../lbm.h"
+#include "support/cli.h"
+#include "support/fs.h"
+#include "support/progress.h"
+#include "support/svg.h"
+
+#define TF_RUN_NAME tradeoff_fluid_run_double
+#include "tradeoff_fluid_scene.h"
+
+#define N_METHODS 3
+#define MAX_LIST 32
+
+static const char *const method_names[N_METHODS] = {"bgk", "trt", "trt-3/16"};
+static const int method_coll[N_METHODS] = {LBM_BGK, LBM_TRT, LBM_TRT};
+static const double method_magic[N_METHODS] = {0.25, 0.25, 3.0 / 16.0};
+static const char *const precision_names[2] = {"double", "float"};
+static const char *const scene_names[2] = {"poiseuille", "taylor-green"};
+
+typedef struct record {
+    int scene, method, precision, n;
+    double tau, dt, seconds, error, mach, slip, remaining;
+    int status, end;
+    long steps;
+} record;
+
+typedef struct options {
+    const char *out, *scenes, *methods, *precisions;
+    int np[MAX_LIST], n_np, ntg[MAX_LIST], n_ntg, nx, repeats, quick, tg_eq;
+    double taus[MAX_LIST];
+    int n_taus;
+    double re_p, re_tg, steady_tol, max_t1, max_updates, min_seconds;
+} options;
+
+static int list_has(const char *list, const char *name) {
+    size_t n = strlen(name);
+    const char *p = list;
+    while (p && *p) {
+        const char *c = strchr(p, ',');
+        size_t len = c ? (size_t)(c - p) : strlen(p);
+        if (len == n && strncmp(p, name, n) == 0) return 1;
+        p = c ? c + 1 : NULL;
+    }
+    return 0;
+}
+
+static int list_valid(const char *what, const char *list, const char *const *names, int n) {
+    const char *p = list;
+    while (p && *p) {
+        const char *c = strchr(p, ',');
+        size_t len = c ? (size_t)(c - p) : strlen(p);
+        int k, ok = 0;
+        for (k = 0; k < n; ++k) ok |= strlen(names[k]) == len && strncmp(p, names[k], len) == 0;
+        if (!ok) {
+            fprintf(stderr, "tradeoff_fluid: unknown %s '%.*s' (one of:", what, (int)len, p);
+            for (k = 0; k < n; ++k) fprintf(stderr, " %s", names[k]);
+            fprintf(stderr, ")\n");
+            return 0;
+        }
+        p = c ? c + 1 : NULL;
+    }
+    return 1;
+}
+
+static int same_ints(const int *a, int na, const int *b, int nb) {
+    int k;
+    if (na != nb) return 0;
+    for (k = 0; k < na; ++k) if (a[k] != b[k]) return 0;
+    return 1;
+}
+static int same_doubles(const double *a, int na, const double *b, int nb) {
+    int k;
+    if (na != nb) return 0;
+    for (k = 0; k < na; ++k) if (a[k] != b[k]) return 0;
+    return 1;
+}
+
+/* estimated cell updates of a run (for the skip rule and the progress line):
+   Poiseuille ln(1.3 / tol) T1 (17 T1 for 1e-7; float stalls earlier) */
+static double est_updates(const options *o, int scene, int n, double tau) {
+    double nu = (tau - 0.5) / 3;
+    if (scene == TF_POISEUILLE) {
+        double T1 = (double)n * n / (9.8696044 * nu), m = log(1.3 / o->steady_tol);
+        if (m < 1) m = 1;
+        if (m > o->max_t1) m = o->max_t1;
+        return (double)o->nx * (n + 2) * (m * T1 + 1);
+    } else {
+        double k = 2 * 3.14159265358979323846 / n;
+        return (double)n * n * (1 / (2 * nu * k * k) + 1);
+    }
+}
+
+/* ---- the figure --------------------------------------------------------------- */
+
+static void faint(const char *hex, double keep, char *out, size_t cap) {
+    unsigned v = (unsigned)strtoul(hex + 1, NULL, 16);
+    int rgb[3], k;
+    rgb[0] = (int)(v >> 16 & 255); rgb[1] = (int)(v >> 8 & 255); rgb[2] = (int)(v & 255);
+    for (k = 0; k < 3; ++k) rgb[k] = (int)(255 - keep * (255 - rgb[k]) + 0.5);
+    snprintf(out, cap, "#%02x%02x%02x", rgb[0], rgb[1], rgb[2]);
+}
+
+static int by_time(const void *a, const void *b) {
+    const record *x = *(const record *const *)a, *y = *(const record *const *)b;
+    if (x->seconds != y->seconds) return x->seconds < y->seconds ? -1 : 1;
+    return x->error < y->error ? -1 : x->error > y->error;
+}
+
+static int usable(const record *r) { return r->status == LBM_OK && r->error > 0 && r->seconds > 0; }
+
+/* the front of one method and precision: sorted by time, a run is on it when
+   its error is below that of every faster run */
+static int pareto(const record *recs, int n, int scene, int method, int precision, const record **front) {
+    const record **all = (const record **)malloc(sizeof(*all) * (size_t)(n > 0 ? n : 1));
+    int i, m = 0, nf = 0;
+    double best = HUGE_VAL;
+    if (!all) return 0;
+    for (i = 0; i < n; ++i)
+        if (recs[i].scene == scene && recs[i].method == method && recs[i].precision == precision && usable(&recs[i]))
+            all[m++] = &recs[i];
+    qsort(all, (size_t)m, sizeof *all, by_time);
+    for (i = 0; i < m; ++i)
+        if (all[i]->error < best) { best = all[i]->error; front[nf++] = all[i]; }
+    free(all);
+    return nf;
+}
+
+static int write_svg(const char *dir, const char *name, const char *title, const char *ylabel,
+                     const record *recs, int n, int scene) {
+    sup_plot p;
+    const record **front = (const record **)malloc(sizeof(*front) * (size_t)(n > 0 ? n : 1));
+    double *x = (double *)malloc(sizeof(double) * (size_t)(n > 0 ? n : 1));
+    double *y = (double *)malloc(sizeof(double) * (size_t)(n > 0 ? n : 1));
+    char path[1024], label[64], light[16];
+    int m, pr, i, nf, nd, st, any = 0;
+    if (!front || !x || !y) { free(front); free(x); free(y); return 1; }
+    sup_plot_init(&p, title, "wall time of the run / s", ylabel);
+    p.width = 820; p.height = 560;
+    p.logx = 1; p.logy = 1;
+    for (pr = 0; pr < 2; ++pr)
+        for (m = 0; m < N_METHODS; ++m) {
+            for (i = 0, nd = 0; i < n; ++i)
+                if (recs[i].scene == scene && recs[i].method == m && recs[i].precision == pr && usable(&recs[i])) {
+                    x[nd] = recs[i].seconds; y[nd++] = recs[i].error;
+                }
+            if (!nd) continue;
+            faint(sup_palette(m), 0.35, light, sizeof light);
+            st = sup_plot_dots(&p, nd, x, y, light, NULL);
+            if (st >= 0) p.series[st].radius = pr ? 2.0 : 2.6;
+            any = 1;
+        }
+    for (pr = 0; pr < 2; ++pr)
+        for (m = 0; m < N_METHODS; ++m) {
+            nf = pareto(recs, n, scene, m, pr, front);
+            if (!nf) continue;
+            for (i = 0; i < nf; ++i) { x[i] = front[i]->seconds; y[i] = front[i]->error; }
+            snprintf(label, sizeof label, "%s, %s", method_names[m], precision_names[pr]);
+            st = sup_plot_line(&p, nf, x, y, sup_palette(m), label);
+            if (st >= 0) { p.series[st].dash = pr ? SUP_DASHED : SUP_SOLID; p.series[st].width = pr ? 1.6 : 2.0; }
+            st = sup_plot_dots(&p, nf, x, y, sup_palette(m), NULL);
+            if (st >= 0) p.series[st].radius = pr ? 2.2 : 3.0;
+        }
+    p.legend = SUP_LEGEND_AUTO;
+    snprintf(path, sizeof path, "%s/%s", dir, name);
+    st = any ? sup_plot_write(&p, path) : 0;
+    if (st) fprintf(stderr, "tradeoff_fluid: cannot write %s\n", path);
+    else if (any) printf("tradeoff_fluid: wrote %s\n", path);
+    sup_plot_free(&p);
+    free(front); free(x); free(y);
+    return st ? 1 : 0;
+}
+
+/* ---- the tables ---------------------------------------------------------------- */
+
+static void describe(const record *r, char *buf, size_t cap) {
+    snprintf(buf, cap, "%s %s N=%d tau=%g (Ma %.2g)", method_names[r->method], precision_names[r->precision], r->n,
+             r->tau, r->mach);
+}
+
+/* the fastest run of each method and precision per target: seconds (N, tau) */
+static void print_targets_by_method(const record *recs, int n) {
+    static const double targets[4] = {1e-2, 1e-3, 1e-4, 1e-5};
+    int t, sc, i, m, pr;
+    char cell[48];
+    printf("\nfastest run of each method and precision per target: seconds (N/tau); '-' not reached\n");
+    printf("%-12s %-7s", "flow", "target");
+    for (m = 0; m < N_METHODS; ++m)
+        for (pr = 0; pr < 2; ++pr) {
+            snprintf(cell, sizeof cell, "%s %s", method_names[m], precision_names[pr]);
+            printf("  %-18s", cell);
+        }
+    printf("\n");
+    for (sc = 0; sc < 2; ++sc) {
+        int seen = 0;
+        for (i = 0; i < n; ++i) seen |= recs[i].scene == sc && usable(&recs[i]);
+        if (!seen) continue;
+        for (t = 0; t < 4; ++t) {
+            printf("%-12s %-7.0e", scene_names[sc], targets[t]);
+            for (m = 0; m < N_METHODS; ++m)
+                for (pr = 0; pr < 2; ++pr) {
+                    const record *best = NULL;
+                    for (i = 0; i < n; ++i) {
+                        const record *r = &recs[i];
+                        if (r->scene == sc && r->method == m && r->precision == pr && usable(r) &&
+                            r->error <= targets[t] && (!best || r->seconds < best->seconds))
+                            best = r;
+                    }
+                    if (best) snprintf(cell, sizeof cell, "%.2g s (%d/%g)", best->seconds, best->n, best->tau);
+                    else snprintf(cell, sizeof cell, "-");
+                    printf("  %-18s", cell);
+                }
+            printf("\n");
+        }
+    }
+}
+
+static void print_targets(const record *recs, int n) {
+    static const double targets[4] = {1e-2, 1e-3, 1e-4, 1e-5};
+    int t, sc, i;
+    char buf[128];
+    printf("\nfastest run reaching each error target:\n");
+    printf("%-7s  %-12s  %-44s  %10s  %9s\n", "target", "flow", "fastest run (method precision N tau)", "seconds",
+           "error");
+    for (sc = 0; sc < 2; ++sc) {
+        int seen = 0;
+        for (i = 0; i < n; ++i) seen |= recs[i].scene == sc && usable(&recs[i]);
+        if (!seen) continue;
+        for (t = 0; t < 4; ++t) {
+            const record *best = NULL, *closest = NULL;
+            for (i = 0; i < n; ++i) {
+                if (recs[i].scene != sc || !usable(&recs[i])) continue;
+                if (recs[i].error <= targets[t] && (!best || recs[i].seconds < best->seconds)) best = &recs[i];
+                if (!closest || recs[i].error < closest->error) closest = &recs[i];
+            }
+            if (best) {
+                describe(best, buf, sizeof buf);
+                printf("%-7.0e  %-12s  %-44s  %10.3g  %9.2e\n", targets[t], scene_names[sc], buf, best->seconds,
+                       best->error);
+            } else {
+                describe(closest, buf, sizeof buf);
+                printf("%-7.0e  %-12s  not reached; smallest error: %s, %.3g s, %.2e\n", targets[t], scene_names[sc],
+                       buf, closest->seconds, closest->error);
+            }
+        }
+    }
+}
+
+/* error of every run: one line per flow, method, precision and tau, one column per N */
+static void print_matrix(const record *recs, int n, int sc, const int *ns, int nn, const double *taus, int nt) {
+    int m, pr, ti, ni, i;
+    printf("\n%s: error by N (columns) for each method, precision, tau; '-' skipped, 'x' failed, "
+           "'s' stalled (float), '>' hit --max-t1\n", scene_names[sc]);
+    printf("%-9s %-6s %5s", "method", "prec", "tau");
+    for (ni = 0; ni < nn; ++ni) printf("  %9d", ns[ni]);
+    printf("\n");
+    for (m = 0; m < N_METHODS; ++m)
+        for (pr = 0; pr < 2; ++pr)
+            for (ti = 0; ti < nt; ++ti) {
+                int any = 0;
+                for (i = 0; i < n; ++i) any |= recs[i].scene == sc && recs[i].method == m && recs[i].precision == pr;
+                if (!any) continue;
+                printf("%-9s %-6s %5g", method_names[m], precision_names[pr], taus[ti]);
+                for (ni = 0; ni < nn; ++ni) {
+                    const record *r = NULL;
+                    for (i = 0; i < n; ++i)
+                        if (recs[i].scene == sc && recs[i].method == m && recs[i].precision == pr &&
+                            recs[i].n == ns[ni] && recs[i].tau == taus[ti])
+                            r = &recs[i];
+                    if (!r) printf("  %9s", "-");
+                    else if (r->status != LBM_OK) printf("  %9s", "x");
+                    else printf("  %8.2e%c", r->error, r->end == TF_END_STALLED ? 's' : r->end == TF_END_CAP ? '>' : ' ');
+                }
+                printf("\n");
+            }
+}
+
+/* ---- main ---------------------------------------------------------------------- */
+
+int main(int argc, char **argv) {
+    static const int def_np[5] = {8, 16, 32, 64, 128}, def_ntg[5] = {8, 16, 32, 64, 128};
+    static const double def_taus[5] = {0.51, 0.6, 0.8, 1, 2};
+    static const int quick_np[3] = {8, 16, 32}, quick_ntg[3] = {8, 16, 32};
+    static const double quick_taus[3] = {0.6, 1, 2};
+    options o;
+    record *recs = NULL;
+    int n_recs = 0, n_rows = 0, cap_recs = 0, failures = 0, skipped = 0, sc, pr, m, ni, ti, st, k;
+    FILE *csv;
+    char path[1024];
+    double t_start = sup_now();
+
+    memset(&o, 0, sizeof o);
+    o.out = "out"; o.scenes = "poiseuille,taylor-green"; o.precisions = "double,float";
+    o.methods = "bgk,trt,trt-3/16";
+    memcpy(o.np, def_np, sizeof def_np); o.n_np = 5;
+    memcpy(o.ntg, def_ntg, sizeof def_ntg); o.n_ntg = 5;
+    memcpy(o.taus, def_taus, sizeof def_taus); o.n_taus = 5;
+    o.nx = 4; o.re_p = 10; o.re_tg = 10; o.steady_tol = 1e-7; o.max_t1 = 40; o.max_updates = 3e7;
+    o.min_seconds = 0.05; o.repeats = 3;
+    {
+        sup_option opts[] = {
+            {"--scenes", SUP_OPT_STRING, &o.scenes, NULL, 0, "comma-separated: poiseuille, taylor-green"},
+            {"--methods", SUP_OPT_STRING, &o.methods, NULL, 0,
+             "comma-separated: bgk, trt (Lambda 1/4, lbm.h's default), trt-3/16 (Lambda 3/16)"},
+            {"--precisions", SUP_OPT_STRING, &o.precisions, NULL, 0, "comma-separated: double, float"},
+            {"--n-poiseuille", SUP_OPT_INT_LIST, o.np, &o.n_np, MAX_LIST, "channel widths N (fluid rows)"},
+            {"--n-tg", SUP_OPT_INT_LIST, o.ntg, &o.n_ntg, MAX_LIST, "Taylor-Green box sides N (cells)"},
+            {"--taus", SUP_OPT_DOUBLE_LIST, o.taus, &o.n_taus, MAX_LIST, "relaxation times (tau+ for TRT), each > 1/2"},
+            {"--re-poiseuille", SUP_OPT_DOUBLE, &o.re_p, NULL, 0, "Reynolds number u_max H / nu (u_max = Re nu / N)"},
+            {"--re-tg", SUP_OPT_DOUBLE, &o.re_tg, NULL, 0, "Reynolds number u0 L / nu, L the box side (u0 = Re nu / N)"},
+            {"--nx", SUP_OPT_INT, &o.nx, NULL, 0, "Poiseuille: columns of the periodic strip"},
+            {"--steady-tol", SUP_OPT_DOUBLE, &o.steady_tol, NULL, 0,
+             "Poiseuille: steady when the estimated distance to steady < this x u_max"},
+            {"--max-t1", SUP_OPT_DOUBLE, &o.max_t1, NULL, 0, "Poiseuille: stop after this many T1 = N^2/(pi^2 nu)"},
+            {"--tg-eq", SUP_OPT_FLAG, &o.tg_eq, NULL, 0,
+             "Taylor-Green: start from f^eq alone (default: f^eq plus the Chapman-Enskog\n"
+             "non-equilibrium part, so the start has the analytic stress)"},
+            {"--max-updates", SUP_OPT_DOUBLE, &o.max_updates, NULL, 0,
+             "skip runs estimated to take more cell updates than this (0: no limit)"},
+            {"--min-seconds", SUP_OPT_DOUBLE, &o.min_seconds, NULL, 0, "runs shorter than this are repeated ..."},
+            {"--repeats", SUP_OPT_INT, &o.repeats, NULL, 0, "... this many times, keeping the median (1..15)"},
+            {"--quick", SUP_OPT_FLAG, &o.quick, NULL, 0, "small sweep (N 8,16,32; tau 0.6,1,2) unless those lists are given"},
+            {"--out", SUP_OPT_STRING, &o.out, NULL, 0, "output folder"},
+        };
+        st = sup_parse(argc, argv, "tradeoff_fluid",
+                       "Speed against accuracy for lbm.h: BGK and TRT, double and float, resolution and tau on\n"
+                       "plane Poiseuille flow (to steady state) and the Taylor-Green vortex (to its 1/e time);\n"
+                       "wall time against the error from the analytic solution, and Pareto fronts.",
+                       opts, (int)(sizeof opts / sizeof opts[0]));
+        if (st) return st > 0 ? 0 : 2;
+    }
+    if (o.quick) {
+        if (same_ints(o.np, o.n_np, def_np, 5)) { memcpy(o.np, quick_np, sizeof quick_np); o.n_np = 3; }
+        if (same_ints(o.ntg, o.n_ntg, def_ntg, 5)) { memcpy(o.ntg, quick_ntg, sizeof quick_ntg); o.n_ntg = 3; }
+        if (same_doubles(o.taus, o.n_taus, def_taus, 5)) { memcpy(o.taus, quick_taus, sizeof quick_taus); o.n_taus = 3; }
+    }
+    if (!list_valid("scene", o.scenes, scene_names, 2) || !list_valid("method", o.methods, method_names, N_METHODS) ||
+        !list_valid("precision", o.precisions, precision_names, 2))
+        return 2;
+    for (k = 0; k < o.n_np; ++k)
+        if (o.np[k] < 2 || o.np[k] > 100000) { fprintf(stderr, "tradeoff_fluid: --n-poiseuille must be 2..100000\n"); return 2; }
+    for (k = 0; k < o.n_ntg; ++k)
+        if (o.ntg[k] < 4 || o.ntg[k] > 20000) { fprintf(stderr, "tradeoff_fluid: --n-tg must be 4..20000\n"); return 2; }
+    for (k = 0; k < o.n_taus; ++k)
+        if (!(o.taus[k] > 0.5 && o.taus[k] <= 100)) { fprintf(stderr, "tradeoff_fluid: --taus must be in (0.5, 100]\n"); return 2; }
+    if (o.nx < 1 || !(o.re_p > 0) || !(o.re_tg > 0) || !(o.steady_tol > 0) || !(o.max_t1 >= 1) ||
+        !(o.max_updates >= 0) || o.repeats < 1 || o.repeats > 15 || !(o.min_seconds >= 0)) {
+        fprintf(stderr, "tradeoff_fluid: need --nx >= 1, --re-* > 0, --steady-tol > 0, --max-t1 >= 1, "
+                        "--max-updates >= 0, 1 <= --repeats <= 15, --min-seconds >= 0\n");
+        return 2;
+    }
+    csv = sup_open_out(o.out, "tradeoff_fluid.csv", path, sizeof path);
+    if (!csv) return 1;
+    /* dt: the lattice step in the scene's units (H or L = 1, nu = 1): (tau - 1/2) / (3 N^2) */
+    fprintf(csv, "scene,method,precision,resolution,dt,seconds,error\n");
+    printf("tradeoff_fluid: poiseuille Re = u_max H/nu = %g, strip of %d columns, steady to %g; "
+           "taylor-green Re = u0 L/nu = %g, to t = 1/(2 nu k^2), start %s\n",
+           o.re_p, o.nx, o.steady_tol, o.re_tg, o.tg_eq ? "f^eq" : "f^eq + f^neq");
+
+    for (sc = 0; sc < 2; ++sc) {
+        sup_progress prog;
+        const int *ns = sc == 0 ? o.np : o.ntg;
+        int nn = sc == 0 ? o.n_np : o.n_ntg, n_runs = 0;
+        double cost_total = 0, cost_done = 0;
+        if (!list_has(o.scenes, scene_names[sc])) continue;
+        for (pr = 0; pr < 2; ++pr) {
+            if (!list_has(o.precisions, precision_names[pr])) continue;
+            for (m = 0; m < N_METHODS; ++m) {
+                if (!list_has(o.methods, method_names[m])) continue;
+                for (ni = 0; ni < nn; ++ni)
+                    for (ti = 0; ti < o.n_taus; ++ti) {
+                        double c = est_updates(&o, sc, ns[ni], o.taus[ti]);
+                        if (o.max_updates > 0 && c > o.max_updates) continue;
+                        cost_total += c * (pr ? 0.5 : 1) + 1e5;
+                        n_runs++;
+                    }
+            }
+        }
+        {   /* the skipped (N, tau): the same for every method and precision */
+            int first = 1;
+            for (ni = 0; ni < nn; ++ni)
+                for (ti = 0; ti < o.n_taus; ++ti) {
+                    double c = est_updates(&o, sc, ns[ni], o.taus[ti]);
+                    if (!(o.max_updates > 0 && c > o.max_updates)) continue;
+                    if (first) fprintf(stderr, "tradeoff_fluid: %s: skipping N/tau (estimated cell updates > --max-updates %g):",
+                                       scene_names[sc], o.max_updates);
+                    fprintf(stderr, " %d/%g (%.0e)", ns[ni], o.taus[ti], c);
+                    first = 0;
+                }
+            if (!first) fprintf(stderr, "\n");
+        }
+        if (!n_runs) continue;
+        sup_progress_start(&prog, sc == 0 ? "tradeoff_fluid: poiseuille" : "tradeoff_fluid: taylor-green", cost_total);
+        for (pr = 0; pr < 2; ++pr) {
+            if (!list_has(o.precisions, precision_names[pr])) continue;
+            for (m = 0; m < N_METHODS; ++m) {
+                if (!list_has(o.methods, method_names[m])) continue;
+                for (ni = 0; ni < nn; ++ni)
+                    for (ti = 0; ti < o.n_taus; ++ti) {
+                        tf_spec spec;
+                        tf_result r;
+                        record rec;
+                        double c = est_updates(&o, sc, ns[ni], o.taus[ti]);
+                        if (o.max_updates > 0 && c > o.max_updates) {
+                            skipped++;
+                            continue;
+                        }
+                        memset(&spec, 0, sizeof spec);
+                        spec.scene = sc; spec.collision = method_coll[m]; spec.magic = method_magic[m];
+                        spec.n = ns[ni]; spec.nx = o.nx; spec.tau = o.taus[ti];
+                        spec.re = sc == 0 ? o.re_p : o.re_tg;
+                        spec.steady_tol = o.steady_tol; spec.max_t1 = o.max_t1; spec.tg_neq = !o.tg_eq;
+                        spec.min_seconds = o.min_seconds; spec.repeats = o.repeats;
+                        st = pr == 0 ? tradeoff_fluid_run_double(&spec, &r) : tradeoff_fluid_run_float(&spec, &r);
+                        cost_done += c * (pr ? 0.5 : 1) + 1e5;
+                        sup_progress_update(&prog, cost_done);
+                        if (st) {
+                            fprintf(stderr, "%stradeoff_fluid: %s %s %s N=%d tau=%g (Ma %.2g): %s\n", prog.tty ? "\n" : "",
+                                    scene_names[sc], method_names[m], precision_names[pr], spec.n, spec.tau, r.mach,
+                                    st == -100 ? "set-up failed" : lbm_status_message(st));
+                            if (st == -100) failures++;
+                        }
+                        if (n_recs == cap_recs) {
+                            record *nr;
+                            cap_recs = cap_recs ? 2 * cap_recs : 256;
+                            nr = (record *)realloc(recs, sizeof *recs * (size_t)cap_recs);
+                            if (!nr) { fprintf(stderr, "tradeoff_fluid: out of memory\n"); return 1; }
+                            recs = nr;
+                        }
+                        rec.scene = sc; rec.method = m; rec.precision = pr; rec.n = spec.n; rec.tau = spec.tau;
+                        rec.dt = (spec.tau - 0.5) / (3.0 * spec.n * spec.n);
+                        rec.seconds = r.seconds; rec.error = r.error; rec.mach = r.mach; rec.slip = r.slip;
+                        rec.remaining = r.remaining; rec.status = st; rec.end = r.end; rec.steps = r.steps;
+                        if (sc != TF_POISEUILLE) rec.end = TF_END_STEADY;
+                        recs[n_recs++] = rec;
+                        if (st == LBM_OK && ++n_rows)
+                            fprintf(csv, "%s,%s,%s,%d,%.9g,%.6g,%.6g\n", scene_names[sc], method_names[m],
+                                    precision_names[pr], rec.n, rec.dt, rec.seconds, rec.error);
+                        fflush(csv);
+                    }
+            }
+        }
+        sup_progress_end(&prog);
+    }
+    fclose(csv);
+
+    failures += write_svg(o.out, "tradeoff_fluid.svg",
+                          "Plane Poiseuille (Guo force, bounce-back walls) to steady state: error against time",
+                          "max |u - u_analytic| / u_max", recs, n_recs, TF_POISEUILLE);
+    failures += write_svg(o.out, "tradeoff_fluid_tg.svg",
+                          "Taylor-Green vortex to t = 1/(2 nu k^2): error against time",
+                          "L2 velocity error / L2 analytic velocity", recs, n_recs, TF_TAYLOR_GREEN);
+    for (sc = 0; sc < 2; ++sc) {
+        int any = 0, i;
+        for (i = 0; i < n_recs; ++i) any |= recs[i].scene == sc;
+        if (any) print_matrix(recs, n_recs, sc, sc == 0 ? o.np : o.ntg, sc == 0 ? o.n_np : o.n_ntg, o.taus, o.n_taus);
+    }
+    {   /* the slip formula against the measured Poiseuille error (double runs) */
+        double worst = 0;
+        int i, cnt = 0;
+        for (i = 0; i < n_recs; ++i) {
+            const record *r = &recs[i];
+            double lam, pred;
+            if (r->scene != TF_POISEUILLE || r->precision != 0 || r->status != LBM_OK) continue;
+            lam = method_coll[r->method] == LBM_BGK ? (r->tau - 0.5) * (r->tau - 0.5) : method_magic[r->method];
+            pred = (16 * lam - 3) / (3.0 * r->n * r->n);
+            if (fabs(r->slip - pred) > worst) worst = fabs(r->slip - pred);
+            cnt++;
+        }
+        if (cnt)
+            printf("\npoiseuille, double: measured mean slip / u_max against (16 Lambda - 3)/(3 N^2): "
+                   "largest difference %.1e over %d runs\n", worst, cnt);
+    }
+    {   /* Taylor-Green against the leading shear-wave decay error of the linear D2Q9 TRT operator */
+        double lo = HUGE_VAL, hi = 0;
+        int i, cnt = 0;
+        for (i = 0; i < n_recs; ++i) {
+            const record *r = &recs[i];
+            double lam, p, kw, pred, q;
+            if (r->scene != TF_TAYLOR_GREEN || r->precision != 0 || !usable(r) || r->n < 32) continue;
+            p = r->tau - 0.5;
+            lam = method_coll[r->method] == LBM_BGK ? p * p : method_magic[r->method];
+            kw = 2 * 3.14159265358979323846 / r->n;
+            pred = fabs(kw * kw / 3 * (2 * p * p - lam));
+            if (pred < 1e-5) continue; /* near the zero of the leading term: the next order rules */
+            q = r->error / pred;
+            if (q < lo) lo = q;
+            if (q > hi) hi = q;
+            cnt++;
+        }
+        if (cnt)
+            printf("taylor-green, double, N >= 32: measured error / |k^2 (2 (tau - 1/2)^2 - Lambda) / 3| "
+                   "from %.3g to %.3g over %d runs (1 when the Mach number is small)\n", lo, hi, cnt);
+    }
+    print_targets(recs, n_recs);
+    print_targets_by_method(recs, n_recs);
+    {   /* float against double: the smallest error of each, and the runs where rounding dominates */
+        int i, j;
+        printf("\nfloat against double (same flow, method, N, tau):\n");
+        for (sc = 0; sc < 2; ++sc)
+            for (m = 0; m < N_METHODS; ++m) {
+                const record *bf = NULL, *bd = NULL;
+                double lo = HUGE_VAL, hi = 0;
+                int pairs = 0, dom = 0;
+                for (i = 0; i < n_recs; ++i) {
+                    const record *r = &recs[i];
+                    if (r->scene != sc || r->method != m || !usable(r)) continue;
+                    if (r->precision == 1 && (!bf || r->error < bf->error)) bf = r;
+                    if (r->precision == 0 && (!bd || r->error < bd->error)) bd = r;
+                    if (r->precision != 1) continue;
+                    for (j = 0; j < n_recs; ++j) {
+                        const record *q = &recs[j];
+                        if (q->scene != sc || q->method != m || q->precision != 0 || q->n != r->n ||
+                            q->tau != r->tau || !usable(q))
+                            continue;
+                        pairs++;
+                        if (r->error > 2 * q->error) {
+                            dom++;
+                            if (r->error < lo) lo = r->error;
+                            if (r->error > hi) hi = r->error;
+                        }
+                    }
+                }
+                if (!bf || !bd) continue;
+                printf("  %-12s %-9s smallest error: double %.2e (N=%d tau=%g), float %.2e (N=%d tau=%g); ",
+                       scene_names[sc], method_names[m], bd->error, bd->n, bd->tau, bf->error, bf->n, bf->tau);
+                if (dom) printf("float > 2 x double in %d of %d runs (float error %.1e .. %.1e there)\n", dom, pairs, lo, hi);
+                else printf("float within 2 x double in all %d runs\n", pairs);
+            }
+        /* speed: float time per step / double time per step of the same run, median */
+        for (sc = 0; sc < 2; ++sc) {
+            double ratios[512];
+            int nr = 0;
+            for (i = 0; i < n_recs && nr < 512; ++i) {
+                const record *r = &recs[i];
+                if (r->scene != sc || r->precision != 1 || !usable(r) || r->seconds < 0.01) continue;
+                for (j = 0; j < n_recs; ++j) {
+                    const record *q = &recs[j];
+                    if (q->scene == sc && q->method == r->method && q->precision == 0 && q->n == r->n &&
+                        q->tau == r->tau && usable(q) && q->steps > 0 && r->steps > 0 && nr < 512)
+                        ratios[nr++] = (q->seconds / q->steps) / (r->seconds / r->steps);
+                }
+            }
+            if (nr) {
+                qsort(ratios, (size_t)nr, sizeof ratios[0], tfs_cmp_double);
+                printf("  %-12s a float step takes 1/%.2g of a double step (median over %d runs >= 10 ms)\n",
+                       scene_names[sc], ratios[nr / 2], nr);
+            }
+        }
+    }
+    printf("tradeoff_fluid: %d rows in %s/tradeoff_fluid.csv, %d runs skipped (--max-updates); %.1f s in all%s\n",
+           n_rows, o.out, skipped, sup_now() - t_start, failures ? " (with failures, see stderr)" : "");
+    free(recs);
+    return failures ? 1 : 0;
+}
