@@ -795,10 +795,12 @@ DEM_FN void dem__bond_eval_tracked(const dem_system *s, const dem__work *wk, int
     int a = s->b.i[k], c = s->b.j[k];
     double ri = p->radius[a], rj = p->radius[c];
     double dx = (double)p->x[c] - p->x[a], dy = (double)p->y[c] - p->y[a];
-    double d = sqrt(dx * dx + dy * dy), sh = 0, bend = 0, nx = 1, ny = 0;
+    double d = sqrt(dx * dx + dy * dy), sh = 0, bend = 0, nx = 1, ny = 0, inv_d = 0;
     double stretch = d - s->b.rest[k];
-    double rb = q->bond_lambda * (ri < rj ? ri : rj), area = 2 * rb, inert = 2 * rb * rb * rb / 3;
-    if (d > 0) { double inv = 1 / d; nx = dx * inv; ny = dy * inv; }
+    /* section: half-width R_b, A = 2 R_b, I = 2 R_b^3 / 3, so sigma = F_n / (2 R_b) +
+       1.5 |M| / R_b^2 and tau = |F_s| / (2 R_b): one division for the three */
+    double inv_rb = 1 / (q->bond_lambda * (ri < rj ? ri : rj));
+    if (d > 0) { inv_d = 1 / d; nx = dx * inv_d; ny = dy * inv_d; }
     if (dem__bonds_angular(q)) {
         double ux = wk->bux[k], uy = wk->buy[k], sn = ux * ny - uy * nx, cs = ux * nx + uy * ny, dphi, phi;
         if (cs > 0 && sn < 1e-2 && sn > -1e-2) {
@@ -818,12 +820,12 @@ DEM_FN void dem__bond_eval_tracked(const dem_system *s, const dem__work *wk, int
     }
     o->d = d; o->nx = nx; o->ny = ny;
     o->fn = q->bond_kn * stretch;
-    o->fs = d > 0 ? q->bond_ks * sh * (ri + rj) / d : 0;
+    o->fs = q->bond_ks * sh * (ri + rj) * inv_d;
     o->m = q->bond_kb * bend;
     o->s_shear = sh;
     o->bend = bend;
-    o->sigma = o->fn / area + fabs(o->m) * rb / inert;
-    o->tau = fabs(o->fs) / area;
+    o->sigma = inv_rb * (0.5 * o->fn + 1.5 * fabs(o->m) * inv_rb);
+    o->tau = 0.5 * fabs(o->fs) * inv_rb;
     o->energy = 0; /* (not needed by the step) */
 }
 
