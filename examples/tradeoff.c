@@ -104,51 +104,6 @@ typedef struct options {
     double dp, tau_end, min_seconds;
 } options;
 
-/* "a,b,c" contains name as a whole item */
-static int list_has(const char *list, const char *name) {
-    size_t n = strlen(name);
-    const char *p = list;
-    while (p && *p) {
-        const char *c = strchr(p, ',');
-        size_t len = c ? (size_t)(c - p) : strlen(p);
-        if (len == n && strncmp(p, name, n) == 0) return 1;
-        p = c ? c + 1 : NULL;
-    }
-    return 0;
-}
-
-/* every item of list is one of names[0..n) */
-static int list_valid(const char *what, const char *list, const char *const *names, int n) {
-    const char *p = list;
-    while (p && *p) {
-        const char *c = strchr(p, ',');
-        size_t len = c ? (size_t)(c - p) : strlen(p);
-        int k, ok = 0;
-        for (k = 0; k < n; ++k) ok |= strlen(names[k]) == len && strncmp(p, names[k], len) == 0;
-        if (!ok) {
-            fprintf(stderr, "tradeoff: unknown %s '%.*s' (one of:", what, (int)len, p);
-            for (k = 0; k < n; ++k) fprintf(stderr, " %s", names[k]);
-            fprintf(stderr, ")\n");
-            return 0;
-        }
-        p = c ? c + 1 : NULL;
-    }
-    return 1;
-}
-
-static int same_ints(const int *a, int na, const int *b, int nb) {
-    int k;
-    if (na != nb) return 0;
-    for (k = 0; k < na; ++k) if (a[k] != b[k]) return 0;
-    return 1;
-}
-static int same_doubles(const double *a, int na, const double *b, int nb) {
-    int k;
-    if (na != nb) return 0;
-    for (k = 0; k < na; ++k) if (a[k] != b[k]) return 0;
-    return 1;
-}
-
 /* ---- the figure --------------------------------------------------------------- */
 
 /* The palette colour mixed with white: the faint dots of all runs. */
@@ -316,12 +271,12 @@ int main(int argc, char **argv) {
         if (st) return st > 0 ? 0 : 2;
     }
     if (o.quick) {
-        if (same_ints(o.rows, o.n_rows, def_rows, 4)) { memcpy(o.rows, quick_rows, sizeof quick_rows); o.n_rows = 2; }
-        if (same_ints(o.radii, o.n_radii, def_radii, 3)) { memcpy(o.radii, quick_radii, sizeof quick_radii); o.n_radii = 2; }
-        if (same_doubles(o.dt_mult, o.n_dt_mult, def_mult, 5)) { memcpy(o.dt_mult, quick_mult, sizeof quick_mult); o.n_dt_mult = 3; }
+        if (sup_same_ints(o.rows, o.n_rows, def_rows, 4)) { memcpy(o.rows, quick_rows, sizeof quick_rows); o.n_rows = 2; }
+        if (sup_same_ints(o.radii, o.n_radii, def_radii, 3)) { memcpy(o.radii, quick_radii, sizeof quick_radii); o.n_radii = 2; }
+        if (sup_same_doubles(o.dt_mult, o.n_dt_mult, def_mult, 5)) { memcpy(o.dt_mult, quick_mult, sizeof quick_mult); o.n_dt_mult = 3; }
     }
-    if (!list_valid("scene", o.scenes, scene_names, 2) || !list_valid("method", o.methods, method_names, N_METHODS) ||
-        !list_valid("precision", o.precisions, precision_names, 2))
+    if (!sup_list_valid("tradeoff", "scene", o.scenes, scene_names, 2) || !sup_list_valid("tradeoff", "method", o.methods, method_names, N_METHODS) ||
+        !sup_list_valid("tradeoff", "precision", o.precisions, precision_names, 2))
         return 2;
     for (k = 0; k < o.n_rows; ++k)
         if (o.rows[k] < 3 || o.rows[k] > 100000) { fprintf(stderr, "tradeoff: --rows must be 3..100000\n"); return 2; }
@@ -349,13 +304,13 @@ int main(int argc, char **argv) {
         sup_progress prog;
         int n_runs = 0, done_runs = 0;
         double cost_total = 0, cost_done = 0;
-        if (!list_has(o.scenes, scene_names[sc])) continue;
+        if (!sup_list_has(o.scenes, scene_names[sc])) continue;
         /* progress weighted by a rough cost: particles x steps */
         for (pr = 0; pr < 2; ++pr) {
-            if (!list_has(o.precisions, precision_names[pr])) continue;
+            if (!sup_list_has(o.precisions, precision_names[pr])) continue;
             for (m = 0; m < N_METHODS; ++m) {
                 int nd = m == 0 ? o.n_dt_euler : o.n_dt_mult;
-                if (!list_has(o.methods, method_names[m])) continue;
+                if (!sup_list_has(o.methods, method_names[m])) continue;
                 for (ri = 0; ri < (sc == 0 ? o.n_rows : o.n_radii); ++ri)
                     for (di = 0; di < nd; ++di) {
                         double res = sc == 0 ? o.rows[ri] : o.radii[ri];
@@ -368,10 +323,10 @@ int main(int argc, char **argv) {
         if (!n_runs) continue;
         sup_progress_start(&prog, sc == 0 ? "tradeoff: sheet" : "tradeoff: cylinder", cost_total);
         for (pr = 0; pr < 2; ++pr) {
-            if (!list_has(o.precisions, precision_names[pr])) continue;
+            if (!sup_list_has(o.precisions, precision_names[pr])) continue;
             for (m = 0; m < N_METHODS; ++m) {
                 int nd = m == 0 ? o.n_dt_euler : o.n_dt_mult;
-                if (!list_has(o.methods, method_names[m])) continue;
+                if (!sup_list_has(o.methods, method_names[m])) continue;
                 for (ri = 0; ri < (sc == 0 ? o.n_rows : o.n_radii); ++ri)
                     for (di = 0; di < nd; ++di) {
                         tr_spec spec;

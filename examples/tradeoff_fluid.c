@@ -152,49 +152,6 @@ typedef struct options {
     double re_p, re_tg, steady_tol, max_t1, max_updates, min_seconds;
 } options;
 
-static int list_has(const char *list, const char *name) {
-    size_t n = strlen(name);
-    const char *p = list;
-    while (p && *p) {
-        const char *c = strchr(p, ',');
-        size_t len = c ? (size_t)(c - p) : strlen(p);
-        if (len == n && strncmp(p, name, n) == 0) return 1;
-        p = c ? c + 1 : NULL;
-    }
-    return 0;
-}
-
-static int list_valid(const char *what, const char *list, const char *const *names, int n) {
-    const char *p = list;
-    while (p && *p) {
-        const char *c = strchr(p, ',');
-        size_t len = c ? (size_t)(c - p) : strlen(p);
-        int k, ok = 0;
-        for (k = 0; k < n; ++k) ok |= strlen(names[k]) == len && strncmp(p, names[k], len) == 0;
-        if (!ok) {
-            fprintf(stderr, "tradeoff_fluid: unknown %s '%.*s' (one of:", what, (int)len, p);
-            for (k = 0; k < n; ++k) fprintf(stderr, " %s", names[k]);
-            fprintf(stderr, ")\n");
-            return 0;
-        }
-        p = c ? c + 1 : NULL;
-    }
-    return 1;
-}
-
-static int same_ints(const int *a, int na, const int *b, int nb) {
-    int k;
-    if (na != nb) return 0;
-    for (k = 0; k < na; ++k) if (a[k] != b[k]) return 0;
-    return 1;
-}
-static int same_doubles(const double *a, int na, const double *b, int nb) {
-    int k;
-    if (na != nb) return 0;
-    for (k = 0; k < na; ++k) if (a[k] != b[k]) return 0;
-    return 1;
-}
-
 /* estimated cell updates of a run (for the skip rule and the progress line):
    Poiseuille ln(1.3 / tol) T1 (17 T1 for 1e-7; float stalls earlier) */
 static double est_updates(const options *o, int scene, int n, double tau) {
@@ -449,12 +406,12 @@ int main(int argc, char **argv) {
         if (st) return st > 0 ? 0 : 2;
     }
     if (o.quick) {
-        if (same_ints(o.np, o.n_np, def_np, 5)) { memcpy(o.np, quick_np, sizeof quick_np); o.n_np = 3; }
-        if (same_ints(o.ntg, o.n_ntg, def_ntg, 5)) { memcpy(o.ntg, quick_ntg, sizeof quick_ntg); o.n_ntg = 3; }
-        if (same_doubles(o.taus, o.n_taus, def_taus, 5)) { memcpy(o.taus, quick_taus, sizeof quick_taus); o.n_taus = 3; }
+        if (sup_same_ints(o.np, o.n_np, def_np, 5)) { memcpy(o.np, quick_np, sizeof quick_np); o.n_np = 3; }
+        if (sup_same_ints(o.ntg, o.n_ntg, def_ntg, 5)) { memcpy(o.ntg, quick_ntg, sizeof quick_ntg); o.n_ntg = 3; }
+        if (sup_same_doubles(o.taus, o.n_taus, def_taus, 5)) { memcpy(o.taus, quick_taus, sizeof quick_taus); o.n_taus = 3; }
     }
-    if (!list_valid("scene", o.scenes, scene_names, 2) || !list_valid("method", o.methods, method_names, N_METHODS) ||
-        !list_valid("precision", o.precisions, precision_names, 2))
+    if (!sup_list_valid("tradeoff_fluid", "scene", o.scenes, scene_names, 2) || !sup_list_valid("tradeoff_fluid", "method", o.methods, method_names, N_METHODS) ||
+        !sup_list_valid("tradeoff_fluid", "precision", o.precisions, precision_names, 2))
         return 2;
     for (k = 0; k < o.n_np; ++k)
         if (o.np[k] < 2 || o.np[k] > 100000) { fprintf(stderr, "tradeoff_fluid: --n-poiseuille must be 2..100000\n"); return 2; }
@@ -481,11 +438,11 @@ int main(int argc, char **argv) {
         const int *ns = sc == 0 ? o.np : o.ntg;
         int nn = sc == 0 ? o.n_np : o.n_ntg, n_runs = 0;
         double cost_total = 0, cost_done = 0;
-        if (!list_has(o.scenes, scene_names[sc])) continue;
+        if (!sup_list_has(o.scenes, scene_names[sc])) continue;
         for (pr = 0; pr < 2; ++pr) {
-            if (!list_has(o.precisions, precision_names[pr])) continue;
+            if (!sup_list_has(o.precisions, precision_names[pr])) continue;
             for (m = 0; m < N_METHODS; ++m) {
-                if (!list_has(o.methods, method_names[m])) continue;
+                if (!sup_list_has(o.methods, method_names[m])) continue;
                 for (ni = 0; ni < nn; ++ni)
                     for (ti = 0; ti < o.n_taus; ++ti) {
                         double c = est_updates(&o, sc, ns[ni], o.taus[ti]);
@@ -511,9 +468,9 @@ int main(int argc, char **argv) {
         if (!n_runs) continue;
         sup_progress_start(&prog, sc == 0 ? "tradeoff_fluid: poiseuille" : "tradeoff_fluid: taylor-green", cost_total);
         for (pr = 0; pr < 2; ++pr) {
-            if (!list_has(o.precisions, precision_names[pr])) continue;
+            if (!sup_list_has(o.precisions, precision_names[pr])) continue;
             for (m = 0; m < N_METHODS; ++m) {
-                if (!list_has(o.methods, method_names[m])) continue;
+                if (!sup_list_has(o.methods, method_names[m])) continue;
                 for (ni = 0; ni < nn; ++ni)
                     for (ti = 0; ti < o.n_taus; ++ti) {
                         tf_spec spec;

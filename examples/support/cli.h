@@ -326,4 +326,57 @@ static inline int sup_parse(int argc, char **argv, const char *program,
     return 0;
 }
 
+/* ---- comma lists given as text options ("a,b,c") ---------------------------- */
+
+/* list contains name as a whole item */
+static inline int sup_list_has(const char *list, const char *name)
+{
+    size_t n = strlen(name);
+    const char *p = list;
+    while (p && *p) {
+        const char *c = strchr(p, ',');
+        size_t len = c ? (size_t)(c - p) : strlen(p);
+        if (len == n && strncmp(p, name, n) == 0) return 1;
+        p = c ? c + 1 : NULL;
+    }
+    return 0;
+}
+
+/* every item of list is one of names[0..n); else says which is not, and returns 0 */
+static inline int sup_list_valid(const char *prog, const char *what, const char *list,
+                                 const char *const *names, int n)
+{
+    const char *p = list;
+    while (p && *p) {
+        const char *c = strchr(p, ',');
+        size_t len = c ? (size_t)(c - p) : strlen(p);
+        int k, ok = 0;
+        for (k = 0; k < n; ++k) ok |= strlen(names[k]) == len && strncmp(p, names[k], len) == 0;
+        if (!ok) {
+            fprintf(stderr, "%s: unknown %s '%.*s' (one of:", prog, what, (int)len, p);
+            for (k = 0; k < n; ++k) fprintf(stderr, " %s", names[k]);
+            fprintf(stderr, ")\n");
+            return 0;
+        }
+        p = c ? c + 1 : NULL;
+    }
+    return 1;
+}
+
+/* the two lists hold the same values (an option left at its default) */
+static inline int sup_same_ints(const int *a, int na, const int *b, int nb)
+{
+    int k;
+    if (na != nb) return 0;
+    for (k = 0; k < na; ++k) if (a[k] != b[k]) return 0;
+    return 1;
+}
+static inline int sup_same_doubles(const double *a, int na, const double *b, int nb)
+{
+    int k;
+    if (na != nb) return 0;
+    for (k = 0; k < na; ++k) if (a[k] != b[k]) return 0;
+    return 1;
+}
+
 #endif /* SUP_CLI_H */
