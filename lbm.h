@@ -40,7 +40,10 @@
        LBM_MOVING_WALL  bounce-back with the wall velocity u_w = lbm_grid.u_wall:
                         f_-i(x, t+1) = f_i*(x, t) - 6 w_i rho_w c_i.u_w (Krueger 5.26),
                         rho_w = lbm_grid.rho_wall (default 1; a constant, so that
-                        the step stays local)
+                        the step stays local). One velocity per wall: label the
+                        wall cells (lbm_grid.obstacle[c] = k, below) and give
+                        obstacle_ux[k], obstacle_uy[k]; unlabelled moving cells
+                        keep u_wall.
        LBM_POROUS       a fluid cell of a porous medium of permeability K: a
                         Brinkman-type drag F_d = -rho (nu/K) u added to Guo's force
                         (not partial bounce-back), with u solved implicitly,
@@ -49,7 +52,7 @@
                         nu lap u - sigma u + F/rho = 0 (Brinkman) holds in the
                         porous region and Navier-Stokes beside it, one model;
                         Darcy's u = F K/(rho nu) deep inside. Porous cells take
-                        the general (slower) path of the step.
+                        the per-cell (slower, unvectorised) path of the step.
        LBM_PARTIAL      a cell partly covered by a moving disk (set by lbm_psm_map
                         from the disks' geometry): the partially saturated method
                         of Noble and Torczynski (1998), below; the step returns
@@ -58,27 +61,45 @@
      The force the fluid exerts on all solid and moving-wall cells together, by
      momentum exchange (Krueger 11.2), is left in lbm_grid.wall_force after
      each step.
-   - y is always periodic (put rows of LBM_SOLID cells for walls).
-   - x is periodic, or each of the two edge columns x = 0 (lbm_grid.left) and
-     x = nx - 1 (lbm_grid.right) is a boundary column of fluid nodes (then
-     nx >= 3) whose three unknown populations (coming from outside) are set by
-       LBM_EDGE_VELOCITY  Zou-He (1997) with a given velocity (ux per row from
-                          ux_profile[y] or ux, and uy)
+   - Obstacles one by one: an optional label per cell, lbm_grid.obstacle[c] = k in
+     [0, n_obstacles) on the LBM_SOLID / LBM_MOVING_WALL cells of obstacle k, -1
+     elsewhere. lbm_obstacle_forces() returns the force on every obstacle (and the
+     torque about a point per obstacle) by the half-way bounce-back momentum
+     exchange of Ladd (1994), wall-velocity term included,
+         F_k = sum over links x -> x + c_i into obstacle k of
+               c_i (2 f_i*(x) - 6 w_i rho_w c_i.u_w),
+     from the current state: the momentum the next step exchanges, so with every
+     wall cell labelled the F_k add up to the wall_force that step reports.
+     (Steady flows past staircase obstacles can keep a period-2 wiggle of ~1e-5
+     relative in this force; average two consecutive steps.)
+   - x and y are each periodic, or their two edges are boundary lines of fluid
+     nodes: the columns x = 0 (lbm_grid.left) and x = nx - 1 (lbm_grid.right), or
+     the rows y = 0 (lbm_grid.bottom) and y = ny - 1 (lbm_grid.top), not both
+     pairs at once (non-periodic y edges need periodic x edges: no corners), with
+     nx (ny) >= 3. Put rows (columns) of LBM_SOLID cells for walls. An edge's three
+     unknown populations (coming from outside) are set by
+       LBM_EDGE_VELOCITY  Zou-He (1997) with a given velocity: on x edges ux per
+                          row from ux_profile[y] or ux, and uy; on y edges uy per
+                          column from uy_profile[x] or uy, and ux
        LBM_EDGE_PRESSURE  Zou-He with a given density rho (pressure c_s^2 rho),
-                          tangential velocity uy
+                          tangential velocity (uy on x edges, ux on y edges); a
+                          y edge is run as the x edge of the transposed lattice
        LBM_EDGE_OUTFLOW   open outflow: the unknowns are copied from the
-                          neighbouring column (zero normal gradient; next to a
-                          solid row, bounced back). It fixes no pressure level:
+                          neighbouring column / row (zero normal gradient; next
+                          to a solid cell, bounced back). It fixes no pressure level:
                           pair it with a pressure edge or a body force, not with
                           a velocity inlet alone (the density then drifts).
      Zou-He here assumes no body force on the edge column (with F the edge
-     velocity is off by F/(2 rho)). Corner nodes next to solid rows are treated
+     velocity is off by F/(2 rho)). Corner nodes next to solid rows (columns) are treated
      like the others (Zou-He overrides what bounce-back gave).
    - Mass bookkeeping: every step adds to lbm_grid.outflow[0] / [1] the net
-     mass that left through the left / right edge (what streamed out minus
-     what the boundary condition let in), so
-         mass(t) = mass(0) + added - outflow[0] - outflow[1]
+     mass that left through the left / right edge, to outflow_y[0] / [1] that
+     through the bottom / top edge (what streamed out minus what the boundary
+     condition let in), so
+         mass(t) = mass(0) + added - outflow[0] - outflow[1] - outflow_y[0] - outflow_y[1]
      holds to round-off (moving walls with a wall-normal velocity excepted).
+     lbm_mass() is a compensated (Neumaier) sum, exact to ~1 rounding of the
+     total on any grid (a plain sum drifts ~1e-10 relative over 1e7 populations).
 
    MOVING DISKS: PARTIALLY SATURATED METHOD (Noble and Torczynski 1998)
    lbm_psm_map() computes, for every cell, the fraction eps of its unit square
@@ -98,6 +119,23 @@
    inside the geometric one by a tau-dependent fraction of a cell (first order
    in 1/R), so resolve a disk by >= ~10 cells across for a few per cent. The
    velocity lbm_moments() reports in LBM_PARTIAL cells ignores the solid term.
+   lbm_psm_map clears the previous marks in one pass over the grid, then visits
+   only each disk's bounding box (sub-centres counted row by row, one square
+   root per sub-row of a row of cells): ~1.7 us per disk of radius ~5 cells,
+   ~0.5 us at radius 2 (bench/bench_lbm.c; 2.4 and 3.1 times faster than the
+   8 x 8 tests per cell, the same fractions).
+
+   THE FAST KERNEL
+   Interior cells whose eight neighbours are fluid (the whole row between
+   non-fluid cells) run a branch-free kernel over blocks of LBM__BLOCK (16)
+   cells with restrict pointers and a fixed trip count, the stability flags
+   checked in a loop of their own, so that gcc -O2 vectorises it (SSE2: 2
+   doubles or 4 floats); without a body force a variant drops the forcing terms
+   (~110 instead of ~130 flops per update). Results are bitwise those of the
+   general path (same arithmetic; the zero terms dropped are exact zeros).
+   Porous and partially covered cells whose eight neighbours all carry fluid
+   gather their populations directly (no bounce-back or edge tests); only
+   cells next to walls or on an edge take the general per-direction path.
 
    STABILITY
    tau <= 1/2 (zero or negative viscosity) is refused (LBM_ERR_BAD_TAU). A step
@@ -125,6 +163,18 @@
    profile below Poiseuille by 1.9 %, 0.47 %, 0.10 % at H = 8, 16, 32 (second
    order; TRT with Lambda = 3/16 is exact only for force-driven flow; the test
    checks H = 16). Brinkman channel: second order (observed 1.99).
+   y edges: the channel run along y equals the x channel transposed to 1e-12
+   of u_max (2e-14 for velocity inlet / pressure outlet and for the open
+   outflow, 9e-13 for the slow pressure / pressure channel).
+   Couette with two walls at -U and +U (labels): exact to 2e-15; the shear force
+   on each wall rho nu 2U/H per length to 1e-6. Fixed obstacles (staircase
+   bounce-back disk, TRT, lbm_obstacle_forces): Schaefer-Turek 2D-1 (Re = 20,
+   reference c_D = 5.57953523384, c_L = 0.010618948146) with D = 10 cells and
+   U_mean = 0.05: c_D = 5.762 (+3.3 %), c_L = 0.014; D = 20: c_D = 5.739
+   (+2.9 %, not in the test: 30000 steps); D = 10 at U_mean = 0.025: 5.675
+   (+1.7 %): the remaining error is compressibility (Ma^2) and the staircase.
+   Square array of bounce-back disks (phi = 0.05, tau = 1) against Sangani and
+   Acrivos: -8.6 %, -4.6 %, -4.5 % at R = 2, 4, 6 cells.
 
    UNITS
    With a physical cell size dx [m] and time step dt [s]:
@@ -138,8 +188,10 @@
                                       (18 nx ny + 18 x 224 B of padding); lbm_cells = nx ny
      lbm_grid g = lbm_default_grid(); lbm_attach(&g, nx, ny, buffer, type)
                                       (or point g.f[i], g.f_next[i] yourself)
-     set g.tau, g.collision, g.magic, g.force, g.u_wall, g.left, g.right,
-         g.sigma / g.sigma_all (porous cells)
+     set g.tau, g.collision, g.magic, g.force, g.u_wall, g.left, g.right (or
+         g.bottom, g.top: y edges), g.sigma / g.sigma_all (porous cells),
+         g.obstacle + g.n_obstacles (labels of wall cells), g.obstacle_ux / _uy
+         (one velocity per labelled moving wall)
      lbm_init_uniform(&g, rho, ux, uy) or lbm_init_equilibrium(&g, rho[], ux[], uy[])
      lbm_check(&g, &where)            full validation (types, finiteness, edges)
      lbm_step(&g)                     one fused stream-collide step; swaps f/f_next
@@ -147,8 +199,11 @@
      lbm_psm_map(&g, &disks, type, frac, owner)  moving disks -> LBM_PARTIAL cells
                                       (type must be g.type; frac, owner: one per cell);
                                       again after the disks move; forces out of lbm_step
+     lbm_obstacle_forces(&g, fx[], fy[], torque[], px[], py[])  force (torque
+                                      about (px, py)[k]) on each labelled obstacle
      lbm_moments(&g, rho[], ux[], uy[]) macroscopic fields (rho u = sum c f* - F/2)
-     lbm_mass(&g), lbm_get_stats(&g, &s) mass; max |u|, Mach number, tau, nu, rho range
+     lbm_mass(&g), lbm_get_stats(&g, &s) mass (compensated sum); max |u|, Mach
+                                      number, tau, nu, rho range
      lbm_status_message(status)       text for any status
      lbm_tau_from_nu, lbm_nu_from_tau, lbm_dt_from_tau, lbm_to_lattice_velocity,
      lbm_to_lattice_accel             unit conversion
@@ -172,8 +227,8 @@
      for (t = 0; t < 10000 && st == LBM_OK; ++t) st = lbm_step(&g);
      if (st) fprintf(stderr, "%s\n", lbm_status_message(st));
 
-   NOT YET IN THIS HEADER (planned, see issue 5): Zou-He on the y edges,
-   per-obstacle momentum-exchange forces (only their total), a moving disk's
+   NOT YET IN THIS HEADER (planned, see issue 5): edges on x and y at once
+   (corners), Zou-He with a body force on the edge, a moving disk's
    fresh-fluid / covered-fluid mass handling in the PSM (the PSM conserves the
    fluid mass of the cells; a disk's own volume is not counted).
 
@@ -209,7 +264,7 @@ typedef LBM_REAL lbm_real;
     X(LBM_ERR_UNSTABLE, -3, "the step met a density <= 0 (the flow is unstable: lower the velocity, raise tau, or use LBM_TRT); the state is as before the step") \
     X(LBM_ERR_NON_FINITE, -4, "a population, density or velocity is NaN or infinite; the state is as before the step") \
     X(LBM_ERR_BAD_CELL_TYPE, -5, "a cell type is not LBM_FLUID, LBM_SOLID, LBM_MOVING_WALL, LBM_POROUS or LBM_PARTIAL, or a porous drag coefficient is not in [0, 2)")           \
-    X(LBM_ERR_BAD_EDGE, -6, "bad x edge: unknown kind, only one edge periodic, nx < 3 with a non-periodic edge, or a non-positive edge density")
+    X(LBM_ERR_BAD_EDGE, -6, "bad edge: unknown kind, only one edge of a pair periodic, x and y edges both non-periodic, nx or ny < 3 with a non-periodic edge, a non-positive edge density or a bad edge velocity")
 
 enum {
 #define LBM__ENUM(name, value, text) name = value,
@@ -232,14 +287,15 @@ typedef struct lbm_disks {
 } lbm_disks;
 /* collision operators */
 enum { LBM_BGK = 0, LBM_TRT = 1 };
-/* kinds of x edge */
+/* kinds of edge (x and y) */
 enum { LBM_EDGE_PERIODIC = 0, LBM_EDGE_VELOCITY = 1, LBM_EDGE_PRESSURE = 2, LBM_EDGE_OUTFLOW = 3 };
 
 typedef struct lbm_edge {
     int kind;                     /* LBM_EDGE_* */
     lbm_real rho;                 /* PRESSURE: density on the edge column */
     lbm_real ux, uy;              /* VELOCITY: velocity; PRESSURE: uy (tangential) */
-    const lbm_real *ux_profile;   /* VELOCITY: ux per row y (ny values); NULL: ux */
+    const lbm_real *ux_profile;   /* VELOCITY, x edges: ux per row y (ny values); NULL: ux */
+    const lbm_real *uy_profile;   /* VELOCITY, y edges: uy per column x (nx values); NULL: uy */
 } lbm_edge;
 
 typedef struct lbm_grid {
@@ -256,14 +312,24 @@ typedef struct lbm_grid {
     lbm_real u_wall[2];           /* velocity of LBM_MOVING_WALL cells */
     lbm_real rho_wall;            /* density in the moving-wall term (default 1) */
     lbm_edge left, right;         /* x = 0 and x = nx - 1 edges */
+    lbm_edge bottom, top;         /* y = 0 and y = ny - 1 edges (default periodic; non-periodic
+                                     y edges need periodic x edges) */
+    /* labelled walls (optional): obstacles for lbm_obstacle_forces, one velocity per moving wall */
+    const int *obstacle;          /* per cell: label k in [0, n_obstacles) of an LBM_SOLID or
+                                     LBM_MOVING_WALL cell, -1 for none; NULL: no labels */
+    int n_obstacles;              /* number of labels */
+    const lbm_real *obstacle_ux, *obstacle_uy; /* per label: velocity of its LBM_MOVING_WALL cells
+                                     (both NULL: u_wall for every moving wall cell) */
     /* partially saturated cells (LBM_PARTIAL), set by lbm_psm_map */
     const lbm_disks *disks;       /* the disks whose forces the step returns */
     const lbm_real *psm_frac;     /* solid fraction per cell, in [0, 1] */
     const int *psm_owner;         /* disk covering each LBM_PARTIAL cell */
     /* bookkeeping, in double, updated by successful steps and sources */
     double outflow[2];            /* net mass out through the left / right edge, cumulative */
+    double outflow_y[2];          /* net mass out through the bottom / top edge, cumulative */
     double added;                 /* mass added by lbm_add_mass, cumulative */
-    double wall_force[2];         /* force of the fluid on all solid cells, last step */
+    double wall_force[2];         /* force of the fluid on all solid cells, last step
+                                     (per obstacle: lbm_obstacle_forces) */
     long steps;                   /* successful steps */
 } lbm_grid;
 
@@ -297,14 +363,22 @@ LBM_FN lbm_real lbm_weight(int i) {
     return i == 0 ? (lbm_real)(4.0 / 9.0) : i <= 4 ? (lbm_real)(1.0 / 9.0) : (lbm_real)(1.0 / 36.0);
 }
 
+/* written out per direction (c_i.u with the zero and unit factors dropped: the
+   same numbers as the loop over i with lbm_cx, lbm_cy, lbm_weight) */
+#define LBM__EQ(i, W, CU) feq[i] = (W) * rho * (1 + 3 * (CU) + (lbm_real)4.5 * (CU) * (CU) - usq)
 LBM_FN void lbm_equilibrium(lbm_real rho, lbm_real ux, lbm_real uy, lbm_real *feq) {
-    int i;
-    lbm_real usq = (lbm_real)1.5 * (ux * ux + uy * uy);
-    for (i = 0; i < 9; ++i) {
-        lbm_real cu = (lbm_real)lbm_cx(i) * ux + (lbm_real)lbm_cy(i) * uy;
-        feq[i] = lbm_weight(i) * rho * (1 + 3 * cu + (lbm_real)4.5 * cu * cu - usq);
-    }
+    const lbm_real usq = (lbm_real)1.5 * (ux * ux + uy * uy), w1 = (lbm_real)(1.0 / 9.0), w5 = (lbm_real)(1.0 / 36.0);
+    feq[0] = (lbm_real)(4.0 / 9.0) * rho * (1 - usq);
+    LBM__EQ(1, w1, ux);
+    LBM__EQ(2, w1, uy);
+    LBM__EQ(3, w1, -ux);
+    LBM__EQ(4, w1, -uy);
+    LBM__EQ(5, w5, ux + uy);
+    LBM__EQ(6, w5, -ux + uy);
+    LBM__EQ(7, w5, -ux - uy);
+    LBM__EQ(8, w5, ux - uy);
 }
+#undef LBM__EQ
 
 /* ---- sizes and set-up ----------------------------------------------------------- */
 
@@ -330,6 +404,7 @@ LBM_FN lbm_edge lbm__periodic_edge(void) {
     e.rho = 1;
     e.ux = e.uy = 0;
     e.ux_profile = NULL;
+    e.uy_profile = NULL;
     return e;
 }
 
@@ -351,8 +426,12 @@ LBM_FN lbm_grid lbm_default_grid(void) {
     g.force[0] = g.force[1] = 0;
     g.u_wall[0] = g.u_wall[1] = 0;
     g.rho_wall = 1;
-    g.left = g.right = lbm__periodic_edge();
+    g.left = g.right = g.bottom = g.top = lbm__periodic_edge();
+    g.obstacle = NULL;
+    g.n_obstacles = 0;
+    g.obstacle_ux = g.obstacle_uy = NULL;
     g.outflow[0] = g.outflow[1] = 0;
+    g.outflow_y[0] = g.outflow_y[1] = 0;
     g.added = 0;
     g.wall_force[0] = g.wall_force[1] = 0;
     g.steps = 0;
@@ -379,6 +458,18 @@ LBM_FN int lbm__type(const lbm_grid *g, size_t c) { return g->type ? (int)g->typ
 /* cells that carry fluid: plain and porous */
 LBM_FN int lbm__fluidlike(int t) { return t == LBM_FLUID || t == LBM_POROUS || t == LBM_PARTIAL; }
 LBM_FN lbm_real lbm__sigma(const lbm_grid *g, size_t c) { return g->sigma ? g->sigma[c] : g->sigma_all; }
+LBM_FN int lbm__yperiodic(const lbm_grid *g) { return g->bottom.kind == LBM_EDGE_PERIODIC; }
+/* label of cell c, -1 when none or out of range */
+LBM_FN int lbm__label(const lbm_grid *g, size_t c) {
+    int k = g->obstacle ? g->obstacle[c] : -1;
+    return k >= 0 && k < g->n_obstacles ? k : -1;
+}
+/* velocity of the wall cell c (moving walls: per label when given, else u_wall) */
+LBM_FN void lbm__wall_u(const lbm_grid *g, size_t c, lbm_real *ux, lbm_real *uy) {
+    int k = g->obstacle_ux && g->obstacle_uy ? lbm__label(g, c) : -1;
+    *ux = k >= 0 ? g->obstacle_ux[k] : g->u_wall[0];
+    *uy = k >= 0 ? g->obstacle_uy[k] : g->u_wall[1];
+}
 
 LBM_FN int lbm__check_views(const lbm_grid *g) {
     int i;
@@ -389,7 +480,7 @@ LBM_FN int lbm__check_views(const lbm_grid *g) {
 }
 
 LBM_FN int lbm__check_params(const lbm_grid *g) {
-    const lbm_edge *e[2];
+    const lbm_edge *e[4];
     int k;
     if (!lbm__finite(g->tau) || !(g->tau > 0.5)) return LBM_ERR_BAD_TAU;
     if (g->collision != LBM_BGK && g->collision != LBM_TRT) return LBM_ERR_INVALID_ARGUMENT;
@@ -397,16 +488,23 @@ LBM_FN int lbm__check_params(const lbm_grid *g) {
     if (!lbm__finite(g->force[0]) || !lbm__finite(g->force[1]) || !lbm__finite(g->u_wall[0]) ||
         !lbm__finite(g->u_wall[1]) || !lbm__finite(g->rho_wall))
         return LBM_ERR_NON_FINITE;
+    if (g->n_obstacles < 0) return LBM_ERR_INVALID_ARGUMENT;
     e[0] = &g->left;
     e[1] = &g->right;
+    e[2] = &g->bottom;
+    e[3] = &g->top;
     if ((e[0]->kind == LBM_EDGE_PERIODIC) != (e[1]->kind == LBM_EDGE_PERIODIC)) return LBM_ERR_BAD_EDGE;
-    for (k = 0; k < 2; ++k) {
+    if ((e[2]->kind == LBM_EDGE_PERIODIC) != (e[3]->kind == LBM_EDGE_PERIODIC)) return LBM_ERR_BAD_EDGE;
+    if (e[0]->kind != LBM_EDGE_PERIODIC && e[2]->kind != LBM_EDGE_PERIODIC) return LBM_ERR_BAD_EDGE;
+    for (k = 0; k < 4; ++k) {
+        /* normal velocity, its profile and the tangential velocity of this edge */
+        lbm_real un = k < 2 ? e[k]->ux : e[k]->uy, ut = k < 2 ? e[k]->uy : e[k]->ux;
+        const lbm_real *prof = k < 2 ? e[k]->ux_profile : e[k]->uy_profile;
         if (e[k]->kind < LBM_EDGE_PERIODIC || e[k]->kind > LBM_EDGE_OUTFLOW) return LBM_ERR_BAD_EDGE;
-        if (e[k]->kind != LBM_EDGE_PERIODIC && g->nx < 3) return LBM_ERR_BAD_EDGE;
+        if (e[k]->kind != LBM_EDGE_PERIODIC && (k < 2 ? g->nx : g->ny) < 3) return LBM_ERR_BAD_EDGE;
         if (e[k]->kind == LBM_EDGE_PRESSURE && !(e[k]->rho > 0 && lbm__finite(e[k]->rho))) return LBM_ERR_BAD_EDGE;
-        if (e[k]->kind == LBM_EDGE_VELOCITY && e[k]->ux_profile == NULL &&
-            !(fabs((double)e[k]->ux) < 1 && lbm__finite(e[k]->uy)))
-            return LBM_ERR_BAD_EDGE;
+        if (e[k]->kind == LBM_EDGE_VELOCITY && !lbm__finite(ut)) return LBM_ERR_BAD_EDGE;
+        if (e[k]->kind == LBM_EDGE_VELOCITY && prof == NULL && !(fabs((double)un) < 1)) return LBM_ERR_BAD_EDGE;
     }
     return LBM_OK;
 }
@@ -429,18 +527,27 @@ LBM_FN int lbm_check(const lbm_grid *g, long *where) {
             return LBM_ERR_BAD_CELL_TYPE;
         if (t == LBM_PARTIAL && (!g->disks || !g->psm_frac || !g->psm_owner)) return LBM_ERR_INVALID_ARGUMENT;
         if (t == LBM_POROUS && !(lbm__sigma(g, c) >= 0 && lbm__sigma(g, c) < 2)) return LBM_ERR_BAD_CELL_TYPE;
+        if (g->obstacle && !lbm__fluidlike(t) && (g->obstacle[c] < -1 || g->obstacle[c] >= g->n_obstacles))
+            return LBM_ERR_INVALID_ARGUMENT;
         if (lbm__fluidlike(t))
             for (i = 0; i < 9; ++i)
                 if (!lbm__finite((double)g->f[i][c])) return LBM_ERR_NON_FINITE;
     }
-    for (k = 0; k < 2; ++k) {
-        const lbm_edge *e = k ? &g->right : &g->left;
-        if (e->kind == LBM_EDGE_VELOCITY && e->ux_profile) {
-            int y;
-            for (y = 0; y < g->ny; ++y) {
+    for (k = 0; k < 4; ++k) {
+        const lbm_edge *e = k == 0 ? &g->left : k == 1 ? &g->right : k == 2 ? &g->bottom : &g->top;
+        const lbm_real *prof = k < 2 ? e->ux_profile : e->uy_profile;
+        if (e->kind == LBM_EDGE_VELOCITY && prof) {
+            int y, m = k < 2 ? g->ny : g->nx;
+            for (y = 0; y < m; ++y) {
                 if (where) *where = (long)y;
-                if (!(fabs((double)e->ux_profile[y]) < 1)) return LBM_ERR_BAD_EDGE;
+                if (!(fabs((double)prof[y]) < 1)) return LBM_ERR_BAD_EDGE;
             }
+        }
+    }
+    if (g->obstacle_ux && g->obstacle_uy) {
+        for (k = 0; k < g->n_obstacles; ++k) {
+            if (where) *where = (long)k;
+            if (!lbm__finite(g->obstacle_ux[k]) || !lbm__finite(g->obstacle_uy[k])) return LBM_ERR_NON_FINITE;
         }
     }
     if (where) *where = -1;
@@ -522,6 +629,19 @@ LBM_FN lbm__coll lbm__coll_make(const lbm_grid *g) {
         seq_ += eqp_;                                                              \
         ssp_ += sp_;                                                               \
     } while (0)
+/* the same without a body force (F = 0): the same arithmetic minus the terms that are
+   exactly zero then, so the results are the same numbers (for the fast kernel) */
+#define LBM__PAIR_NF(fi, fj, CX, CY, W)                                            \
+    do {                                                                           \
+        lbm_real cu_ = (CX) * ux_ + (CY) * uy_;                                    \
+        lbm_real eqp_ = (W) * rho_ * (1 + (lbm_real)4.5 * cu_ * cu_ - u15_);       \
+        lbm_real eqm_ = (W) * rho_ * 3 * cu_;                                      \
+        lbm_real dp_ = wp_ * (eqp_ - (lbm_real)0.5 * ((fi) + (fj)));               \
+        lbm_real dm_ = wm_ * (eqm_ - (lbm_real)0.5 * ((fi) - (fj)));               \
+        (fi) += dp_ + dm_;                                                         \
+        (fj) += dp_ - dm_;                                                         \
+        seq_ += eqp_;                                                              \
+    } while (0)
 
 /* Collides f0..f8 (lvalues) in place; sets rho_out and usq_out = |u|^2. */
 #define LBM__COLLIDE(k, f0, f1, f2, f3, f4, f5, f6, f7, f8, rho_out, usq_out)          \
@@ -550,6 +670,28 @@ LBM_FN lbm__coll lbm__coll_make(const lbm_grid *g) {
         f0 += ap_ * (-2 * ssp_) - wp_ * (f0 - (rho_ - 2 * seq_));                      \
     } while (0)
 
+/* LBM__COLLIDE for F = 0 (k's force is ignored) */
+#define LBM__COLLIDE_NF(k, f0, f1, f2, f3, f4, f5, f6, f7, f8, rho_out, usq_out)       \
+    do {                                                                               \
+        const lbm_real wp_ = (k).wp, wm_ = (k).wm;                                     \
+        lbm_real rho_, jx_, jy_, inv_, ux_, uy_, u15_, seq_;                           \
+        rho_ = f0 + f1 + f2 + f3 + f4 + f5 + f6 + f7 + f8;                             \
+        jx_ = f1 - f3 + f5 - f6 - f7 + f8;                                             \
+        jy_ = f2 - f4 + f5 + f6 - f7 - f8;                                             \
+        inv_ = 1 / rho_;                                                               \
+        ux_ = jx_ * inv_;                                                              \
+        uy_ = jy_ * inv_;                                                              \
+        rho_out = rho_;                                                                \
+        usq_out = ux_ * ux_ + uy_ * uy_;                                               \
+        u15_ = (lbm_real)1.5 * (ux_ * ux_ + uy_ * uy_);                                \
+        seq_ = 0;                                                                      \
+        LBM__PAIR_NF(f1, f3, 1, 0, (lbm_real)(1.0 / 9.0));                             \
+        LBM__PAIR_NF(f2, f4, 0, 1, (lbm_real)(1.0 / 9.0));                             \
+        LBM__PAIR_NF(f5, f7, 1, 1, (lbm_real)(1.0 / 36.0));                            \
+        LBM__PAIR_NF(f6, f8, -1, 1, (lbm_real)(1.0 / 36.0));                           \
+        f0 += wp_ * ((rho_ - 2 * seq_) - f0);                                          \
+    } while (0)
+
 /* ---- the step ------------------------------------------------------------------- */
 
 #ifndef LBM__BLOCK
@@ -560,7 +702,7 @@ LBM_FN void lbm__psm(const lbm_grid *g, const lbm__coll *k, int x, int y, size_t
                      lbm_real *rho_out, lbm_real *usq_out);
 
 typedef struct lbm__acc {
-    double out[2], in[2];   /* mass streamed out / let in through left, right edge */
+    double out[4], in[4];   /* mass streamed out / let in through left, right, bottom, top edge */
     double wf[2];           /* momentum given to solid cells */
     int neg, nonfinite;
 } lbm__acc;
@@ -568,7 +710,10 @@ typedef struct lbm__acc {
 /* The fast kernel: cells j < n (n = LBM__BLOCK for the fixed-length version) whose
    populations are pulled from s0..s8 (already offset by -c_i) and written to d0..d8.
    Restrict-qualified parameters, no branches and a known trip count let compilers
-   vectorise it (also gcc at -O2, whose "very cheap" cost model needs all three). */
+   vectorise it (also gcc at -O2, whose "very cheap" cost model needs all three, and
+   no int reduction over double compares: the density / finiteness flags are stored
+   per cell and reduced in a second short loop; in double the mixed int / double
+   reduction in the main loop kept gcc 12 -O2 scalar, 2.3 times slower). */
 #define LBM__KERNEL_PARAMS                                                                \
     const lbm_real *LBM__RESTRICT s0, const lbm_real *LBM__RESTRICT s1,                   \
     const lbm_real *LBM__RESTRICT s2, const lbm_real *LBM__RESTRICT s3,                   \
@@ -578,52 +723,73 @@ typedef struct lbm__acc {
     lbm_real *LBM__RESTRICT d1, lbm_real *LBM__RESTRICT d2, lbm_real *LBM__RESTRICT d3,   \
     lbm_real *LBM__RESTRICT d4, lbm_real *LBM__RESTRICT d5, lbm_real *LBM__RESTRICT d6,   \
     lbm_real *LBM__RESTRICT d7, lbm_real *LBM__RESTRICT d8, const lbm__coll *k
-#define LBM__KERNEL_BODY(N)                                                               \
+#define LBM__KERNEL_BODY(N, COLLIDE)                                                      \
     const lbm__coll kk = *k;                                                              \
+    lbm_real rr[LBM__BLOCK], uu[LBM__BLOCK];                                              \
     int j, neg = 0, nonfinite = 0;                                                        \
     for (j = 0; j < (N); ++j) {                                                           \
         lbm_real f0 = s0[j], f1 = s1[j], f2 = s2[j], f3 = s3[j], f4 = s4[j];              \
         lbm_real f5 = s5[j], f6 = s6[j], f7 = s7[j], f8 = s8[j], rho, usq;                \
-        LBM__COLLIDE(kk, f0, f1, f2, f3, f4, f5, f6, f7, f8, rho, usq);                   \
-        neg |= !(rho > 0);                                                                \
-        nonfinite |= !(usq <= (lbm_real)1e30);                                            \
+        COLLIDE(kk, f0, f1, f2, f3, f4, f5, f6, f7, f8, rho, usq);                        \
+        rr[j] = rho;                                                                      \
+        uu[j] = usq;                                                                      \
         d0[j] = f0; d1[j] = f1; d2[j] = f2; d3[j] = f3; d4[j] = f4;                       \
         d5[j] = f5; d6[j] = f6; d7[j] = f7; d8[j] = f8;                                   \
     }                                                                                     \
+    /* the stability flags in a loop of their own: an int reduction over floating  */     \
+    /* compares in the loop above would keep gcc -O2 from vectorising it */               \
+    for (j = 0; j < (N); ++j) {                                                           \
+        neg |= !(rr[j] > 0);                                                              \
+        nonfinite |= !(uu[j] <= (lbm_real)1e30);                                          \
+    }                                                                                     \
     return neg | (nonfinite << 1)
 
-LBM_FN int lbm__kernel_block(LBM__KERNEL_PARAMS) { LBM__KERNEL_BODY(LBM__BLOCK); }
-LBM_FN int lbm__kernel_n(LBM__KERNEL_PARAMS, int n) { LBM__KERNEL_BODY(n); }
+LBM_FN int lbm__kernel_block(LBM__KERNEL_PARAMS) { LBM__KERNEL_BODY(LBM__BLOCK, LBM__COLLIDE); }
+LBM_FN int lbm__kernel_n(LBM__KERNEL_PARAMS, int n) { LBM__KERNEL_BODY(n, LBM__COLLIDE); }
+LBM_FN int lbm__kernel_block_nf(LBM__KERNEL_PARAMS) { LBM__KERNEL_BODY(LBM__BLOCK, LBM__COLLIDE_NF); }
+LBM_FN int lbm__kernel_n_nf(LBM__KERNEL_PARAMS, int n) { LBM__KERNEL_BODY(n, LBM__COLLIDE_NF); }
 
 /* Interior run [xa, xb) of row y whose cells and eight neighbours are all fluid.
    rm, r0, rp: first cell of rows y-1, y, y+1. */
+#define LBM__RUN_ARGS                                                                     \
+    s[0] + r0 + o, s[1] + r0 + o - 1, s[2] + rm + o, s[3] + r0 + o + 1, s[4] + rp + o,    \
+        s[5] + rm + o - 1, s[6] + rm + o + 1, s[7] + rp + o + 1, s[8] + rp + o - 1,        \
+        d[0] + r0 + o, d[1] + r0 + o, d[2] + r0 + o, d[3] + r0 + o, d[4] + r0 + o,         \
+        d[5] + r0 + o, d[6] + r0 + o, d[7] + r0 + o, d[8] + r0 + o, k
 LBM_FN void lbm__run_fast(const lbm_grid *g, const lbm__coll *k, size_t rm, size_t r0, size_t rp,
                           int xa, int xb, lbm__acc *a) {
     lbm_real *const *s = g->f, *const *d = g->f_next;
     int x = xa, fl = 0;
-    for (; x <= xb - LBM__BLOCK; x += LBM__BLOCK) {
-        size_t o = (size_t)x;
-        fl |= lbm__kernel_block(s[0] + r0 + o, s[1] + r0 + o - 1, s[2] + rm + o, s[3] + r0 + o + 1,
-                                s[4] + rp + o, s[5] + rm + o - 1, s[6] + rm + o + 1, s[7] + rp + o + 1,
-                                s[8] + rp + o - 1, d[0] + r0 + o, d[1] + r0 + o, d[2] + r0 + o,
-                                d[3] + r0 + o, d[4] + r0 + o, d[5] + r0 + o, d[6] + r0 + o,
-                                d[7] + r0 + o, d[8] + r0 + o, k);
-    }
-    if (x < xb) {
-        size_t o = (size_t)x;
-        fl |= lbm__kernel_n(s[0] + r0 + o, s[1] + r0 + o - 1, s[2] + rm + o, s[3] + r0 + o + 1,
-                            s[4] + rp + o, s[5] + rm + o - 1, s[6] + rm + o + 1, s[7] + rp + o + 1,
-                            s[8] + rp + o - 1, d[0] + r0 + o, d[1] + r0 + o, d[2] + r0 + o,
-                            d[3] + r0 + o, d[4] + r0 + o, d[5] + r0 + o, d[6] + r0 + o,
-                            d[7] + r0 + o, d[8] + r0 + o, k, xb - x);
+    size_t o;
+    /* whole blocks; without a force, a remainder is done by one more block ending at
+       xb, which computes some cells a second time (the same values: the step reads f,
+       writes f_next), so that the vectorised fixed-length kernel does nearly all the
+       work */
+    if (k->fx == 0 && k->fy == 0) { /* no body force: the lighter kernel, same numbers */
+        for (; x <= xb - LBM__BLOCK; x += LBM__BLOCK) {
+            o = (size_t)x;
+            fl |= lbm__kernel_block_nf(LBM__RUN_ARGS);
+        }
+        o = (size_t)(xb - LBM__BLOCK);
+        if (x < xb && xb - xa >= LBM__BLOCK) fl |= lbm__kernel_block_nf(LBM__RUN_ARGS);
+        o = (size_t)x;
+        if (x < xb && xb - xa < LBM__BLOCK) fl |= lbm__kernel_n_nf(LBM__RUN_ARGS, xb - x);
+    } else {
+        for (; x <= xb - LBM__BLOCK; x += LBM__BLOCK) {
+            o = (size_t)x;
+            fl |= lbm__kernel_block(LBM__RUN_ARGS);
+        }
+        o = (size_t)x; /* (the overlapping last block measured slower here in float) */
+        if (x < xb) fl |= lbm__kernel_n(LBM__RUN_ARGS, xb - x);
     }
     a->neg |= fl & 1;
     a->nonfinite |= fl >> 1;
 }
+#undef LBM__RUN_ARGS
 
 /* Pulled value of population i at cell (x, y): streamed from x - c_i, or bounced
    back if that cell is solid (momentum exchange into a->wf). Returns 0 when the
-   source lies outside a non-periodic x edge (the boundary condition sets it). */
+   source lies outside a non-periodic edge (the boundary condition sets it). */
 LBM_FN int lbm__pull(const lbm_grid *g, int x, int y, int i, lbm__acc *a, lbm_real *v) {
     int nx = g->nx, ny = g->ny, cx = lbm_cx(i), cy = lbm_cy(i), xs = x - cx, ys = y - cy, t;
     size_t s, c = (size_t)x + (size_t)nx * (size_t)y;
@@ -631,16 +797,21 @@ LBM_FN int lbm__pull(const lbm_grid *g, int x, int y, int i, lbm__acc *a, lbm_re
         if (g->left.kind != LBM_EDGE_PERIODIC) return 0;
         xs = xs < 0 ? xs + nx : xs - nx;
     }
-    if (ys < 0) ys += ny;
-    if (ys >= ny) ys -= ny;
+    if (ys < 0 || ys >= ny) {
+        if (!lbm__yperiodic(g)) return 0;
+        ys = ys < 0 ? ys + ny : ys - ny;
+    }
     s = (size_t)xs + (size_t)nx * (size_t)ys;
     t = lbm__type(g, s);
     if (lbm__fluidlike(t)) {
         *v = g->f[i][s];
     } else {
         lbm_real back = g->f[lbm_opposite(i)][c], val = back;
-        if (t == LBM_MOVING_WALL)
-            val += 6 * lbm_weight(i) * g->rho_wall * ((lbm_real)cx * g->u_wall[0] + (lbm_real)cy * g->u_wall[1]);
+        if (t == LBM_MOVING_WALL) {
+            lbm_real wx, wy;
+            lbm__wall_u(g, s, &wx, &wy);
+            val += 6 * lbm_weight(i) * g->rho_wall * ((lbm_real)cx * wx + (lbm_real)cy * wy);
+        }
         *v = val;
         if (a) {
             a->wf[0] -= (double)cx * ((double)back + (double)val);
@@ -680,49 +851,33 @@ LBM_FN void lbm__zou_he(const lbm_edge *e, int side, int y, lbm_real *f) {
     }
 }
 
-/* Any cell: solid cells get zeros; fluid cells gather with bounce-back, edges. */
-LBM_FN void lbm__cell(const lbm_grid *g, const lbm__coll *k, int x, int y, lbm__acc *a) {
-    size_t c = (size_t)x + (size_t)g->nx * (size_t)y;
-    lbm_real f[9], rho, usq;
-    int i, side, t = lbm__type(g, c);
-    if (!lbm__fluidlike(t)) {
-        for (i = 0; i < 9; ++i) g->f_next[i][c] = 0;
+/* Zou-He on any edge; side 0..3: left, right, bottom, top; pos: the row (x edges) or
+   column (y edges) of the cell. A y edge is the x edge of the transposed lattice
+   (x <-> y swaps the directions 1 <-> 2, 3 <-> 4, 6 <-> 8). */
+LBM_FN void lbm__zou_he_side(const lbm_edge *e, int side, int pos, lbm_real *f) {
+    lbm_edge t;
+    lbm_real ft[9];
+    int i, P[9];
+    for (i = 0; i < 9; ++i) P[i] = i == 1 ? 2 : i == 2 ? 1 : i == 3 ? 4 : i == 4 ? 3 : i == 6 ? 8 : i == 8 ? 6 : i;
+    if (side < 2) {
+        lbm__zou_he(e, side, pos, f);
         return;
     }
-    for (i = 0; i < 9; ++i)
-        if (!lbm__pull(g, x, y, i, a, &f[i])) f[i] = 0;
-    side = -1;
-    if (g->left.kind != LBM_EDGE_PERIODIC) {
-        if (x == 0) side = 0;
-        else if (x == g->nx - 1) side = 1;
-    }
-    if (side >= 0) {
-        const lbm_edge *e = side ? &g->right : &g->left;
-        int un[3], ou[3], j;
-        if (side == 0) { un[0] = 1; un[1] = 5; un[2] = 8; ou[0] = 3; ou[1] = 6; ou[2] = 7; }
-        else { un[0] = 3; un[1] = 6; un[2] = 7; ou[0] = 1; ou[1] = 5; ou[2] = 8; }
-        if (e->kind == LBM_EDGE_OUTFLOW) {
-            /* the ghost column outside copies the edge column: an unknown whose ghost
-               source lies in a solid row is bounced back here; the others are copied
-               from the neighbouring column (zero gradient) */
-            int xn = side ? x - 1 : x + 1;
-            for (j = 0; j < 3; ++j) {
-                int i = un[j], ys = y - lbm_cy(i);
-                if (ys < 0) ys += g->ny;
-                if (ys >= g->ny) ys -= g->ny;
-                if (!lbm__fluidlike(lbm__type(g, (size_t)x + (size_t)g->nx * (size_t)ys)))
-                    f[i] = g->f[lbm_opposite(i)][c];
-                else if (!lbm__pull(g, xn, y, i, NULL, &f[i]))
-                    f[i] = 0;
-            }
-        } else {
-            lbm__zou_he(e, side, y, f);
-        }
-        for (j = 0; j < 3; ++j) {
-            a->out[side] += (double)g->f[ou[j]][c];
-            a->in[side] += (double)f[un[j]];
-        }
-    }
+    t = *e;
+    t.ux = e->kind == LBM_EDGE_VELOCITY && e->uy_profile ? e->uy_profile[pos] : e->uy;
+    t.uy = e->ux;
+    t.ux_profile = NULL;
+    for (i = 0; i < 9; ++i) ft[i] = f[P[i]];
+    lbm__zou_he(&t, side - 2, pos, ft);
+    for (i = 0; i < 9; ++i) f[P[i]] = ft[i];
+}
+
+/* Collides the gathered populations f of fluid-like cell c = (x, y) of type t and
+   writes them to f_next. */
+LBM_FN void lbm__collide_cell(const lbm_grid *g, const lbm__coll *k, int x, int y, size_t c, int t, lbm_real *f,
+                              lbm__acc *a) {
+    lbm_real rho, usq;
+    int i;
     if (t == LBM_PARTIAL) {
         lbm__psm(g, k, x, y, c, f, &rho, &usq);
     } else if (t == LBM_POROUS) {
@@ -746,6 +901,97 @@ LBM_FN void lbm__cell(const lbm_grid *g, const lbm__coll *k, int x, int y, lbm__
     for (i = 0; i < 9; ++i) g->f_next[i][c] = f[i];
 }
 
+/* A fluid-like cell (x, y), 0 < x < nx - 1, off any non-periodic edge, whose eight
+   neighbours are all fluid-like (FLUID, POROUS, PARTIAL): plain gather, no bounce-back
+   or edge tests (the same numbers as lbm__cell). rm, r0, rp: rows y-1, y, y+1. */
+LBM_FN void lbm__cell_open(const lbm_grid *g, const lbm__coll *k, int x, int y, size_t rm, size_t r0, size_t rp,
+                           lbm__acc *a) {
+    lbm_real *const *s = g->f;
+    lbm_real f[9];
+    size_t o = (size_t)x;
+    f[0] = s[0][r0 + o];
+    f[1] = s[1][r0 + o - 1];
+    f[2] = s[2][rm + o];
+    f[3] = s[3][r0 + o + 1];
+    f[4] = s[4][rp + o];
+    f[5] = s[5][rm + o - 1];
+    f[6] = s[6][rm + o + 1];
+    f[7] = s[7][rp + o + 1];
+    f[8] = s[8][rp + o - 1];
+    lbm__collide_cell(g, k, x, y, r0 + o, lbm__type(g, r0 + o), f, a);
+}
+
+/* all nine cells around x fluid-like (types 0, 3, 4: bits of 0x19) */
+LBM_FN int lbm__open3(const unsigned char *tm, const unsigned char *t0, const unsigned char *tp, int x) {
+    int m = 1, d;
+    for (d = -1; d <= 1; ++d)
+        m &= (tm[x + d] < 8 && ((0x19 >> tm[x + d]) & 1)) & (t0[x + d] < 8 && ((0x19 >> t0[x + d]) & 1)) &
+             (tp[x + d] < 8 && ((0x19 >> tp[x + d]) & 1));
+    return m;
+}
+
+/* Any cell: solid cells get zeros; fluid cells gather with bounce-back, edges. */
+LBM_FN void lbm__cell(const lbm_grid *g, const lbm__coll *k, int x, int y, lbm__acc *a) {
+    size_t c = (size_t)x + (size_t)g->nx * (size_t)y;
+    lbm_real f[9];
+    int i, side, t = lbm__type(g, c);
+    if (!lbm__fluidlike(t)) {
+        for (i = 0; i < 9; ++i) g->f_next[i][c] = 0;
+        return;
+    }
+    for (i = 0; i < 9; ++i)
+        if (!lbm__pull(g, x, y, i, a, &f[i])) f[i] = 0;
+    side = -1;
+    if (g->left.kind != LBM_EDGE_PERIODIC) {
+        if (x == 0) side = 0;
+        else if (x == g->nx - 1) side = 1;
+    } else if (!lbm__yperiodic(g)) {
+        if (y == 0) side = 2;
+        else if (y == g->ny - 1) side = 3;
+    }
+    if (side >= 0) {
+        const lbm_edge *e = side == 0 ? &g->left : side == 1 ? &g->right : side == 2 ? &g->bottom : &g->top;
+        int un[3], ou[3], j = 0, m = 0;
+        /* unknowns: the three directions pointing into the domain; ou: the three pointing
+           out (both in increasing order, the order of the mass ledger's sums) */
+        for (i = 1; i < 9; ++i) {
+            int cn = side == 0 ? lbm_cx(i) : side == 1 ? -lbm_cx(i) : side == 2 ? lbm_cy(i) : -lbm_cy(i);
+            if (cn == 1) un[j++] = i;
+            if (cn == -1) ou[m++] = i;
+        }
+        if (e->kind == LBM_EDGE_OUTFLOW) {
+            /* the ghost column (row) outside copies the edge column (row): an unknown whose
+               ghost source lies in a solid cell is bounced back here; the others are copied
+               from the neighbouring column (row) (zero gradient) */
+            int xn = side == 0 ? x + 1 : side == 1 ? x - 1 : x;
+            int yn = side == 2 ? y + 1 : side == 3 ? y - 1 : y;
+            for (j = 0; j < 3; ++j) {
+                int i = un[j], xs = x, ys = y;
+                if (side < 2) {
+                    ys = y - lbm_cy(i);
+                    if (ys < 0) ys += g->ny;
+                    if (ys >= g->ny) ys -= g->ny;
+                } else {
+                    xs = x - lbm_cx(i);
+                    if (xs < 0) xs += g->nx;
+                    if (xs >= g->nx) xs -= g->nx;
+                }
+                if (!lbm__fluidlike(lbm__type(g, (size_t)xs + (size_t)g->nx * (size_t)ys)))
+                    f[i] = g->f[lbm_opposite(i)][c];
+                else if (!lbm__pull(g, xn, yn, i, NULL, &f[i]))
+                    f[i] = 0;
+            }
+        } else {
+            lbm__zou_he_side(e, side, side < 2 ? y : x, f);
+        }
+        for (j = 0; j < 3; ++j) {
+            a->out[side] += (double)g->f[ou[j]][c];
+            a->in[side] += (double)f[un[j]];
+        }
+    }
+    lbm__collide_cell(g, k, x, y, c, t, f, a);
+}
+
 LBM_FN int lbm__fluid3(const unsigned char *tm, const unsigned char *t0, const unsigned char *tp, int x) {
     return !(tm[x - 1] | tm[x] | tm[x + 1] | t0[x - 1] | t0[x] | t0[x + 1] | tp[x - 1] | tp[x] | tp[x + 1]);
 }
@@ -762,7 +1008,8 @@ LBM_FN int lbm_step(lbm_grid *g) {
     k = lbm__coll_make(g);
     nx = g->nx;
     ny = g->ny;
-    a.out[0] = a.out[1] = a.in[0] = a.in[1] = a.wf[0] = a.wf[1] = 0;
+    for (i = 0; i < 4; ++i) a.out[i] = a.in[i] = 0;
+    a.wf[0] = a.wf[1] = 0;
     a.neg = a.nonfinite = 0;
     if (g->disks) {
         const lbm_disks *d = g->disks;
@@ -776,7 +1023,7 @@ LBM_FN int lbm_step(lbm_grid *g) {
         size_t r0 = (size_t)nx * (size_t)y;
         size_t rp = (size_t)nx * (size_t)(y == ny - 1 ? 0 : y + 1);
         int x;
-        if (nx < 3) {
+        if (nx < 3 || (!lbm__yperiodic(g) && (y == 0 || y == ny - 1))) {
             for (x = 0; x < nx; ++x) lbm__cell(g, &k, x, y, &a);
             continue;
         }
@@ -792,7 +1039,8 @@ LBM_FN int lbm_step(lbm_grid *g) {
                     while (x < nx - 1 && lbm__fluid3(tm, t0, tp, x)) ++x;
                     lbm__run_fast(g, &k, rm, r0, rp, xa, x, &a);
                 } else {
-                    lbm__cell(g, &k, x, y, &a);
+                    if (lbm__open3(tm, t0, tp, x)) lbm__cell_open(g, &k, x, y, rm, r0, rp, &a);
+                    else lbm__cell(g, &k, x, y, &a);
                     ++x;
                 }
             }
@@ -812,6 +1060,8 @@ LBM_FN int lbm_step(lbm_grid *g) {
     }
     g->outflow[0] += a.out[0] - a.in[0];
     g->outflow[1] += a.out[1] - a.in[1];
+    g->outflow_y[0] += a.out[2] - a.in[2];
+    g->outflow_y[1] += a.out[3] - a.in[3];
     g->wall_force[0] = a.wf[0];
     g->wall_force[1] = a.wf[1];
     g->steps += 1;
@@ -823,24 +1073,50 @@ LBM_FN int lbm_step(lbm_grid *g) {
 /* Fraction of cell (cx, cy) (unit square centred there) inside the disk (X, Y, R):
    exact 0 or 1 when the cell is wholly outside or inside, else the fraction of an
    8 x 8 grid of sub-cell centres inside (error <= ~1/64 per cut cell; the total
-   solid area is far more accurate, the sub-sampling errors averaging out). */
-LBM_FN double lbm__disk_fraction(double cx, double cy, double X, double Y, double R) {
+   solid area is far more accurate, the sub-sampling errors averaging out). The
+   sub-centres inside are counted row by row: those of row j with |px| < h_j,
+   h_j = sqrt(R^2 - py_j^2), an interval of i (8 square roots per row of cells, shared
+   by its cells, not 64 tests per cell). */
+/* h[s] = sqrt(R^2 - py_s^2) for the eight sub-rows py_s of cell row cy, or -1 where a
+   sub-row misses the disk (shared by all the cells of the row) */
+LBM_FN void lbm__disk_rows(double cy, double Y, double R, double *h) {
+    int j;
+    for (j = 0; j < 8; ++j) {
+        double py = cy - 0.5 + (j + 0.5) / 8 - Y, h2 = R * R - py * py;
+        h[j] = h2 > 0 ? sqrt(h2) : -1;
+    }
+}
+LBM_FN double lbm__disk_fraction_rows(double cx, double cy, double X, double Y, double R, const double *hr) {
     double dx = fabs(cx - X), dy = fabs(cy - Y), nx_ = dx > 0.5 ? dx - 0.5 : 0, ny_ = dy > 0.5 ? dy - 0.5 : 0;
-    int i, j, in = 0;
+    double a = cx - 0.5 + 0.5 / 8 - X; /* px of sub-centre i: a + i/8 */
+    int j, in = 0;
     if (nx_ * nx_ + ny_ * ny_ >= R * R) return 0;
     if ((dx + 0.5) * (dx + 0.5) + (dy + 0.5) * (dy + 0.5) <= R * R) return 1;
-    for (i = 0; i < 8; ++i)
-        for (j = 0; j < 8; ++j) {
-            double px = cx - 0.5 + (i + 0.5) / 8 - X, py = cy - 0.5 + (j + 0.5) / 8 - Y;
-            in += px * px + py * py < R * R;
-        }
+    for (j = 0; j < 8; ++j) {
+        double h = hr[j], u, v;
+        int lo, hi;
+        if (h < 0) continue;
+        /* i with -h < a + i/8 < h: the integers strictly inside (u, v) = (8(-h - a), 8(h - a)),
+           clipped to 0..7: lo = floor(u) + 1, hi = ceil(v) - 1 (exact, without floor/ceil calls) */
+        u = 8 * (-h - a);
+        v = 8 * (h - a);
+        if (!(v > 0) || !(u < 7)) continue;
+        lo = u < 0 ? 0 : (int)u + 1;
+        hi = v > 8 ? 7 : ((double)(int)v == v ? (int)v : (int)v + 1) - 1;
+        if (hi >= lo) in += hi - lo + 1;
+    }
     return in / 64.0;
+}
+LBM_FN double lbm__disk_fraction(double cx, double cy, double X, double Y, double R) {
+    double h[8];
+    lbm__disk_rows(cy, Y, R, h);
+    return lbm__disk_fraction_rows(cx, cy, X, Y, R, h);
 }
 
 /* Marks the cells the disks cover: for every LBM_FLUID or LBM_PARTIAL cell, frac[c] =
    the covered fraction of the cell (of the disk covering most of it, owner[c]) and
    type[c] = LBM_PARTIAL where frac > 0, LBM_FLUID elsewhere (cells of other types are
-   left alone). x wraps when the edges are periodic, y always. Then point g->disks,
+   left alone). x (y) wraps when the x (y) edges are periodic. Then point g->disks,
    g->psm_frac = frac, g->psm_owner = owner; call again whenever the disks move. */
 LBM_FN int lbm_psm_map(lbm_grid *g, const lbm_disks *d, unsigned char *type, lbm_real *frac, int *owner) {
     size_t n, c;
@@ -860,21 +1136,27 @@ LBM_FN int lbm_psm_map(lbm_grid *g, const lbm_disks *d, unsigned char *type, lbm
     for (q = 0; q < d->n; ++q) {
         int i0 = (int)floor(d->x[q] - d->r[q]) - 1, i1 = (int)ceil(d->x[q] + d->r[q]) + 1;
         int j0 = (int)floor(d->y[q] - d->r[q]) - 1, j1 = (int)ceil(d->y[q] + d->r[q]) + 1, i, j;
-        for (j = j0; j <= j1; ++j)
-            for (i = i0; i <= i1; ++i) {
-                int xi = i, yj = ((j % g->ny) + g->ny) % g->ny;
+        int xp = g->left.kind == LBM_EDGE_PERIODIC, yp = lbm__yperiodic(g);
+        int xi0 = xp ? ((i0 % g->nx) + g->nx) % g->nx : i0, yj = yp ? ((j0 % g->ny) + g->ny) % g->ny : j0;
+        /* the wrapped indices advance with i and j (one modulo per disk, not per cell) */
+        for (j = j0; j <= j1; ++j, yj = yj + 1 == g->ny && yp ? 0 : yj + 1) {
+            int xi = xi0;
+            double hr[8];
+            if (!yp && (j < 0 || j >= g->ny)) continue;
+            lbm__disk_rows(j, d->y[q], d->r[q], hr);
+            for (i = i0; i <= i1; ++i, xi = xi + 1 == g->nx && xp ? 0 : xi + 1) {
                 double e;
-                if (g->left.kind == LBM_EDGE_PERIODIC) xi = ((i % g->nx) + g->nx) % g->nx;
-                else if (i < 0 || i >= g->nx) continue;
+                if (!xp && (i < 0 || i >= g->nx)) continue;
                 c = (size_t)xi + (size_t)g->nx * (size_t)yj;
                 if (type[c] != LBM_FLUID && type[c] != LBM_PARTIAL) continue;
-                e = lbm__disk_fraction(i, j, d->x[q], d->y[q], d->r[q]);
+                e = lbm__disk_fraction_rows(i, j, d->x[q], d->y[q], d->r[q], hr);
                 if (e > (double)frac[c]) {
                     frac[c] = (lbm_real)e;
                     owner[c] = q;
                     type[c] = LBM_PARTIAL;
                 }
             }
+        }
     }
     g->disks = d;
     g->psm_frac = frac;
@@ -905,15 +1187,15 @@ LBM_FN void lbm__psm(const lbm_grid *g, const lbm__coll *k, int x, int y, size_t
     rx = x - d->x[q];
     ry = y - d->y[q];
     if (g->left.kind == LBM_EDGE_PERIODIC) rx -= g->nx * floor(rx / g->nx + 0.5);
-    ry -= g->ny * floor(ry / g->ny + 0.5);
+    if (lbm__yperiodic(g)) ry -= g->ny * floor(ry / g->ny + 0.5);
     usx = (d->vx ? d->vx[q] : 0) - (d->omega ? d->omega[q] : 0) * ry;
     usy = (d->vy ? d->vy[q] : 0) + (d->omega ? d->omega[q] : 0) * rx;
     for (i = 0; i < 9; ++i) {
         fc[i] = f[i];
         rho += f[i];
-        jx += (lbm_real)lbm_cx(i) * f[i];
-        jy += (lbm_real)lbm_cy(i) * f[i];
     }
+    jx = f[1] - f[3] + f[5] - f[6] - f[7] + f[8]; /* sum c_i f_i, in the order of i */
+    jy = f[2] - f[4] + f[5] + f[6] - f[7] - f[8];
     ux = (jx + (lbm_real)0.5 * k->fx) / rho;
     uy = (jy + (lbm_real)0.5 * k->fy) / rho;
     lbm_equilibrium(rho, ux, uy, feq);
@@ -986,8 +1268,7 @@ LBM_FN int lbm_moments(const lbm_grid *g, lbm_real *rho, lbm_real *ux, lbm_real 
             jx = (jx - (lbm_real)0.5 * g->force[0]) / (r * den);
             jy = (jy - (lbm_real)0.5 * g->force[1]) / (r * den);
         } else if (t == LBM_MOVING_WALL) {
-            jx = g->u_wall[0];
-            jy = g->u_wall[1];
+            lbm__wall_u(g, c, &jx, &jy);
         }
         if (rho) rho[c] = r;
         if (ux) ux[c] = jx;
@@ -996,24 +1277,101 @@ LBM_FN int lbm_moments(const lbm_grid *g, lbm_real *rho, lbm_real *ux, lbm_real 
     return LBM_OK;
 }
 
-/* Total mass (sum of f over fluid cells), in double. */
+/* Neumaier's compensated sum: s + comp holds the running sum to ~ one rounding */
+LBM_FN void lbm__sum_add(double *s, double *comp, double v) {
+    double t = *s + v;
+    if (fabs(*s) >= fabs(v)) *comp += (*s - t) + v;
+    else *comp += (v - t) + *s;
+    *s = t;
+}
+
+/* Total mass (sum of f over fluid cells), in double, as a compensated (Neumaier) sum:
+   correct to about one rounding of the result however many cells are summed (a plain
+   sum drifts by ~1e-10 relative over 1e7 populations). */
 LBM_FN double lbm_mass(const lbm_grid *g) {
     size_t n, c;
-    double m = 0;
+    double m = 0, comp = 0;
     if (lbm__check_views(g)) return 0;
     n = lbm_cells(g->nx, g->ny);
     for (c = 0; c < n; ++c) {
         int i;
         if (!lbm__fluidlike(lbm__type(g, c))) continue;
-        for (i = 0; i < 9; ++i) m += (double)g->f[i][c];
+        for (i = 0; i < 9; ++i) lbm__sum_add(&m, &comp, (double)g->f[i][c]);
     }
-    return m;
+    return m + comp;
+}
+
+/* Force (and torque) of the fluid on every labelled obstacle, by half-way bounce-back
+   momentum exchange (Ladd 1994, Krueger 11.2) on the current state f (post-collision):
+   each link from a fluid cell x to a wall cell x + c_i of label k gives obstacle k
+       dF = c_i (f_i*(x) + f_-i(x, t+1)) = c_i (2 f_i*(x) - 6 w_i rho_w c_i.u_w),
+   u_w the wall cell's velocity (0 for LBM_SOLID), acting at the link's mid-point
+   x + c_i/2; torque[k] (may be NULL) is taken about (px[k], py[k]) (NULL: the point
+   (0, 0)), with the nearest periodic image of each link. It is the momentum the next
+   lbm_step exchanges, so with every wall cell labelled the sum over k is the
+   wall_force that step reports (in steady flow: any step's). Labels come from
+   g->obstacle (required), k in [0, g->n_obstacles); a wall cell with a label
+   outside [-1, n_obstacles) is refused (LBM_ERR_INVALID_ARGUMENT) and fx, fy, torque
+   are then left as they were; otherwise they are overwritten. */
+LBM_FN int lbm_obstacle_forces(const lbm_grid *g, double *fx, double *fy, double *torque, const double *px,
+                               const double *py) {
+    size_t n, c;
+    int st = lbm__check_views(g), k, x, y, i;
+    if (st) return st;
+    if (!g->obstacle || g->n_obstacles < 0 || (g->n_obstacles > 0 && (!fx || !fy))) return LBM_ERR_INVALID_ARGUMENT;
+    if ((px == NULL) != (py == NULL)) return LBM_ERR_INVALID_ARGUMENT;
+    n = lbm_cells(g->nx, g->ny);
+    for (c = 0; c < n; ++c)
+        if (!lbm__fluidlike(lbm__type(g, c)) && (g->obstacle[c] < -1 || g->obstacle[c] >= g->n_obstacles))
+            return LBM_ERR_INVALID_ARGUMENT;
+    for (k = 0; k < g->n_obstacles; ++k) {
+        fx[k] = fy[k] = 0;
+        if (torque) torque[k] = 0;
+    }
+    for (y = 0; y < g->ny; ++y)
+        for (x = 0; x < g->nx; ++x) {
+            c = (size_t)x + (size_t)g->nx * (size_t)y;
+            if (!lbm__fluidlike(lbm__type(g, c))) continue;
+            for (i = 1; i < 9; ++i) {
+                int cx = lbm_cx(i), cy = lbm_cy(i), xs = x + cx, ys = y + cy, t;
+                size_t s;
+                double dfx, dfy, v;
+                if (xs < 0 || xs >= g->nx) {
+                    if (g->left.kind != LBM_EDGE_PERIODIC) continue;
+                    xs = xs < 0 ? xs + g->nx : xs - g->nx;
+                }
+                if (ys < 0 || ys >= g->ny) {
+                    if (!lbm__yperiodic(g)) continue;
+                    ys = ys < 0 ? ys + g->ny : ys - g->ny;
+                }
+                s = (size_t)xs + (size_t)g->nx * (size_t)ys;
+                t = lbm__type(g, s);
+                if (lbm__fluidlike(t) || (k = g->obstacle[s]) < 0) continue;
+                v = 2 * (double)g->f[i][c];
+                if (t == LBM_MOVING_WALL) {
+                    lbm_real wx, wy;
+                    lbm__wall_u(g, s, &wx, &wy);
+                    v -= 6 * (double)lbm_weight(i) * (double)g->rho_wall * (cx * (double)wx + cy * (double)wy);
+                }
+                dfx = cx * v;
+                dfy = cy * v;
+                fx[k] += dfx;
+                fy[k] += dfy;
+                if (torque) {
+                    double rx = x + 0.5 * cx - (px ? px[k] : 0), ry = y + 0.5 * cy - (py ? py[k] : 0);
+                    if (g->left.kind == LBM_EDGE_PERIODIC) rx -= g->nx * floor(rx / g->nx + 0.5);
+                    if (lbm__yperiodic(g)) ry -= g->ny * floor(ry / g->ny + 0.5);
+                    torque[k] += rx * dfy - ry * dfx;
+                }
+            }
+        }
+    return LBM_OK;
 }
 
 LBM_FN int lbm_get_stats(const lbm_grid *g, lbm_stats *s) {
     size_t n, c;
     int st = lbm__check_views(g);
-    double u2max = 0;
+    double u2max = 0, comp = 0;
     if (!s) return LBM_ERR_INVALID_ARGUMENT;
     s->mass = s->rho_min = s->rho_max = s->u_max = s->mach = s->tau = s->nu = 0;
     if (st) return st;
@@ -1031,7 +1389,7 @@ LBM_FN int lbm_get_stats(const lbm_grid *g, lbm_stats *s) {
             jx += lbm_cx(i) * v;
             jy += lbm_cy(i) * v;
         }
-        s->mass += r;
+        lbm__sum_add(&s->mass, &comp, r);
         if (r < s->rho_min) s->rho_min = r;
         if (r > s->rho_max) s->rho_max = r;
         jx = (jx - 0.5 * (double)g->force[0]) / (r * den);
@@ -1039,6 +1397,7 @@ LBM_FN int lbm_get_stats(const lbm_grid *g, lbm_stats *s) {
         u2 = jx * jx + jy * jy;
         if (!(u2 <= u2max)) u2max = u2; /* NaN propagates */
     }
+    s->mass += comp;
     s->u_max = sqrt(u2max);
     s->mach = s->u_max / sqrt(LBM_CS2);
     s->tau = (double)g->tau;

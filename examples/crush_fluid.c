@@ -54,10 +54,10 @@
    cells of the disk's centre are its neighbourhood, each weighted by its
    uncovered fraction 1 - eps (eps from lbm_psm_map; cells fully inside a
    disk weigh 0); c_env is the weighted mean of (rho - rho0) / rho_scale
-   there, and the particle's release of the step, dt k_env (c - c_env)
-   (exactly the expression of cd_advance's Euler step, evaluated before
-   the step), is added with lbm_add_mass to those cells in proportion to
-   the weights. So gas enters the pores and cracks next to the face it
+   there, and the particle's release of the step (coaldiff.h's own,
+   p.released_each: dt k_env (c - c_env) for the Euler step, whatever the
+   method) is added with lbm_add_mass to those cells in proportion to the
+   weights. So gas enters the pores and cracks next to the face it
    leaves from and the open gas outside the sample; where gas accumulates
    (a narrow crack, the gap along a plate) c_env rises and the particle
    desorbs more slowly; a negative release (fluid richer than the coal)
@@ -70,13 +70,13 @@
    converted to DEM units, and handed to dem.h as the disks' external
    forces and torques (p.fx_ext, fy_ext, torque_ext): held over the next
    mechanical step, entering both of velocity Verlet's half kicks as the
-   DEM forces do. before. With rho_gas = 1e-3 the fluid force on a disk stays below ~1
+   DEM forces do. With rho_gas = 1e-3 the fluid force on a disk stays below ~1
    DEM force unit against bond forces ~100: the gas hardly loads the
    sample (as in a real gas); --rho-gas raises it.
 
-   ORDER OF ONE STEP: sources (at c, c_env of the step's start) ->
-   cd_advance (Euler, dt_mech) -> 2 F_fluid into the accumulators ->
-   dem_step -> broken bonds (links, exposure, cd_prepare) -> plates rows,
+   ORDER OF ONE STEP: cd_advance (Euler, dt_mech; each particle's release
+   in released_each) -> those releases into the fluid -> dem_step (the
+   fluid force as external forces) -> broken bonds (links, exposure, cd_prepare) -> plates rows,
    lbm_psm_map, lbm_step (every --lbm-every steps) -> c_env from the fluid.
 
    CONSERVATION (checked at every CSV row)
@@ -132,9 +132,7 @@
    be moving walls), no helper to turn a fluid cell solid with its mass
    kept (done here by hand), lbm_mass's plain sum loses ~1e-7 on a grid of
    unit densities, lbm_psm_map (8 x 8 sub-samples of every rim cell of every
-   disk, every step) costs 70 % of lbm_step here. coaldiff.h reports only the total released, not each
-   particle's: the per-particle release is recomputed here with cd_advance's
-   Euler expression (it would not match a scheme other than CD_EULER).
+   disk, every step) costs 70 % of lbm_step here.
 */
 #define _POSIX_C_SOURCE 200809L
 #include <math.h>
@@ -188,6 +186,7 @@ typedef struct fluid {
     lbm_disks d;
     double *X, *Y, *R, *VX, *VY, *OM, *FX, *FY, *TQ; /* the disks in lattice units */
     double *ffx, *ffy, *ftq;    /* fluid force and torque on each disk, DEM units */
+    double *rel;                /* each particle's release in the last diffusion step (coaldiff.h) */
     long *cell;                 /* mass sources of one step */
     lbm_real *dm;
     int cap_src;
@@ -295,11 +294,11 @@ static void fluid_cenv(const fluid *fl, scene *sc) {
     }
 }
 
-/* The amount each exposed particle releases in the Euler step of dt (the
-   expression cd_advance uses, dt k_env (c - c_env), at the state before the
-   step), spread over its neighbourhood as lattice mass amount rho_scale / dx^2.
-   Call BEFORE cd_advance. Returns an lbm status. */
-static int fluid_sources(fluid *fl, const scene *sc, double dt) {
+/* The amount each exposed particle released in the last diffusion step
+   (fl->rel, coaldiff.h's released_each), spread over its neighbourhood as
+   lattice mass, amount rho_scale / dx^2. Call AFTER cd_advance, before the
+   particles move. Returns an lbm status. */
+static int fluid_sources(fluid *fl, const scene *sc) {
     long cell[NEIGH_CAP];
     double w[NEIGH_CAP], ws;
     int i, k, n, m = 0;
@@ -307,7 +306,7 @@ static int fluid_sources(fluid *fl, const scene *sc, double dt) {
     for (i = 0; i < sc->np; ++i) {
         double out;
         if (sc->role[i] != CD_EXPOSED || !(sc->kenv[i] > 0)) continue;
-        out = dt * sc->kenv[i] * (sc->c[i] - sc->cenv[i]);
+        out = fl->rel[i];
         n = fluid_neigh(fl, i, cell, w, NEIGH_CAP, &ws);
         if (n == 0 || !(ws > 0)) return LBM_ERR_INVALID_ARGUMENT;
         if (m + n > fl->cap_src) return LBM_ERR_INVALID_ARGUMENT;
@@ -352,7 +351,7 @@ static double fluid_out(const fluid *fl) {
 
 static void fluid_free(fluid *fl) {
     void *v[] = {fl->buf, fl->frac, fl->type, fl->owner, fl->X, fl->Y, fl->R, fl->VX, fl->VY, fl->OM,
-                 fl->FX, fl->FY, fl->TQ, fl->ffx, fl->ffy, fl->ftq, fl->cell, fl->dm};
+                 fl->FX, fl->FY, fl->TQ, fl->ffx, fl->ffy, fl->ftq, fl->rel, fl->cell, fl->dm};
     size_t k;
     for (k = 0; k < sizeof v / sizeof v[0]; ++k) free(v[k]);
 }
@@ -389,6 +388,7 @@ static int fluid_build(fluid *fl, const scene *sc, const options *o, double dt_m
     fl->TQ = xcalloc(np, sizeof(double), &fail);
     fl->ffx = xcalloc(np, sizeof(double), &fail); fl->ffy = xcalloc(np, sizeof(double), &fail);
     fl->ftq = xcalloc(np, sizeof(double), &fail);
+    fl->rel = xcalloc(np, sizeof(double), &fail);
     fl->cap_src = NEIGH_CAP * sc->np;
     fl->cell = xcalloc((size_t)fl->cap_src, sizeof(long), &fail);
     fl->dm = xcalloc((size_t)fl->cap_src, sizeof(lbm_real), &fail);
@@ -670,6 +670,7 @@ int main(int argc, char **argv) {
         return 1;
     }
     sc.s.p.fx_ext = fl.ffx; sc.s.p.fy_ext = fl.ffy; sc.s.p.torque_ext = fl.ftq; /* the gas drags the disks */
+    sc.d.p.released_each = fl.rel; /* and takes what each particle releases */
     ncell = lbm_cells(fl.nx, fl.ny);
     printf("crush_fluid: %d disks, %d bonds, width %g, height %.4f; plates at %g each; dt_mech %.5g, %ld steps\n",
            sc.np, sc.nl, sc.width, sc.h0, o.speed, dt, n_steps);
@@ -749,22 +750,23 @@ int main(int argc, char **argv) {
             }
         }
         if (last) break;
-        /* gas: sources into the fluid at the step's start state, then the Euler step */
+        /* gas: the diffusion step, then what each particle released into the fluid */
         ta = sup_now();
-        if ((st = fluid_sources(&fl, &sc, dt)) != LBM_OK) {
-            fprintf(stderr, "crush_fluid: sources at t = %g: %s\n", t, lbm_status_message(st));
+        memset(fl.rel, 0, sizeof(double) * (size_t)sc.np);
+        if ((st = cd_advance(&sc.d, CD_EULER, dt, sc.work)) != CD_OK) {
+            fprintf(stderr, "crush_fluid: diffusion at t = %g: %s\n", t, cd_status_message(st));
             break;
         }
         tb = sup_now();
-        t_couple += tb - ta;
-        if ((st = cd_advance(&sc.d, CD_EULER, dt, sc.work)) != CD_OK) {
-            fprintf(stderr, "crush_fluid: diffusion at t = %g: %s\n", t, cd_status_message(st));
+        t_diff += tb - ta;
+        if ((st = fluid_sources(&fl, &sc)) != LBM_OK) {
+            fprintf(stderr, "crush_fluid: sources at t = %g: %s\n", t, lbm_status_message(st));
             break;
         }
         /* the fluid force and torque enter dem_step as the disks' external forces
            (sc.s.p.fx_ext = fl.ffx, ...: set once, the arrays are refreshed each step) */
         ta = sup_now();
-        t_diff += ta - tb;
+        t_couple += ta - tb;
         if ((st = dem_step(&sc.s, dt)) != DEM_OK) {
             fprintf(stderr, "crush_fluid: step %ld (t = %g): %s\n", step, t, dem_status_message(st));
             break;

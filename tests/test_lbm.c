@@ -25,6 +25,18 @@
                      periodic square array against Sangani and Acrivos (1982) as the
                      resolution grows, momentum balance in steady state, and fluid + disk
                      momentum = m g t for a disk settling under gravity.
+     obstacles       labelled walls: Couette between two walls moving at -U and +U (one
+                     velocity per label) exact to round-off, the shear force on each wall
+                     from lbm_obstacle_forces against rho nu 2U/H; Schaefer-Turek 2D-1
+                     (Re = 20) cylinder drag c_D at D = 10 against 5.57953523384 (within
+                     5 %); per-obstacle forces add up to the step's wall_force; a
+                     bounce-back disk in a periodic square array against Sangani and
+                     Acrivos (1982) as the resolution grows, with the force balance.
+     y_edges         Zou-He velocity / pressure and open-outflow edges on y: a channel run
+                     along y equals the x channel transposed (to 1e-10 of u_max), mass
+                     budget through outflow_y to 1e-13; bad edge combinations refused.
+     mass_sum        lbm_mass / lbm_get_stats as compensated sums: 9.4 million
+                     populations of fl(0.1) summed exactly, where a plain sum is 1e-10 off.
      checks          tau <= 1/2 refused, lbm_check, statistics (Mach), unit conversion. */
 #include <stdlib.h>
 #include <string.h>
@@ -553,6 +565,338 @@ static void test_psm(void) {
     }
 }
 
+/* ---- labelled obstacles: per-obstacle momentum exchange, one velocity per moving wall ---- */
+
+/* Schaefer-Turek 2D-1 (Schaefer and Turek 1996, reference values of John and Matthies
+   2001): channel 2.2 x 0.41, cylinder D = 0.1 centred at (0.2, 0.2), parabolic inlet
+   U_max = 0.3 (U_mean = 0.2), nu = 1e-3, Re = U_mean D / nu = 20, rho = 1;
+   c_D = 2 F_x / (rho U_mean^2 D) = 5.57953523384, c_L = 0.010618948146. Here D cells
+   across, a staircase bounce-back disk (cells whose centre lies inside the circle; the
+   centre put half a cell downstream, at x = 2D + 1/2, so that the staircase is
+   symmetric, 10 x 10 cells for D = 10), Zou-He velocity inlet, Zou-He pressure outlet,
+   half-way bounce-back walls, TRT (Lambda = 3/16), U_mean = 0.05 in lattice units
+   (Ma = 0.13 at U_max), started from the undisturbed Poiseuille flow and run until c_D
+   changes by < 1e-4 relative over 1000 steps. The drag comes from lbm_obstacle_forces
+   (label 0 on the cylinder, the walls labelled 1, 2). */
+static double schaefer_turek(int D, double *cl, double *ratio_walls, long *steps_run, int *status) {
+    tgrid t;
+    int H = (int)(4.1 * D + 0.5), nx = 22 * D + 1, ny = H + 2, x, y, st = LBM_OK, k;
+    double um = 0.05, nu = um * D / 20.0, tau = 0.5 + 3 * nu, xc = 2.0 * D + 0.5, yc = 2.0 * D + 0.5, r = 0.5 * D;
+    double fx[3], fy[3], last = 0, cd = 0;
+    size_t n = lbm_cells(nx, ny), c;
+    lbm_real *uin = (lbm_real *)calloc((size_t)ny, sizeof(lbm_real));
+    lbm_real *rho = (lbm_real *)malloc(n * sizeof(lbm_real)), *ux = (lbm_real *)calloc(n, sizeof(lbm_real));
+    int *lab = (int *)malloc(n * sizeof(int));
+    long s;
+    tg_make(&t, nx, ny, 1);
+    tg_walls(&t, LBM_SOLID);
+    for (y = 1; y <= H; ++y) uin[y] = (lbm_real)(1.5 * um * 4 * (y - 0.5) * (H - y + 0.5) / ((double)H * H));
+    for (y = 0; y < ny; ++y)
+        for (x = 0; x < nx; ++x) {
+            c = (size_t)x + (size_t)nx * y;
+            lab[c] = y == 0 ? 1 : y == ny - 1 ? 2 : -1;
+            rho[c] = 1;
+            ux[c] = uin[y];
+            if ((x - xc) * (x - xc) + (y - yc) * (y - yc) <= r * r) {
+                t.type[c] = LBM_SOLID;
+                lab[c] = 0;
+            }
+        }
+    t.g.collision = LBM_TRT;
+    t.g.magic = (lbm_real)(3.0 / 16.0);
+    t.g.tau = (lbm_real)tau;
+    t.g.left.kind = LBM_EDGE_VELOCITY;
+    t.g.left.ux_profile = uin;
+    t.g.right.kind = LBM_EDGE_PRESSURE;
+    t.g.right.rho = 1;
+    t.g.obstacle = lab;
+    t.g.n_obstacles = 3;
+    lbm_init_equilibrium(&t.g, rho, ux, NULL); /* start from the undisturbed Poiseuille flow */
+    for (s = 0; s < 100000; s += 1000) {
+        for (k = 0; k < 1000 && st == LBM_OK; ++k) st = lbm_step(&t.g);
+        if (st) break;
+        lbm_obstacle_forces(&t.g, fx, fy, NULL, NULL, NULL);
+        cd = 2 * fx[0] / (um * um * D);
+        if (fabs(cd - last) < 1e-4 * fabs(cd)) break;
+        last = cd;
+    }
+    s += 1000;
+    *cl = 2 * fy[0] / (um * um * D);
+    *steps_run = s;
+    *status = st;
+    /* the next step's total wall force is the sum over the labels */
+    lbm_obstacle_forces(&t.g, fx, fy, NULL, NULL, NULL);
+    lbm_step(&t.g);
+    *ratio_walls = fabs(fx[0] + fx[1] + fx[2] - t.g.wall_force[0]) / fabs(t.g.wall_force[0]) +
+                   fabs(fy[0] + fy[1] + fy[2] - t.g.wall_force[1]) / fabs(t.g.wall_force[0]);
+    free(uin);
+    free(rho);
+    free(ux);
+    free(lab);
+    tg_free(&t);
+    return cd;
+}
+
+/* Couette flow between two walls moving in opposite directions (labels 0, 1 with their
+   own velocities -U, +U): u(y) = U (2 y'/H - 1), exact to round-off; the shear force
+   on each wall, rho nu (2U/H) per unit length (against its motion), from
+   lbm_obstacle_forces. */
+static void obstacle_couette(void) {
+    tgrid t;
+    int H = 16, nx = 5, ny = H + 2, y, x, st;
+    double U = 0.04, tau = 0.9, nu = (tau - 0.5) / 3, *prof = (double *)malloc((size_t)ny * sizeof(double));
+    double emax = 0, fx[2], fy[2], tq[2], px[2] = {0, 0}, py[2] = {0, 0}, fa = 2 * U / H * nu * nx, keep;
+    lbm_real wx[2], wy[2] = {0, 0};
+    int *lab = (int *)malloc(lbm_cells(nx, ny) * sizeof(int));
+    wx[0] = (lbm_real)-U;
+    wx[1] = (lbm_real)U;
+    tg_make(&t, nx, ny, 1);
+    tg_walls(&t, LBM_MOVING_WALL);
+    for (x = 0; x < nx; ++x) t.type[x] = LBM_MOVING_WALL; /* both walls move */
+    for (y = 0; y < ny; ++y)
+        for (x = 0; x < nx; ++x) lab[x + nx * y] = y == 0 ? 0 : y == ny - 1 ? 1 : -1;
+    t.g.collision = LBM_TRT;
+    t.g.tau = (lbm_real)tau;
+    t.g.obstacle = lab;
+    t.g.n_obstacles = 2;
+    t.g.obstacle_ux = wx;
+    t.g.obstacle_uy = wy;
+    t.g.u_wall[0] = (lbm_real)0.3; /* ignored: the labels' velocities win */
+    CHECK(lbm_check(&t.g, NULL) == LBM_OK, "labelled moving walls pass lbm_check");
+    lbm_init_uniform(&t.g, 1, 0, 0);
+    st = run_steady(&t.g, 2, 1e-15 * U, 2000, 400000, prof);
+    CHECK(st == LBM_OK, "%s", lbm_status_message(st));
+    for (y = 1; y <= H; ++y) {
+        double d = fabs(prof[y] - U * (2 * (y - 0.5) / H - 1));
+        if (d > emax) emax = d;
+    }
+    py[1] = ny - 1;
+    st = lbm_obstacle_forces(&t.g, fx, fy, tq, px, py);
+    printf("  couette, walls at -U and +U (U = %.2f, H = %d, TRT tau = %.1f): max |u - U(2y/H - 1)| / U = %.2e;"
+           " wall forces %.6e, %.6e vs -+rho nu 2U/H nx = %.6e\n", U, H, tau, emax / U, fx[0], fx[1], fa);
+    CHECK(st == LBM_OK, "obstacle forces: %s", lbm_status_message(st));
+    CHECK(emax / U < 1e-12, "two-wall Couette profile error %.3g", emax / U);
+    CHECK_REL(fx[0], fa, 1e-6, "bottom wall dragged along +x");
+    CHECK_REL(fx[1], -fa, 1e-6, "top wall dragged along -x");
+    CHECK(fabs(fy[0] + fy[1]) < 1e-9 * fa, "no net normal force");
+    {   /* a bad label is refused and leaves the outputs alone */
+        keep = fx[0];
+        lab[3] = 5;
+        CHECK(lbm_obstacle_forces(&t.g, fx, fy, NULL, NULL, NULL) == LBM_ERR_INVALID_ARGUMENT && fx[0] == keep,
+              "label out of range refused, outputs unchanged");
+        CHECK(lbm_check(&t.g, NULL) == LBM_ERR_INVALID_ARGUMENT, "lbm_check finds the bad label");
+        lab[3] = 0;
+    }
+    free(lab);
+    free(prof);
+    tg_free(&t);
+}
+
+/* A fixed bounce-back disk (staircase) in a periodic L x L box, solid fraction 0.05,
+   driven by a body force: drag F / (mu U) from lbm_obstacle_forces against Sangani and
+   Acrivos (1982) (the formula of psm_array), U the superficial velocity (total fluid
+   momentum / box area). Also the force balance: disk force = body force on the fluid. */
+static double bb_array(int L, double *balance, int *status) {
+    tgrid t;
+    size_t n = (size_t)L * L, c;
+    double phi = 0.05, R = L * sqrt(phi / PI), X = 0.5 * L - 0.3, Y = 0.5 * L + 0.2, tau = 1.0, nu = (tau - 0.5) / 3;
+    double Fb = 1e-6 * 32.0 / L * 32.0 / L, fx, fy, U = 0, nfl = 0, K, Ksa;
+    long steps = (long)(3.0 * L * L / nu), k;
+    lbm_real *ux = (lbm_real *)malloc(n * sizeof(lbm_real));
+    int *lab = (int *)malloc(n * sizeof(int)), x, y, st = LBM_OK;
+    tg_make(&t, L, L, 1);
+    for (y = 0; y < L; ++y)
+        for (x = 0; x < L; ++x) {
+            c = (size_t)x + (size_t)L * y;
+            lab[c] = -1;
+            if ((x - X) * (x - X) + (y - Y) * (y - Y) <= R * R) {
+                t.type[c] = LBM_SOLID;
+                lab[c] = 0;
+            } else {
+                nfl += 1;
+            }
+        }
+    t.g.collision = LBM_TRT;
+    t.g.tau = (lbm_real)tau;
+    t.g.force[0] = (lbm_real)Fb;
+    t.g.obstacle = lab;
+    t.g.n_obstacles = 1;
+    lbm_init_uniform(&t.g, 1, 0, 0);
+    for (k = 0; k < steps && st == LBM_OK; ++k) st = lbm_step(&t.g);
+    *status = st;
+    lbm_moments(&t.g, NULL, ux, NULL);
+    for (c = 0; c < n; ++c) U += ux[c]; /* 0 in solid cells */
+    U /= (double)n;
+    /* the steady state keeps a period-2 (checkerboard) wiggle of ~1e-5 relative in the
+       exchanged momentum: average two consecutive steps */
+    lbm_obstacle_forces(&t.g, &fx, &fy, NULL, NULL, NULL);
+    if (lbm_step(&t.g) == LBM_OK) {
+        double fx2, fy2;
+        lbm_obstacle_forces(&t.g, &fx2, &fy2, NULL, NULL, NULL);
+        fx = 0.5 * (fx + fx2);
+        fy = 0.5 * (fy + fy2);
+    }
+    *balance = fabs(fx - Fb * nfl) / (Fb * nfl) + fabs(fy) / (Fb * nfl);
+    K = fx / (nu * U);
+    Ksa = 4 * PI / (-0.5 * log(phi) - 0.738 + phi - 0.887 * phi * phi + 2.039 * phi * phi * phi);
+    free(ux);
+    free(lab);
+    tg_free(&t);
+    return K / Ksa - 1;
+}
+
+static void test_obstacles(void) {
+    const int Ls[3] = {16, 32, 48};
+    double cd, cl, sum, e[3], bal, cd_ref = 5.57953523384, cl_ref = 0.010618948146;
+    long steps;
+    int k, st;
+    obstacle_couette();
+    cd = schaefer_turek(10, &cl, &sum, &steps, &st);
+    printf("  schaefer-turek 2D-1 (Re 20), D = 10 cells, %ld steps: c_D = %.4f (ref %.4f, %+.2f%%),"
+           " c_L = %.4f (ref %.4f); |sum over obstacles - wall_force| / |wall_force| = %.1e\n",
+           steps, cd, cd_ref, 100 * (cd / cd_ref - 1), cl, cl_ref, sum);
+    CHECK(st == LBM_OK, "%s", lbm_status_message(st));
+    CHECK(sum < 1e-12, "per-obstacle forces add up to the step's wall force: %.3g", sum);
+    CHECK_REL(cd, cd_ref, 0.05, "Schaefer-Turek c_D at D = 10 within 5 %");
+    for (k = 0; k < 3; ++k) {
+        e[k] = bb_array(Ls[k], &bal, &st);
+        printf("  bounce-back disk, periodic array phi=0.05, TRT tau=1, L=%d (R=%.2f): drag / Sangani-Acrivos - 1"
+               " = %+.4f, force balance %.1e\n", Ls[k], Ls[k] * sqrt(0.05 / PI), e[k], bal);
+        CHECK(st == LBM_OK, "%s", lbm_status_message(st));
+        CHECK(bal < 1e-9, "disk force balances the body force: %.3g", bal);
+    }
+    CHECK(fabs(e[2]) < fabs(e[0]) && fabs(e[2]) < 0.05, "bounce-back drag converges to Sangani-Acrivos: %.3g %.3g %.3g",
+          e[0], e[1], e[2]);
+}
+
+/* ---- y edges: the transposed channel ---------------------------------------------- */
+
+/* A channel with an obstacle, inlet of kind k_in, outlet of kind k_out, force-driven when
+   forced; run along x (walls rows y = 0, ny - 1; edges left / right) or, transposed,
+   along y (walls columns x = 0, nx - 1; edges bottom / top). Returns the status; fills
+   the stream-wise velocity us, cross velocity uc and rho per (s, c) = (stream-wise,
+   cross) cell, and the mass budget error relative to the mass. */
+static int channel_xy(int along_y, int k_in, int k_out, int forced, int steps, double *us, double *uc,
+                      double *rho_sc, double *budget, double *flux) {
+    tgrid t;
+    int H = 12, L = 41, nc = H + 2, nx = along_y ? nc : L, ny = along_y ? L : nc, s, st = LBM_OK, a, b;
+    double tau = 0.7, nu = (tau - 0.5) / 3, umax = 0.03, m0, m1, o0, o1;
+    size_t n = lbm_cells(nx, ny);
+    lbm_real *uin = (lbm_real *)calloc((size_t)nc, sizeof(lbm_real)), *r = (lbm_real *)malloc(n * sizeof(lbm_real));
+    lbm_real *ux = (lbm_real *)malloc(n * sizeof(lbm_real)), *uy = (lbm_real *)malloc(n * sizeof(lbm_real));
+    lbm_edge *ein, *eout;
+    tg_make(&t, nx, ny, 1);
+    for (a = 0; a < L; ++a) { /* walls along the stream */
+        size_t c0 = along_y ? (size_t)nx * a : (size_t)a, c1 = along_y ? (size_t)nx * a + nx - 1 : (size_t)a + (size_t)nx * (ny - 1);
+        t.type[c0] = t.type[c1] = LBM_SOLID;
+    }
+    t.type[along_y ? 5 + (size_t)nx * 20 : 20 + (size_t)nx * 5] = LBM_SOLID; /* an obstacle, off the axis */
+    for (b = 1; b <= H; ++b) uin[b] = (lbm_real)(umax * 4 * (b - 0.5) * (H - b + 0.5) / (H * H));
+    t.g.collision = LBM_TRT;
+    t.g.tau = (lbm_real)tau;
+    t.g.force[along_y ? 1 : 0] = (lbm_real)(forced ? 8 * nu * umax / (H * H) : 0);
+    ein = along_y ? &t.g.bottom : &t.g.left;
+    eout = along_y ? &t.g.top : &t.g.right;
+    ein->kind = k_in;
+    eout->kind = k_out;
+    ein->rho = (lbm_real)1.0005;
+    eout->rho = 1;
+    if (along_y) ein->uy_profile = uin;
+    else ein->ux_profile = uin;
+    lbm_init_uniform(&t.g, 1, 0, 0);
+    m0 = lbm_mass(&t.g);
+    for (s = 0; s < steps && st == LBM_OK; ++s) st = lbm_step(&t.g);
+    m1 = lbm_mass(&t.g);
+    o0 = along_y ? t.g.outflow_y[0] : t.g.outflow[0];
+    o1 = along_y ? t.g.outflow_y[1] : t.g.outflow[1];
+    *budget = (m1 - (m0 - o0 - o1)) / m0;
+    *flux = o1;
+    if (along_y) CHECK(t.g.outflow[0] == 0 && t.g.outflow[1] == 0, "no x outflow in a y channel");
+    lbm_moments(&t.g, r, ux, uy);
+    for (a = 0; a < L; ++a)
+        for (b = 0; b < nc; ++b) {
+            size_t c = along_y ? (size_t)b + (size_t)nx * a : (size_t)a + (size_t)nx * b, k = (size_t)a * nc + b;
+            us[k] = along_y ? uy[c] : ux[c];
+            uc[k] = along_y ? ux[c] : uy[c];
+            rho_sc[k] = r[c];
+        }
+    free(uin);
+    free(r);
+    free(ux);
+    free(uy);
+    tg_free(&t);
+    return st;
+}
+
+static void test_y_edges(void) {
+    const int kin[3] = {LBM_EDGE_VELOCITY, LBM_EDGE_PRESSURE, LBM_EDGE_PRESSURE};
+    const int kout[3] = {LBM_EDGE_PRESSURE, LBM_EDGE_PRESSURE, LBM_EDGE_OUTFLOW};
+    const int forced[3] = {0, 0, 1};
+    const char *name[3] = {"velocity inlet -> pressure outlet", "pressure inlet -> pressure outlet",
+                           "forced, pressure inlet -> open outflow"};
+    size_t n = 41 * 14, k;
+    double *v[6], bx, by, fxx, fyy;
+    int m, i, sx, sy;
+    for (i = 0; i < 6; ++i) v[i] = (double *)malloc(n * sizeof(double));
+    for (m = 0; m < 3; ++m) {
+        double du = 0, dr = 0, umax = 0;
+        sx = channel_xy(0, kin[m], kout[m], forced[m], 6000, v[0], v[1], v[2], &bx, &fxx);
+        sy = channel_xy(1, kin[m], kout[m], forced[m], 6000, v[3], v[4], v[5], &by, &fyy);
+        CHECK(sx == LBM_OK && sy == LBM_OK, "%s: %s / %s", name[m], lbm_status_message(sx), lbm_status_message(sy));
+        for (k = 0; k < n; ++k) {
+            /* transposing x <-> y maps (ux, uy) to (uy, ux): the cross velocity keeps its sign */
+            du = fmax(du, fmax(fabs(v[0][k] - v[3][k]), fabs(v[1][k] - v[4][k])));
+            dr = fmax(dr, fabs(v[2][k] - v[5][k]));
+            umax = fmax(umax, fabs(v[0][k]));
+        }
+        printf("  y edges, %s: along y vs along x, max |du| / u_max = %.1e, max |drho| = %.1e;"
+               " mass budget %.1e (x) %.1e (y); out-flux %.10g (x) %.10g (y)\n",
+               name[m], du / umax, dr, bx, by, fxx, fyy);
+        CHECK(du / umax < 1e-10 && dr < 1e-12, "%s: the y channel is the transposed x channel", name[m]);
+        CHECK(fabs(by) < 1e-13 && fabs(bx) < 1e-13, "%s: mass budget through the y edges", name[m]);
+        CHECK_REL(fyy, fxx, 1e-10, "the same flux leaves through the top edge");
+    }
+    for (i = 0; i < 6; ++i) free(v[i]);
+    {   /* mixing periodic and non-periodic: y edges need periodic x edges */
+        tgrid t;
+        tg_make(&t, 8, 8, 1);
+        lbm_init_uniform(&t.g, 1, 0, 0);
+        t.g.bottom.kind = LBM_EDGE_PRESSURE;
+        CHECK(lbm_step(&t.g) == LBM_ERR_BAD_EDGE, "one periodic y edge only is refused");
+        t.g.top.kind = LBM_EDGE_OUTFLOW;
+        t.g.left.kind = t.g.right.kind = LBM_EDGE_OUTFLOW;
+        CHECK(lbm_step(&t.g) == LBM_ERR_BAD_EDGE, "non-periodic x and y edges together are refused");
+        t.g.left.kind = t.g.right.kind = LBM_EDGE_PERIODIC;
+        CHECK(lbm_step(&t.g) == LBM_OK && t.g.steps == 1, "y pressure / outflow edges accepted");
+        tg_free(&t);
+    }
+}
+
+/* lbm_mass as a compensated sum: a 2048 x 512 grid (9.4 million populations) with every
+   population = fl(0.1): the exact total is 9 nx ny fl(0.1) (one rounding of an exact
+   product); a plain double sum in the same order drifts by ~1e-10 relative. */
+static void test_mass_sum(void) {
+    tgrid t;
+    int nx = 2048, ny = 512, i;
+    size_t n = lbm_cells(nx, ny), c;
+    double exact, plain = 0, m, v = 0.1;
+    lbm_stats s;
+    tg_make(&t, nx, ny, 0);
+    for (i = 0; i < 9; ++i)
+        for (c = 0; c < n; ++c) t.g.f[i][c] = (lbm_real)v;
+    exact = 9.0 * (double)n * (double)(lbm_real)v;
+    for (c = 0; c < n; ++c)
+        for (i = 0; i < 9; ++i) plain += (double)t.g.f[i][c];
+    m = lbm_mass(&t.g);
+    lbm_get_stats(&t.g, &s);
+    printf("  mass sum over %zu populations of %.1f: lbm_mass rel. error %.1e, lbm_get_stats %.1e, plain sum %.1e\n",
+           9 * n, v, (m - exact) / exact, (s.mass - exact) / exact, (plain - exact) / exact);
+    CHECK_REL(m, exact, 2e-16, "compensated lbm_mass");
+    CHECK_REL(s.mass, exact, 1e-15, "compensated lbm_get_stats mass (per-cell sums rounded)");
+    CHECK(fabs(plain - exact) > 1000 * fabs(m - exact), "the plain sum is far worse (%.3g)", (plain - exact) / exact);
+    tg_free(&t);
+}
+
 static int all_finite(const lbm_grid *g) {
     size_t n = lbm_cells(g->nx, g->ny), c;
     int i;
@@ -686,5 +1030,8 @@ int main(void) {
     RUN(test_brinkman);
     RUN(test_psm);
     RUN(test_low_viscosity);
+    RUN(test_obstacles);
+    RUN(test_y_edges);
+    RUN(test_mass_sum);
     return check_summary();
 }
