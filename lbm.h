@@ -23,8 +23,12 @@
               Why TRT: with Lambda fixed, the steady solution depends on tau only
               through nu, so half-way bounce-back walls sit at the same place for
               every viscosity (BGK's wall moves with tau; Lambda = 3/16 puts a
-              Poiseuille wall exactly half-way), and Lambda = 1/4 keeps the
-              scheme stable down to tau -> 1/2 where BGK blows up. The forcing
+              Poiseuille wall exactly half-way). Near tau = 1/2 neither is
+              stable in general: on a uniform flow at U = 0.2 with a broadband
+              perturbation, tau = 1/2 + 1e-6, BGK fails while TRT (Lambda = 1/4)
+              runs 3000 steps (tests/test_lbm.c), but on a Taylor-Green vortex
+              advected at Ma 0.17 TRT fails at step 2682 and BGK runs on
+              (tests/test_extremes_mech.c); both return a status. The forcing
               term is split the same way: S^+ with (1 - omega+/2), S^- with
               (1 - omega-/2). BGK is run as TRT with omega- = omega+.
    The stored state f (lbm_grid.f) is the post-collision population of the
@@ -704,7 +708,7 @@ LBM_FN void lbm__psm(const lbm_grid *g, const lbm__coll *k, int x, int y, size_t
 typedef struct lbm__acc {
     double out[4], in[4];   /* mass streamed out / let in through left, right, bottom, top edge */
     double wf[2];           /* momentum given to solid cells */
-    int neg, nonfinite;
+    int neg, nonfinite, badcell;
 } lbm__acc;
 
 /* The fast kernel: cells j < n (n = LBM__BLOCK for the fixed-length version) whose
@@ -889,6 +893,7 @@ LBM_FN void lbm__collide_cell(const lbm_grid *g, const lbm__coll *k, int x, int 
             jx += (lbm_real)lbm_cx(i) * f[i];
             jy += (lbm_real)lbm_cy(i) * f[i];
         }
+        if (!(sg >= 0 && sg < 2)) a->badcell = 1; /* no steady drag there: refused below */
         den = 1 + (lbm_real)0.5 * sg;
         kp.fx = k->fx - sg * (jx + (lbm_real)0.5 * k->fx) / den;
         kp.fy = k->fy - sg * (jy + (lbm_real)0.5 * k->fy) / den;
@@ -1010,7 +1015,7 @@ LBM_FN int lbm_step(lbm_grid *g) {
     ny = g->ny;
     for (i = 0; i < 4; ++i) a.out[i] = a.in[i] = 0;
     a.wf[0] = a.wf[1] = 0;
-    a.neg = a.nonfinite = 0;
+    a.neg = a.nonfinite = a.badcell = 0;
     if (g->disks) {
         const lbm_disks *d = g->disks;
         int q;
@@ -1047,10 +1052,11 @@ LBM_FN int lbm_step(lbm_grid *g) {
         }
         lbm__cell(g, &k, nx - 1, y, &a);
     }
-    if ((a.nonfinite || a.neg) && g->disks) {
+    if ((a.nonfinite || a.neg || a.badcell) && g->disks) {
         int q;
         for (q = 0; q < g->disks->n; ++q) g->disks->fx[q] = g->disks->fy[q] = g->disks->torque[q] = 0;
     }
+    if (a.badcell) return LBM_ERR_BAD_CELL_TYPE;
     if (a.nonfinite) return LBM_ERR_NON_FINITE;
     if (a.neg) return LBM_ERR_UNSTABLE;
     for (i = 0; i < 9; ++i) {
@@ -1113,6 +1119,21 @@ LBM_FN double lbm__disk_fraction(double cx, double cy, double X, double Y, doubl
     return lbm__disk_fraction_rows(cx, cy, X, Y, R, h);
 }
 
+/* The index range [lo, hi] of cells a disk of centre x, radius r can touch along an
+   axis of n cells: one period at most if periodic, clipped to the grid if not (0: none). */
+LBM_FN int lbm__cell_range(double x, double r, int n, int periodic, int *lo, int *hi) {
+    double a = floor(x - r) - 1, b = ceil(x + r) + 1;
+    if (periodic) {
+        if (!(b - a + 1 <= n)) { a = floor(x) - n / 2; b = a + n - 1; }
+    } else {
+        if (a < 0) a = 0;
+        if (b > n - 1) b = n - 1;
+        if (a > b) return 0;
+    }
+    *lo = (int)a; *hi = (int)b;
+    return 1;
+}
+
 /* Marks the cells the disks cover: for every LBM_FLUID or LBM_PARTIAL cell, frac[c] =
    the covered fraction of the cell (of the disk covering most of it, owner[c]) and
    type[c] = LBM_PARTIAL where frac > 0, LBM_FLUID elsewhere (cells of other types are
@@ -1124,9 +1145,10 @@ LBM_FN int lbm_psm_map(lbm_grid *g, const lbm_disks *d, unsigned char *type, lbm
     if (!g || !d || !type || !frac || !owner || lbm_cells(g->nx, g->ny) == 0 || g->type != type)
         return LBM_ERR_INVALID_ARGUMENT;
     if (d->n > 0 && (!d->x || !d->y || !d->r)) return LBM_ERR_INVALID_ARGUMENT;
-    for (q = 0; q < d->n; ++q)
-        if (!lbm__finite(d->x[q]) || !lbm__finite(d->y[q]) || !(d->r[q] >= 0 && lbm__finite(d->r[q])))
-            return LBM_ERR_NON_FINITE;
+    for (q = 0; q < d->n; ++q) {
+        if (!lbm__finite(d->x[q]) || !lbm__finite(d->y[q]) || !lbm__finite(d->r[q])) return LBM_ERR_NON_FINITE;
+        if (!(d->r[q] >= 0)) return LBM_ERR_INVALID_ARGUMENT;
+    }
     n = lbm_cells(g->nx, g->ny);
     for (c = 0; c < n; ++c) {
         if (type[c] == LBM_PARTIAL) type[c] = LBM_FLUID;
@@ -1134,22 +1156,29 @@ LBM_FN int lbm_psm_map(lbm_grid *g, const lbm_disks *d, unsigned char *type, lbm
         owner[c] = -1;
     }
     for (q = 0; q < d->n; ++q) {
-        int i0 = (int)floor(d->x[q] - d->r[q]) - 1, i1 = (int)ceil(d->x[q] + d->r[q]) + 1;
-        int j0 = (int)floor(d->y[q] - d->r[q]) - 1, j1 = (int)ceil(d->y[q] + d->r[q]) + 1, i, j;
-        int xp = g->left.kind == LBM_EDGE_PERIODIC, yp = lbm__yperiodic(g);
-        int xi0 = xp ? ((i0 % g->nx) + g->nx) % g->nx : i0, yj = yp ? ((j0 % g->ny) + g->ny) % g->ny : j0;
+        int xp = g->left.kind == LBM_EDGE_PERIODIC, yp = lbm__yperiodic(g), i0, i1, j0, j1, i, j, xi0, yj;
+        double X = d->x[q], Y = d->y[q], R = d->r[q];
+        /* the cells to visit: in a periodic direction the centre's image in the box and
+           at most one period of cells (the nearest images); on an open one the grid
+           only; so the loops stay bounded and every conversion to int in range,
+           however large or far away the disk */
+        if (xp) X -= g->nx * floor(X / g->nx);
+        if (yp) Y -= g->ny * floor(Y / g->ny);
+        if (!lbm__cell_range(X, R, g->nx, xp, &i0, &i1) || !lbm__cell_range(Y, R, g->ny, yp, &j0, &j1)) continue;
+        xi0 = xp ? ((i0 % g->nx) + g->nx) % g->nx : i0;
+        yj = yp ? ((j0 % g->ny) + g->ny) % g->ny : j0;
         /* the wrapped indices advance with i and j (one modulo per disk, not per cell) */
         for (j = j0; j <= j1; ++j, yj = yj + 1 == g->ny && yp ? 0 : yj + 1) {
             int xi = xi0;
             double hr[8];
             if (!yp && (j < 0 || j >= g->ny)) continue;
-            lbm__disk_rows(j, d->y[q], d->r[q], hr);
+            lbm__disk_rows(j, Y, R, hr);
             for (i = i0; i <= i1; ++i, xi = xi + 1 == g->nx && xp ? 0 : xi + 1) {
                 double e;
                 if (!xp && (i < 0 || i >= g->nx)) continue;
                 c = (size_t)xi + (size_t)g->nx * (size_t)yj;
                 if (type[c] != LBM_FLUID && type[c] != LBM_PARTIAL) continue;
-                e = lbm__disk_fraction_rows(i, j, d->x[q], d->y[q], d->r[q], hr);
+                e = lbm__disk_fraction_rows(i, j, X, Y, R, hr);
                 if (e > (double)frac[c]) {
                     frac[c] = (lbm_real)e;
                     owner[c] = q;
@@ -1298,7 +1327,8 @@ LBM_FN double lbm_mass(const lbm_grid *g) {
         if (!lbm__fluidlike(lbm__type(g, c))) continue;
         for (i = 0; i < 9; ++i) lbm__sum_add(&m, &comp, (double)g->f[i][c]);
     }
-    return m + comp;
+    /* on overflow the compensation is inf - inf: report the sum (inf), not NaN */
+    return lbm__finite(m) ? m + comp : m;
 }
 
 /* Force (and torque) of the fluid on every labelled obstacle, by half-way bounce-back
@@ -1397,7 +1427,7 @@ LBM_FN int lbm_get_stats(const lbm_grid *g, lbm_stats *s) {
         u2 = jx * jx + jy * jy;
         if (!(u2 <= u2max)) u2max = u2; /* NaN propagates */
     }
-    s->mass += comp;
+    if (lbm__finite(s->mass)) s->mass += comp;
     s->u_max = sqrt(u2max);
     s->mach = s->u_max / sqrt(LBM_CS2);
     s->tau = (double)g->tau;

@@ -1215,10 +1215,8 @@ static void test_lbm_psm(void) {
     printf("extreme: %-44s -> %s, no cell covered\n", "PSM disk at x = -2 R, open x edges", lbm_name(st));
     fluid_free(&fl);
     /* a radius of 1e12 (every cell covered) and a centre at x = 1e12 (periodic: the image
-       at x mod N = 0). lbm.h's present lbm_psm_map converts floor(x -+ r) to int (undefined
-       behaviour beyond INT_MAX) and loops over (2 r)^2 cells (r = 1e5: minutes): run only
-       with -DEXTREMES_PSM_HUGE, once the bounded map (the report's patch) is in. */
-#ifdef EXTREMES_PSM_HUGE
+       at x mod N = 0): lbm_psm_map visits one period at most and converts nothing out of
+       the range of int */
     fluid_alloc(&fl, N, N, 1);
     x[0] = 16; y[0] = 16; r[0] = 1e12;
     st = lbm_psm_map(&fl.g, &d, fl.type, frac, owner);
@@ -1236,10 +1234,6 @@ static void test_lbm_psm(void) {
     printf("extreme: %-44s -> %s, the same fractions as its image at x = 0\n", "PSM disk at x = 1e12, periodic box",
            lbm_name(st));
     fluid_free(&fl);
-#else
-    printf("extreme: %-44s -> not run (lbm_psm_map: int overflow, (2 r)^2 loop; build with -DEXTREMES_PSM_HUGE)\n",
-           "PSM disk of radius 1e12, or at x = 1e12");
-#endif
     /* negative and NaN radii */
     for (k = 0; k < 2; ++k) {
         unsigned char before[N * N];
