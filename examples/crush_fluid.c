@@ -102,37 +102,35 @@
                                      c_env, exposed, fluid_force
    Progress on stderr; --help lists the options.
 
-   RESULT (defaults, gcc -O2, ~100 s: 14568 mechanical and lattice steps;
-   the cost split printed at the end: lbm_step 54 s, plate rows and
-   lbm_psm_map 38 s, sources and c_env 3 s, DEM 4 s, diffusion 0.2 s)
-   tau 0.994, highest Mach number 0.005. At t = 25: 15.3 % of the gas still
-   in the coal, 7.6 % in the fluid, 77.2 % gone out through the edges
-   (38.6 % left, 38.5 % right); released in all 84.7 %, against 91.4 % in
-   crush.c, whose environment is a perfect sink (here c_env reaches up to
-   0.32 next to exposed faces). Bonds: 0
-   broken at t = 10, 160 at t = 20, 1159 at t = 25 (crush.c: 0, 150, 1089:
-   the gas force, below 0.9 per disk, and round-off move the crack
-   pattern a little, not its picture). Worst budget error 5.5e-14 (3.0e-11
-   with lbm_mass). Figure 7: at t = 10 the gas is fastest (~0.1) just
-   outside the free sides, where it leaves the surface for the edges; at
-   t = 20 at the mouths of the first cracks on the free sides; at t = 25
-   along the two shear bands and where they reach the free sides. Inside
-   the sample the speed shown is that of the gas in the cells the disks
-   cover, which moves with the solid: the hottest cells (up to 0.73) sit on
-   fragments the failure throws sideways (the fastest disk moves at 0.70);
-   in cells no disk covers the gas reaches 0.10, 0.26 and 0.38 at
+   RESULT (defaults, gcc -O2, ~60 s here: 14568 mechanical and lattice
+   steps; the cost split printed at the end: lbm_step 39 s, plate rows and
+   lbm_psm_map 17 s, sources, c_env and fluid force 3 s, DEM 2 s, diffusion
+   0.2 s). tau 0.994, highest Mach number 0.005. At t = 25: 15.6 % of the
+   gas still in the coal, 7.6 % in the fluid, 76.8 % gone out through the
+   edges (38.6 % left, 38.2 % right), against 91.4 % released in crush.c,
+   whose environment is a perfect sink (here c_env reaches 0.32 next to
+   exposed faces). Bonds: 0 broken at t = 10, 159 at t = 20, 1117 at
+   t = 25 (crush.c: 0, 159, 1108: the gas force, below 0.9 per disk, moves
+   the crack pattern a little, not its picture). Worst budget error
+   5.4e-14 (5.1e-14 from lbm_mass). Figure 7: at t = 10 the gas is fastest
+   (~0.1) just outside the free sides, where it leaves the surface for the
+   edges; at t = 20 at the mouths of the first cracks on the free sides; at
+   t = 25 along the two shear bands and where they reach the free sides.
+   Inside the sample the speed shown is that of the gas in the cells the
+   disks cover, which moves with the solid: the hottest cells (up to 0.67)
+   sit on fragments the failure throws sideways (the fastest disk moves at
+   0.59); in cells no disk covers the gas reaches 0.10, 0.18 and 0.31 at
    t = 10, 20, 25. The lattice dt sets the gas's sound speed (c_s =
    dx / (sqrt 3 dt) = 168 here, its isothermal pressure p = c_s^2 rho):
    --lbm-every 2 halves it, needs twice the density excess to push the gas
    out and so gives a higher c_env (released 0.18 against 0.20 at t = 2).
+   README.md quotes the numbers of the latest run.
 
    NOTES ON THE HEADERS (what this program had to work around)
-   lbm.h: one u_wall for all
-   LBM_MOVING_WALL cells (two plates moving apart or together cannot both
-   be moving walls), no helper to turn a fluid cell solid with its mass
-   kept (done here by hand), lbm_mass's plain sum loses ~1e-7 on a grid of
-   unit densities, lbm_psm_map (8 x 8 sub-samples of every rim cell of every
-   disk, every step) costs 70 % of lbm_step here.
+   lbm.h has no helper to turn a fluid cell solid with its mass kept (done
+   here by hand for the plate rows). The plates are LBM_SOLID rows, not
+   moving walls: lbm.h now gives each labelled wall its own velocity
+   (obstacle_ux, obstacle_uy), which this scene does not yet use.
 */
 #define _POSIX_C_SOURCE 200809L
 #include <math.h>
