@@ -25,7 +25,7 @@ all: examples tests benches
 
 examples: $(EXAMPLE_BINS) $(BUILD)/tradeoff $(BUILD)/tradeoff_fluid
 tests: deps $(TEST_BINS)
-benches: $(BENCH_BINS) $(BUILD)/bench_dem $(BUILD)/bench_lbm $(BUILD)/bench_lbm_float $(BUILD)/bench_scene
+benches: $(BENCH_BINS) $(BUILD)/bench_dem $(BUILD)/bench_lbm $(BUILD)/bench_lbm_float $(BUILD)/bench_lbm_native $(BUILD)/bench_lbm_native_float $(BUILD)/bench_scene
 
 $(BUILD):
 	mkdir -p $(BUILD)
@@ -73,6 +73,14 @@ $(BUILD)/bench_lbm: bench/bench_lbm.c lbm.h | $(BUILD)
 $(BUILD)/bench_lbm_float: bench/bench_lbm.c lbm.h | $(BUILD)
 	$(CC) $(CFLAGS) -I. -DLBM_REAL=float bench/bench_lbm.c -o $@ $(LDFLAGS) $(LDLIBS)
 
+# The same with this machine's vector instructions (-march=native): what the LBM kernel
+# reaches when the compiler may use AVX2 and FMA (lines lbm_*_native).
+$(BUILD)/bench_lbm_native: bench/bench_lbm.c lbm.h | $(BUILD)
+	$(CC) $(CFLAGS) -march=native -I. -DBENCH_LBM_TAG='"native"' bench/bench_lbm.c -o $@ $(LDFLAGS) $(LDLIBS)
+
+$(BUILD)/bench_lbm_native_float: bench/bench_lbm.c lbm.h | $(BUILD)
+	$(CC) $(CFLAGS) -march=native -I. -DLBM_REAL=float -DBENCH_LBM_TAG='"native"' bench/bench_lbm.c -o $@ $(LDFLAGS) $(LDLIBS)
+
 # The paper's Figure 7: the crushing scene inside a D2Q9 gas, coupled both ways (~2 minutes).
 crush-fluid: $(BUILD)/crush_fluid
 	$(BUILD)/crush_fluid
@@ -95,6 +103,8 @@ bench: benches
 	@$(BUILD)/bench_scene | grep -E '^(bench:|# )'
 	@$(BUILD)/bench_lbm | grep -E '^(bench:|# )'
 	@$(BUILD)/bench_lbm_float | grep -E '^(bench:|# )'
+	@$(BUILD)/bench_lbm_native | grep -E '^bench:'
+	@$(BUILD)/bench_lbm_native_float | grep -E '^bench:'
 	@sh bench/peers/esys_crush.sh $(BUILD)/bench_dem
 	@sh bench/peers/liggghts_sheet.sh
 

@@ -233,7 +233,12 @@ int main(int argc, char **argv) {
     if (nx < 8) nx = ny = 8;
     steps = (int)(10.0 * 1024 * 1024 / ((double)nx * ny)) * (quick ? 1 : 3);
     if (steps < 1) steps = 1;
+    /* BENCH_LBM_TAG names a build's lines apart (make bench builds a -march=native one) */
+#ifdef BENCH_LBM_TAG
+    const char *type = sizeof(lbm_real) == sizeof(float) ? "float_" BENCH_LBM_TAG : "double_" BENCH_LBM_TAG;
+#else
     const char *type = sizeof(lbm_real) == sizeof(float) ? "float" : "double";
+#endif
     double bw = triad_gbs((size_t)1 << 25, quick), bytes = 18.0 * (double)sizeof(lbm_real);
     printf("# STREAM triad (1 thread, 3 x 256 MiB, 24 B/element, no write-allocate): %.2f GB/s\n", bw);
     printf("# grid %d x %d periodic, %s, %.0f B/update counted (%.0f with write-allocate)\n", nx, ny, type,
