@@ -107,10 +107,10 @@
    lbm_psm_map 17 s, sources, c_env and fluid force 3 s, DEM 2 s, diffusion
    0.2 s). tau 0.994, highest Mach number 0.005. At t = 25: 15.6 % of the
    gas still in the coal, 7.6 % in the fluid, 76.8 % gone out through the
-   edges (38.6 % left, 38.2 % right), against 91.4 % released in crush.c,
+   edges (38.6 % left, 38.2 % right), against 91.3 % released in crush.c,
    whose environment is a perfect sink (here c_env reaches 0.32 next to
    exposed faces). Bonds: 0 broken at t = 10, 159 at t = 20, 1117 at
-   t = 25 (crush.c: 0, 159, 1108: the gas force, below 0.9 per disk, moves
+   t = 25 (crush.c: 0, 154, 1078: the gas force, below 0.9 per disk, moves
    the crack pattern a little, not its picture). Worst budget error
    5.4e-14 (5.1e-14 from lbm_mass). Figure 7: at t = 10 the gas is fastest
    (~0.1) just outside the free sides, where it leaves the surface for the
