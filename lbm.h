@@ -186,6 +186,13 @@
        dt  = (tau - 1/2) dx^2 / (3 nu) (lbm_dt_from_tau)
        u_lattice = u dt/dx,  a_lattice = a dt^2/dx, F_lattice = F dt^2/(rho0 dx)
        with the lattice density rho = rho_physical / rho0.
+   lbm_units_check(nu, dx, dt, u_max, mach_max, &units) reports the numbers
+   that decide stability and accuracy before anything runs: tau, the lattice
+   velocity of the scene's largest speed u_max and its Mach number
+   u_lattice / c_s (c_s = 1/sqrt 3), and refuses a tau <= 1/2
+   (LBM_ERR_BAD_TAU) or a Mach number above mach_max (LBM_ERR_MACH; errors
+   grow as Ma^2, and tests/test_extremes_mech.c shows 1% + Ma^2/2 on a
+   Taylor-Green vortex up to Ma 1).
 
    API, IN THE ORDER A USER CALLS IT
      lbm_population_reals(nx, ny)     reals of one buffer holding f and f_next
@@ -211,6 +218,7 @@
      lbm_status_message(status)       text for any status
      lbm_tau_from_nu, lbm_nu_from_tau, lbm_dt_from_tau, lbm_to_lattice_velocity,
      lbm_to_lattice_accel             unit conversion
+     lbm_units_check(nu, dx, dt, u_max, mach_max, &u)  tau and Mach of a scene, checked
      lbm_equilibrium(rho, ux, uy, feq[9])   the nine f_i^eq
 
    CONFIGURATION (define before including)
@@ -268,7 +276,8 @@ typedef LBM_REAL lbm_real;
     X(LBM_ERR_UNSTABLE, -3, "the step met a density <= 0 (the flow is unstable: lower the velocity, raise tau, or use LBM_TRT); the state is as before the step") \
     X(LBM_ERR_NON_FINITE, -4, "a population, density or velocity is NaN or infinite; the state is as before the step") \
     X(LBM_ERR_BAD_CELL_TYPE, -5, "a cell type is not LBM_FLUID, LBM_SOLID, LBM_MOVING_WALL, LBM_POROUS or LBM_PARTIAL, or a porous drag coefficient is not in [0, 2)")           \
-    X(LBM_ERR_BAD_EDGE, -6, "bad edge: unknown kind, only one edge of a pair periodic, x and y edges both non-periodic, nx or ny < 3 with a non-periodic edge, a non-positive edge density or a bad edge velocity")
+    X(LBM_ERR_BAD_EDGE, -6, "bad edge: unknown kind, only one edge of a pair periodic, x and y edges both non-periodic, nx or ny < 3 with a non-periodic edge, a non-positive edge density or a bad edge velocity") \
+    X(LBM_ERR_MACH, -7, "the scene's largest speed is above the Mach number asked for (lbm_units_check): take a smaller dt or a larger dx")
 
 enum {
 #define LBM__ENUM(name, value, text) name = value,
@@ -1442,5 +1451,30 @@ LBM_FN double lbm_nu_from_tau(double tau, double dx, double dt) { return (tau - 
 LBM_FN double lbm_dt_from_tau(double nu, double dx, double tau) { return (tau - 0.5) * dx * dx / (3.0 * nu); }
 LBM_FN double lbm_to_lattice_velocity(double u, double dx, double dt) { return u * dt / dx; }
 LBM_FN double lbm_to_lattice_accel(double a, double dx, double dt) { return a * dt * dt / dx; }
+
+/* What decides a scene's stability and accuracy, from its physical numbers. */
+typedef struct lbm_units {
+    double tau;        /* 1/2 + 3 nu dt / dx^2 */
+    double u_lattice;  /* u_max dt / dx */
+    double mach;       /* u_lattice / c_s */
+} lbm_units;
+
+/* Fills *out (when the arguments are valid) and checks it: LBM_ERR_BAD_TAU for
+   tau <= 1/2, LBM_ERR_MACH for a Mach number above mach_max, LBM_OK else;
+   LBM_ERR_INVALID_ARGUMENT (out untouched) for a non-positive or non-finite
+   nu, dx, dt or mach_max, a negative or non-finite u_max, or a NULL out. */
+LBM_FN int lbm_units_check(double nu, double dx, double dt, double u_max, double mach_max, lbm_units *out) {
+    lbm_units u;
+    if (!out || !(nu > 0) || !(dx > 0) || !(dt > 0) || !(mach_max > 0) || !(u_max >= 0) || !lbm__finite(nu) ||
+        !lbm__finite(dx) || !lbm__finite(dt) || !lbm__finite(u_max) || !lbm__finite(mach_max))
+        return LBM_ERR_INVALID_ARGUMENT;
+    u.tau = lbm_tau_from_nu(nu, dx, dt);
+    u.u_lattice = lbm_to_lattice_velocity(u_max, dx, dt);
+    u.mach = u.u_lattice / sqrt(LBM_CS2);
+    *out = u;
+    if (!(u.tau > 0.5) || !lbm__finite(u.tau)) return LBM_ERR_BAD_TAU;
+    if (!(u.mach <= mach_max)) return LBM_ERR_MACH;
+    return LBM_OK;
+}
 
 #endif /* LBM_H */

@@ -1019,6 +1019,31 @@ static void test_checks(void) {
     tg_free(&t);
 }
 
+/* lbm_units_check against the numbers worked by hand: air-like nu = 1.5e-5 m^2/s,
+   dx = 1e-4 m, dt = 1e-5 s: tau = 1/2 + 3 nu dt / dx^2 = 0.545; u_max = 1 m/s:
+   u_lattice = 0.1, Ma = 0.1 sqrt(3) = 0.17321. */
+static void test_units_check(void) {
+    lbm_units u, keep;
+    int st;
+    st = lbm_units_check(1.5e-5, 1e-4, 1e-5, 1.0, 0.2, &u);
+    CHECK(st == LBM_OK, "air cell: %s", lbm_status_message(st));
+    CHECK_NEAR(u.tau, 0.545, 1e-14, "tau");
+    CHECK_NEAR(u.u_lattice, 0.1, 1e-15, "lattice velocity");
+    CHECK_NEAR(u.mach, 0.1 * sqrt(3.0), 1e-15, "Mach number");
+    printf("  units: nu 1.5e-5, dx 1e-4, dt 1e-5, u_max 1: tau %.15f, u_lattice %.15f, Ma %.15f\n", u.tau, u.u_lattice,
+           u.mach);
+    st = lbm_units_check(1.5e-5, 1e-4, 1e-5, 1.0, 0.1, &u);
+    CHECK(st == LBM_ERR_MACH && fabs(u.mach - 0.17320508) < 1e-8, "Ma 0.173 > 0.1 refused, still reported: %s, %g",
+          lbm_status_message(st), u.mach);
+    st = lbm_units_check(1e-300, 1e-4, 1e-5, 0.0, 0.1, &u);
+    CHECK(st == LBM_ERR_BAD_TAU && u.tau == 0.5, "nu -> 0: tau = 1/2 refused (%s, tau %.17g)", lbm_status_message(st), u.tau);
+    keep = u;
+    CHECK(lbm_units_check(1.5e-5, 0, 1e-5, 1, 0.1, &u) == LBM_ERR_INVALID_ARGUMENT, "dx = 0");
+    CHECK(lbm_units_check(1.5e-5, 1e-4, 1e-5, NAN, 0.1, &u) == LBM_ERR_INVALID_ARGUMENT, "u_max NaN");
+    CHECK(lbm_units_check(1.5e-5, 1e-4, 1e-5, 1, 0.1, NULL) == LBM_ERR_INVALID_ARGUMENT, "no output");
+    CHECK(memcmp(&u, &keep, sizeof u) == 0, "a refused call leaves the output as it was");
+}
+
 int main(void) {
     RUN(test_checks);
     RUN(test_couette);
@@ -1033,5 +1058,6 @@ int main(void) {
     RUN(test_obstacles);
     RUN(test_y_edges);
     RUN(test_mass_sum);
+    RUN(test_units_check);
     return check_summary();
 }
