@@ -99,8 +99,9 @@
    What a step pays for is what the scene uses: with prm.rotation = 0 no
    torque is summed and theta, omega are not integrated; central bonds
    (bond_ks = bond_kb = 0) skip the bond angles (tracked from step to step
-   without atan2 in double builds, see dem__bond_eval_tracked); friction 0 or contact_kt = 0 skips the tangential springs;
-   infinite strengths skip the breaking test; restitution 1 skips the dashpot.
+   without atan2 in double builds, see dem__bond_eval_tracked); friction 0
+   or contact_kt = 0 skips the tangential springs; infinite strengths skip
+   the breaking test; restitution 1 skips the dashpot.
    Critical step (dem_critical_dt):
        dt_crit = min_i min( sqrt(m_i / k), sqrt(I_i / (k r_i^2 + kb)) ),
        k = max(contact_kn, contact_kt, bond_kn, bond_ks);
