@@ -25,7 +25,7 @@ all: examples tests benches
 
 examples: $(EXAMPLE_BINS) $(BUILD)/tradeoff $(BUILD)/tradeoff_fluid
 tests: deps $(TEST_BINS)
-benches: $(BENCH_BINS) $(BUILD)/bench_dem $(BUILD)/bench_lbm $(BUILD)/bench_lbm_float $(BUILD)/bench_lbm_native $(BUILD)/bench_lbm_native_float $(BUILD)/bench_scene
+benches: $(BENCH_BINS) $(BUILD)/crush_fluid $(BUILD)/bench_dem $(BUILD)/bench_lbm $(BUILD)/bench_lbm_float $(BUILD)/bench_lbm_native $(BUILD)/bench_lbm_native_float $(BUILD)/bench_scene
 
 $(BUILD):
 	mkdir -p $(BUILD)
@@ -101,6 +101,8 @@ bench: benches
 	@sh bench/run.sh $(BENCH_BINS) --no-proto
 	@$(BUILD)/bench_dem | grep -E '^(bench:|# )'
 	@$(BUILD)/bench_scene | grep -E '^(bench:|# )'
+	@echo "# crush_fluid to t = 10 (the coupled scene's cost split; make crush-fluid runs it to 25)"
+	@d=$$(mktemp -d) && $(BUILD)/crush_fluid --t-end 10 --out $$d 2>/dev/null | grep -E '^bench:'; rm -rf $$d
 	@$(BUILD)/bench_lbm | grep -E '^(bench:|# )'
 	@$(BUILD)/bench_lbm_float | grep -E '^(bench:|# )'
 	@$(BUILD)/bench_lbm_native | grep -E '^bench:'

@@ -802,6 +802,13 @@ int main(int argc, char **argv) {
     printf("crush_fluid: cost: DEM %.1f s, diffusion %.2f s, coupling %.1f s (sources, c_env, fluid force: %.1f s; "
            "plate rows and lbm_psm_map: %.1f s), fluid (lbm_step) %.1f s\n", t_dem, t_diff, t_couple + tm[0],
            t_couple, tm[0], tm[1]);
+    { /* the same split as bench lines (make bench runs a short crush_fluid for them) */
+        double all = t_dem + t_diff + t_couple + tm[0] + tm[1];
+        printf("bench: crush_fluid_cost_dem %.3f s %.1f%%\n", t_dem, 100 * t_dem / all);
+        printf("bench: crush_fluid_cost_diffusion %.3f s %.1f%%\n", t_diff, 100 * t_diff / all);
+        printf("bench: crush_fluid_cost_coupling %.3f s %.1f%%\n", t_couple + tm[0], 100 * (t_couple + tm[0]) / all);
+        printf("bench: crush_fluid_cost_fluid %.3f s %.1f%%\n", tm[1], 100 * tm[1] / all);
+    }
     printf("crush_fluid: at t = %g: in particles %.4f, in the gas %.4f, out through the edges %.4f "
            "(left %.4f, right %.4f) of the initial amount\n", step * dt, cd_held(&sc.d) / sc.held0,
            fluid_gas(&fl) / sc.held0, fluid_out(&fl) / sc.held0,
