@@ -81,7 +81,7 @@ $(BUILD)/bench_lbm_native: bench/bench_lbm.c lbm.h | $(BUILD)
 $(BUILD)/bench_lbm_native_float: bench/bench_lbm.c lbm.h | $(BUILD)
 	$(CC) $(CFLAGS) -march=native -I. -DLBM_REAL=float -DBENCH_LBM_TAG='"native"' bench/bench_lbm.c -o $@ $(LDFLAGS) $(LDLIBS)
 
-# The paper's Figure 7: the crushing scene inside a D2Q9 gas, coupled both ways (~2 minutes).
+# The paper's Figure 7: the crushing scene inside a D2Q9 gas, coupled both ways (~1 minute).
 crush-fluid: $(BUILD)/crush_fluid
 	$(BUILD)/crush_fluid
 
