@@ -33,7 +33,7 @@ $(BUILD):
 $(BUILD)/%: examples/%.c $(HEADERS) $(SUPPORT) examples/crush_scene.h | $(BUILD)
 	$(CC) $(CFLAGS) -I. $< -o $@ $(LDFLAGS) $(LDLIBS)
 
-$(BUILD)/test_%: tests/test_%.c tests/check.h tests/dem_test_util.h $(HEADERS) $(SUPPORT) | $(BUILD)
+$(BUILD)/test_%: tests/test_%.c tests/check.h tests/cd_test_util.h tests/dem_test_util.h $(HEADERS) $(SUPPORT) | $(BUILD)
 	$(CC) $(CFLAGS) -I. $< -o $@ $(LDFLAGS) $(GSL_LIBS) $(LDLIBS)
 
 # The benchmarks (bench/): every one prints "bench: NAME VALUE UNIT [roofline=PCT%]"

@@ -460,18 +460,10 @@ static int write_fig6(const char *dir, const scene *sc, const snapshot *sn, int 
             sup_colormap(s->c[i], rgb);
             sup_disc(&im, PX(s->x[i]), PY(s->y[i]), 0.95 * scale, rgb[0], rgb[1], rgb[2]);
         }
-        /* broken bonds: the cell face the two disks shared, a segment of
-           length 2 r / sqrt(3) across the bond at its midpoint */
-        for (i = 0; i < sc->nl; ++i) {
-            int a = sc->li[i], b = sc->lj[i];
-            double mx, my, dx, dy, d, hx, hy;
-            if (!s->broken[i]) continue;
-            mx = 0.5 * (s->x[a] + s->x[b]); my = 0.5 * (s->y[a] + s->y[b]);
-            dx = s->x[b] - s->x[a]; dy = s->y[b] - s->y[a];
-            d = sqrt(dx * dx + dy * dy);
-            if (!(d > 0)) continue;
-            hx = -dy / d / SQRT3; hy = dx / d / SQRT3;
-            sup_line(&im, PX(mx - hx), PY(my - hy), PX(mx + hx), PY(my + hy), 2.0, 255, 255, 255);
+        for (i = 0; i < sc->nl; ++i) { /* broken bonds: the cell face they leave, white */
+            double f[4];
+            if (s->broken[i] && scene_crack_face(s->x, s->y, sc->li[i], sc->lj[i], f))
+                sup_line(&im, PX(f[0]), PY(f[1]), PX(f[2]), PY(f[3]), 2.0, 255, 255, 255);
         }
 #undef PX
 #undef PY
@@ -566,13 +558,7 @@ int main(int argc, char **argv) {
                    opts, (int)(sizeof opts / sizeof opts[0]));
     if (st) return st > 0 ? crush_close_stdout("crush") : 2;
     r.p.with_reference = 1;
-    if ((st = crush_check_run(&r)) != 0) return st;
-    if ((st = scene_build(&sc, &r.p)) != DEM_OK) {
-        fprintf(stderr, "crush: %s\n", dem_status_message(st));
-        scene_free(&sc);
-        return 1;
-    }
-    if ((st = crush_plan(&r, &sc, 2)) != 0) { scene_free(&sc); return st; }
+    if ((st = crush_start(&r, &sc, 2)) != 0) return st;
     if ((st = dem_prepare(&sc.s)) != DEM_OK) {
         fprintf(stderr, "crush: %s\n", dem_status_message(st));
         scene_free(&sc);

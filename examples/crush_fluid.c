@@ -534,16 +534,10 @@ static int write_fig7(const char *dir, const scene *sc, const fluid *fl, const s
                     if (px + a >= 0 && px + a < im.w && py + b >= 0 && py + b < im.h)
                         sup_blend(&im, px + a, py + b, 0, 0, 0, (a == 0 || b == 0) ? 0.55 : 0.25);
         }
-        for (i = 0; i < sc->nl; ++i) { /* broken bonds: their shared cell face, white */
-            int a = sc->li[i], b = sc->lj[i];
-            double mx, my, dx, dy, d, hx, hy;
-            if (!s->broken[i]) continue;
-            mx = 0.5 * (s->x[a] + s->x[b]); my = 0.5 * (s->y[a] + s->y[b]);
-            dx = s->x[b] - s->x[a]; dy = s->y[b] - s->y[a];
-            d = sqrt(dx * dx + dy * dy);
-            if (!(d > 0)) continue;
-            hx = -dy / d / SQRT3; hy = dx / d / SQRT3;
-            sup_line(&im, PX(mx - hx), PY(my - hy), PX(mx + hx), PY(my + hy), 1.0, 255, 255, 255);
+        for (i = 0; i < sc->nl; ++i) { /* broken bonds: the cell face they leave, white */
+            double f[4];
+            if (s->broken[i] && scene_crack_face(s->x, s->y, sc->li[i], sc->lj[i], f))
+                sup_line(&im, PX(f[0]), PY(f[1]), PX(f[2]), PY(f[3]), 1.0, 255, 255, 255);
         }
 #undef PX
 #undef PY
@@ -839,13 +833,8 @@ int main(int argc, char **argv) {
                    "(paper Fig. 7).",
                    opts, (int)(sizeof opts / sizeof opts[0]));
     if (st) return st > 0 ? crush_close_stdout("crush_fluid") : 2;
-    if ((st = crush_check_run(&o.r)) != 0) return st;
-    if ((st = scene_build(&sc, &o.r.p)) != DEM_OK) {
-        fprintf(stderr, "crush_fluid: %s\n", dem_status_message(st));
-        scene_free(&sc);
-        return 1;
-    }
-    if ((st = crush_plan(&o.r, &sc, 1)) != 0 || (st = fluid_check(&o, &sc)) != 0) { scene_free(&sc); return st; }
+    if ((st = crush_start(&o.r, &sc, 1)) != 0) return st;
+    if ((st = fluid_check(&o, &sc)) != 0) { scene_free(&sc); return st; }
     if ((st = dem_prepare(&sc.s)) != DEM_OK) {
         fprintf(stderr, "crush_fluid: %s\n", dem_status_message(st));
         scene_free(&sc);

@@ -125,6 +125,18 @@ static int scene_bond_of(const scene *sc, const int *start, const int *adj, int 
     return -1;
 }
 
+/* The cell face a broken bond a-b leaves, for the figures: a segment of length
+   2 r / sqrt(3) (the hexagonal cell's side, r = 1) across the bond at its midpoint,
+   as {x0, y0, x1, y1}. 0 when the two centres coincide. */
+static inline int scene_crack_face(const double *x, const double *y, int a, int b, double seg[4]) {
+    double mx = 0.5 * (x[a] + x[b]), my = 0.5 * (y[a] + y[b]);
+    double dx = x[b] - x[a], dy = y[b] - y[a], d = sqrt(dx * dx + dy * dy), hx, hy;
+    if (!(d > 0)) return 0;
+    hx = -dy / d / SQRT3; hy = dx / d / SQRT3;
+    seg[0] = mx - hx; seg[1] = my - hy; seg[2] = mx + hx; seg[3] = my + hy;
+    return 1;
+}
+
 /* The cells rule (crush.c, EXPOSURE): the Laguerre cells of the sample as
    built, clipped by the box one radius outside the outermost centres (its
    bottom and top are the plates' starting lines, its sides the sample's free
@@ -508,6 +520,21 @@ static inline int crush_plan(crush_run *r, const scene *sc, int systems) {
         return 2;
     }
     return 0;
+}
+
+/* The run's options checked, the scene built and its work planned (crush_plan),
+   messages under the program's name; on failure the scene is freed. 0, or the
+   program's exit status. */
+static inline int crush_start(crush_run *r, scene *sc, int systems) {
+    int st;
+    if ((st = crush_check_run(r)) != 0) return st;
+    if ((st = scene_build(sc, &r->p)) != DEM_OK) {
+        fprintf(stderr, "%s: %s\n", r->p.name, dem_status_message(st));
+        scene_free(sc);
+        return 1;
+    }
+    if ((st = crush_plan(r, sc, systems)) != 0) scene_free(sc);
+    return st;
 }
 
 /* ---- checked output ------------------------------------------------------------------ */

@@ -83,6 +83,7 @@
 #include "support/cli.h"
 #include "support/fs.h"
 #include "support/progress.h"
+#include "support/front.h"
 #include "support/svg.h"
 
 #define TR_RUN_NAME tradeoff_run_double
@@ -119,81 +120,23 @@ typedef struct options {
 
 /* ---- the figure --------------------------------------------------------------- */
 
-/* The palette colour mixed with white: the faint dots of all runs. */
-static void faint(const char *hex, double keep, char *out, size_t cap) {
-    unsigned v = (unsigned)strtoul(hex + 1, NULL, 16);
-    int rgb[3], k;
-    rgb[0] = (int)(v >> 16 & 255); rgb[1] = (int)(v >> 8 & 255); rgb[2] = (int)(v & 255);
-    for (k = 0; k < 3; ++k) rgb[k] = (int)(255 - keep * (255 - rgb[k]) + 0.5);
-    snprintf(out, cap, "#%02x%02x%02x", rgb[0], rgb[1], rgb[2]);
-}
-
-static int by_time(const void *a, const void *b) {
-    const record *x = *(const record *const *)a, *y = *(const record *const *)b;
-    if (x->seconds != y->seconds) return x->seconds < y->seconds ? -1 : 1;
-    return x->error < y->error ? -1 : x->error > y->error;
-}
-
-/* The front of one method and precision: sorted by time, a run is on it when
-   its error is below that of every faster run (none beats it in both). */
-static int pareto(const record *recs, int n, int kind, int method, int precision, const record **front) {
-    const record **all = malloc(sizeof(*all) * (size_t)(n > 0 ? n : 1));
-    int i, m = 0, nf = 0;
-    double best = HUGE_VAL;
-    if (!all) return 0;
-    for (i = 0; i < n; ++i)
-        if (recs[i].kind == kind && recs[i].method == method && recs[i].precision == precision && recs[i].error > 0)
-            all[m++] = &recs[i];
-    qsort(all, (size_t)m, sizeof *all, by_time);
-    for (i = 0; i < m; ++i)
-        if (all[i]->error < best) { best = all[i]->error; front[nf++] = all[i]; }
-    free(all);
-    return nf;
-}
-
 static int write_svg(const char *dir, const char *name, const char *title, const char *ylabel,
                      const record *recs, int n, int kind) {
-    sup_plot p;
-    const record **front = malloc(sizeof(*front) * (size_t)(n > 0 ? n : 1));
-    double *x = malloc(sizeof(double) * (size_t)(n > 0 ? n : 1)), *y = malloc(sizeof(double) * (size_t)(n > 0 ? n : 1));
-    char path[1024], label[64], light[16];
-    int m, pr, i, nf, nd, st, any = 0;
-    if (!front || !x || !y) { free(front); free(x); free(y); return 1; }
-    sup_plot_init(&p, title, "wall time of the run / s", ylabel);
-    p.width = 820; p.height = 560;
-    p.logx = 1; p.logy = 1;
-    /* the faint dots first, so the fronts are drawn over them */
-    for (pr = 0; pr < 2; ++pr)
-        for (m = 0; m < N_METHODS; ++m) {
-            for (i = 0, nd = 0; i < n; ++i)
-                if (recs[i].kind == kind && recs[i].method == m && recs[i].precision == pr) {
-                    x[nd] = recs[i].seconds; y[nd++] = recs[i].error;
-                }
-            if (!nd) continue;
-            faint(sup_palette(m), 0.35, light, sizeof light);
-            st = sup_plot_dots(&p, nd, x, y, light, NULL);
-            if (st >= 0) p.series[st].radius = pr ? 2.0 : 2.6;
-            any = 1;
+    sup_trade_run *runs = malloc(sizeof(*runs) * (size_t)(n > 0 ? n : 1));
+    char path[1024];
+    int i, nr = 0, st;
+    if (!runs) return 1;
+    for (i = 0; i < n; ++i)
+        if (recs[i].kind == kind) {
+            sup_trade_run r = {recs[i].seconds, recs[i].error, recs[i].method, recs[i].precision};
+            runs[nr++] = r;
         }
-    for (pr = 0; pr < 2; ++pr)
-        for (m = 0; m < N_METHODS; ++m) {
-            nf = pareto(recs, n, kind, m, pr, front);
-            if (!nf) continue;
-            for (i = 0; i < nf; ++i) { x[i] = front[i]->seconds; y[i] = front[i]->error; }
-            snprintf(label, sizeof label, "%s, %s", method_names[m], precision_names[pr]);
-            st = sup_plot_line(&p, nf, x, y, sup_palette(m), label);
-            if (st >= 0) { p.series[st].dash = pr ? SUP_DASHED : SUP_SOLID; p.series[st].width = pr ? 1.6 : 2.0; }
-            st = sup_plot_dots(&p, nf, x, y, sup_palette(m), NULL);
-            if (st >= 0) p.series[st].radius = pr ? 2.2 : 3.0;
-        }
-    p.legend = SUP_LEGEND_TOP_RIGHT;
     snprintf(path, sizeof path, "%s/%s", dir, name);
-    st = any ? sup_plot_write(&p, path) : 0;
-    if (st) fprintf(stderr, "tradeoff: cannot write %s: %s\n", path, strerror(errno ? errno : EIO));
-    else if (any) printf("tradeoff: wrote %s\n", path);
-    sup_plot_free(&p);
-    free(front); free(x); free(y);
-    return st ? 1 : 0;
+    st = sup_trade_figure(path, title, ylabel, SUP_LEGEND_TOP_RIGHT, runs, nr, method_names, N_METHODS, precision_names);
+    if (st < 0) fprintf(stderr, "tradeoff: cannot write %s: %s\n", path, strerror(errno ? errno : EIO));
+    else if (st) printf("tradeoff: wrote %s\n", path);
+    free(runs);
+    return st < 0;
 }
 
 /* ---- the table ---------------------------------------------------------------- */

@@ -19,7 +19,8 @@ for t in "$@"; do
     p=${summary%% passed*}; f=${summary#*passed, }; f=${f%% failed*}
     passed=$((passed + p)); failed=$((failed + f))
     if [ "$rc" -ne 0 ] || [ "$f" -ne 0 ]; then cat "$log"; status=1; fi
-    echo "$(basename "$t"): $summary"
+    name=${t%%:*}; name=$(basename "$name" .sh)
+    echo "$name: $summary"
   fi
   rm -f "$log"
 done

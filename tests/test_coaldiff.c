@@ -29,33 +29,11 @@
 #include "coaldiff.h"
 #include "dem.h"
 #include "check.h"
+#include "cd_test_util.h"
 
 /* ======================================================================== */
 /* helpers                                                                    */
 /* ======================================================================== */
-
-/* The amount held by the non-fixed particles (cd_get_stats; NaN when refused). */
-static double held_of(const cd_system *s) {
-    cd_stats st;
-    return cd_get_stats(s, &st) == CD_OK ? st.held : NAN;
-}
-
-/* The stability limit (0 when refused). */
-static double stable_dt(const cd_system *s) {
-    double dt = 0;
-    return cd_stable_dt(s, &dt) == CD_OK ? dt : 0;
-}
-
-/* A work block for every method of s's present counts (freed by the caller). */
-static void *work_for(cd_system *s) {
-    size_t bytes = 0;
-    int m;
-    for (m = CD_EULER; m <= CD_CRANK_NICOLSON; ++m)
-        if (cd_work_bytes(s, (cd_method)m) > bytes) bytes = cd_work_bytes(s, (cd_method)m);
-    s->work = malloc(bytes ? bytes : 1);
-    s->work_bytes = bytes;
-    return s->work;
-}
 
 /* A fixed-seed 64-bit LCG (Knuth's MMIX constants), uniform in [0, 1). */
 static uint64_t lcg_state = 12345u;

@@ -14,6 +14,7 @@
 #include "check.h"
 #include "coaldiff.h"
 #include "dem.h"
+#include "cd_test_util.h"
 
 static const cd_method METHODS[4] = {CD_EULER, CD_RKL2, CD_BACKWARD_EULER, CD_CRANK_NICOLSON};
 static const char *const NAMES[4] = {"euler", "rkl2", "backward-euler", "crank-nicolson"};
@@ -179,52 +180,8 @@ static void test_nan_after_prepare(void) {
 
 /* ---- the implicit budget at any dt ---------------------------------------------------- */
 
-typedef struct sheet {
-    int rows, np, nl, *row, *li, *lj;
-    double *x, *y, *c;
-    unsigned char *role;
-    cd_system s;
-} sheet;
+static const double C_TOP = HEX_SHEET_TOP, C_BOTTOM = HEX_SHEET_BOTTOM;
 
-static const double C0 = 0.6, C_TOP = 0.5, C_BOTTOM = 0.2;
-
-/* A periodic hexagonal sheet, top row fixed at 0.5, bottom at 0.2, 0.6 inside. */
-static void sheet_init(sheet *sh, int rows, int cols) {
-    dem_hex h;
-    int i, m;
-    size_t bytes = 0;
-    memset(sh, 0, sizeof *sh);
-    h.rows = rows; h.cols = cols; h.radius = 1; h.periodic_x = 1;
-    dem_hex_counts(&h, &sh->np, &sh->nl);
-    sh->rows = rows;
-    sh->x = malloc(sizeof(double) * (size_t)sh->np); sh->y = malloc(sizeof(double) * (size_t)sh->np);
-    sh->c = malloc(sizeof(double) * (size_t)sh->np); sh->row = malloc(sizeof(int) * (size_t)sh->np);
-    sh->role = malloc((size_t)sh->np);
-    sh->li = malloc(sizeof(int) * (size_t)sh->nl); sh->lj = malloc(sizeof(int) * (size_t)sh->nl);
-    dem_hex_build(&h, sh->x, sh->y, sh->row, sh->np, sh->li, sh->lj, sh->nl);
-    for (i = 0; i < sh->np; ++i) {
-        int top = sh->row[i] == rows - 1, bottom = sh->row[i] == 0;
-        sh->role[i] = top || bottom ? CD_FIXED : CD_FREE;
-        sh->c[i] = top ? C_TOP : bottom ? C_BOTTOM : C0;
-    }
-    sh->s = cd_default_system();
-    sh->s.p.n = sh->np; sh->s.p.c = sh->c; sh->s.p.measure_all = dem_hex_cell_area(1); sh->s.p.role = sh->role;
-    sh->s.l.n = sh->nl; sh->s.l.i = sh->li; sh->s.l.j = sh->lj; sh->s.l.g_all = 6;
-    for (m = 0; m < 4; ++m)
-        if (cd_work_bytes(&sh->s, METHODS[m]) > bytes) bytes = cd_work_bytes(&sh->s, METHODS[m]);
-    sh->s.work = malloc(bytes); sh->s.work_bytes = bytes;
-    cd_prepare(&sh->s);
-}
-
-static void sheet_free(sheet *sh) {
-    free(sh->x); free(sh->y); free(sh->c); free(sh->row); free(sh->role); free(sh->li); free(sh->lj);
-    free(sh->s.work);
-}
-
-static double held_of(const cd_system *s) {
-    cd_stats st;
-    return cd_get_stats(s, &st) == CD_OK ? st.held : NAN;
-}
 
 /* Backward Euler and Crank-Nicolson, 3 steps each of dt = 1, 1e10, ..., 1e100:
    held + released = initial to round-off (the fluxes in and out of the sheet
@@ -237,10 +194,10 @@ static void test_implicit_budget_any_dt(void) {
         double worst = 0, worst_dt = 0, worst_steady = 0;
         int ok = 1;
         for (e = 0; e <= 100; e += 10) {
-            sheet sh;
+            hex_sheet sh;
             double initial, err;
             int k, i, st = CD_OK;
-            sheet_init(&sh, 16, 3);
+            hex_sheet_init(&sh, 16, 3, 6);
             initial = held_of(&sh.s);
             for (k = 0; k < 3 && st == CD_OK; ++k) st = cd_step(&sh.s, METHODS[m], pow(10.0, e));
             ok &= st == CD_OK;
@@ -251,7 +208,7 @@ static void test_implicit_budget_any_dt(void) {
                     double d = fabs(sh.c[i] - (C_BOTTOM + (C_TOP - C_BOTTOM) * sh.row[i] / 15.0));
                     if (d > worst_steady) worst_steady = d;
                 }
-            sheet_free(&sh);
+            hex_sheet_free(&sh);
         }
         CHECK(ok, "%s: a step failed", NAMES[m]);
         CHECK(worst <= 1e-14, "%s: |held + released - initial| / initial = %.3g at dt = %g", NAMES[m], worst,
@@ -265,10 +222,10 @@ static void test_implicit_budget_any_dt(void) {
 /* RKL2 at 1e5 stages (dt ~ 2.5e9 dt_max) keeps its budget too, and never
    moves a fixed particle. */
 static void test_rkl2_long(void) {
-    sheet sh;
+    hex_sheet sh;
     double initial, s = 1e5, err;
     int i, st, moved = 0;
-    sheet_init(&sh, 16, 3);
+    hex_sheet_init(&sh, 16, 3, 6);
     initial = held_of(&sh.s);
     st = cd_step(&sh.s, CD_RKL2, (s * s + s - 2) / 4 * sh.s.dt_max * (1 - 1e-12));
     err = fabs(held_of(&sh.s) + sh.s.released - initial) / initial;
@@ -278,7 +235,7 @@ static void test_rkl2_long(void) {
           cd_status_message(st), sh.s.last_iterations);
     CHECK(err < 1e-11, "rkl2 at 1e5 stages: budget %.3g", err);
     CHECK(moved == 0, "rkl2 moved %d fixed particles", moved);
-    sheet_free(&sh);
+    hex_sheet_free(&sh);
 }
 
 /* ---- the work block ---------------------------------------------------------------- */

@@ -13,6 +13,7 @@
 #include "coaldiff.h"
 #include "dem.h"
 #include "check.h"
+#include "cd_test_util.h"
 
 /* The paper's sheet (see test_coaldiff.c): fixed top row c_top, fixed bottom
    row c_bottom, free interior c0, measure = cell area, g_all = dp. */
@@ -26,18 +27,6 @@ typedef struct sheet {
     unsigned char *role;
     cd_system s;
 } sheet;
-
-/* The amount held by the non-fixed particles (cd_get_stats; NaN when refused). */
-static double held_of(const cd_system *s) {
-    cd_stats st;
-    return cd_get_stats(s, &st) == CD_OK ? st.held : NAN;
-}
-
-/* The stability limit (0 when refused). */
-static double stable_dt(const cd_system *s) {
-    double dt = 0;
-    return cd_stable_dt(s, &dt) == CD_OK ? dt : 0;
-}
 
 static void sheet_init(sheet *sh, int periodic, double dp) {
     int i;

@@ -10,15 +10,10 @@
 #include "check.h"
 #include "coaldiff.h"
 #include "dem.h"
+#include "cd_test_util.h"
 
 static const cd_method METHODS[4] = {CD_EULER, CD_RKL2, CD_BACKWARD_EULER, CD_CRANK_NICOLSON};
 static const char *const METHOD_NAMES[4] = {"euler", "rkl2", "backward-euler", "crank-nicolson"};
-
-/* The amount held by the non-fixed particles (cd_get_stats; NaN when refused). */
-static double held_of(const cd_system *s) {
-    cd_stats st;
-    return cd_get_stats(s, &st) == CD_OK ? st.held : NAN;
-}
 
 /* A 10 x 6 sealed sheet, top row fixed at c_top, the rest at c_in. */
 typedef struct sheet {

@@ -17,69 +17,11 @@
 #include "check.h"
 #include "coaldiff.h"
 #include "dem.h"
+#include "cd_test_util.h"
 
 #define PI 3.14159265358979323846
 
-typedef struct sheet {
-    int rows, np, nl;
-    double *x, *y, *c;
-    void *work;
-    int *row, *li, *lj;
-    unsigned char *role;
-    cd_system s;
-} sheet;
-
-static const double C0 = 0.6, C_TOP = 0.5, C_BOTTOM = 0.2;
-
-/* The amount held by the non-fixed particles (cd_get_stats; NaN when refused). */
-static double held_of(const cd_system *s) {
-    cd_stats st;
-    return cd_get_stats(s, &st) == CD_OK ? st.held : NAN;
-}
-
-/* A work block for every method of s's present counts, with released_each
-   (freed by the caller). */
-static void *work_for(cd_system *s) {
-    double *each = s->p.released_each, dummy = 0;
-    size_t bytes = 0;
-    int m;
-    if (!each) s->p.released_each = &dummy; /* RKL2 needs most with it */
-    for (m = CD_EULER; m <= CD_CRANK_NICOLSON; ++m)
-        if (cd_work_bytes(s, (cd_method)m) > bytes) bytes = cd_work_bytes(s, (cd_method)m);
-    s->p.released_each = each;
-    s->work = malloc(bytes ? bytes : 1);
-    s->work_bytes = bytes;
-    return s->work;
-}
-
-static void sheet_init(sheet *sh, int rows, int cols, double dp) {
-    dem_hex h = dem_default_hex();
-    int i;
-    memset(sh, 0, sizeof *sh);
-    h.rows = rows; h.cols = cols; h.radius = 1; h.periodic_x = 1;
-    dem_hex_counts(&h, &sh->np, &sh->nl);
-    sh->rows = rows;
-    sh->x = malloc(sizeof(double) * sh->np); sh->y = malloc(sizeof(double) * sh->np);
-    sh->c = malloc(sizeof(double) * sh->np); sh->row = malloc(sizeof(int) * sh->np);
-    sh->role = malloc(sh->np);
-    sh->li = malloc(sizeof(int) * sh->nl); sh->lj = malloc(sizeof(int) * sh->nl);
-    dem_hex_build(&h, sh->x, sh->y, sh->row, sh->np, sh->li, sh->lj, sh->nl);
-    for (i = 0; i < sh->np; ++i) {
-        int top = sh->row[i] == rows - 1, bottom = sh->row[i] == 0;
-        sh->role[i] = top || bottom ? CD_FIXED : CD_FREE;
-        sh->c[i] = top ? C_TOP : bottom ? C_BOTTOM : C0;
-    }
-    sh->s = cd_default_system();
-    sh->s.p.n = sh->np; sh->s.p.c = sh->c; sh->s.p.measure_all = dem_hex_cell_area(1); sh->s.p.role = sh->role;
-    sh->s.l.n = sh->nl; sh->s.l.i = sh->li; sh->s.l.j = sh->lj; sh->s.l.g_all = dp;
-    sh->work = work_for(&sh->s);
-    cd_prepare(&sh->s);
-}
-
-static void sheet_free(sheet *sh) {
-    free(sh->x); free(sh->y); free(sh->c); free(sh->row); free(sh->role); free(sh->li); free(sh->lj);
-    free(sh->work);
-}
+static const double C0 = HEX_SHEET_INSIDE, C_TOP = HEX_SHEET_TOP, C_BOTTOM = HEX_SHEET_BOTTOM;
 
 /* The exact semi-discrete row concentration at time t. */
 static double exact_row(int k, double t, int rows, double dp) {
@@ -95,7 +37,7 @@ static double exact_row(int k, double t, int rows, double dp) {
     return steady_k + sum;
 }
 
-static double max_error(const sheet *sh, double t, double dp) {
+static double max_error(const hex_sheet *sh, double t, double dp) {
     double e = 0;
     int i;
     for (i = 0; i < sh->np; ++i) {
@@ -107,16 +49,16 @@ static double max_error(const sheet *sh, double t, double dp) {
 
 /* Runs to time T in steps of T / nsteps with the method; returns the max error. */
 static double run_error(cd_method m, int nsteps, double T, double *budget, int *status) {
-    sheet sh;
+    hex_sheet sh;
     double initial, err;
     int k, st = CD_OK;
-    sheet_init(&sh, 16, 3, 6.0);
+    hex_sheet_init(&sh, 16, 3, 6.0);
     initial = held_of(&sh.s);
     for (k = 0; k < nsteps && st == CD_OK; ++k) st = cd_advance(&sh.s, m, T / nsteps);
     err = max_error(&sh, T, 6.0);
     *budget = fabs(held_of(&sh.s) + sh.s.released - initial) / initial;
     *status = st;
-    sheet_free(&sh);
+    hex_sheet_free(&sh);
     return err;
 }
 
@@ -151,10 +93,10 @@ static void test_orders(void) {
 /* Long steps: RKL2 stays stable with many stages, backward Euler reaches the
    steady state in one huge step and stays within the initial extremes. */
 static void test_long_steps(void) {
-    sheet sh;
+    hex_sheet sh;
     double initial, lo = 1, hi = 0;
     int i, st;
-    sheet_init(&sh, 16, 3, 6.0);
+    hex_sheet_init(&sh, 16, 3, 6.0);
     initial = held_of(&sh.s);
     for (st = CD_OK, i = 0; i < 20 && st == CD_OK; ++i) st = cd_step(&sh.s, CD_RKL2, 100 * sh.s.dt_max);
     CHECK(st == CD_OK, "RKL2 at 100 dt_max: %s", cd_status_message(st));
@@ -164,9 +106,9 @@ static void test_long_steps(void) {
     CHECK(max_error(&sh, 2000 * sh.s.dt_max, 6.0) < 1e-3, "RKL2, 20 super-steps of 100 dt_max: error %.3g",
           max_error(&sh, 2000 * sh.s.dt_max, 6.0));
     CHECK(fabs(held_of(&sh.s) + sh.s.released - initial) < 1e-13 * initial, "RKL2 budget");
-    sheet_free(&sh);
+    hex_sheet_free(&sh);
 
-    sheet_init(&sh, 16, 3, 6.0);
+    hex_sheet_init(&sh, 16, 3, 6.0);
     initial = held_of(&sh.s);
     st = cd_step(&sh.s, CD_BACKWARD_EULER, 1e6 * sh.s.dt_max);
     CHECK(st == CD_OK, "backward Euler at 1e6 dt_max: %s", cd_status_message(st));
@@ -180,10 +122,10 @@ static void test_long_steps(void) {
     CHECK(lo >= C_BOTTOM - 1e-12 && hi <= C0 + 1e-12, "backward Euler left [%g, %g]", lo, hi);
     CHECK(fabs(held_of(&sh.s) + sh.s.released - initial) < 1e-10 * initial, "backward Euler budget %.3g",
           fabs(held_of(&sh.s) + sh.s.released - initial) / initial);
-    sheet_free(&sh);
+    hex_sheet_free(&sh);
 
     /* Crank-Nicolson stays within the extremes up to 2 dt_max (its positivity limit) */
-    sheet_init(&sh, 16, 3, 6.0);
+    hex_sheet_init(&sh, 16, 3, 6.0);
     lo = 1; hi = 0;
     for (st = CD_OK, i = 0; i < 200 && st == CD_OK; ++i) st = cd_step(&sh.s, CD_CRANK_NICOLSON, 2 * sh.s.dt_max);
     for (i = 0; i < sh.np; ++i) {
@@ -191,16 +133,16 @@ static void test_long_steps(void) {
         if (sh.c[i] > hi) hi = sh.c[i];
     }
     CHECK(st == CD_OK && lo >= C_BOTTOM - 1e-12 && hi <= C0 + 1e-12, "Crank-Nicolson at 2 dt_max left [%g, %g]", lo, hi);
-    sheet_free(&sh);
+    hex_sheet_free(&sh);
 }
 
 /* cd_advance with Euler is exactly the same as the sub-steps by hand. */
 static void test_advance_subcycles(void) {
-    sheet a, b;
+    hex_sheet a, b;
     double h;
     int i, k, st, same = 1;
-    sheet_init(&a, 16, 3, 6.0);
-    sheet_init(&b, 16, 3, 6.0);
+    hex_sheet_init(&a, 16, 3, 6.0);
+    hex_sheet_init(&b, 16, 3, 6.0);
     st = cd_advance(&a.s, CD_EULER, 10.5 * a.s.dt_max);
     CHECK(st == CD_OK && a.s.last_iterations == 11, "cd_advance: %s, %d sub-steps", cd_status_message(st),
           a.s.last_iterations);
@@ -208,16 +150,16 @@ static void test_advance_subcycles(void) {
     for (k = 0; k < 11; ++k) cd_step_euler(&b.s, h);
     for (i = 0; i < a.np; ++i) same &= a.c[i] == b.c[i];
     CHECK(same && a.s.released == b.s.released, "cd_advance differs from 11 steps by hand");
-    sheet_free(&a);
-    sheet_free(&b);
+    hex_sheet_free(&a);
+    hex_sheet_free(&b);
 }
 
 /* A solve that cannot converge reports it and changes nothing. */
 static void test_no_convergence(void) {
-    sheet sh;
+    hex_sheet sh;
     double *copy, released;
     int st;
-    sheet_init(&sh, 16, 3, 6.0);
+    hex_sheet_init(&sh, 16, 3, 6.0);
     copy = malloc(sizeof(double) * sh.np);
     memcpy(copy, sh.c, sizeof(double) * sh.np);
     released = sh.s.released;
@@ -229,7 +171,7 @@ static void test_no_convergence(void) {
     CHECK(cd_step(&sh.s, (cd_method)42, 1.0) == CD_ERR_BAD_METHOD, "unknown method");
     CHECK(cd_step(&sh.s, CD_RKL2, -1.0) == CD_ERR_INVALID_ARGUMENT, "negative dt");
     free(copy);
-    sheet_free(&sh);
+    hex_sheet_free(&sh);
 }
 
 /* Exposed particles (environment exchange) in the implicit and RKL2 steps:
@@ -263,10 +205,10 @@ static void test_extremes(void) {
     static const double dps[4] = {1e-9, 1e-3, 1e3, 1e9};
     int k;
     for (k = 0; k < 4; ++k) {
-        sheet sh;
+        hex_sheet sh;
         double lo = 1, hi = 0;
         int i, st;
-        sheet_init(&sh, 16, 3, dps[k]);
+        hex_sheet_init(&sh, 16, 3, dps[k]);
         st = cd_step(&sh.s, CD_BACKWARD_EULER, 1.0);
         for (i = 0; i < sh.np; ++i) {
             if (!(sh.c[i] >= lo)) lo = sh.c[i];
@@ -274,7 +216,7 @@ static void test_extremes(void) {
         }
         CHECK(st == CD_OK && lo >= C_BOTTOM - 1e-9 && hi <= C0 + 1e-9, "D_p %g: %s, c in [%g, %g]", dps[k],
               cd_status_message(st), lo, hi);
-        sheet_free(&sh);
+        hex_sheet_free(&sh);
     }
 }
 
@@ -291,11 +233,11 @@ static void test_released_each(void) {
     static const double mult[4] = {0.9, 5, 5, 5};
     int m;
     for (m = 0; m < 4; ++m) {
-        sheet sh;
+        hex_sheet sh;
         double *each, *kenv, *cenv, *own, *cold, sum = 0, worst = 0, scale = 0;
         int i, k, st = CD_OK, free_zero = 1;
         unsigned char *role;
-        sheet_init(&sh, 12, 8, 1.0);
+        hex_sheet_init(&sh, 12, 8, 1.0);
         each = calloc(sh.np, sizeof *each); own = calloc(sh.np, sizeof *own);
         kenv = calloc(sh.np, sizeof *kenv); cenv = calloc(sh.np, sizeof *cenv);
         cold = malloc(sizeof(double) * sh.np); role = sh.role;
@@ -312,14 +254,14 @@ static void test_released_each(void) {
         }
         CHECK(st == CD_OK, "%s: %s", METHOD_NAMES[m], cd_status_message(st));
         if (METHODS[m] == CD_RKL2) { /* RKL2's own: against Euler at 1/100 of its step */
-            sheet ref;
+            hex_sheet ref;
             double dt = mult[m] * sh.s.dt_max / 100;
-            sheet_init(&ref, 12, 8, 1.0);
+            hex_sheet_init(&ref, 12, 8, 1.0);
             for (i = 0; i < sh.np; ++i) { ref.role[i] = role[i]; own[i] = 0; }
             ref.s.p.k_env = kenv; ref.s.p.c_env = cenv; ref.s.p.released_each = own;
             cd_prepare(&ref.s);
             for (k = 0; k < 2000 && st == CD_OK; ++k) st = cd_step(&ref.s, CD_EULER, dt);
-            sheet_free(&ref);
+            hex_sheet_free(&ref);
         }
         for (i = 0; i < sh.np; ++i) {
             sum += each[i];
@@ -340,7 +282,7 @@ static void test_released_each(void) {
         printf("released_each %s: sum - released %.2g, exposed vs own %.2g of %.3g\n", METHOD_NAMES[m],
                sum - sh.s.released, worst, scale);
         free(each); free(own); free(kenv); free(cenv); free(cold);
-        sheet_free(&sh);
+        hex_sheet_free(&sh);
     }
 }
 
