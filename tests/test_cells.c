@@ -22,6 +22,7 @@
 #include <gsl/gsl_roots.h>
 
 #include "coaldiff.h"
+#define TEST_PI 3.14159265358979323846
 #include "check.h"
 
 /* ======================================================================== */
@@ -492,12 +493,12 @@ static void test_identities(void) {
         rsa(&sc, 0.3, 0.6);
         sc.nplanes = K;
         for (q = 0; q < K; ++q) {
-            double th = 2 * CD_PI * q / K;
+            double th = 2 * TEST_PI * q / K;
             sc.planes[3 * q] = cos(th); sc.planes[3 * q + 1] = sin(th);
             sc.planes[3 * q + 2] = R + 10 * cos(th) + 10 * sin(th);
         }
         scene_pairs(&sc, 6.0);
-        identities(&sc, "2D in a 128-gon", K * R * R * tan(CD_PI / K), 1e-13);
+        identities(&sc, "2D in a 128-gon", K * R * R * tan(TEST_PI / K), 1e-13);
         side = calloc((size_t)K, sizeof(double));
         for (t = 0; t < sc.o.n_bfaces && sc.st == CD_OK; ++t) {
             if (sc.o.bf_plane[t] >= 4) side[sc.o.bf_plane[t] - 4] += sc.o.bf_face[t];
@@ -505,9 +506,9 @@ static void test_identities(void) {
         }
         for (q = 0; q < K; ++q) {
             per += side[q];
-            CHECK_REL(side[q], 2 * R * tan(CD_PI / K), 1e-12, "128-gon: each side is covered once");
+            CHECK_REL(side[q], 2 * R * tan(TEST_PI / K), 1e-12, "128-gon: each side is covered once");
         }
-        CHECK_REL(per, 2 * K * R * tan(CD_PI / K), 1e-13, "128-gon: perimeter");
+        CHECK_REL(per, 2 * K * R * tan(TEST_PI / K), 1e-13, "128-gon: perimeter");
         CHECK(per_bad == 0, "128-gon: no face on the box (%g)", per_bad);
         free(side);
         scene_free(&sc);
@@ -652,7 +653,7 @@ static void mc_faces3(scene *sc, const char *name, int nfaces, long M) {
                 if (q != a && q != b && power(sc, q, p) < pa) ok = 0;
             hit += ok != 0;
         }
-        area = CD_PI * rho * rho;
+        area = TEST_PI * rho * rho;
         f = (double)hit / (double)M;
         sig = area * sqrt((f > 0 ? f : 1.0 / (double)M) * (1 - f) / (double)M);
         z = (sc->o.face[k] - f * area) / sig;
@@ -785,7 +786,7 @@ static void test_completeness(void) {
         scene_init(&sc, 2, 9);
         sc.lo[0] = sc.lo[1] = -4; sc.hi[0] = sc.hi[1] = 4;
         sc.x[0] = sc.y[0] = 0;
-        for (k = 0; k < 6; ++k) { sc.x[k + 1] = 1.6 * cos(k * CD_PI / 3 + 0.5); sc.y[k + 1] = 1.6 * sin(k * CD_PI / 3 + 0.5); }
+        for (k = 0; k < 6; ++k) { sc.x[k + 1] = 1.6 * cos(k * TEST_PI / 3 + 0.5); sc.y[k + 1] = 1.6 * sin(k * TEST_PI / 3 + 0.5); }
         sc.x[7] = 2.05; sc.y[7] = 0; sc.r[7] = 1.5;
         sc.x[8] = 3.5; sc.y[8] = -3.5; /* far, never listed: keeps the list short of n - 1 */
         /* the pairs of 0 within rc = 2: the six, not the large one */
@@ -1323,7 +1324,7 @@ static void test_sphere(void) {
             /* short series: the omitted image terms 12 sqrt(tau) sum_{n > N} ierfc(n / sqrt tau) */
             for (n = N + 200; n > N; --n) {
                 x = n / sqrt(tau);
-                sm += exp(-x * x) / sqrt(CD_PI) - x * erfc(x);
+                sm += exp(-x * x) / sqrt(TEST_PI) - x * erfc(x);
             }
             sm *= 12 * sqrt(tau);
             sb = cd_sphere_loss_short_tail(tau, N);

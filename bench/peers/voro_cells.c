@@ -24,6 +24,7 @@
 #include <time.h>
 
 #include "coaldiff.h"
+#define TEST_PI 3.14159265358979323846
 
 static unsigned long long rng;
 static double urand(void) { /* splitmix64 */
@@ -51,8 +52,8 @@ static int gen(int dim, int n, double phi, double ratio, const char *file) {
     int placed = 0, c;
     long tries = 0;
     FILE *f;
-    vmean = dim == 2 ? CD_PI * (rmax * rmax * rmax - rmin * rmin * rmin) / (3 * (rmax - rmin))
-                     : CD_PI * (pow(rmax, 4) - pow(rmin, 4)) / (3 * (rmax - rmin));
+    vmean = dim == 2 ? TEST_PI * (rmax * rmax * rmax - rmin * rmin * rmin) / (3 * (rmax - rmin))
+                     : TEST_PI * (pow(rmax, 4) - pow(rmin, 4)) / (3 * (rmax - rmin));
     L = pow(n * vmean / phi, 1.0 / dim);
     x = xmalloc(sizeof(double) * (size_t)n); y = xmalloc(sizeof(double) * (size_t)n);
     z = xmalloc(sizeof(double) * (size_t)n); r = xmalloc(sizeof(double) * (size_t)n);
