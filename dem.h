@@ -1714,12 +1714,18 @@ DEM_FN void dem__body_forces(dem_system *s) {
 enum { DEM__LANE_BOND = 0, DEM__LANE_IDLE = 1, DEM__LANE_BAD = 2 };
 
 typedef struct dem__bond_lanes {
-    /* in: the ends and what the lane holds, i -> j, its length, the rest length, radii, rotations, reference angles, strength factor, and 1
-       where the bond is evaluated */
+    /* in: the ends and what the lane holds, i -> j, its length, radii,
+       rotations, and 1 where the bond is evaluated */
     int a[DEM__BOND_BLOCK], c[DEM__BOND_BLOCK], what[DEM__BOND_BLOCK];
-    double dx[DEM__BOND_BLOCK], dy[DEM__BOND_BLOCK], d[DEM__BOND_BLOCK], rest[DEM__BOND_BLOCK];
+    double dx[DEM__BOND_BLOCK], dy[DEM__BOND_BLOCK], d[DEM__BOND_BLOCK];
     double ri[DEM__BOND_BLOCK], rj[DEM__BOND_BLOCK], ti[DEM__BOND_BLOCK], tj[DEM__BOND_BLOCK];
-    double ai[DEM__BOND_BLOCK], aj[DEM__BOND_BLOCK], factor[DEM__BOND_BLOCK], live[DEM__BOND_BLOCK];
+    double live[DEM__BOND_BLOCK];
+    /* in, per bond: the rest length, reference angles and strength factor,
+       read where they are (a whole block of the bonds' own arrays) or from
+       the copies below (the last, partial block; no strength factors) */
+    const dem_real *rest, *ai, *aj, *factor;
+    dem_real own_rest[DEM__BOND_BLOCK], own_ai[DEM__BOND_BLOCK], own_aj[DEM__BOND_BLOCK];
+    dem_real own_factor[DEM__BOND_BLOCK], ones[DEM__BOND_BLOCK]; /* ones: set by dem__bond_lanes_init */
     /* between the loops: the stretch, the reciprocals, the unit
        vector, the shear displacement and bend (0 for central bonds), the
        tracked state to write back */
@@ -1751,12 +1757,12 @@ DEM_FN int dem__bond_what(const dem_system *s, int k) {
     return DEM__LANE_BOND;
 }
 
-/* Lane l as a unit bond at rest along x, which is not applied (its results
-   are finite and never used). */
+/* Lane l as a unit bond along x, which is not applied (its results are
+   never used). */
 DEM_FN void dem__bond_lane_idle(dem__bond_lanes *L, int l, int what) {
     L->what[l] = what; L->a[l] = 0; L->c[l] = 0;
-    L->dx[l] = 1; L->dy[l] = 0; L->rest[l] = 1; L->ri[l] = 1; L->rj[l] = 1;
-    L->ti[l] = 0; L->tj[l] = 0; L->ai[l] = 0; L->aj[l] = 0; L->factor[l] = 1; L->live[l] = 0;
+    L->dx[l] = 1; L->dy[l] = 0; L->ri[l] = 1; L->rj[l] = 1;
+    L->ti[l] = 0; L->tj[l] = 0; L->live[l] = 0;
     L->sh[l] = 0; L->bend[l] = 0;
 }
 
@@ -1771,6 +1777,37 @@ DEM_FN void dem__sqrt2(double u, double v, double *r) {
 #endif
 }
 
+/* Lanes ready for any number of blocks. */
+DEM_FN void dem__bond_lanes_init(dem__bond_lanes *L) {
+    int l;
+    for (l = 0; l < DEM__BOND_BLOCK; ++l) L->ones[l] = 1;
+}
+
+/* The block's rest lengths, reference angles and strength factors: the
+   bonds' own arrays for a whole block, else copies padded as a unit bond
+   along x; ones when the bonds have no strength factors. */
+DEM_FN void dem__bond_lanes_per_bond(const dem_bonds *b, int k0, int nk, dem__bond_lanes *L) {
+    int l, whole = nk == DEM__BOND_BLOCK;
+    if (whole) {
+        L->rest = b->rest + k0; L->ai = b->ai + k0; L->aj = b->aj + k0;
+    } else {
+        for (l = 0; l < DEM__BOND_BLOCK; ++l) {
+            L->own_rest[l] = l < nk ? b->rest[k0 + l] : 1;
+            L->own_ai[l] = l < nk ? b->ai[k0 + l] : 0;
+            L->own_aj[l] = l < nk ? b->aj[k0 + l] : 0;
+        }
+        L->rest = L->own_rest; L->ai = L->own_ai; L->aj = L->own_aj;
+    }
+    if (!b->strength) {
+        L->factor = L->ones;
+    } else if (whole) {
+        L->factor = b->strength + k0;
+    } else {
+        for (l = 0; l < DEM__BOND_BLOCK; ++l) L->own_factor[l] = l < nk ? b->strength[k0 + l] : 1;
+        L->factor = L->own_factor;
+    }
+}
+
 /* Bonds k0 .. k0 + nk - 1 into the lanes (nk <= DEM__BOND_BLOCK; the rest
    idle), with their distances: the roots are taken two lanes at a time
    inside this loop, so that they overlap with its loads. The arrays are
@@ -1778,17 +1815,18 @@ DEM_FN void dem__sqrt2(double u, double v, double *r) {
    a pointer or count in *s, reloaded on every bond. */
 DEM_FN void dem__bond_gather(const dem_system *s, int k0, int nk, int ang, dem__bond_lanes *L) {
     const dem_real *x = s->p.x, *y = s->p.y, *th = s->p.theta, *rad = s->p.radius;
-    const dem_real *rest = s->b.rest, *ai = s->b.ai, *aj = s->b.aj, *strength = s->b.strength;
     const int *bi = s->b.i, *bj = s->b.j;
     const unsigned char *broken = s->b.broken;
-    int l, n = s->p.n;
+    int l;
+    unsigned n = (unsigned)s->p.n;
     double d2_even = 1;
+    dem__bond_lanes_per_bond(&s->b, k0, nk, L);
     for (l = 0; l < DEM__BOND_BLOCK; ++l) {
         int k = k0 + l, a = 0, c = 0, what = l >= nk || broken[k] ? DEM__LANE_IDLE : DEM__LANE_BOND;
         double d2 = 1;
         if (what == DEM__LANE_BOND) {
             a = bi[k]; c = bj[k];
-            if (a < 0 || a >= n || c < 0 || c >= n) what = DEM__LANE_BAD;
+            if (((unsigned)a >= n) | ((unsigned)c >= n)) what = DEM__LANE_BAD;
         }
         if (what != DEM__LANE_BOND) {
             dem__bond_lane_idle(L, l, what);
@@ -1797,13 +1835,10 @@ DEM_FN void dem__bond_gather(const dem_system *s, int k0, int nk, int ang, dem__
             d2 = dx * dx + dy * dy;
             L->what[l] = DEM__LANE_BOND; L->a[l] = a; L->c[l] = c;
             L->dx[l] = dx; L->dy[l] = dy;
-            L->rest[l] = (double)rest[k];
             L->ri[l] = (double)rad[a]; L->rj[l] = (double)rad[c];
-            L->factor[l] = strength ? (double)strength[k] : 1.0;
             L->live[l] = 1;
             if (ang) {
                 L->ti[l] = (double)th[a]; L->tj[l] = (double)th[c];
-                L->ai[l] = (double)ai[k]; L->aj[l] = (double)aj[k];
             } else {
                 L->sh[l] = 0; L->bend[l] = 0;
             }
@@ -1816,12 +1851,13 @@ DEM_FN void dem__bond_gather(const dem_system *s, int k0, int nk, int ang, dem__
 /* The three loops below have no branch and no call, so that they vectorise.
    The stretch, the reciprocals and the unit vector; slow where d is not positive (and in
    idle lanes, whose tracked state is then kept). */
-DEM_FN void dem__bond_lanes_frame(const dem_params *q, dem__bond_lanes *L) {
+DEM_FN void dem__bond_lanes_frame(const dem_params *q, dem__bond_lanes *DEM__RESTRICT L,
+                                  const dem_real *DEM__RESTRICT rest) {
     const double lambda = q->bond_lambda;
     int l;
     for (l = 0; l < DEM__BOND_BLOCK; ++l) {
         double ri = L->ri[l], rj = L->rj[l], inv_d = 1 / L->d[l];
-        L->stretch[l] = L->d[l] - L->rest[l];
+        L->stretch[l] = L->d[l] - (double)rest[l];
         L->inv_d[l] = inv_d;
         L->nx[l] = L->dx[l] * inv_d;
         L->ny[l] = L->dy[l] * inv_d;
@@ -1835,7 +1871,8 @@ DEM_FN void dem__bond_lanes_frame(const dem_params *q, dem__bond_lanes *L) {
    slow where the series does not apply or an angle would be wrapped. The
    state to write back goes to the lanes: advanced, or (slow and idle lanes)
    as it was, for the bond's own evaluation or for none. */
-DEM_FN void dem__bond_lanes_angles(dem__bond_lanes *DEM__RESTRICT L, const dem_real *DEM__RESTRICT bphi,
+DEM_FN void dem__bond_lanes_angles(dem__bond_lanes *DEM__RESTRICT L, const dem_real *DEM__RESTRICT ai,
+                                   const dem_real *DEM__RESTRICT aj, const dem_real *DEM__RESTRICT bphi,
                                    const dem_real *DEM__RESTRICT bux, const dem_real *DEM__RESTRICT buy) {
     const double pi = DEM__PI;
     int l;
@@ -1844,8 +1881,8 @@ DEM_FN void dem__bond_lanes_angles(dem__bond_lanes *DEM__RESTRICT L, const dem_r
         double sn = ux * ny - uy * nx, cs = ux * nx + uy * ny, phi0 = (double)bphi[l], phi, al_i, al_j, bend;
         int series, take;
         phi = phi0 + dem__turn_series(sn, cs, &series);
-        al_i = L->ti[l] - phi - L->ai[l];
-        al_j = L->tj[l] - phi - L->aj[l];
+        al_i = L->ti[l] - phi - (double)ai[l];
+        al_j = L->tj[l] - phi - (double)aj[l];
         bend = al_j - al_i;
         L->sh[l] = L->ri[l] * al_i + L->rj[l] * al_j;
         L->bend[l] = bend;
@@ -1875,7 +1912,8 @@ DEM_FN void dem__bond_lanes_commit(const dem__bond_lanes *DEM__RESTRICT L, dem_r
 
 /* The bond law on every lane, and the breaking test's comparisons (which
    count only where the strengths are finite). */
-DEM_FN void dem__bond_lanes_law(const dem_params *q, dem__bond_lanes *L) {
+DEM_FN void dem__bond_lanes_law(const dem_params *q, dem__bond_lanes *DEM__RESTRICT L,
+                                const dem_real *DEM__RESTRICT factor) {
     const double ts = q->bond_tensile_strength, ss = q->bond_shear_strength;
     int l;
     for (l = 0; l < DEM__BOND_BLOCK; ++l) {
@@ -1883,7 +1921,7 @@ DEM_FN void dem__bond_lanes_law(const dem_params *q, dem__bond_lanes *L) {
         dem__bond_law(q, L->ri[l], L->rj[l], L->stretch[l], L->sh[l], L->bend[l], L->nx[l], L->ny[l], L->inv_d[l],
                       L->inv_rb[l], &f);
         L->fjx[l] = f.fjx; L->fjy[l] = f.fjy; L->tqi[l] = f.tqi; L->tqj[l] = f.tqj;
-        L->special[l] = ((L->slow[l] != 0) | (f.sigma >= L->factor[l] * ts) | (f.tau >= L->factor[l] * ss)) ? 1.0 : 0.0;
+        L->special[l] = ((L->slow[l] != 0) | (f.sigma >= (double)factor[l] * ts) | (f.tau >= (double)factor[l] * ss)) ? 1.0 : 0.0;
     }
 }
 
@@ -1964,12 +2002,12 @@ DEM_FN void dem__bond_block_apply(dem_system *s, const dem__work *wk, int k0, in
 DEM_FN void dem__bond_block_eval(const dem_system *s, const dem__work *wk, int k0, int nk, int ang,
                                  dem__bond_lanes *L) {
     dem__bond_gather(s, k0, nk, ang, L);
-    dem__bond_lanes_frame(&s->prm, L);
+    dem__bond_lanes_frame(&s->prm, L, L->rest);
     if (ang) {
-        dem__bond_lanes_angles(L, wk->bphi + k0, wk->bux + k0, wk->buy + k0);
+        dem__bond_lanes_angles(L, L->ai, L->aj, wk->bphi + k0, wk->bux + k0, wk->buy + k0);
         dem__bond_lanes_commit(L, wk->bphi + k0, wk->bux + k0, wk->buy + k0);
     }
-    dem__bond_lanes_law(&s->prm, L);
+    dem__bond_lanes_law(&s->prm, L, L->factor);
 }
 
 /* The tally of a bond pass: nothing listed, nothing held. */
@@ -2002,6 +2040,7 @@ DEM_FN int dem__bond_forces(dem_system *s, const dem__work *wk) {
         }
     } else {
         dem__bond_lanes L;
+        dem__bond_lanes_init(&L);
         for (k = 0; k < s->b.n; k += DEM__BOND_BLOCK) {
             int nk = s->b.n - k < DEM__BOND_BLOCK ? s->b.n - k : DEM__BOND_BLOCK;
             dem__bond_block_eval(s, wk, k, nk, ang, &L);
@@ -2048,7 +2087,8 @@ DEM_FN int dem__contact_eval(dem_system *s, int k, int a, int c, double zeta, do
 /* Whether contact entry k is skipped: a pair joined by an intact bond.
    *bad = 1 for an entry that is not dem.h's (skipped too). */
 DEM_FN int dem__contact_skipped(const dem_system *s, int a, int c, int bond, int *bad) {
-    *bad = a < 0 || a >= s->p.n || c >= s->p.n || c < -s->w.n || bond >= s->b.n;
+    /* one comparison each, no branches: almost every entry passes them */
+    *bad = ((unsigned)a >= (unsigned)s->p.n) | (c >= s->p.n) | (c < -s->w.n) | (bond >= s->b.n);
     return *bad || (c >= 0 && bond >= 0 && !s->b.broken[bond]);
 }
 
@@ -2172,6 +2212,7 @@ DEM_FN void dem__bond_outcomes(const dem_system *s, const dem__work *wk, int bre
             wk->bspecial[blk] = dem__bond_block_store_one_by_one(s, k0, nk, breaks, wk);
         } else {
             dem__bond_lanes L;
+            dem__bond_lanes_init(&L);
             dem__bond_block_eval(s, wk, k0, nk, ang, &L);
             wk->bspecial[blk] = dem__bond_block_store(s, wk, k0, nk, &L, breaks);
         }
@@ -2513,17 +2554,21 @@ DEM_FN void dem__kick_drift(dem_system *s, double dt) {
     dem__wall_forces_clear(&s->w);
 }
 
-/* The second half kick; 1 when a position, velocity or force is not finite. */
-DEM_FN int dem__kick_watch(dem_system *s, double dt) {
+/* The damping of the free disks (damp = 1) and the second half kick, in one
+   pass; 1 when a position, velocity or force is not finite. */
+DEM_FN int dem__kick_watch(dem_system *s, double dt, int damp) {
     dem_particles *p = &s->p;
     dem_walls *w = &s->w;
-    double h = 0.5 * dt;
+    double h = 0.5 * dt, al = s->prm.local_damping, ga = s->prm.viscous_damping;
     dem_real z = 0;
     int i, k, rot = s->prm.rotation, n = p->n;
     /* the sum is 0 or NaN whatever its order: threads may split it */
     DEM__OMP(omp parallel for schedule(static) reduction(+: z) if (n >= DEM__OMP_MIN))
     for (i = 0; i < n; ++i) {
-        if (dem__flag(p, i) == DEM_FREE) dem__kick(p, i, h, rot);
+        if (dem__flag(p, i) == DEM_FREE) {
+            if (damp) dem__damp_one(p, i, al, ga, rot);
+            dem__kick(p, i, h, rot);
+        }
         z += dem__nan_unless_finite(p->x[i]) + dem__nan_unless_finite(p->y[i]) +
              dem__nan_unless_finite(p->vx[i]) + dem__nan_unless_finite(p->vy[i]) +
              dem__nan_unless_finite(p->theta[i]) + dem__nan_unless_finite(p->omega[i]) +
@@ -2566,8 +2611,7 @@ DEM_FN int dem_step(dem_system *s, double dt) {
     if ((st = dem__predict(s, &wk, dt)) != DEM_OK) return st;
     dem__kick_drift(s, dt);
     st = dem__pair_forces(s, &wk, dt);
-    if (dem__damping(&s->prm)) dem__damp(s);
-    if (dem__kick_watch(s, dt)) st = DEM_ERR_NON_FINITE;
+    if (dem__kick_watch(s, dt, dem__damping(&s->prm))) st = DEM_ERR_NON_FINITE;
     s->t += dt;
     return st;
 }
