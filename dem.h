@@ -269,6 +269,23 @@
    damping inside are the packer's own. Then bond touching pairs yourself
    (e.g. gap below 1e-2 r) and call dem_bonds_init.
 
+   THREADS AND SPEED
+   Built with OpenMP (-fopenmp; nothing changes without it), a step's
+   passes over the disks, bonds and contacts and the list rebuild run on
+   threads once a pass has 4096 items: owner computes, each bond and contact
+   evaluated into its own result, breaks settled in bond order on one
+   thread, each disk summing its bonds and then its contacts in the order of
+   the serial passes, so the results are the serial build's to the bit on
+   any number of threads (tests/test_threads.sh). Where other jobs share the
+   cores, set OMP_WAIT_POLICY=passive. In double builds the bonds are taken
+   in blocks of 64 through loops the compiler vectorises (SSE2 at the
+   default -O2), with the results of a bond-by-bond loop. Arrays: the step
+   reads a dozen disk arrays at the same index together; arrays of more than
+   about 128 KiB each from their own malloc start at the same offset within
+   a page, and then share one L1 cache set and alias each other's stores
+   (twice the step time at 20,000 disks): place them at different offsets
+   within a page (bench/bench_sample.h's bs__alloc shows one way).
+
    LICENCE: MIT, full text at the end of this file.
 */
 #ifndef DEM_H
@@ -827,7 +844,7 @@ typedef struct dem__work {
     dem_real *xref, *yref, *wref;  /* disks' and walls' positions at the last rebuild (state) */
     dem_real *bphi, *bux, *buy;    /* each bond's tracked angle and direction (state) */
 #if DEM__THREADS
-    /* owner computes (see THREADS): each bond's and each entry's result
+    /* owner computes (see THREADS AND SPEED): each bond's and each entry's result
        (scratch of a force evaluation), and who owns them (state, from the
        last rebuild) */
     dem_real *bfx, *bfy, *btqi, *btqj; /* bond k: force on its disk j, torques on i and j */
@@ -1528,7 +1545,7 @@ DEM_FN int dem__scan(const dem_system *s, const dem__work *wk, const dem__grid *
 }
 
 #if DEM__THREADS
-/* Who owns what for the threaded force pass (see THREADS), from the bonds
+/* Who owns what for the threaded force pass (see THREADS AND SPEED), from the bonds
    and the committed list: each disk's bonds in ascending order (with the
    side it is on), its entries as first disk (a range: the list is grouped
    by first disk), its entries as second disk, and each wall's entries, all
@@ -2533,17 +2550,21 @@ DEM_FN void dem__wall_kick(dem_walls *w, int k, double h) {
 
 /* The first half kick and the drift; then each disk's body force, the
    start of the force evaluation at the new positions (its old force is no
-   longer needed). */
-DEM_FN void dem__kick_drift(dem_system *s, double dt) {
+   longer needed). 1 when a disk's position or angle is not finite (checked
+   here, where they are written: nothing later in the step changes them). */
+DEM_FN int dem__kick_drift(dem_system *s, double dt) {
     dem_particles *p = &s->p;
     double h = 0.5 * dt;
+    dem_real z = 0;
     int i, k, rot = s->prm.rotation, n = p->n;
-    DEM__OMP(omp parallel for schedule(static) if (n >= DEM__OMP_MIN))
+    /* the sum is 0 or NaN whatever its order: threads may split it */
+    DEM__OMP(omp parallel for schedule(static) reduction(+: z) if (n >= DEM__OMP_MIN))
     for (i = 0; i < n; ++i) {
         if (dem__flag(p, i) == DEM_FREE) dem__kick(p, i, h, rot);
         p->x[i] += (dem_real)(dt * (double)p->vx[i]);
         p->y[i] += (dem_real)(dt * (double)p->vy[i]);
         if (rot) p->theta[i] += (dem_real)(dt * (double)p->omega[i]);
+        z += dem__nan_unless_finite(p->x[i]) + dem__nan_unless_finite(p->y[i]) + dem__nan_unless_finite(p->theta[i]);
         dem__body_force(p, &s->prm, i);
     }
     for (k = 0; k < s->w.n; ++k) {
@@ -2552,10 +2573,12 @@ DEM_FN void dem__kick_drift(dem_system *s, double dt) {
         s->w.py[k] += (dem_real)(dt * (double)s->w.vy[k]);
     }
     dem__wall_forces_clear(&s->w);
+    return z != 0;
 }
 
 /* The damping of the free disks (damp = 1) and the second half kick, in one
-   pass; 1 when a position, velocity or force is not finite. */
+   pass; 1 when a disk's velocity or force, or a wall's position, velocity
+   or force, is not finite (the disks' positions: dem__kick_drift). */
 DEM_FN int dem__kick_watch(dem_system *s, double dt, int damp) {
     dem_particles *p = &s->p;
     dem_walls *w = &s->w;
@@ -2569,10 +2592,8 @@ DEM_FN int dem__kick_watch(dem_system *s, double dt, int damp) {
             if (damp) dem__damp_one(p, i, al, ga, rot);
             dem__kick(p, i, h, rot);
         }
-        z += dem__nan_unless_finite(p->x[i]) + dem__nan_unless_finite(p->y[i]) +
-             dem__nan_unless_finite(p->vx[i]) + dem__nan_unless_finite(p->vy[i]) +
-             dem__nan_unless_finite(p->theta[i]) + dem__nan_unless_finite(p->omega[i]) +
-             dem__nan_unless_finite(p->fx[i]) + dem__nan_unless_finite(p->fy[i]) +
+        z += dem__nan_unless_finite(p->vx[i]) + dem__nan_unless_finite(p->vy[i]) +
+             dem__nan_unless_finite(p->omega[i]) + dem__nan_unless_finite(p->fx[i]) + dem__nan_unless_finite(p->fy[i]) +
              dem__nan_unless_finite(p->torque[i]);
     }
     for (k = 0; k < w->n; ++k) {
@@ -2606,12 +2627,12 @@ DEM_FN int dem__kick_watch(dem_system *s, double dt, int damp) {
      changed by hand to name no disk: it was skipped). */
 DEM_FN int dem_step(dem_system *s, double dt) {
     dem__work wk;
-    int st = dem__step_ready(s, dt, &wk);
+    int moved_bad, st = dem__step_ready(s, dt, &wk);
     if (st) return st;
     if ((st = dem__predict(s, &wk, dt)) != DEM_OK) return st;
-    dem__kick_drift(s, dt);
+    moved_bad = dem__kick_drift(s, dt);
     st = dem__pair_forces(s, &wk, dt);
-    if (dem__kick_watch(s, dt, dem__damping(&s->prm))) st = DEM_ERR_NON_FINITE;
+    if (dem__kick_watch(s, dt, dem__damping(&s->prm)) | moved_bad) st = DEM_ERR_NON_FINITE;
     s->t += dt;
     return st;
 }
