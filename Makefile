@@ -98,14 +98,15 @@ run: $(BUILD)/sheet $(BUILD)/cylinder
 	$(BUILD)/sheet
 	$(BUILD)/cylinder
 
-# Installs GSL (tests only) when missing, then builds and runs every test.
+# Installs GSL (tests only) when missing, then builds and runs every test
+# (tests/test_threads.sh also builds dem.h's OpenMP version with $(CC) -fopenmp).
 deps:
 	@sh tools/ensure-gsl.sh
 
 test: tests
 test: $(BUILD)/sheet $(BUILD)/cylinder $(BUILD)/minimal $(BUILD)/tradeoff $(BUILD)/dp_cost
 test: $(BUILD)/crush $(BUILD)/crush_fluid $(BUILD)/tradeoff_fluid
-	@sh tests/run.sh $(TEST_BINS) tests/test_examples.sh:$(BUILD) tests/test_examples_crush.sh:$(BUILD)
+	@sh tests/run.sh $(TEST_BINS) tests/test_examples.sh:$(BUILD) tests/test_examples_crush.sh:$(BUILD) tests/test_threads.sh:$(BUILD)
 
 # Every benchmark and peer comparison (a few minutes): each figure a "bench:" line, and
 # all of them in out/bench.csv (name,value,unit,roofline_pct; the file is started

@@ -12,7 +12,9 @@
    With -fopenmp, test_threads also runs a crushing sample on 1 and 2
    threads and requires the two to end bit for bit alike (on a machine whose
    cores are shared with other jobs, run it with OMP_WAIT_POLICY=passive:
-   threads that spin while they wait are slowed down many times there). */
+   threads that spin while they wait are slowed down many times there).
+   With the argument "threads" it runs test_threads alone (tests/test_threads.sh
+   compares the digests of the serial and the OpenMP builds). */
 #include <limits.h>
 #include <stdlib.h>
 #include <string.h>
@@ -1211,7 +1213,11 @@ static void test_threads(void) {
 #endif
 }
 
-int main(void) {
+int main(int argc, char **argv) {
+    if (argc > 1 && strcmp(argv[1], "threads") == 0) { /* tests/test_threads.sh: this test alone */
+        RUN(test_threads);
+        return check_summary();
+    }
     RUN(test_elastic_lattice);
     RUN(test_conservation);
     RUN(test_bond_strength);
