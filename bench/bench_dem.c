@@ -151,6 +151,9 @@ static void bd_case_report(bd_case *c) {
            "diffusion %.1f (%.1f..%.1f); one rebuild with the forces (dem_prepare) %.1f ns per disk\n", c->name,
            c->ns_off, off.min / ps * 1e9, off.max / ps * 1e9, c->ns_on, on.min / ps * 1e9, on.max / ps * 1e9,
            t_reb / b->n * 1e9);
+    /* CPU time is what other jobs on the cores change least: the figure to compare when the machine is shared */
+    printf("# %s: CPU time per particle-step (this thread, all repeats): mechanics %.1f ns, with diffusion %.1f ns\n",
+           c->name, c->toff.cpu / (ps * c->repeats) * 1e9, c->ton.cpu / (ps * c->repeats) * 1e9);
     bu_report(1e3 / c->ns_off, "Mparticle-steps/s", BU_NO_ROOFLINE, "%s", c->name);
     bu_report(1e3 / c->ns_on, "Mparticle-steps/s", BU_NO_ROOFLINE, "%s_diffusion", c->name);
 }

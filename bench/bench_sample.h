@@ -29,6 +29,7 @@
 #include <string.h>
 
 #define BS_FN static inline /* no warning for what a program does not call */
+#define BS_MAX_BLOCKS 40
 
 typedef struct bs_spec {
     int rows, cols;
@@ -61,6 +62,8 @@ typedef struct bs_sample {
     cd_exposure e;
     double dt_crit;
     size_t bytes;                         /* every array and both work blocks */
+    void *blocks[BS_MAX_BLOCKS];          /* what bs__alloc allocated, for bs_free */
+    int nblocks;
 } bs_sample;
 
 /* examples/crush's defaults: kn = 1e4, ks = kb = 0.2 kn, strengths 60 / 70 spread 0.3
@@ -102,19 +105,24 @@ BS_FN double bs__uniform(unsigned long long *state) { /* splitmix64, in [0, 1) *
     return (double)(z >> 11) * (1.0 / 9007199254740992.0);
 }
 
+/* count elements of size bytes, zeroed. Each array starts at its own offset
+   within a 4 KiB page (a different multiple of 64 bytes for each): arrays of
+   more than about 128 KiB each come from their own pages, and then x[i],
+   vx[i], fx[i], ... of every disk i would share one L1 cache set (8 ways for
+   the dozen arrays a step pass reads together) and alias each other's
+   stores; at 20,318 disks that doubled dem_step's time. */
 BS_FN void *bs__alloc(bs_sample *b, size_t count, size_t size, int *fail) {
-    void *p = calloc(count ? count : 1, size);
+    size_t bytes = (count ? count : 1) * size, off = 64 * (size_t)(7 * (b->nblocks + 1) % 64);
+    char *p = b->nblocks < BS_MAX_BLOCKS ? (char *)calloc(bytes + off, 1) : NULL;
     b->bytes += count * size;
-    if (!p) *fail = 1;
-    return p;
+    if (!p) { *fail = 1; return NULL; }
+    b->blocks[b->nblocks++] = p;
+    return p + off;
 }
 
 BS_FN void bs_free(bs_sample *b) {
-    void *v[] = {b->x, b->y, b->vx, b->vy, b->th, b->om, b->fx, b->fy, b->tq, b->rad, b->mass, b->inert,
-                 b->rest, b->ai, b->aj, b->strength, b->cut, b->broken, b->bi, b->bj, b->ci, b->cj, b->cb,
-                 b->blist, b->dwork, b->cwork, b->c, b->g, b->kenv, b->cenv, b->ksurf, b->role};
-    size_t k;
-    for (k = 0; k < sizeof v / sizeof v[0]; ++k) free(v[k]);
+    int k;
+    for (k = 0; k < b->nblocks; ++k) free(b->blocks[k]);
     memset(b, 0, sizeof *b);
 }
 

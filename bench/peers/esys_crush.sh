@@ -17,6 +17,8 @@
 #   bench: dem_crush_N<n> VALUE Mparticle-steps/s         (dem.h, same scene and steps)
 #   bench: dem_crush_N<n>_diffusion VALUE Mparticle-steps/s  (with coaldiff.h on the bonds)
 #   bench: esys_vs_coaldiff_N<n> RATIO x                  (Esys time / ours, per particle-step)
+# and a "# esys_vs_coaldiff_N<n>_cpu" line: the same ratio in CPU time (Esys'
+# worker in run(), its MPI waiting included, against bench_dem's thread).
 #
 # THE SAME SCENE: bench/peers/esys_crush.py builds dem_hex_build's sample and
 # bonds with bench_dem.c's parameters; its roof force after 400 .. 2000 steps
@@ -95,6 +97,7 @@ for size in $sizes; do
     : >"$out/wcpu"
     : >"$out/ours"
     : >"$out/oursd"
+    : >"$out/ourscpu"
     secs=""
     n=""
     r=0
@@ -118,6 +121,7 @@ for size in $sizes; do
         if [ "$r" -eq 1 ]; then grep -E '^# dem_crush' "$out/dem.log" | grep -v 'best repeat' || true; fi
         grep -E "^bench: dem_crush_N$n " "$out/dem.log" | awk '{ print $3 }' >>"$out/ours"
         grep -E "^bench: dem_crush_N${n}_diffusion " "$out/dem.log" | awk '{ print $3 }' >>"$out/oursd"
+        sed -n 's/.*CPU time per particle-step.*mechanics \([0-9.eE+-]*\) ns.*/\1/p' "$out/dem.log" >>"$out/ourscpu"
     done
     set -- $(stats <"$out/secs")
     e_med=$1 e_min=$2
@@ -147,4 +151,9 @@ for size in $sizes; do
         printf "# esys_vs_coaldiff_N%s: Esys-Particle time per particle-step / dem.h mechanics, medians: %.1f x; with coaldiff diffusion on the bonds as well: %.1f x; best run of each: %.1f x; the issue aims for >= 10 x\n",
             n, o / e, d / e, ob * b / (n * s) * 1e6 }'
     bench_line "esys_vs_coaldiff_N$n" "$(awk -v e="$esys_m" -v o="$o_med" 'BEGIN { printf "%.2f", o / e }')" x
+    # CPU time changes least with other jobs on the cores: Esys' worker's (its MPI waiting included) against dem.h's
+    set -- $(stats <"$out/ourscpu")
+    awk -v n="$n" -v s="$steps" -v c="$e_cpu" -v o="$1" 'BEGIN { if (c > 0 && o > 0)
+        printf "# esys_vs_coaldiff_N%s_cpu: CPU time per particle-step, medians: Esys worker %.1f ns (its MPI waiting included), dem.h %.1f ns: %.1f x\n",
+            n, c / (n * s) * 1e9, o, c / (n * s) * 1e9 / o }'
 done
