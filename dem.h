@@ -2104,8 +2104,13 @@ DEM_FN int dem__contact_eval(dem_system *s, int k, int a, int c, double zeta, do
 /* Whether contact entry k is skipped: a pair joined by an intact bond.
    *bad = 1 for an entry that is not dem.h's (skipped too). */
 DEM_FN int dem__contact_skipped(const dem_system *s, int a, int c, int bond, int *bad) {
-    /* one comparison each, no branches: almost every entry passes them */
-    *bad = ((unsigned)a >= (unsigned)s->p.n) | (c >= s->p.n) | (c < -s->w.n) | (bond >= s->b.n);
+    unsigned n = (unsigned)s->p.n;
+    /* almost every entry is a pair of disks joined by an intact bond: that case first */
+    if ((((unsigned)a < n) & ((unsigned)c < n) & ((unsigned)bond < (unsigned)s->b.n)) && !s->b.broken[bond]) {
+        *bad = 0;
+        return 1;
+    }
+    *bad = ((unsigned)a >= n) | (c >= s->p.n) | (c < -s->w.n) | (bond >= s->b.n);
     return *bad || (c >= 0 && bond >= 0 && !s->b.broken[bond]);
 }
 
