@@ -110,7 +110,7 @@ BS_FN double bs__uniform(unsigned long long *state) { /* splitmix64, in [0, 1) *
    more than about 128 KiB each come from their own pages, and then x[i],
    vx[i], fx[i], ... of every disk i would share one L1 cache set (8 ways for
    the dozen arrays a step pass reads together) and alias each other's
-   stores; at 20,318 disks that doubled dem_step's time. */
+   stores: at 20,318 disks that makes a step twice as long. */
 BS_FN void *bs__alloc(bs_sample *b, size_t count, size_t size, int *fail) {
     size_t bytes = (count ? count : 1) * size, off = 64 * (size_t)(7 * (b->nblocks + 1) % 64);
     char *p = b->nblocks < BS_MAX_BLOCKS ? (char *)calloc(bytes + off, 1) : NULL;
