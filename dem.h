@@ -269,6 +269,23 @@
    damping inside are the packer's own. Then bond touching pairs yourself
    (e.g. gap below 1e-2 r) and call dem_bonds_init.
 
+   THREADS AND SPEED
+   Built with OpenMP (-fopenmp; nothing changes without it), a step's
+   passes over the disks, bonds and contacts and the list rebuild run on
+   threads once a pass has 4096 items: owner computes, each bond and contact
+   evaluated into its own result, breaks settled in bond order on one
+   thread, each disk summing its bonds and then its contacts in the order of
+   the serial passes, so the results are the serial build's to the bit on
+   any number of threads (tests/test_threads.sh). Where other jobs share the
+   cores, set OMP_WAIT_POLICY=passive. In double builds the bonds are taken
+   in blocks of 64 through loops the compiler vectorises (SSE2 at the
+   default -O2), with the results of a bond-by-bond loop. Arrays: the step
+   reads a dozen disk arrays at the same index together; arrays of more than
+   about 128 KiB each from their own malloc start at the same offset within
+   a page, and then share one L1 cache set and alias each other's stores
+   (twice the step time at 20,000 disks): place them at different offsets
+   within a page (bench/bench_sample.h's bs__alloc shows one way).
+
    LICENCE: MIT, full text at the end of this file.
 */
 #ifndef DEM_H
@@ -280,12 +297,33 @@
 #include <stddef.h>
 #include <stdint.h>
 #include <string.h>
+/* SSE2 (every x86-64) takes two square roots at once in the bond pass */
+#if defined(__SSE2__) || defined(_M_X64) || (defined(_M_IX86_FP) && _M_IX86_FP >= 2)
+#include <emmintrin.h>
+#define DEM__SSE2 1
+#else
+#define DEM__SSE2 0
+#endif
 
 #ifndef DEM_REAL
 #define DEM_REAL double
 #endif
 #ifndef DEM_FN
 #define DEM_FN static inline
+#endif
+#if defined(__cplusplus)
+#define DEM__RESTRICT __restrict
+#else
+#define DEM__RESTRICT restrict
+#endif
+/* OpenMP (-fopenmp) runs the passes of a step and the rebuild on threads;
+   without it the pragmas are not there at all (no unknown-pragma warning) */
+#if defined(_OPENMP)
+#define DEM__THREADS 1
+#define DEM__OMP(...) _Pragma(#__VA_ARGS__)
+#else
+#define DEM__THREADS 0
+#define DEM__OMP(...)
 #endif
 
 typedef DEM_REAL dem_real;
@@ -323,6 +361,11 @@ enum { DEM_WALL_VELOCITY = 0, DEM_WALL_FORCE = 1 };
 #define DEM__PI 3.14159265358979323846
 #define DEM__TWO_PI 6.28318530717958647692
 #define DEM__SQRT3 1.7320508075688772
+/* bonds evaluated together by the bond pass of a step */
+#define DEM__BOND_BLOCK 64
+/* a pass runs on threads only from this many items on (below, starting the
+   team costs more than it saves) */
+#define DEM__OMP_MIN 4096
 /* every sub-array of a work block starts at a multiple of this many bytes */
 #define DEM__LINE 64
 /* the alignment a work block's address must have */
@@ -800,6 +843,21 @@ typedef struct dem__work {
     dem_real *nut;                 /* its tangential springs (scratch of a rebuild) */
     dem_real *xref, *yref, *wref;  /* disks' and walls' positions at the last rebuild (state) */
     dem_real *bphi, *bux, *buy;    /* each bond's tracked angle and direction (state) */
+#if DEM__THREADS
+    /* owner computes (see THREADS AND SPEED): each bond's and each entry's result
+       (scratch of a force evaluation), and who owns them (state, from the
+       last rebuild) */
+    dem_real *bfx, *bfy, *btqi, *btqj; /* bond k: force on its disk j, torques on i and j */
+    unsigned char *bstat;          /* bond k: DEM__OUT_* */
+    int *bspecial;                 /* block of bonds: how many broke or were bad */
+    int *own_start, *own_bond;     /* each disk's bonds, ascending, 2 k + (1 if it is the bond's disk j) */
+    dem_real *cfx, *cfy, *cti, *ctj; /* entry k: force on its second body, torque taken from i and j */
+    unsigned char *cstat;          /* entry k: DEM__OUT_* */
+    int *own_first;                /* the entries of disk i as their first disk: own_first[i] .. own_first[i + 1] - 1 */
+    int *own_second, *own_entry;   /* each disk's entries as their second disk, ascending */
+    int *wall_start, *wall_entry;  /* each wall's entries, ascending */
+    int *scan_start;               /* the entries of each disk in the list under construction (scratch of a rebuild) */
+#endif
     size_t ncells_max;
 } dem__work;
 
@@ -814,47 +872,106 @@ DEM_FN size_t dem__carve(size_t *off, size_t count, size_t size, int *ok) {
     return at;
 }
 
+/* The sub-arrays of a work block, in their order. */
+enum {
+    DEM__W_CELL_START, DEM__W_CELL_LIST, DEM__W_BOND_START, DEM__W_BOND_ADJ, DEM__W_OLD_START, DEM__W_NI,
+    DEM__W_NJ, DEM__W_NBOND, DEM__W_NUT, DEM__W_XREF, DEM__W_YREF, DEM__W_WREF, DEM__W_BPHI, DEM__W_BUX,
+    DEM__W_BUY,
+#if DEM__THREADS
+    DEM__W_BFX, DEM__W_BFY, DEM__W_BTQI, DEM__W_BTQJ, DEM__W_BSTAT, DEM__W_BSPECIAL, DEM__W_OWN_START,
+    DEM__W_OWN_BOND, DEM__W_CFX, DEM__W_CFY, DEM__W_CTI, DEM__W_CTJ, DEM__W_CSTAT, DEM__W_OWN_FIRST,
+    DEM__W_OWN_SECOND, DEM__W_OWN_ENTRY, DEM__W_WALL_START, DEM__W_WALL_ENTRY, DEM__W_SCAN_START,
+#endif
+    DEM__W_PARTS
+};
+
 /* The bytes a block for these counts needs (0 when a count is negative or the
    size overflows), and the sub-arrays inside base when base != NULL. */
 DEM_FN size_t dem__plan(int n, int nb, int nw, int cap, void *base, dem__work *wk) {
-    size_t off = 0, at[15], un, unb, unw, ucap, cells;
+    size_t off = 0, at[DEM__W_PARTS], un, unb, unw, ucap, cells, ublk;
+    const size_t I = sizeof(int), R = sizeof(dem_real);
     int ok = 1;
     if (n < 0 || nb < 0 || nw < 0 || cap < 0) return 0;
     un = (size_t)n; unb = (size_t)nb; unw = (size_t)nw; ucap = (size_t)cap;
+    ublk = (unb + DEM__BOND_BLOCK - 1) / DEM__BOND_BLOCK * DEM__BOND_BLOCK; /* the bond pass reads whole blocks */
     cells = dem__cells_max(n);
-    at[0] = dem__carve(&off, cells + 1, sizeof(int), &ok);
-    at[1] = dem__carve(&off, un, sizeof(int), &ok);
-    at[2] = dem__carve(&off, un + 1, sizeof(int), &ok);
-    at[3] = dem__carve(&off, unb, 2 * sizeof(int), &ok);
-    at[4] = dem__carve(&off, un + 1, sizeof(int), &ok);
-    at[5] = dem__carve(&off, ucap, sizeof(int), &ok);
-    at[6] = dem__carve(&off, ucap, sizeof(int), &ok);
-    at[7] = dem__carve(&off, ucap, sizeof(int), &ok);
-    at[8] = dem__carve(&off, ucap, sizeof(dem_real), &ok);
-    at[9] = dem__carve(&off, un, sizeof(dem_real), &ok);
-    at[10] = dem__carve(&off, un, sizeof(dem_real), &ok);
-    at[11] = dem__carve(&off, unw, 2 * sizeof(dem_real), &ok);
-    at[12] = dem__carve(&off, unb, sizeof(dem_real), &ok);
-    at[13] = dem__carve(&off, unb, sizeof(dem_real), &ok);
-    at[14] = dem__carve(&off, unb, sizeof(dem_real), &ok);
+    at[DEM__W_CELL_START] = dem__carve(&off, cells + 1, I, &ok);
+    at[DEM__W_CELL_LIST] = dem__carve(&off, un, I, &ok);
+    at[DEM__W_BOND_START] = dem__carve(&off, un + 1, I, &ok);
+    at[DEM__W_BOND_ADJ] = dem__carve(&off, unb, 2 * I, &ok);
+    at[DEM__W_OLD_START] = dem__carve(&off, un + 1, I, &ok);
+    at[DEM__W_NI] = dem__carve(&off, ucap, I, &ok);
+    at[DEM__W_NJ] = dem__carve(&off, ucap, I, &ok);
+    at[DEM__W_NBOND] = dem__carve(&off, ucap, I, &ok);
+    at[DEM__W_NUT] = dem__carve(&off, ucap, R, &ok);
+    at[DEM__W_XREF] = dem__carve(&off, un, R, &ok);
+    at[DEM__W_YREF] = dem__carve(&off, un, R, &ok);
+    at[DEM__W_WREF] = dem__carve(&off, unw, 2 * R, &ok);
+    at[DEM__W_BPHI] = dem__carve(&off, ublk, R, &ok);
+    at[DEM__W_BUX] = dem__carve(&off, ublk, R, &ok);
+    at[DEM__W_BUY] = dem__carve(&off, ublk, R, &ok);
+#if DEM__THREADS
+    at[DEM__W_BFX] = dem__carve(&off, unb, R, &ok);
+    at[DEM__W_BFY] = dem__carve(&off, unb, R, &ok);
+    at[DEM__W_BTQI] = dem__carve(&off, unb, R, &ok);
+    at[DEM__W_BTQJ] = dem__carve(&off, unb, R, &ok);
+    at[DEM__W_BSTAT] = dem__carve(&off, unb, 1, &ok);
+    at[DEM__W_BSPECIAL] = dem__carve(&off, ublk / DEM__BOND_BLOCK, I, &ok);
+    at[DEM__W_OWN_START] = dem__carve(&off, un + 1, I, &ok);
+    at[DEM__W_OWN_BOND] = dem__carve(&off, unb, 2 * I, &ok);
+    at[DEM__W_CFX] = dem__carve(&off, ucap, R, &ok);
+    at[DEM__W_CFY] = dem__carve(&off, ucap, R, &ok);
+    at[DEM__W_CTI] = dem__carve(&off, ucap, R, &ok);
+    at[DEM__W_CTJ] = dem__carve(&off, ucap, R, &ok);
+    at[DEM__W_CSTAT] = dem__carve(&off, ucap, 1, &ok);
+    at[DEM__W_OWN_FIRST] = dem__carve(&off, un + 1, I, &ok);
+    at[DEM__W_OWN_SECOND] = dem__carve(&off, un + 1, I, &ok);
+    at[DEM__W_OWN_ENTRY] = dem__carve(&off, ucap, I, &ok);
+    at[DEM__W_WALL_START] = dem__carve(&off, unw + 1, I, &ok);
+    at[DEM__W_WALL_ENTRY] = dem__carve(&off, ucap, I, &ok);
+    at[DEM__W_SCAN_START] = dem__carve(&off, un + 1, I, &ok);
+#endif
     if (!ok) return 0;
     if (base && wk) {
         char *b = (char *)base;
-        wk->cell_start = (int *)(void *)(b + at[0]);
-        wk->cell_list = (int *)(void *)(b + at[1]);
-        wk->bond_start = (int *)(void *)(b + at[2]);
-        wk->bond_adj = (int *)(void *)(b + at[3]);
-        wk->old_start = (int *)(void *)(b + at[4]);
-        wk->ni = (int *)(void *)(b + at[5]);
-        wk->nj = (int *)(void *)(b + at[6]);
-        wk->nbond = (int *)(void *)(b + at[7]);
-        wk->nut = (dem_real *)(void *)(b + at[8]);
-        wk->xref = (dem_real *)(void *)(b + at[9]);
-        wk->yref = (dem_real *)(void *)(b + at[10]);
-        wk->wref = (dem_real *)(void *)(b + at[11]);
-        wk->bphi = (dem_real *)(void *)(b + at[12]);
-        wk->bux = (dem_real *)(void *)(b + at[13]);
-        wk->buy = (dem_real *)(void *)(b + at[14]);
+#define DEM__AT(type, part) ((type *)(void *)(b + at[part]))
+        wk->cell_start = DEM__AT(int, DEM__W_CELL_START);
+        wk->cell_list = DEM__AT(int, DEM__W_CELL_LIST);
+        wk->bond_start = DEM__AT(int, DEM__W_BOND_START);
+        wk->bond_adj = DEM__AT(int, DEM__W_BOND_ADJ);
+        wk->old_start = DEM__AT(int, DEM__W_OLD_START);
+        wk->ni = DEM__AT(int, DEM__W_NI);
+        wk->nj = DEM__AT(int, DEM__W_NJ);
+        wk->nbond = DEM__AT(int, DEM__W_NBOND);
+        wk->nut = DEM__AT(dem_real, DEM__W_NUT);
+        wk->xref = DEM__AT(dem_real, DEM__W_XREF);
+        wk->yref = DEM__AT(dem_real, DEM__W_YREF);
+        wk->wref = DEM__AT(dem_real, DEM__W_WREF);
+        wk->bphi = DEM__AT(dem_real, DEM__W_BPHI);
+        wk->bux = DEM__AT(dem_real, DEM__W_BUX);
+        wk->buy = DEM__AT(dem_real, DEM__W_BUY);
+#if DEM__THREADS
+        wk->bfx = DEM__AT(dem_real, DEM__W_BFX);
+        wk->bfy = DEM__AT(dem_real, DEM__W_BFY);
+        wk->btqi = DEM__AT(dem_real, DEM__W_BTQI);
+        wk->btqj = DEM__AT(dem_real, DEM__W_BTQJ);
+        wk->bstat = DEM__AT(unsigned char, DEM__W_BSTAT);
+        wk->bspecial = DEM__AT(int, DEM__W_BSPECIAL);
+        wk->own_start = DEM__AT(int, DEM__W_OWN_START);
+        wk->own_bond = DEM__AT(int, DEM__W_OWN_BOND);
+        wk->cfx = DEM__AT(dem_real, DEM__W_CFX);
+        wk->cfy = DEM__AT(dem_real, DEM__W_CFY);
+        wk->cti = DEM__AT(dem_real, DEM__W_CTI);
+        wk->ctj = DEM__AT(dem_real, DEM__W_CTJ);
+        wk->cstat = DEM__AT(unsigned char, DEM__W_CSTAT);
+        wk->own_first = DEM__AT(int, DEM__W_OWN_FIRST);
+        wk->own_second = DEM__AT(int, DEM__W_OWN_SECOND);
+        wk->own_entry = DEM__AT(int, DEM__W_OWN_ENTRY);
+        wk->wall_start = DEM__AT(int, DEM__W_WALL_START);
+        wk->wall_entry = DEM__AT(int, DEM__W_WALL_ENTRY);
+        wk->scan_start = DEM__AT(int, DEM__W_SCAN_START);
+#endif
+#undef DEM__AT
         wk->ncells_max = cells;
     }
     return off;
@@ -1105,24 +1222,29 @@ DEM_FN void dem__bond_angles_exact(const dem_system *s, int k, const dem__bond_g
     *bend = dem__wrap(al_j - al_i);
 }
 
+/* The angle turned since the last evaluation, from the cross and dot
+   products of the last and the present unit directions (sin, cos): asin(sin)
+   by its series while |sin| < 1e-2 (the s^9 term is below 4e-20: exact to
+   rounding; a disk moves far less than that in a stable step). *series = 0
+   when the series does not apply (then the caller takes atan2(sn, cs)). */
+DEM_FN double dem__turn_series(double sn, double cs, int *series) {
+    double s2 = sn * sn;
+    *series = (cs > 0) & (sn < 1e-2) & (sn > -1e-2);
+    return sn * (1 + s2 * (1.0 / 6 + s2 * (3.0 / 40 + s2 * (5.0 / 112))));
+}
+
 /* The same from the bond's angle tracked without atan2 (the stepping path
-   of double builds): the angle turned since the last evaluation, delta,
-   from the cross and dot products of the last and the present unit
-   directions (sin delta, cos delta), as asin(sin delta) by its series while
-   |sin delta| < 1e-2 (the s^9 term is below 4e-20: exact to rounding; a
-   disk moves far less than that in a stable step), else atan2. phi is
-   continuous (not wrapped), so alpha = theta - phi - a0 is wrapped only when
-   it leaves [-pi, pi]. Equals the exact angles to rounding (tests). */
+   of double builds): phi advances by the turn since the last evaluation
+   (dem__turn_series, else atan2). phi is continuous (not wrapped), so
+   alpha = theta - phi - a0 is wrapped only when it leaves [-pi, pi]. Equals
+   the exact angles to rounding (tests). */
 DEM_FN void dem__bond_angles_tracked(const dem_system *s, const dem__work *wk, int k, const dem__bond_geo *g,
                                      double nx, double ny, double *sh, double *bend) {
     double ux = (double)wk->bux[k], uy = (double)wk->buy[k], sn = ux * ny - uy * nx, cs = ux * nx + uy * ny;
     double dphi, phi, al_i, al_j;
-    if (cs > 0 && sn < 1e-2 && sn > -1e-2) {
-        double s2 = sn * sn;
-        dphi = sn * (1 + s2 * (1.0 / 6 + s2 * (3.0 / 40 + s2 * (5.0 / 112))));
-    } else {
-        dphi = atan2(sn, cs);
-    }
+    int series;
+    dphi = dem__turn_series(sn, cs, &series);
+    if (!series) dphi = atan2(sn, cs);
     phi = (double)wk->bphi[k] + dphi;
     wk->bphi[k] = (dem_real)phi; wk->bux[k] = (dem_real)nx; wk->buy[k] = (dem_real)ny;
     al_i = dem__wrap_rare((double)s->p.theta[g->a] - phi - (double)s->b.ai[k]);
@@ -1131,10 +1253,12 @@ DEM_FN void dem__bond_angles_tracked(const dem_system *s, const dem__work *wk, i
     *bend = dem__wrap_rare(al_j - al_i);
 }
 
-/* Starts every bond's tracked angle at its exact value (dem_prepare). */
+/* Starts every bond's tracked angle at its exact value (dem_prepare); the
+   padding to whole blocks as a bond along x. */
 DEM_FN void dem__bond_track_init(const dem_system *s, const dem__work *wk) {
     const dem_particles *p = &s->p;
     int k;
+    for (k = s->b.n; k % DEM__BOND_BLOCK != 0; ++k) { wk->bphi[k] = 0; wk->bux[k] = 1; wk->buy[k] = 0; }
     for (k = 0; k < s->b.n; ++k) {
         int a = s->b.i[k], c = s->b.j[k];
         double dx = (double)p->x[c] - (double)p->x[a], dy = (double)p->y[c] - (double)p->y[a];
@@ -1145,61 +1269,60 @@ DEM_FN void dem__bond_track_init(const dem_system *s, const dem__work *wk) {
     }
 }
 
-/* The bond law: forces, moment, stresses and energy from the stretch, the
-   shear displacement and the bend. Two roundings of the same law: the
-   read-back (and the stepping of float builds) divides by d and by the
-   section as written in the doc block; the stepping of double builds takes
-   one reciprocal of d and of R_b (sigma = F_n / (2 R_b) + 1.5 |M| / R_b^2,
-   tau = |F_s| / (2 R_b)) and skips the energy. They agree to rounding. */
-DEM_FN void dem__bond_law_exact(const dem_params *q, const dem__bond_geo *g, double sh, double bend,
-                                dem_bond_state *o) {
-    double rb = q->bond_lambda * (g->ri < g->rj ? g->ri : g->rj), area = 2 * rb, inert = 2 * rb * rb * rb / 3;
-    double d = g->d;
-    o->d = d;
-    o->nx = d > 0 ? g->dx / d : 1;
-    o->ny = d > 0 ? g->dy / d : 0;
-    o->fn = q->bond_kn * g->stretch;
-    o->fs = d > 0 ? q->bond_ks * sh * (g->ri + g->rj) / d : 0;
-    o->m = q->bond_kb * bend;
-    o->s_shear = sh;
-    o->bend = bend;
-    o->sigma = o->fn / area + fabs(o->m) * rb / inert;
-    o->tau = fabs(o->fs) / area;
-    o->energy = 0.5 * (q->bond_kn * g->stretch * g->stretch + q->bond_ks * sh * sh + q->bond_kb * bend * bend);
-}
+/* What a bond does: tension fn, shear force fs (on j along t), moment m;
+   the force on disk j (on i the opposite) and the torques on i and j; the
+   stresses the breaking test compares. */
+typedef struct dem__bond_force {
+    double fn, fs, m, fjx, fjy, tqi, tqj, sigma, tau;
+} dem__bond_force;
 
-DEM_FN void dem__bond_law_step(const dem_params *q, const dem__bond_geo *g, double nx, double ny, double inv_d,
-                               double inv_rb, double sh, double bend, dem_bond_state *o) {
-    o->d = g->d; o->nx = nx; o->ny = ny;
-    o->fn = q->bond_kn * g->stretch;
-    o->fs = q->bond_ks * sh * (g->ri + g->rj) * inv_d;
+/* The bond law, the one evaluation of it that every caller uses, on plain
+   numbers: from the stretch, the shear displacement sh and the bend, with the
+   reciprocals of the distance (inv_d, 0 when d = 0) and of the section's
+   half-width (inv_rb), along the unit vector (nx, ny):
+     F_n = kn stretch, F_s = ks sh (r_i + r_j) / d, M = kb bend,
+     sigma = F_n / (2 R_b) + 1.5 |M| / R_b^2   (= F_n / A + |M| R_b / I),
+     tau = |F_s| / (2 R_b),
+   force on j -F_n n + F_s t, torques -ks sh r_i + M on i, -ks sh r_j - M on j.
+   Reciprocals, because the stepping kernel evaluates it for a block of bonds
+   at once: one division of d serves n and F_s, and none is left in the law. */
+DEM_FN void dem__bond_law(const dem_params *q, double ri, double rj, double stretch, double sh, double bend,
+                          double nx, double ny, double inv_d, double inv_rb, dem__bond_force *o) {
+    double ks_sh = -q->bond_ks * sh;
+    o->fn = q->bond_kn * stretch;
+    o->fs = q->bond_ks * sh * (ri + rj) * inv_d;
     o->m = q->bond_kb * bend;
-    o->s_shear = sh;
-    o->bend = bend;
+    o->fjx = -o->fn * nx - o->fs * ny;
+    o->fjy = -o->fn * ny + o->fs * nx;
+    o->tqi = ks_sh * ri + o->m;
+    o->tqj = ks_sh * rj - o->m;
     o->sigma = inv_rb * (0.5 * o->fn + 1.5 * fabs(o->m) * inv_rb);
     o->tau = 0.5 * fabs(o->fs) * inv_rb;
-    o->energy = 0;
 }
 
-/* Bond k between disks a and c as the read-back sees it (exact angles). */
-DEM_FN void dem__bond_eval_exact(const dem_system *s, int k, int a, int c, dem_bond_state *o) {
-    dem__bond_geo g;
-    double sh = 0, bend = 0;
-    dem__bond_geo_of(s, k, a, c, &g);
-    if (dem__bonds_angular(&s->prm)) dem__bond_angles_exact(s, k, &g, &sh, &bend);
-    dem__bond_law_exact(&s->prm, &g, sh, bend, o);
-}
-
-/* Bond k as the step of a double build sees it (tracked angles). */
-DEM_FN void dem__bond_eval_step(const dem_system *s, const dem__work *wk, int k, int a, int c, dem_bond_state *o) {
+/* Bond k between disks a and c, on its own: with wk, the tracked angles (the
+   stepping path of double builds; advances the tracked state), else the
+   exact ones (the read-back, and the stepping of float builds). o (if not
+   NULL) receives the read-back: direction, springs, stresses, energy. */
+DEM_FN void dem__bond_eval(const dem_system *s, const dem__work *wk, int k, int a, int c, dem__bond_force *f,
+                           dem_bond_state *o) {
     const dem_params *q = &s->prm;
     dem__bond_geo g;
     double sh = 0, bend = 0, nx = 1, ny = 0, inv_d = 0, inv_rb;
     dem__bond_geo_of(s, k, a, c, &g);
     inv_rb = 1 / (q->bond_lambda * (g.ri < g.rj ? g.ri : g.rj));
     if (g.d > 0) { inv_d = 1 / g.d; nx = g.dx * inv_d; ny = g.dy * inv_d; }
-    if (dem__bonds_angular(q)) dem__bond_angles_tracked(s, wk, k, &g, nx, ny, &sh, &bend);
-    dem__bond_law_step(q, &g, nx, ny, inv_d, inv_rb, sh, bend, o);
+    if (dem__bonds_angular(q)) {
+        if (wk) dem__bond_angles_tracked(s, wk, k, &g, nx, ny, &sh, &bend);
+        else dem__bond_angles_exact(s, k, &g, &sh, &bend);
+    }
+    dem__bond_law(q, g.ri, g.rj, g.stretch, sh, bend, nx, ny, inv_d, inv_rb, f);
+    if (!o) return;
+    o->nx = nx; o->ny = ny; o->d = g.d;
+    o->fn = f->fn; o->fs = f->fs; o->m = f->m;
+    o->s_shear = sh; o->bend = bend;
+    o->sigma = f->sigma; o->tau = f->tau;
+    o->energy = 0.5 * (q->bond_kn * g.stretch * g.stretch + q->bond_ks * sh * sh + q->bond_kb * bend * bend);
 }
 
 /* ==== the critical step ============================================================= */
@@ -1340,6 +1463,122 @@ DEM_FN int dem__old_index(const dem_system *s, const dem__work *wk) {
     return DEM_OK;
 }
 
+/* The entries of disk i in the list under construction, from *m on: every
+   disk j > i closer than r_i + r_j + skin (in the grid's visiting order) and
+   every wall closer than r_i + skin, each with the bond of the pair (an
+   intact one if there is one) and the tangential spring it had in the old
+   list. With write = 0 they are only counted; with write = 1,
+   DEM_ERR_CAPACITY when they would pass c.cap. */
+DEM_FN int dem__scan_disk(const dem_system *s, const dem__work *wk, const dem__grid *g, int i, int write, int *m) {
+    const dem_particles *p = &s->p;
+    double xi = (double)p->x[i], yi = (double)p->y[i], ri = (double)p->radius[i], skin = s->prm.skin;
+    int ccx, ccy, ax, ay, e, w, o;
+    dem__cell(g, xi, yi, &ccx, &ccy);
+    for (ay = ccy - 1; ay <= ccy + 1; ++ay) {
+        if (ay < 0 || ay >= g->ny) continue;
+        for (ax = ccx - 1; ax <= ccx + 1; ++ax) {
+            int cell = ay * g->nx + ax;
+            if (ax < 0 || ax >= g->nx) continue;
+            for (e = wk->cell_start[cell]; e < wk->cell_start[cell + 1]; ++e) {
+                int j = wk->cell_list[e], bb = -1;
+                double dx, dy, cut;
+                dem_real ut = 0;
+                if (j <= i) continue;
+                dx = (double)p->x[j] - xi; dy = (double)p->y[j] - yi;
+                cut = ri + (double)p->radius[j] + skin;
+                if (dx * dx + dy * dy >= cut * cut) continue;
+                if (!write) { ++*m; continue; }
+                if (*m >= s->c.cap) return DEM_ERR_CAPACITY;
+                for (o = wk->bond_start[i]; o < wk->bond_start[i + 1]; ++o) {
+                    int bq = wk->bond_adj[o];
+                    if ((s->b.i[bq] == i ? s->b.j[bq] : s->b.i[bq]) == j) { bb = bq; if (!s->b.broken[bq]) break; }
+                }
+                for (o = wk->old_start[i]; o < wk->old_start[i + 1]; ++o)
+                    if (s->c.j[o] == j) { ut = s->c.ut[o]; break; }
+                wk->ni[*m] = i; wk->nj[*m] = j; wk->nbond[*m] = bb; wk->nut[*m] = ut; ++*m;
+            }
+        }
+    }
+    for (w = 0; w < s->w.n; ++w) {
+        double gap = (xi - (double)s->w.px[w]) * (double)s->w.nx[w] + (yi - (double)s->w.py[w]) * (double)s->w.ny[w];
+        dem_real ut = 0;
+        if (gap >= ri + skin) continue;
+        if (!write) { ++*m; continue; }
+        if (*m >= s->c.cap) return DEM_ERR_CAPACITY;
+        for (o = wk->old_start[i]; o < wk->old_start[i + 1]; ++o)
+            if (s->c.j[o] == -1 - w) { ut = s->c.ut[o]; break; }
+        wk->ni[*m] = i; wk->nj[*m] = -1 - w; wk->nbond[*m] = -1; wk->nut[*m] = ut; ++*m;
+    }
+    return DEM_OK;
+}
+
+/* The list under construction, disk by disk; *m its length. On threads,
+   each disk's entries are counted, placed by a prefix sum and then written
+   where the one-thread scan would write them: the same list. */
+DEM_FN int dem__scan(const dem_system *s, const dem__work *wk, const dem__grid *g, int *m) {
+    int n = s->p.n, i, st = DEM_OK;
+#if DEM__THREADS
+    long long total = 0;
+    DEM__OMP(omp parallel for schedule(static) if (n >= DEM__OMP_MIN))
+    for (i = 0; i < n; ++i) {
+        int count = 0;
+        dem__scan_disk(s, wk, g, i, 0, &count);
+        wk->scan_start[i + 1] = count;
+    }
+    wk->scan_start[0] = 0;
+    for (i = 0; i < n; ++i) {
+        total += wk->scan_start[i + 1];
+        if (total > s->c.cap) return DEM_ERR_CAPACITY;
+        wk->scan_start[i + 1] = (int)total;
+    }
+    DEM__OMP(omp parallel for schedule(static) if (n >= DEM__OMP_MIN))
+    for (i = 0; i < n; ++i) {
+        int at = wk->scan_start[i];
+        dem__scan_disk(s, wk, g, i, 1, &at);
+    }
+    *m = (int)total;
+#else
+    *m = 0;
+    for (i = 0; i < n && st == DEM_OK; ++i) st = dem__scan_disk(s, wk, g, i, 1, m);
+#endif
+    return st;
+}
+
+#if DEM__THREADS
+/* Who owns what for the threaded force pass (see THREADS AND SPEED), from the bonds
+   and the committed list: each disk's bonds in ascending order (with the
+   side it is on), its entries as first disk (a range: the list is grouped
+   by first disk), its entries as second disk, and each wall's entries, all
+   ascending, by counting sorts. */
+DEM_FN void dem__own_build(const dem_system *s, const dem__work *wk) {
+    int n = s->p.n, nw = s->w.n, k, i, *put;
+    int *st = wk->own_start, *sec = wk->own_second, *ws = wk->wall_start;
+    memset(st, 0, sizeof(int) * ((size_t)n + 1));
+    memset(sec, 0, sizeof(int) * ((size_t)n + 1));
+    memset(ws, 0, sizeof(int) * ((size_t)nw + 1));
+    for (k = 0; k < s->b.n; ++k) { st[s->b.i[k] + 1]++; st[s->b.j[k] + 1]++; }
+    for (k = 0; k < s->c.n; ++k) {
+        if (s->c.j[k] >= 0) sec[s->c.j[k] + 1]++;
+        else ws[-s->c.j[k]]++;
+    }
+    for (i = 0; i < n; ++i) { st[i + 1] += st[i]; sec[i + 1] += sec[i]; }
+    for (k = 0; k < nw; ++k) ws[k + 1] += ws[k];
+    /* the placing runs ahead in the scratch of a rebuild, cell_list and bond_start */
+    put = wk->scan_start;
+    memcpy(put, st, sizeof(int) * (size_t)n);
+    for (k = 0; k < s->b.n; ++k) {
+        wk->own_bond[put[s->b.i[k]]++] = 2 * k;
+        wk->own_bond[put[s->b.j[k]]++] = 2 * k + 1;
+    }
+    memcpy(put, sec, sizeof(int) * (size_t)n);
+    for (k = 0; k < s->c.n; ++k)
+        if (s->c.j[k] >= 0) wk->own_entry[put[s->c.j[k]]++] = k;
+    memcpy(put, ws, sizeof(int) * (size_t)nw);
+    for (k = 0; k < s->c.n; ++k)
+        if (s->c.j[k] < 0) wk->wall_entry[put[-1 - s->c.j[k]]++] = k;
+}
+#endif
+
 /* Rebuilds the list at the present positions, carrying every tangential
    spring of a pair that stays listed. On a failure (DEM_ERR_CAPACITY,
    DEM_ERR_BAD_STATE, DEM_ERR_BAD_BOND, DEM_ERR_NOT_PREPARED) nothing but
@@ -1348,51 +1587,11 @@ DEM_FN int dem__rebuild(dem_system *s, const dem__work *wk) {
     const dem_particles *p = &s->p;
     dem__grid g;
     int n = p->n, i, k, m = 0, st;
-    double skin = s->prm.skin;
     if ((st = dem__grid_of(s, wk->ncells_max, &g)) != DEM_OK) return st;
     dem__grid_fill(s, &g, wk);
     if ((st = dem__bond_index(s, wk)) != DEM_OK) return st;
     if ((st = dem__old_index(s, wk)) != DEM_OK) return st;
-    for (i = 0; i < n; ++i) {
-        double xi = (double)p->x[i], yi = (double)p->y[i], ri = (double)p->radius[i];
-        int ccx, ccy, ax, ay, e, w;
-        dem__cell(&g, xi, yi, &ccx, &ccy);
-        for (ay = ccy - 1; ay <= ccy + 1; ++ay) {
-            if (ay < 0 || ay >= g.ny) continue;
-            for (ax = ccx - 1; ax <= ccx + 1; ++ax) {
-                int cell = ay * g.nx + ax;
-                if (ax < 0 || ax >= g.nx) continue;
-                for (e = wk->cell_start[cell]; e < wk->cell_start[cell + 1]; ++e) {
-                    int j = wk->cell_list[e], bb, o;
-                    double dx, dy, cut;
-                    dem_real ut = 0;
-                    if (j <= i) continue;
-                    dx = (double)p->x[j] - xi; dy = (double)p->y[j] - yi;
-                    cut = ri + (double)p->radius[j] + skin;
-                    if (dx * dx + dy * dy >= cut * cut) continue;
-                    if (m >= s->c.cap) return DEM_ERR_CAPACITY;
-                    bb = -1; /* the bond of the pair, an intact one if there is one */
-                    for (o = wk->bond_start[i]; o < wk->bond_start[i + 1]; ++o) {
-                        int bq = wk->bond_adj[o];
-                        if ((s->b.i[bq] == i ? s->b.j[bq] : s->b.i[bq]) == j) { bb = bq; if (!s->b.broken[bq]) break; }
-                    }
-                    for (o = wk->old_start[i]; o < wk->old_start[i + 1]; ++o)
-                        if (s->c.j[o] == j) { ut = s->c.ut[o]; break; }
-                    wk->ni[m] = i; wk->nj[m] = j; wk->nbond[m] = bb; wk->nut[m] = ut; ++m;
-                }
-            }
-        }
-        for (w = 0; w < s->w.n; ++w) {
-            double gap = (xi - (double)s->w.px[w]) * (double)s->w.nx[w] + (yi - (double)s->w.py[w]) * (double)s->w.ny[w];
-            int o;
-            dem_real ut = 0;
-            if (gap >= ri + skin) continue;
-            if (m >= s->c.cap) return DEM_ERR_CAPACITY;
-            for (o = wk->old_start[i]; o < wk->old_start[i + 1]; ++o)
-                if (s->c.j[o] == -1 - w) { ut = s->c.ut[o]; break; }
-            wk->ni[m] = i; wk->nj[m] = -1 - w; wk->nbond[m] = -1; wk->nut[m] = ut; ++m;
-        }
-    }
+    if ((st = dem__scan(s, wk, &g, &m)) != DEM_OK) return st;
     /* commit */
     s->c.n = m;
     memcpy(s->c.i, wk->ni, sizeof(int) * (size_t)m);
@@ -1401,6 +1600,10 @@ DEM_FN int dem__rebuild(dem_system *s, const dem__work *wk) {
     memcpy(s->c.ut, wk->nut, sizeof(dem_real) * (size_t)m);
     for (i = 0; i < n; ++i) { wk->xref[i] = p->x[i]; wk->yref[i] = p->y[i]; }
     for (k = 0; k < s->w.n; ++k) { wk->wref[2 * k] = s->w.px[k]; wk->wref[2 * k + 1] = s->w.py[k]; }
+#if DEM__THREADS
+    memcpy(wk->own_first, wk->scan_start, sizeof(int) * ((size_t)n + 1));
+    dem__own_build(s, wk);
+#endif
     s->rebuilds++;
     return DEM_OK;
 }
@@ -1489,133 +1692,712 @@ DEM_FN int dem__wall_touch(const dem_system *s, int a, int w, int rot, dem__touc
     return 1;
 }
 
-/* Gravity and the external forces and torques; the walls' read-back cleared. */
-DEM_FN void dem__body_forces(dem_system *s) {
-    dem_particles *p = &s->p;
-    const dem_params *q = &s->prm;
-    int i, k, rot = q->rotation;
-    for (i = 0; i < p->n; ++i) {
-        p->fx[i] = (dem_real)((double)p->mass[i] * q->gravity_x + (p->fx_ext ? (double)p->fx_ext[i] : 0.0));
-        p->fy[i] = (dem_real)((double)p->mass[i] * q->gravity_y + (p->fy_ext ? (double)p->fy_ext[i] : 0.0));
-        p->torque[i] = rot && p->torque_ext ? p->torque_ext[i] : 0;
-    }
-    for (k = 0; k < s->w.n; ++k) { s->w.fx[k] = 0; s->w.fy[k] = 0; }
+/* Gravity and the external force and torque of disk i. */
+DEM_FN void dem__body_force(dem_particles *p, const dem_params *q, int i) {
+    p->fx[i] = (dem_real)((double)p->mass[i] * q->gravity_x + (p->fx_ext ? (double)p->fx_ext[i] : 0.0));
+    p->fy[i] = (dem_real)((double)p->mass[i] * q->gravity_y + (p->fy_ext ? (double)p->fy_ext[i] : 0.0));
+    p->torque[i] = q->rotation && p->torque_ext ? p->torque_ext[i] : 0;
 }
 
-/* The intact bonds: the breaking test, then each bond's force and torques.
+/* The walls' read-back cleared. */
+DEM_FN void dem__wall_forces_clear(dem_walls *w) {
+    int k;
+    for (k = 0; k < w->n; ++k) { w->fx[k] = 0; w->fy[k] = 0; }
+}
+
+/* Every disk's body force (a step sets them in its drift instead). */
+DEM_FN void dem__body_forces(dem_system *s) {
+    int i, n = s->p.n;
+    DEM__OMP(omp parallel for schedule(static) if (n >= DEM__OMP_MIN))
+    for (i = 0; i < n; ++i) dem__body_force(&s->p, &s->prm, i);
+    dem__wall_forces_clear(&s->w);
+}
+
+/* ---- the bonds of a step ----------------------------------------------------
+
+   Double builds evaluate the bonds a block of DEM__BOND_BLOCK at a time: a
+   gather copies each bond's inputs into lanes (arrays of double; the square
+   root is taken there, as a sqrt that may set errno does not vectorise),
+   three loops without branches evaluate the frame, the tracked angle and the
+   bond law on every lane (the compiler vectorises them), and the bonds are
+   then applied one by one in their order, so that every disk sums its forces
+   in the order of a bond-by-bond loop and the results are that loop's to the
+   bit. A lane the block cannot take as the bond-by-bond evaluation would (a
+   turn beyond the series, an angle to wrap, d = 0, anything not finite) is
+   flagged slow and evaluated on its own (dem__bond_eval). Float builds with
+   angular bonds evaluate each bond on its own, with atan2. */
+
+/* what a lane holds */
+enum { DEM__LANE_BOND = 0, DEM__LANE_IDLE = 1, DEM__LANE_BAD = 2 };
+
+typedef struct dem__bond_lanes {
+    /* in: the ends and what the lane holds, i -> j, its length, radii,
+       rotations, and 1 where the bond is evaluated */
+    int a[DEM__BOND_BLOCK], c[DEM__BOND_BLOCK], what[DEM__BOND_BLOCK];
+    double dx[DEM__BOND_BLOCK], dy[DEM__BOND_BLOCK], d[DEM__BOND_BLOCK];
+    double ri[DEM__BOND_BLOCK], rj[DEM__BOND_BLOCK], ti[DEM__BOND_BLOCK], tj[DEM__BOND_BLOCK];
+    double live[DEM__BOND_BLOCK];
+    /* in, per bond: the rest length, reference angles and strength factor,
+       read where they are (a whole block of the bonds' own arrays) or from
+       the copies below (the last, partial block; no strength factors) */
+    const dem_real *rest, *ai, *aj, *factor;
+    dem_real own_rest[DEM__BOND_BLOCK], own_ai[DEM__BOND_BLOCK], own_aj[DEM__BOND_BLOCK];
+    dem_real own_factor[DEM__BOND_BLOCK], ones[DEM__BOND_BLOCK]; /* ones: set by dem__bond_lanes_init */
+    /* between the loops: the stretch, the reciprocals, the unit
+       vector, the shear displacement and bend (0 for central bonds), the
+       tracked state to write back */
+    double stretch[DEM__BOND_BLOCK], inv_d[DEM__BOND_BLOCK], inv_rb[DEM__BOND_BLOCK], nx[DEM__BOND_BLOCK], ny[DEM__BOND_BLOCK];
+    double sh[DEM__BOND_BLOCK], bend[DEM__BOND_BLOCK];
+    double phi[DEM__BOND_BLOCK], ux[DEM__BOND_BLOCK], uy[DEM__BOND_BLOCK];
+    /* out: the force on j, the torques, 1 for a slow lane, 1 for a lane to
+       look at twice (slow, or the bond breaks) */
+    double fjx[DEM__BOND_BLOCK], fjy[DEM__BOND_BLOCK], tqi[DEM__BOND_BLOCK], tqj[DEM__BOND_BLOCK];
+    double slow[DEM__BOND_BLOCK], special[DEM__BOND_BLOCK];
+} dem__bond_lanes;
+
+/* What the bond pass counts and reports, and the disk whose force and
+   torque it holds in registers: bonds are listed mostly by their first disk,
+   so consecutive bonds share it, and summing into memory would chain each
+   bond to the last through a store and a load of the same element. */
+typedef struct dem__bond_tally {
+    int listed, st, breaks;
+    int held;                  /* the disk held, -1: none */
+    dem_real hx, hy, ht;       /* its force and torque so far */
+} dem__bond_tally;
+
+/* What bond k is in this step: evaluated (intact, between disks), idle
+   (broken) or bad (an end is not a disk: skipped, reported). */
+DEM_FN int dem__bond_what(const dem_system *s, int k) {
+    int a = s->b.i[k], c = s->b.j[k], n = s->p.n;
+    if (s->b.broken[k]) return DEM__LANE_IDLE;
+    if (a < 0 || a >= n || c < 0 || c >= n) return DEM__LANE_BAD;
+    return DEM__LANE_BOND;
+}
+
+/* Lane l as a unit bond along x, which is not applied (its results are
+   never used). */
+DEM_FN void dem__bond_lane_idle(dem__bond_lanes *L, int l, int what) {
+    L->what[l] = what; L->a[l] = 0; L->c[l] = 0;
+    L->dx[l] = 1; L->dy[l] = 0; L->ri[l] = 1; L->rj[l] = 1;
+    L->ti[l] = 0; L->tj[l] = 0; L->live[l] = 0;
+    L->sh[l] = 0; L->bend[l] = 0;
+}
+
+/* Two square roots into r[0], r[1]. sqrt() may set errno, which keeps
+   compilers from vectorising it; SSE2 takes both roots by one instruction
+   (the same correctly rounded roots). */
+DEM_FN void dem__sqrt2(double u, double v, double *r) {
+#if DEM__SSE2
+    _mm_storeu_pd(r, _mm_sqrt_pd(_mm_set_pd(v, u)));
+#else
+    r[0] = sqrt(u); r[1] = sqrt(v);
+#endif
+}
+
+/* Lanes ready for any number of blocks. */
+DEM_FN void dem__bond_lanes_init(dem__bond_lanes *L) {
+    int l;
+    for (l = 0; l < DEM__BOND_BLOCK; ++l) L->ones[l] = 1;
+}
+
+/* The block's rest lengths, reference angles and strength factors: the
+   bonds' own arrays for a whole block, else copies padded as a unit bond
+   along x; ones when the bonds have no strength factors. */
+DEM_FN void dem__bond_lanes_per_bond(const dem_bonds *b, int k0, int nk, dem__bond_lanes *L) {
+    int l, whole = nk == DEM__BOND_BLOCK;
+    if (whole) {
+        L->rest = b->rest + k0; L->ai = b->ai + k0; L->aj = b->aj + k0;
+    } else {
+        for (l = 0; l < DEM__BOND_BLOCK; ++l) {
+            L->own_rest[l] = l < nk ? b->rest[k0 + l] : 1;
+            L->own_ai[l] = l < nk ? b->ai[k0 + l] : 0;
+            L->own_aj[l] = l < nk ? b->aj[k0 + l] : 0;
+        }
+        L->rest = L->own_rest; L->ai = L->own_ai; L->aj = L->own_aj;
+    }
+    if (!b->strength) {
+        L->factor = L->ones;
+    } else if (whole) {
+        L->factor = b->strength + k0;
+    } else {
+        for (l = 0; l < DEM__BOND_BLOCK; ++l) L->own_factor[l] = l < nk ? b->strength[k0 + l] : 1;
+        L->factor = L->own_factor;
+    }
+}
+
+/* Bonds k0 .. k0 + nk - 1 into the lanes (nk <= DEM__BOND_BLOCK; the rest
+   idle), with their distances: the roots are taken two lanes at a time
+   inside this loop, so that they overlap with its loads. The arrays are
+   read through locals: a store to a lane could otherwise be taken to change
+   a pointer or count in *s, reloaded on every bond. */
+DEM_FN void dem__bond_gather(const dem_system *s, int k0, int nk, int ang, dem__bond_lanes *L) {
+    const dem_real *x = s->p.x, *y = s->p.y, *th = s->p.theta, *rad = s->p.radius;
+    const int *bi = s->b.i, *bj = s->b.j;
+    const unsigned char *broken = s->b.broken;
+    int l;
+    unsigned n = (unsigned)s->p.n;
+    double d2_even = 1;
+    dem__bond_lanes_per_bond(&s->b, k0, nk, L);
+    for (l = 0; l < DEM__BOND_BLOCK; ++l) {
+        int k = k0 + l, a = 0, c = 0, what = l >= nk || broken[k] ? DEM__LANE_IDLE : DEM__LANE_BOND;
+        double d2 = 1;
+        if (what == DEM__LANE_BOND) {
+            a = bi[k]; c = bj[k];
+            if (((unsigned)a >= n) | ((unsigned)c >= n)) what = DEM__LANE_BAD;
+        }
+        if (what != DEM__LANE_BOND) {
+            dem__bond_lane_idle(L, l, what);
+        } else {
+            double dx = (double)x[c] - (double)x[a], dy = (double)y[c] - (double)y[a];
+            d2 = dx * dx + dy * dy;
+            L->what[l] = DEM__LANE_BOND; L->a[l] = a; L->c[l] = c;
+            L->dx[l] = dx; L->dy[l] = dy;
+            L->ri[l] = (double)rad[a]; L->rj[l] = (double)rad[c];
+            L->live[l] = 1;
+            if (ang) {
+                L->ti[l] = (double)th[a]; L->tj[l] = (double)th[c];
+            } else {
+                L->sh[l] = 0; L->bend[l] = 0;
+            }
+        }
+        if (l % 2 == 0) d2_even = d2;
+        else dem__sqrt2(d2_even, d2, L->d + l - 1);
+    }
+}
+
+/* The three loops below have no branch and no call, so that they vectorise.
+   The stretch, the reciprocals and the unit vector; slow where d is not positive (and in
+   idle lanes, whose tracked state is then kept). */
+DEM_FN void dem__bond_lanes_frame(const dem_params *q, dem__bond_lanes *DEM__RESTRICT L,
+                                  const dem_real *DEM__RESTRICT rest) {
+    const double lambda = q->bond_lambda;
+    int l;
+    for (l = 0; l < DEM__BOND_BLOCK; ++l) {
+        double ri = L->ri[l], rj = L->rj[l], inv_d = 1 / L->d[l];
+        L->stretch[l] = L->d[l] - (double)rest[l];
+        L->inv_d[l] = inv_d;
+        L->nx[l] = L->dx[l] * inv_d;
+        L->ny[l] = L->dy[l] * inv_d;
+        L->inv_rb[l] = 1 / (lambda * (ri < rj ? ri : rj));
+        L->slow[l] = ((L->d[l] > 0) & (L->live[l] != 0)) ? 0.0 : 1.0;
+    }
+}
+
+/* The tracked angle (dem__bond_angles_tracked without its branches), read
+   from the work block's state at bond k0 (arrays padded to whole blocks):
+   slow where the series does not apply or an angle would be wrapped. The
+   state to write back goes to the lanes: advanced, or (slow and idle lanes)
+   as it was, for the bond's own evaluation or for none. */
+DEM_FN void dem__bond_lanes_angles(dem__bond_lanes *DEM__RESTRICT L, const dem_real *DEM__RESTRICT ai,
+                                   const dem_real *DEM__RESTRICT aj, const dem_real *DEM__RESTRICT bphi,
+                                   const dem_real *DEM__RESTRICT bux, const dem_real *DEM__RESTRICT buy) {
+    const double pi = DEM__PI;
+    int l;
+    for (l = 0; l < DEM__BOND_BLOCK; ++l) {
+        double ux = (double)bux[l], uy = (double)buy[l], nx = L->nx[l], ny = L->ny[l];
+        double sn = ux * ny - uy * nx, cs = ux * nx + uy * ny, phi0 = (double)bphi[l], phi, al_i, al_j, bend;
+        int series, take;
+        phi = phi0 + dem__turn_series(sn, cs, &series);
+        al_i = L->ti[l] - phi - (double)ai[l];
+        al_j = L->tj[l] - phi - (double)aj[l];
+        bend = al_j - al_i;
+        L->sh[l] = L->ri[l] * al_i + L->rj[l] * al_j;
+        L->bend[l] = bend;
+        /* one condition for every select (a select on the result of another
+           is threaded into branches, and the loop would not vectorise) */
+        take = (L->slow[l] == 0) & series & (al_i <= pi) & (al_i >= -pi) & (al_j <= pi) & (al_j >= -pi) &
+               (bend <= pi) & (bend >= -pi);
+        L->slow[l] = take ? 0.0 : 1.0;
+        L->phi[l] = take ? phi : phi0;
+        L->ux[l] = take ? nx : ux;
+        L->uy[l] = take ? ny : uy;
+    }
+}
+
+/* The tracked state back to the work block (a loop of its own: a store of
+   either the old or the new value in the loop above would be compiled as a
+   conditional store, which does not vectorise). */
+DEM_FN void dem__bond_lanes_commit(const dem__bond_lanes *DEM__RESTRICT L, dem_real *DEM__RESTRICT bphi,
+                                   dem_real *DEM__RESTRICT bux, dem_real *DEM__RESTRICT buy) {
+    int l;
+    for (l = 0; l < DEM__BOND_BLOCK; ++l) {
+        bphi[l] = (dem_real)L->phi[l];
+        bux[l] = (dem_real)L->ux[l];
+        buy[l] = (dem_real)L->uy[l];
+    }
+}
+
+/* The bond law on every lane, and the breaking test's comparisons (which
+   count only where the strengths are finite). */
+DEM_FN void dem__bond_lanes_law(const dem_params *q, dem__bond_lanes *DEM__RESTRICT L,
+                                const dem_real *DEM__RESTRICT factor) {
+    const double ts = q->bond_tensile_strength, ss = q->bond_shear_strength;
+    int l;
+    for (l = 0; l < DEM__BOND_BLOCK; ++l) {
+        dem__bond_force f;
+        dem__bond_law(q, L->ri[l], L->rj[l], L->stretch[l], L->sh[l], L->bend[l], L->nx[l], L->ny[l], L->inv_d[l],
+                      L->inv_rb[l], &f);
+        L->fjx[l] = f.fjx; L->fjy[l] = f.fjy; L->tqi[l] = f.tqi; L->tqj[l] = f.tqj;
+        L->special[l] = ((L->slow[l] != 0) | (f.sigma >= (double)factor[l] * ts) | (f.tau >= (double)factor[l] * ss)) ? 1.0 : 0.0;
+    }
+}
+
+/* Whether bond k breaks under f (strengths scaled by its factor). */
+DEM_FN int dem__bond_breaks(const dem_system *s, int k, const dem__bond_force *f) {
+    double factor = s->b.strength ? (double)s->b.strength[k] : 1.0;
+    return f->sigma >= factor * s->prm.bond_tensile_strength || f->tau >= factor * s->prm.bond_shear_strength;
+}
+
+/* Bond k breaks: marked, counted and listed (it does nothing more). */
+DEM_FN void dem__bond_break(dem_system *s, int k, dem__bond_tally *t) {
+    s->b.broken[k] = 1;
+    s->n_broken++;
+    if (t->listed < s->broken_cap) s->broken_list[t->listed++] = k;
+    else if (s->broken_list || s->broken_cap) t->st = DEM_ERR_CAPACITY;
+}
+
+/* Holds disk a (writing back the one held before; -1: none). */
+DEM_FN void dem__bond_hold(dem_system *s, int a, dem__bond_tally *t) {
+    dem_particles *p = &s->p;
+    if (t->held == a) return;
+    if (t->held >= 0) { p->fx[t->held] = t->hx; p->fy[t->held] = t->hy; p->torque[t->held] = t->ht; }
+    t->held = a;
+    if (a >= 0) { t->hx = p->fx[a]; t->hy = p->fy[a]; t->ht = p->torque[a]; }
+}
+
+/* Bond k between a and c, one at a time (float builds' angular bonds): its
+   break, or its force and torques summed into the disks. */
+DEM_FN void dem__bond_apply(dem_system *s, int k, int a, int c, const dem__bond_force *f, dem__bond_tally *t) {
+    dem_particles *p = &s->p;
+    if (t->breaks && dem__bond_breaks(s, k, f)) { dem__bond_break(s, k, t); return; }
+    dem__bond_hold(s, a, t);
+    p->fx[c] += (dem_real)f->fjx; p->fy[c] += (dem_real)f->fjy;
+    t->hx -= (dem_real)f->fjx; t->hy -= (dem_real)f->fjy;
+    if (s->prm.rotation) {
+        t->ht += (dem_real)f->tqi;
+        p->torque[c] += (dem_real)f->tqj;
+    }
+}
+
+/* The block's bonds in their order, as dem__bond_apply would apply them, a
+   slow lane evaluated on its own; the held disk in locals (a store to the
+   disks' arrays could otherwise be taken to change it). */
+DEM_FN void dem__bond_block_apply(dem_system *s, const dem__work *wk, int k0, int nk, const dem__bond_lanes *L,
+                                  dem__bond_tally *t) {
+    dem_real *fx = s->p.fx, *fy = s->p.fy, *tq = s->p.torque, hx = t->hx, hy = t->hy, ht = t->ht;
+    int rot = s->prm.rotation, breaks = t->breaks, held = t->held, l;
+    for (l = 0; l < nk; ++l) {
+        int k = k0 + l, a = L->a[l], c = L->c[l];
+        double fjx = L->fjx[l], fjy = L->fjy[l], tqi = L->tqi[l], tqj = L->tqj[l];
+        if (L->special[l] != 0) { /* idle, bad, evaluated on its own, or breaking */
+            dem__bond_force f;
+            int brk = breaks;
+            if (L->what[l] != DEM__LANE_BOND) {
+                if (L->what[l] == DEM__LANE_BAD) t->st = DEM_ERR_BAD_BOND;
+                continue;
+            }
+            if (L->slow[l] != 0) {
+                dem__bond_eval(s, wk, k, a, c, &f, NULL);
+                fjx = f.fjx; fjy = f.fjy; tqi = f.tqi; tqj = f.tqj;
+                brk = breaks && dem__bond_breaks(s, k, &f);
+            }
+            if (brk) { dem__bond_break(s, k, t); continue; }
+        }
+        if (a != held) {
+            if (held >= 0) { fx[held] = hx; fy[held] = hy; tq[held] = ht; }
+            held = a; hx = fx[a]; hy = fy[a]; ht = tq[a];
+        }
+        fx[c] += (dem_real)fjx; fy[c] += (dem_real)fjy;
+        hx -= (dem_real)fjx; hy -= (dem_real)fjy;
+        if (rot) { ht += (dem_real)tqi; tq[c] += (dem_real)tqj; }
+    }
+    t->held = held; t->hx = hx; t->hy = hy; t->ht = ht;
+}
+
+/* Bonds k0 .. k0 + nk - 1 through the lanes: gathered, their frames, their
+   tracked angles (angular bonds), the law. */
+DEM_FN void dem__bond_block_eval(const dem_system *s, const dem__work *wk, int k0, int nk, int ang,
+                                 dem__bond_lanes *L) {
+    dem__bond_gather(s, k0, nk, ang, L);
+    dem__bond_lanes_frame(&s->prm, L, L->rest);
+    if (ang) {
+        dem__bond_lanes_angles(L, L->ai, L->aj, wk->bphi + k0, wk->bux + k0, wk->buy + k0);
+        dem__bond_lanes_commit(L, wk->bphi + k0, wk->bux + k0, wk->buy + k0);
+    }
+    dem__bond_lanes_law(&s->prm, L, L->factor);
+}
+
+/* The tally of a bond pass: nothing listed, nothing held. */
+DEM_FN dem__bond_tally dem__bond_tally_start(const dem_params *q) {
+    dem__bond_tally t;
+    t.listed = 0; t.st = DEM_OK; t.held = -1; t.hx = t.hy = t.ht = 0;
+    t.breaks = q->bond_tensile_strength < HUGE_VAL || q->bond_shear_strength < HUGE_VAL;
+    return t;
+}
+
+/* Whether the bond pass takes the bonds one by one: float builds' angular
+   bonds, whose angles come from atan2. */
+DEM_FN int dem__bonds_one_by_one(const dem_params *q) { return dem__bonds_angular(q) && !DEM__TRACK_ANGLES; }
+
+#if !DEM__THREADS
+/* The intact bonds: each bond's force and torques, or its break.
    DEM_ERR_CAPACITY when more bonds broke than broken_list holds (all are
    marked broken either way), DEM_ERR_BAD_BOND for an index that is not a
    disk's (that bond is skipped). */
 DEM_FN int dem__bond_forces(dem_system *s, const dem__work *wk) {
-    dem_particles *p = &s->p;
-    const dem_params *q = &s->prm;
-    int n = p->n, k, st = DEM_OK, listed = 0, rot = q->rotation;
-    int breaks = q->bond_tensile_strength < HUGE_VAL || q->bond_shear_strength < HUGE_VAL;
-    for (k = 0; k < s->b.n; ++k) {
-        dem_bond_state b;
-        int a = s->b.i[k], c = s->b.j[k];
-        double f, fjx, fjy;
-        if (s->b.broken[k]) continue;
-        if (a < 0 || a >= n || c < 0 || c >= n) { st = DEM_ERR_BAD_BOND; continue; }
-        if (DEM__TRACK_ANGLES) dem__bond_eval_step(s, wk, k, a, c, &b);
-        else dem__bond_eval_exact(s, k, a, c, &b);
-        f = s->b.strength ? (double)s->b.strength[k] : 1.0;
-        if (breaks && (b.sigma >= f * q->bond_tensile_strength || b.tau >= f * q->bond_shear_strength)) {
-            s->b.broken[k] = 1;
-            s->n_broken++;
-            if (listed < s->broken_cap) s->broken_list[listed++] = k;
-            else if (s->broken_list || s->broken_cap) st = DEM_ERR_CAPACITY;
-            continue;
+    dem__bond_tally t = dem__bond_tally_start(&s->prm);
+    int ang = dem__bonds_angular(&s->prm), k;
+    if (dem__bonds_one_by_one(&s->prm)) {
+        for (k = 0; k < s->b.n; ++k) {
+            int what = dem__bond_what(s, k), a = s->b.i[k], c = s->b.j[k];
+            dem__bond_force f;
+            if (what != DEM__LANE_BOND) { if (what == DEM__LANE_BAD) t.st = DEM_ERR_BAD_BOND; continue; }
+            dem__bond_eval(s, NULL, k, a, c, &f, NULL);
+            dem__bond_apply(s, k, a, c, &f, &t);
         }
-        fjx = -b.fn * b.nx - b.fs * b.ny;
-        fjy = -b.fn * b.ny + b.fs * b.nx;
-        p->fx[c] += (dem_real)fjx; p->fy[c] += (dem_real)fjy;
-        p->fx[a] -= (dem_real)fjx; p->fy[a] -= (dem_real)fjy;
-        if (rot) {
-            p->torque[a] += (dem_real)(-q->bond_ks * b.s_shear * (double)p->radius[a] + b.m);
-            p->torque[c] += (dem_real)(-q->bond_ks * b.s_shear * (double)p->radius[c] - b.m);
+    } else {
+        dem__bond_lanes L;
+        dem__bond_lanes_init(&L);
+        for (k = 0; k < s->b.n; k += DEM__BOND_BLOCK) {
+            int nk = s->b.n - k < DEM__BOND_BLOCK ? s->b.n - k : DEM__BOND_BLOCK;
+            dem__bond_block_eval(s, wk, k, nk, ang, &L);
+            dem__bond_block_apply(s, wk, k, nk, &L, &t);
         }
     }
+    dem__bond_hold(s, -1, &t);
     s->n_broken_total += s->n_broken;
-    return st;
+    return t.st;
 }
+#endif
 
-/* The listed contacts (disk-disk and disk-wall), through the one contact
-   law. DEM_ERR_BLOW_UP for an overlap beyond the smaller radius;
-   DEM_ERR_NOT_PREPARED for an entry that is not dem.h's (skipped). */
-DEM_FN int dem__contact_forces(dem_system *s, double dt) {
-    dem_particles *p = &s->p;
+/* What a contact does: the force on its second body (on the first the
+   opposite) and the torques r_i f_t, r_j f_t it takes from its disks. */
+typedef struct dem__contact_push {
+    double fcx, fcy, tqi, tqj;
+} dem__contact_push;
+
+/* Contact entry k between disk a and disk c (or wall -1 - c), through the
+   one contact law: its spring advanced (cleared when apart). Returns 1 when
+   the two touch (then *o is what the contact does); *st = DEM_ERR_BLOW_UP
+   for an overlap beyond the smaller radius. */
+DEM_FN int dem__contact_eval(dem_system *s, int k, int a, int c, double zeta, double dt, int *st,
+                             dem__contact_push *o) {
     const dem_params *q = &s->prm;
-    int n = p->n, nw = s->w.n, nb = s->b.n, k, rot = q->rotation, st = DEM_OK;
-    double zeta = dem__zeta(q->restitution);
-    for (k = 0; k < s->c.n; ++k) {
-        int a = s->c.i[k], c = s->c.j[k], bond = s->c.bond[k], wall = c < 0;
-        dem__touch t;
-        double fn, ft, ut, fcx, fcy;
-        if (a < 0 || a >= n || c >= n || c < -nw || bond >= nb) { st = DEM_ERR_NOT_PREPARED; continue; }
-        if (!wall && bond >= 0 && !s->b.broken[bond]) continue;
-        if (!(wall ? dem__wall_touch(s, a, -1 - c, rot, &t) : dem__pair_touch(s, a, c, rot, &t))) {
-            s->c.ut[k] = 0;
-            continue;
-        }
-        s->n_touching++;
-        if (t.ov > t.rmin) st = DEM_ERR_BLOW_UP;
-        ut = (double)s->c.ut[k];
-        fn = dem__contact_law(t.ov, t.vn, t.vt, t.meff, t.mu, q->contact_kn, q->contact_kt, zeta, dt, &ut, &ft);
-        s->c.ut[k] = (dem_real)ut;
-        /* force on the second body: fn n + ft t; torques -r ft on both */
-        fcx = fn * t.nx + ft * t.tx;
-        fcy = fn * t.ny + ft * t.ty;
-        p->fx[a] -= (dem_real)fcx;
-        p->fy[a] -= (dem_real)fcy;
-        if (rot) p->torque[a] -= (dem_real)(t.ri * ft);
-        if (wall) {
-            s->w.fx[-1 - c] += (dem_real)fcx;
-            s->w.fy[-1 - c] += (dem_real)fcy;
-        } else {
-            p->fx[c] += (dem_real)fcx;
-            p->fy[c] += (dem_real)fcy;
-            if (rot) p->torque[c] -= (dem_real)(t.rj * ft);
-        }
+    dem__touch t;
+    double fn, ft, ut;
+    if (!(c < 0 ? dem__wall_touch(s, a, -1 - c, q->rotation, &t) : dem__pair_touch(s, a, c, q->rotation, &t))) {
+        s->c.ut[k] = 0;
+        return 0;
     }
+    if (t.ov > t.rmin) *st = DEM_ERR_BLOW_UP;
+    ut = (double)s->c.ut[k];
+    fn = dem__contact_law(t.ov, t.vn, t.vt, t.meff, t.mu, q->contact_kn, q->contact_kt, zeta, dt, &ut, &ft);
+    s->c.ut[k] = (dem_real)ut;
+    /* force on the second body: fn n + ft t; torques -r ft on both */
+    o->fcx = fn * t.nx + ft * t.tx;
+    o->fcy = fn * t.ny + ft * t.ty;
+    o->tqi = t.ri * ft;
+    o->tqj = t.rj * ft;
+    return 1;
+}
+
+/* Whether contact entry k is skipped: a pair joined by an intact bond.
+   *bad = 1 for an entry that is not dem.h's (skipped too). */
+DEM_FN int dem__contact_skipped(const dem_system *s, int a, int c, int bond, int *bad) {
+    unsigned n = (unsigned)s->p.n;
+    /* almost every entry is a pair of disks joined by an intact bond: that case first */
+    if ((((unsigned)a < n) & ((unsigned)c < n) & ((unsigned)bond < (unsigned)s->b.n)) && !s->b.broken[bond]) {
+        *bad = 0;
+        return 1;
+    }
+    *bad = ((unsigned)a >= n) | (c >= s->p.n) | (c < -s->w.n) | (bond >= s->b.n);
+    return *bad || (c >= 0 && bond >= 0 && !s->b.broken[bond]);
+}
+
+#if !DEM__THREADS
+/* What contact o does, summed into its disks (or disk and wall). */
+DEM_FN void dem__contact_apply(dem_system *s, int a, int c, const dem__contact_push *o) {
+    dem_particles *p = &s->p;
+    int rot = s->prm.rotation;
+    p->fx[a] -= (dem_real)o->fcx;
+    p->fy[a] -= (dem_real)o->fcy;
+    if (rot) p->torque[a] -= (dem_real)o->tqi;
+    if (c < 0) {
+        s->w.fx[-1 - c] += (dem_real)o->fcx;
+        s->w.fy[-1 - c] += (dem_real)o->fcy;
+    } else {
+        p->fx[c] += (dem_real)o->fcx;
+        p->fy[c] += (dem_real)o->fcy;
+        if (rot) p->torque[c] -= (dem_real)o->tqj;
+    }
+}
+
+/* The listed contacts (disk-disk and disk-wall), a pair joined by an intact
+   bond skipped. DEM_ERR_BLOW_UP for an overlap beyond the smaller radius;
+   DEM_ERR_NOT_PREPARED for an entry that is not dem.h's (skipped). The list
+   is read through locals (a store in the loop could otherwise be taken to
+   change them). */
+DEM_FN int dem__contact_forces(dem_system *s, double dt) {
+    const int *ci = s->c.i, *cj = s->c.j, *cb = s->c.bond;
+    int nc = s->c.n, k, st = DEM_OK, touching = 0, bad;
+    double zeta = dem__zeta(s->prm.restitution);
+    for (k = 0; k < nc; ++k) {
+        int a = ci[k], c = cj[k];
+        dem__contact_push o;
+        if (dem__contact_skipped(s, a, c, cb[k], &bad)) { if (bad) st = DEM_ERR_NOT_PREPARED; continue; }
+        if (!dem__contact_eval(s, k, a, c, zeta, dt, &st, &o)) continue;
+        ++touching;
+        dem__contact_apply(s, a, c, &o);
+    }
+    s->n_touching += touching;
     return st;
 }
+#endif
 
-/* One component damped: f - alpha |f| sign(v) - gamma m v. */
-DEM_FN double dem__damped(double f0, double v, double al, double ga, double m) {
-    return f0 - al * fabs(f0) * (v > 0 ? 1 : v < 0 ? -1 : 0) - ga * m * v;
+#if DEM__THREADS
+/* ---- the bonds and contacts on threads ------------------------------------
+
+   Owner computes: each bond and each contact entry is evaluated on some
+   thread into its own outcome in the work block; the breaks are then taken
+   in bond order, on one thread; and each disk (each wall) sums the outcomes
+   of its bonds and then of its entries in the order of the one-thread passes
+   (see dem__own_sum), so the sums are theirs to the bit whatever the number
+   of threads. */
+
+/* a bond's or an entry's outcome */
+enum { DEM__OUT_APPLY = 0, DEM__OUT_NONE = 1, DEM__OUT_BREAK = 2, DEM__OUT_BAD = 3 };
+
+/* Bond k's outcome: DEM__OUT_APPLY with the force and torques f, or another
+   outcome (f not read). Returns 1 for a break or a bad bond, which the
+   one-thread settling looks at. */
+DEM_FN int dem__bond_store(const dem__work *wk, int k, int out, const dem__bond_force *f) {
+    wk->bstat[k] = (unsigned char)out;
+    if (out == DEM__OUT_APPLY) {
+        wk->bfx[k] = (dem_real)f->fjx; wk->bfy[k] = (dem_real)f->fjy;
+        wk->btqi[k] = (dem_real)f->tqi; wk->btqj[k] = (dem_real)f->tqj;
+    }
+    return out >= DEM__OUT_BREAK;
 }
 
-/* Local and viscous damping of the free disks. */
-DEM_FN void dem__damp(dem_system *s) {
-    dem_particles *p = &s->p;
-    double al = s->prm.local_damping, ga = s->prm.viscous_damping;
-    int i, rot = s->prm.rotation;
-    for (i = 0; i < p->n; ++i) {
-        if (dem__flag(p, i) != DEM_FREE) continue;
-        p->fx[i] = (dem_real)dem__damped((double)p->fx[i], (double)p->vx[i], al, ga, (double)p->mass[i]);
-        p->fy[i] = (dem_real)dem__damped((double)p->fy[i], (double)p->vy[i], al, ga, (double)p->mass[i]);
-        if (rot)
-            p->torque[i] = (dem_real)dem__damped((double)p->torque[i], (double)p->omega[i], al, ga, (double)p->inertia[i]);
+/* The outcomes of a block's bonds, decided as dem__bond_block_apply decides
+   them; returns how many broke or were bad. */
+DEM_FN int dem__bond_block_store(const dem_system *s, const dem__work *wk, int k0, int nk, const dem__bond_lanes *L,
+                                 int breaks) {
+    int l, special = 0;
+    for (l = 0; l < nk; ++l) {
+        int k = k0 + l, out = DEM__OUT_APPLY;
+        dem__bond_force f;
+        f.fjx = L->fjx[l]; f.fjy = L->fjy[l]; f.tqi = L->tqi[l]; f.tqj = L->tqj[l];
+        if (L->special[l] != 0) {
+            int brk = breaks;
+            if (L->what[l] != DEM__LANE_BOND) {
+                out = L->what[l] == DEM__LANE_BAD ? DEM__OUT_BAD : DEM__OUT_NONE;
+            } else {
+                if (L->slow[l] != 0) {
+                    dem__bond_eval(s, wk, k, L->a[l], L->c[l], &f, NULL);
+                    brk = breaks && dem__bond_breaks(s, k, &f);
+                }
+                if (brk) out = DEM__OUT_BREAK;
+            }
+        }
+        special += dem__bond_store(wk, k, out, &f);
     }
+    return special;
+}
+
+/* The same, one bond at a time (float builds' angular bonds). */
+DEM_FN int dem__bond_block_store_one_by_one(const dem_system *s, int k0, int nk, int breaks, const dem__work *wk) {
+    int l, special = 0;
+    for (l = 0; l < nk; ++l) {
+        int k = k0 + l, what = dem__bond_what(s, k), out = DEM__OUT_APPLY;
+        dem__bond_force f;
+        memset(&f, 0, sizeof f);
+        if (what != DEM__LANE_BOND) {
+            out = what == DEM__LANE_BAD ? DEM__OUT_BAD : DEM__OUT_NONE;
+        } else {
+            dem__bond_eval(s, NULL, k, s->b.i[k], s->b.j[k], &f, NULL);
+            if (breaks && dem__bond_breaks(s, k, &f)) out = DEM__OUT_BREAK;
+        }
+        special += dem__bond_store(wk, k, out, &f);
+    }
+    return special;
+}
+
+/* Every bond's outcome, a block of bonds per task. */
+DEM_FN void dem__bond_outcomes(const dem_system *s, const dem__work *wk, int breaks) {
+    int nb = s->b.n, nblk = (nb + DEM__BOND_BLOCK - 1) / DEM__BOND_BLOCK, blk;
+    int ang = dem__bonds_angular(&s->prm), one = dem__bonds_one_by_one(&s->prm);
+    DEM__OMP(omp parallel for schedule(static) if (nb >= DEM__OMP_MIN))
+    for (blk = 0; blk < nblk; ++blk) {
+        int k0 = blk * DEM__BOND_BLOCK, nk = nb - k0 < DEM__BOND_BLOCK ? nb - k0 : DEM__BOND_BLOCK;
+        if (one) {
+            wk->bspecial[blk] = dem__bond_block_store_one_by_one(s, k0, nk, breaks, wk);
+        } else {
+            dem__bond_lanes L;
+            dem__bond_lanes_init(&L);
+            dem__bond_block_eval(s, wk, k0, nk, ang, &L);
+            wk->bspecial[blk] = dem__bond_block_store(s, wk, k0, nk, &L, breaks);
+        }
+    }
+}
+
+/* The breaks and the bad bonds, in bond order (as the one-thread pass meets them). */
+DEM_FN void dem__bond_settle(dem_system *s, const dem__work *wk, dem__bond_tally *t) {
+    int nb = s->b.n, blk, k;
+    for (blk = 0; blk * DEM__BOND_BLOCK < nb; ++blk) {
+        if (!wk->bspecial[blk]) continue;
+        for (k = blk * DEM__BOND_BLOCK; k < nb && k < (blk + 1) * DEM__BOND_BLOCK; ++k) {
+            if (wk->bstat[k] == DEM__OUT_BAD) t->st = DEM_ERR_BAD_BOND;
+            else if (wk->bstat[k] == DEM__OUT_BREAK) dem__bond_break(s, k, t);
+        }
+    }
+}
+
+/* Every contact entry's outcome; *touching how many touch; the status of
+   the one-thread pass (the last entry's in list order that had one). */
+DEM_FN int dem__contact_outcomes(dem_system *s, const dem__work *wk, double dt, int *touching) {
+    int nc = s->c.n, k, count = 0, last_bad = -1, last_blow = -1;
+    double zeta = dem__zeta(s->prm.restitution);
+    DEM__OMP(omp parallel for schedule(static) reduction(+: count) reduction(max: last_bad, last_blow) if (nc >= DEM__OMP_MIN))
+    for (k = 0; k < nc; ++k) {
+        int a = s->c.i[k], c = s->c.j[k], bad, est = DEM_OK, out = DEM__OUT_NONE;
+        dem__contact_push o;
+        if (dem__contact_skipped(s, a, c, s->c.bond[k], &bad)) {
+            if (bad && k > last_bad) last_bad = k;
+        } else if (dem__contact_eval(s, k, a, c, zeta, dt, &est, &o)) {
+            out = DEM__OUT_APPLY;
+            ++count;
+            if (est != DEM_OK && k > last_blow) last_blow = k;
+            wk->cfx[k] = (dem_real)o.fcx; wk->cfy[k] = (dem_real)o.fcy;
+            wk->cti[k] = (dem_real)o.tqi; wk->ctj[k] = (dem_real)o.tqj;
+        }
+        wk->cstat[k] = (unsigned char)out;
+    }
+    *touching = count;
+    if (last_bad < 0 && last_blow < 0) return DEM_OK;
+    return last_bad > last_blow ? DEM_ERR_NOT_PREPARED : DEM_ERR_BLOW_UP;
+}
+
+/* Disk i's bonds, then its entries, onto its body force, in the order in
+   which the one-thread passes sum them: bonds in bond order; then the
+   entries in list order, which is first those where i is the second disk
+   (they belong to lower disks, listed earlier) and then its own run.
+   Returns 1 when an owner record no longer names disk i (a bond or the list
+   changed by hand since the last rebuild: skipped). */
+DEM_FN int dem__own_sum(dem_system *s, const dem__work *wk, int i) {
+    dem_particles *p = &s->p;
+    int rot = s->prm.rotation, nc = s->c.n, o, k, stale = 0;
+    dem_real fx = p->fx[i], fy = p->fy[i], tq = p->torque[i];
+    for (o = wk->own_start[i]; o < wk->own_start[i + 1]; ++o) {
+        int second = wk->own_bond[o] & 1;
+        k = wk->own_bond[o] >> 1;
+        if (wk->bstat[k] != DEM__OUT_APPLY) continue;
+        if ((second ? s->b.j[k] : s->b.i[k]) != i) { stale = 1; continue; }
+        if (second) { fx += wk->bfx[k]; fy += wk->bfy[k]; if (rot) tq += wk->btqj[k]; }
+        else { fx -= wk->bfx[k]; fy -= wk->bfy[k]; if (rot) tq += wk->btqi[k]; }
+    }
+    for (o = wk->own_second[i]; o < wk->own_second[i + 1]; ++o) {
+        k = wk->own_entry[o];
+        if (k >= nc || wk->cstat[k] != DEM__OUT_APPLY) continue;
+        if (s->c.j[k] != i) { stale = 1; continue; }
+        fx += wk->cfx[k]; fy += wk->cfy[k];
+        if (rot) tq -= wk->ctj[k];
+    }
+    for (k = wk->own_first[i]; k < wk->own_first[i + 1] && k < nc; ++k) {
+        if (wk->cstat[k] != DEM__OUT_APPLY) continue;
+        if (s->c.i[k] != i) { stale = 1; continue; }
+        fx -= wk->cfx[k]; fy -= wk->cfy[k];
+        if (rot) tq -= wk->cti[k];
+    }
+    p->fx[i] = fx; p->fy[i] = fy;
+    if (rot) p->torque[i] = tq;
+    return stale;
+}
+
+/* Each wall's entries, in list order. */
+DEM_FN void dem__own_wall_sums(dem_system *s, const dem__work *wk) {
+    int w, o, nc = s->c.n;
+    for (w = 0; w < s->w.n; ++w)
+        for (o = wk->wall_start[w]; o < wk->wall_start[w + 1]; ++o) {
+            int k = wk->wall_entry[o];
+            if (k >= nc || wk->cstat[k] != DEM__OUT_APPLY || s->c.j[k] != -1 - w) continue;
+            s->w.fx[w] += wk->cfx[k];
+            s->w.fy[w] += wk->cfy[k];
+        }
+}
+
+/* The bonds and the contacts, owner computes. Statuses as dem__pair_forces;
+   DEM_ERR_NOT_PREPARED also for a bond or entry changed by hand since the
+   last rebuild (skipped: call dem_prepare). */
+DEM_FN int dem__pair_forces_owned(dem_system *s, const dem__work *wk, double dt) {
+    dem__bond_tally t = dem__bond_tally_start(&s->prm);
+    int n = s->p.n, i, touching = 0, stale = 0, st;
+    dem__bond_outcomes(s, wk, t.breaks);
+    dem__bond_settle(s, wk, &t);
+    s->n_broken_total += s->n_broken;
+    st = dem__contact_outcomes(s, wk, dt, &touching);
+    s->n_touching += touching;
+    DEM__OMP(omp parallel for schedule(static) reduction(|: stale) if (n >= DEM__OMP_MIN))
+    for (i = 0; i < n; ++i) stale |= dem__own_sum(s, wk, i);
+    dem__own_wall_sums(s, wk);
+    if (stale && st == DEM_OK) st = DEM_ERR_NOT_PREPARED;
+    return st ? st : t.st;
+}
+#endif
+
+/* One component damped: f - alpha |f| sign(v) - gamma m v (the sign from
+   two comparisons, not branches: v's sign is unpredictable). */
+DEM_FN double dem__damped(double f0, double v, double al, double ga, double m) {
+    return f0 - al * fabs(f0) * (double)((v > 0) - (v < 0)) - ga * m * v;
+}
+
+/* Local and viscous damping of free disk i. */
+DEM_FN void dem__damp_one(dem_particles *p, int i, double al, double ga, int rot) {
+    p->fx[i] = (dem_real)dem__damped((double)p->fx[i], (double)p->vx[i], al, ga, (double)p->mass[i]);
+    p->fy[i] = (dem_real)dem__damped((double)p->fy[i], (double)p->vy[i], al, ga, (double)p->mass[i]);
+    if (rot) p->torque[i] = (dem_real)dem__damped((double)p->torque[i], (double)p->omega[i], al, ga, (double)p->inertia[i]);
+}
+
+/* Whether damping is on. */
+DEM_FN int dem__damping(const dem_params *q) { return q->local_damping > 0 || q->viscous_damping > 0; }
+
+/* The damping of the free disks. */
+DEM_FN void dem__damp(dem_system *s) {
+    int i, n = s->p.n;
+    DEM__OMP(omp parallel for schedule(static) if (n >= DEM__OMP_MIN))
+    for (i = 0; i < n; ++i)
+        if (dem__flag(&s->p, i) == DEM_FREE)
+            dem__damp_one(&s->p, i, s->prm.local_damping, s->prm.viscous_damping, s->prm.rotation);
+}
+
+/* The bonds and the contacts, summed onto the body forces. Returns the
+   contacts' status if any (DEM_ERR_BLOW_UP, DEM_ERR_NOT_PREPARED), else the
+   bonds' (DEM_ERR_CAPACITY, DEM_ERR_BAD_BOND). */
+DEM_FN int dem__pair_forces(dem_system *s, const dem__work *wk, double dt) {
+    s->n_broken = 0;
+    s->n_touching = 0;
+#if DEM__THREADS
+    return dem__pair_forces_owned(s, wk, dt);
+#else
+    {
+        int st_bonds = dem__bond_forces(s, wk), st_contacts = dem__contact_forces(s, dt);
+        return st_contacts ? st_contacts : st_bonds;
+    }
+#endif
 }
 
 /* Evaluates every force and torque at the present positions, with the
    velocities as they are (the half-step velocities inside dem_step);
-   tangential springs advance by v_t dt. Returns the contacts' status if
-   any (DEM_ERR_BLOW_UP, DEM_ERR_NOT_PREPARED), else the bonds'
-   (DEM_ERR_CAPACITY, DEM_ERR_BAD_BOND). */
+   tangential springs advance by v_t dt. Statuses as dem__pair_forces. (A
+   step sets the body forces in its drift instead.) */
 DEM_FN int dem__forces(dem_system *s, double dt) {
     dem__work wk;
-    int st_bonds, st_contacts;
+    int st;
     if (dem__work_of(s, &wk) != DEM_OK) return DEM_ERR_WORK_SIZE;
-    s->n_broken = 0;
-    s->n_touching = 0;
     dem__body_forces(s);
-    st_bonds = dem__bond_forces(s, &wk);
-    st_contacts = dem__contact_forces(s, dt);
-    if (s->prm.local_damping > 0 || s->prm.viscous_damping > 0) dem__damp(s);
-    return st_contacts ? st_contacts : st_bonds;
+    st = dem__pair_forces(s, &wk, dt);
+    if (dem__damping(&s->prm)) dem__damp(s);
+    return st;
 }
 
 /* v - v: 0 for a finite v, NaN otherwise (a sum of them is 0 iff all are
@@ -1626,8 +2408,10 @@ DEM_FN dem_real dem__nan_unless_finite(dem_real v) { return v - v; }
 DEM_FN int dem__forces_finite(const dem_system *s) {
     const dem_particles *p = &s->p;
     dem_real z = 0;
-    int i, k;
-    for (i = 0; i < p->n; ++i)
+    int i, k, n = p->n;
+    /* the sum is 0 or NaN whatever its order: threads may split it */
+    DEM__OMP(omp parallel for schedule(static) reduction(+: z) if (n >= DEM__OMP_MIN))
+    for (i = 0; i < n; ++i)
         z += dem__nan_unless_finite(p->fx[i]) + dem__nan_unless_finite(p->fy[i]) + dem__nan_unless_finite(p->torque[i]);
     for (k = 0; k < s->w.n; ++k) z += dem__nan_unless_finite(s->w.fx[k]) + dem__nan_unless_finite(s->w.fy[k]);
     return z == 0;
@@ -1718,8 +2502,10 @@ DEM_FN int dem__wall_dv(const dem_walls *w, int k, double h, double *dvx, double
 DEM_FN int dem__predict(dem_system *s, const dem__work *wk, double dt) {
     const dem_particles *p = &s->p;
     double h = 0.5 * dt, half = 0.5 * s->prm.skin, maxd = 0, maxstep = 0;
-    int i, k, bad = 0;
-    for (i = 0; i < p->n; ++i) {
+    int i, k, bad = 0, n = p->n;
+    /* maxima are exact in any order: threads may split them */
+    DEM__OMP(omp parallel for schedule(static) reduction(max: maxd, maxstep) reduction(|: bad) if (n >= DEM__OMP_MIN))
+    for (i = 0; i < n; ++i) {
         double vx = (double)p->vx[i], vy = (double)p->vy[i], ex, ey, d2;
         if (dem__flag(p, i) == DEM_FREE) {
             vx += h * (double)p->fx[i] / (double)p->mass[i];
@@ -1767,37 +2553,52 @@ DEM_FN void dem__wall_kick(dem_walls *w, int k, double h) {
     w->vy[k] += (dem_real)dvy;
 }
 
-/* The first half kick and the drift. */
-DEM_FN void dem__kick_drift(dem_system *s, double dt) {
+/* The first half kick and the drift; then each disk's body force, the
+   start of the force evaluation at the new positions (its old force is no
+   longer needed). 1 when a disk's position or angle is not finite (checked
+   here, where they are written: nothing later in the step changes them). */
+DEM_FN int dem__kick_drift(dem_system *s, double dt) {
     dem_particles *p = &s->p;
     double h = 0.5 * dt;
-    int i, k, rot = s->prm.rotation;
-    for (i = 0; i < p->n; ++i) {
+    dem_real z = 0;
+    int i, k, rot = s->prm.rotation, n = p->n;
+    /* the sum is 0 or NaN whatever its order: threads may split it */
+    DEM__OMP(omp parallel for schedule(static) reduction(+: z) if (n >= DEM__OMP_MIN))
+    for (i = 0; i < n; ++i) {
         if (dem__flag(p, i) == DEM_FREE) dem__kick(p, i, h, rot);
         p->x[i] += (dem_real)(dt * (double)p->vx[i]);
         p->y[i] += (dem_real)(dt * (double)p->vy[i]);
         if (rot) p->theta[i] += (dem_real)(dt * (double)p->omega[i]);
+        z += dem__nan_unless_finite(p->x[i]) + dem__nan_unless_finite(p->y[i]) + dem__nan_unless_finite(p->theta[i]);
+        dem__body_force(p, &s->prm, i);
     }
     for (k = 0; k < s->w.n; ++k) {
         dem__wall_kick(&s->w, k, h);
         s->w.px[k] += (dem_real)(dt * (double)s->w.vx[k]);
         s->w.py[k] += (dem_real)(dt * (double)s->w.vy[k]);
     }
+    dem__wall_forces_clear(&s->w);
+    return z != 0;
 }
 
-/* The second half kick; 1 when a position, velocity or force is not finite. */
-DEM_FN int dem__kick_watch(dem_system *s, double dt) {
+/* The damping of the free disks (damp = 1) and the second half kick, in one
+   pass; 1 when a disk's velocity or force, or a wall's position, velocity
+   or force, is not finite (the disks' positions: dem__kick_drift). */
+DEM_FN int dem__kick_watch(dem_system *s, double dt, int damp) {
     dem_particles *p = &s->p;
     dem_walls *w = &s->w;
-    double h = 0.5 * dt;
+    double h = 0.5 * dt, al = s->prm.local_damping, ga = s->prm.viscous_damping;
     dem_real z = 0;
-    int i, k, rot = s->prm.rotation;
-    for (i = 0; i < p->n; ++i) {
-        if (dem__flag(p, i) == DEM_FREE) dem__kick(p, i, h, rot);
-        z += dem__nan_unless_finite(p->x[i]) + dem__nan_unless_finite(p->y[i]) +
-             dem__nan_unless_finite(p->vx[i]) + dem__nan_unless_finite(p->vy[i]) +
-             dem__nan_unless_finite(p->theta[i]) + dem__nan_unless_finite(p->omega[i]) +
-             dem__nan_unless_finite(p->fx[i]) + dem__nan_unless_finite(p->fy[i]) +
+    int i, k, rot = s->prm.rotation, n = p->n;
+    /* the sum is 0 or NaN whatever its order: threads may split it */
+    DEM__OMP(omp parallel for schedule(static) reduction(+: z) if (n >= DEM__OMP_MIN))
+    for (i = 0; i < n; ++i) {
+        if (dem__flag(p, i) == DEM_FREE) {
+            if (damp) dem__damp_one(p, i, al, ga, rot);
+            dem__kick(p, i, h, rot);
+        }
+        z += dem__nan_unless_finite(p->vx[i]) + dem__nan_unless_finite(p->vy[i]) +
+             dem__nan_unless_finite(p->omega[i]) + dem__nan_unless_finite(p->fx[i]) + dem__nan_unless_finite(p->fy[i]) +
              dem__nan_unless_finite(p->torque[i]);
     }
     for (k = 0; k < w->n; ++k) {
@@ -1831,12 +2632,12 @@ DEM_FN int dem__kick_watch(dem_system *s, double dt) {
      changed by hand to name no disk: it was skipped). */
 DEM_FN int dem_step(dem_system *s, double dt) {
     dem__work wk;
-    int st = dem__step_ready(s, dt, &wk);
+    int moved_bad, st = dem__step_ready(s, dt, &wk);
     if (st) return st;
     if ((st = dem__predict(s, &wk, dt)) != DEM_OK) return st;
-    dem__kick_drift(s, dt);
-    st = dem__forces(s, dt);
-    if (dem__kick_watch(s, dt)) st = DEM_ERR_NON_FINITE;
+    moved_bad = dem__kick_drift(s, dt);
+    st = dem__pair_forces(s, &wk, dt);
+    if (dem__kick_watch(s, dt, dem__damping(&s->prm)) | moved_bad) st = DEM_ERR_NON_FINITE;
     s->t += dt;
     return st;
 }
@@ -1863,10 +2664,11 @@ DEM_FN int dem_get_stats(const dem_system *s, dem_stats *out) {
     }
     for (k = 0; k < s->b.n; ++k) {
         dem_bond_state b;
+        dem__bond_force f;
         int a = s->b.i[k], c = s->b.j[k];
         if (s->b.broken[k]) continue;
         if (a < 0 || a >= p->n || c < 0 || c >= p->n) return DEM_ERR_BAD_BOND;
-        dem__bond_eval_exact(s, k, a, c, &b);
+        dem__bond_eval(s, NULL, k, a, c, &f, &b);
         e.bond += b.energy;
     }
     for (k = 0; k < s->c.n; ++k) {
@@ -1887,11 +2689,12 @@ DEM_FN int dem_get_stats(const dem_system *s, dem_stats *out) {
 
 /* Public read-back of bond k (intact or not: the springs as if intact). */
 DEM_FN int dem_bond_state_of(const dem_system *s, int k, dem_bond_state *out) {
+    dem__bond_force f;
     int a, c;
     if (dem__check_views(s) || !out || k < 0 || k >= s->b.n) return DEM_ERR_INVALID_ARGUMENT;
     a = s->b.i[k]; c = s->b.j[k];
     if (a < 0 || a >= s->p.n || c < 0 || c >= s->p.n) return DEM_ERR_BAD_BOND;
-    dem__bond_eval_exact(s, k, a, c, out);
+    dem__bond_eval(s, NULL, k, a, c, &f, out);
     return DEM_OK;
 }
 
@@ -2075,6 +2878,12 @@ DEM_FN int dem_random_pack(const dem_pack_spec *spec, dem_real *x, dem_real *y, 
 #undef DEM__LINE
 #undef DEM__ALIGN
 #undef DEM__TRACK_ANGLES
+#undef DEM__BOND_BLOCK
+#undef DEM__RESTRICT
+#undef DEM__SSE2
+#undef DEM__THREADS
+#undef DEM__OMP
+#undef DEM__OMP_MIN
 
 #endif /* DEM_H */
 
