@@ -249,6 +249,7 @@
 #define COALDIFF_H
 
 #include <float.h>
+#include <limits.h>
 #include <math.h>
 #include <stddef.h>
 #include <stdint.h>
@@ -269,6 +270,25 @@
 #else
 #define CD_RESTRICT restrict
 #endif
+#endif
+#ifndef CD_SIMD_BYTES
+#if defined(__GNUC__) && defined(__AVX__)
+#define CD_SIMD_BYTES 32
+#elif defined(__GNUC__)
+#define CD_SIMD_BYTES 16
+#else
+#define CD_SIMD_BYTES 0
+#endif
+#endif
+#if CD_SIMD_BYTES != 0 && CD_SIMD_BYTES != 16 && CD_SIMD_BYTES != 32 && CD_SIMD_BYTES != 64
+#error "CD_SIMD_BYTES must be 0, 16, 32 or 64"
+#endif
+
+#if defined(_OPENMP)
+#include <omp.h>
+#define CD__OMP(...) _Pragma(#__VA_ARGS__)
+#else
+#define CD__OMP(...)
 #endif
 
 typedef CD_REAL cd_real;
@@ -449,7 +469,65 @@ CD_FN double cd__round_down(double x) {
     return (double)cd__not_above((cd_real)x, x);
 }
 
-/* ---- the work block ------------------------------------------------------------ */
+/* ---- vectors, blocks and threads --------------------------------------------- */
+
+/* The link kernel processes runs of particles that share their pattern of
+   links CD__W at a time, in a vector of cd_real (GCC and clang vector
+   extensions, CD_SIMD_BYTES wide; a single cd_real without them). Every
+   operation on it is elementwise IEEE arithmetic, so a particle's result has
+   the same bits in any lane as alone. */
+#if CD_SIMD_BYTES > 0
+typedef cd_real cd__vec __attribute__((vector_size(CD_SIMD_BYTES)));
+#else
+typedef cd_real cd__vec;
+#endif
+#define CD__W ((int)(sizeof(cd__vec) / sizeof(cd_real)))
+
+CD_FN cd__vec cd__vload(const cd_real *p) {
+    cd__vec v;
+    memcpy(&v, p, sizeof v);
+    return v;
+}
+CD_FN void cd__vstore(cd_real *p, cd__vec v) { memcpy(p, &v, sizeof v); }
+CD_FN cd__vec cd__vzero(void) {
+    cd__vec v;
+    memset(&v, 0, sizeof v);
+    return v;
+}
+
+/* Particles per block: the unit of the threads' work and of every sum a step
+   forms (per block in index order, then the blocks in order), so that no
+   result depends on the number of threads. */
+#define CD__BLOCK 4096
+/* Euler copies the old concentrations this many particles at a time ahead of
+   the particles it updates (cd__euler_block). */
+#define CD__CHUNK 256
+
+CD_FN int cd__blocks(int n) { return n / CD__BLOCK + (n % CD__BLOCK != 0); }
+CD_FN int cd__block_end(int n, int b) { return n - b * CD__BLOCK > CD__BLOCK ? (b + 1) * CD__BLOCK : n; }
+
+/* What one block of a pass adds up. */
+typedef struct cd__part {
+    double sum[4];               /* four partial sums over i mod 4 */
+    int count;                   /* Euler: amounts booked for the non-free particles */
+    int status;                  /* a fault met in the block (the last one) */
+    int bad, bad_each;           /* a value that is not finite; in released_each */
+} cd__part;
+
+/* The block sums in order. */
+CD_FN double cd__sum_parts(const cd__part *pt, int nb, int k) {
+    double sum = 0;
+    int b;
+    for (b = 0; b < nb; ++b) sum += pt[b].sum[k];
+    return sum;
+}
+
+/* ---- the work block ------------------------------------------------------------
+   It holds, from its start, the link rows that cd_prepare builds when there
+   are links (cd__rows: every particle's links in link order, as runs of
+   consecutive particles that share their pattern), then the scratch of the
+   calls: the per-block sums and the step's arrays of n reals, or what
+   cd_check, cd_stable_dt, the row build and the exposure calls use. */
 
 /* count elements of size bytes, rounded up to CD__ALIGN; *ok = 0 on overflow. */
 CD_FN size_t cd__span(size_t count, size_t size, int *ok) {
@@ -470,12 +548,69 @@ CD_FN size_t cd__times(size_t k, size_t a, int *ok) {
 }
 CD_FN size_t cd__max(size_t a, size_t b) { return a > b ? a : b; }
 
+/* A run: particles i0 .. i0 + len - 1 whose d links have the same offsets
+   j - i and the same grouping (entries e0 .. e0 + d - 1 of the rows). Their
+   conductances (per link) are copied entry by entry: entry e of particle
+   i0 + t at g0 + e len + t. Short form (cd__short): up to three single links,
+   then one group of up to three; last = where the last group starts. */
+typedef struct cd__run {
+    int i0, len, d, e0;
+    size_t g0;
+    int last, short_form;
+} cd__run;
+
+/* The link rows' header, at the start of the block: the views they were
+   built from, their counts and where their arrays are (bytes from the
+   block's start). The steps use them only for the same views. */
+typedef struct cd__rows {
+    unsigned long magic;         /* CD__ROWS_MAGIC once built */
+    const int *li, *lj;
+    const cd_real *g, *measure;
+    int n, nl, band, nruns, nent, pad;
+    size_t runs, off, cont, gc, inv, bmap, end;
+} cd__rows;
+#define CD__ROWS_MAGIC 0xcd0d1ff5UL
+
+/* Where the rows' arrays go for the present counts (end = their total, 0
+   without links or beyond int entries). runs: up to n; entries (off: j - i;
+   cont: the link continues its predecessor's group): up to 2 links; the
+   conductance copy: 2 links; 1/measure: n (both used only when l.g and
+   p.measure are set, reserved always: the size depends on the counts
+   alone); bmap: the run holding each block's first particle. */
+CD_FN void cd__rows_plan(const cd_system *s, cd__rows *r, int *ok) {
+    size_t n = (size_t)s->p.n, e = 2 * (size_t)s->l.n, at;
+    memset(r, 0, sizeof *r);
+    if (s->l.n == 0 || s->p.n == 0 || e > (size_t)INT_MAX) return;
+    at = cd__span(1, sizeof(cd__rows), ok);
+    r->runs = at;
+    at = cd__sum(at, cd__span(n, sizeof(cd__run), ok), ok);
+    r->off = at;
+    at = cd__sum(at, cd__span(e, sizeof(int), ok), ok);
+    r->cont = at;
+    at = cd__sum(at, cd__span(e, 1, ok), ok);
+    r->gc = at;
+    at = cd__sum(at, cd__span(e, sizeof(cd_real), ok), ok);
+    r->inv = at;
+    at = cd__sum(at, cd__span(n, sizeof(cd_real), ok), ok);
+    r->bmap = at;
+    at = cd__sum(at, cd__span((size_t)cd__blocks(s->p.n) + 1, sizeof(int), ok), ok);
+    r->end = *ok ? at : 0;
+}
+CD_FN size_t cd__rows_bytes(const cd_system *s, int *ok) {
+    cd__rows r;
+    cd__rows_plan(s, &r, ok);
+    return r.end;
+}
+
 /* One sub-array of n reals (the unit of every step's scratch). */
 CD_FN size_t cd__reals_span(const cd_system *s, int *ok) {
     return cd__span((size_t)s->p.n, sizeof(cd_real), ok);
 }
+CD_FN size_t cd__parts_span(const cd_system *s, int *ok) {
+    return cd__span((size_t)cd__blocks(s->p.n), sizeof(cd__part), ok);
+}
 /* cd_prepare, cd_stable_dt and cd_open_links: n doubles of row sums. */
-CD_FN size_t cd__rows_need(const cd_system *s, int *ok) {
+CD_FN size_t cd__sums_need(const cd_system *s, int *ok) {
     return cd__span((size_t)s->p.n, sizeof(double), ok);
 }
 /* cd_check's duplicate test: start (n + 1), partner (links), mark (n) ints. */
@@ -485,10 +620,15 @@ CD_FN size_t cd__check_need(const cd_system *s, int *ok) {
     b = cd__sum(cd__span(n + 1, sizeof(int), ok), cd__span((size_t)s->l.n, sizeof(int), ok), ok);
     return cd__sum(b, cd__span(n, sizeof(int), ok), ok);
 }
+/* The row build: start (n + 1) and every particle's links (2 links) ints. */
+CD_FN size_t cd__build_need(const cd_system *s, int *ok) {
+    if (s->l.n == 0) return 0;
+    return cd__sum(cd__span((size_t)s->p.n + 1, sizeof(int), ok), cd__span(2 * (size_t)s->l.n, sizeof(int), ok), ok);
+}
 /* Sub-arrays of n reals a step of the method uses; -1 for an unknown method. */
 CD_FN int cd__step_arrays(const cd_system *s, cd_method method) {
     switch (method) {
-    case CD_EULER: return 1;                                /* amounts, then old c */
+    case CD_EULER: return 2;                                /* old c, the amounts released */
     case CD_RKL2: return s->p.released_each ? 8 : 5;        /* 5, and 3 for the release per particle */
     case CD_BACKWARD_EULER: case CD_CRANK_NICOLSON: return 6; /* x, r, z, d, q, diag */
     default: return -1;
@@ -500,12 +640,30 @@ CD_FN size_t cd__step_need(const cd_system *s, cd_method method, int *ok) {
         *ok = 0;
         return 0;
     }
-    return cd__times((size_t)k, cd__reals_span(s, ok), ok);
+    return cd__sum(cd__parts_span(s, ok), cd__times((size_t)k, cd__reals_span(s, ok), ok), ok);
 }
-/* Sub-array k of n reals in the block. */
+
+/* The scratch, after the rows of the present views. Rows built in the same
+   block for other views (a block shared by two systems) that reach into it
+   are marked stale first: their arrays are about to be overwritten (without
+   links the scratch starts at the header itself). The header is read only
+   once the system is prepared (cd_prepare wrote it, or marked it stale);
+   before, it is marked stale unread. */
+CD_FN char *cd__scratch(const cd_system *s) {
+    int ok = 1;
+    size_t at = cd__rows_bytes(s, &ok);
+    cd__rows *r = (cd__rows *)s->work;
+    if (at >= sizeof(cd__rows)) {
+        if (!(s->dt_max > 0)) r->magic = 0;
+        else if (r->magic == CD__ROWS_MAGIC && r->end > at) r->magic = 0;
+    }
+    return (char *)s->work + at;
+}
+CD_FN cd__part *cd__parts(const cd_system *s) { return (cd__part *)(void *)cd__scratch(s); }
+/* Sub-array k of n reals of a step, after the block sums. */
 CD_FN cd_real *cd__reals(const cd_system *s, int k) {
     int ok = 1;
-    return (cd_real *)(void *)((char *)s->work + (size_t)k * cd__reals_span(s, &ok));
+    return (cd_real *)(void *)(cd__scratch(s) + cd__parts_span(s, &ok) + (size_t)k * cd__reals_span(s, &ok));
 }
 
 CD_FN int cd__check_views(const cd_system *s) {
@@ -525,15 +683,18 @@ CD_FN int cd__check_settings(const cd_system *s, int cg) {
 
 /* Bytes of s.work that cd_check, cd_prepare, cd_stable_dt, the exposure calls
    and every step of the method need for the present counts (and for RKL2,
-   whether released_each is set). 0 for a NULL system, negative counts, an
-   unknown method or a size beyond size_t, and for an empty system, which
-   needs none. */
+   whether released_each is set). 0 for a NULL system, negative counts, an unknown
+   method or a size beyond size_t, and for an empty system, which needs
+   none. */
 CD_FN size_t cd_work_bytes(const cd_system *s, cd_method method) {
     size_t need;
     int ok = 1;
     if (!s || s->p.n < 0 || s->l.n < 0) return 0;
-    need = cd__max(cd__check_need(s, &ok), cd__rows_need(s, &ok));
+    if (s->p.n == 0 && s->l.n == 0) return 0;
+    need = cd__max(cd__check_need(s, &ok), cd__sums_need(s, &ok));
+    need = cd__max(need, cd__build_need(s, &ok));
     need = cd__max(need, cd__step_need(s, method, &ok));
+    need = cd__sum(cd__rows_bytes(s, &ok), need, &ok);
     return ok ? need : 0;
 }
 
@@ -623,8 +784,8 @@ CD_FN long cd__last_link(const cd_links *l, int a, int b) {
 CD_FN int cd__check_duplicates(const cd_system *s, long *where) {
     const cd_links *l = &s->l;
     int ok = 1, n = s->p.n, a, k, e;
-    int *start = (int *)s->work;
-    int *partner = (int *)(void *)((char *)s->work + cd__span((size_t)n + 1, sizeof(int), &ok));
+    int *start = (int *)(void *)cd__scratch(s);
+    int *partner = (int *)(void *)((char *)start + cd__span((size_t)n + 1, sizeof(int), &ok));
     int *mark = (int *)(void *)((char *)partner + cd__span((size_t)l->n, sizeof(int), &ok));
     memset(start, 0, sizeof(int) * ((size_t)n + 1));
     for (k = 0; k < l->n; ++k) start[cd__lo(l, k) + 1]++;
@@ -717,24 +878,361 @@ CD_FN int cd_stable_dt(const cd_system *s, double *dt) {
     int st = cd__check_views(s);
     if (st == CD_OK && !dt) st = CD_ERR_INVALID_ARGUMENT;
     if (st == CD_OK) st = cd__work_status(s, CD_EULER);
-    if (st == CD_OK) st = cd__row_sums(s, (double *)s->work);
+    if (st == CD_OK) st = cd__row_sums(s, (double *)(void *)cd__scratch(s));
     if (st) return st;
-    v = cd__limit(s, (const double *)s->work);
+    v = cd__limit(s, (const double *)(void *)cd__scratch(s));
     if (!(cd__round_down(v) > 0)) return CD_ERR_NO_STABLE_STEP;
     *dt = v;
     return CD_OK;
 }
 
-/* Computes s->dt_max: the limit rounded down to a cd_real value. Call again
-   after changing links, g, measures, roles or k_env. On failure s->dt_max is
-   left as it was. */
+/* ---- the link rows --------------------------------------------------------------
+   cd_prepare lists every particle's links in link order (its row) and groups
+   consecutive particles whose rows have the same offsets j - i and the same
+   grouping into runs. A particle's amount summed from its own row takes
+   exactly the additions of cd__link_amounts (below), in the same order and
+   grouping, so the rows give the same bits as the link list: a particle at
+   a time (each thread sums its own particles: no two threads add into one
+   place), or a run of particles at a time in vectors. */
+
+/* Entry code of a link in a particle's row: k on the side i of link k, ~k on
+   the side j. The neighbour it names, and whether it continues the group of
+   the entry before it (both on the side i of consecutive links: the run of
+   links with the same first particle that cd__link_amounts sums in a
+   register before adding it). */
+CD_FN int cd__entry_other(const cd_links *l, int code) { return code >= 0 ? l->j[code] : l->i[~code]; }
+CD_FN int cd__entry_cont(const int *ent, int e, int first) {
+    return e > first && ent[e] >= 0 && ent[e - 1] >= 0 && ent[e] == ent[e - 1] + 1;
+}
+
+/* Particle i's row has the offsets and grouping of particle i - 1's. */
+CD_FN int cd__same_pattern(const cd_links *l, const int *start, const int *ent, int i) {
+    int d = start[i + 1] - start[i], e;
+    if (d != start[i] - start[i - 1]) return 0;
+    for (e = 0; e < d; ++e) {
+        int a = start[i] + e, b = start[i - 1] + e;
+        if (cd__entry_other(l, ent[a]) - i != cd__entry_other(l, ent[b]) - (i - 1)) return 0;
+        if (cd__entry_cont(ent, a, start[i]) != cd__entry_cont(ent, b, start[i - 1])) return 0;
+    }
+    return 1;
+}
+
+/* The short form: up to three single links, then one group of up to three
+   (every particle of the hexagonal packings' inner rows); *last = where the
+   last group starts. */
+CD_FN int cd__short_form(const unsigned char *cont, int d, int *last) {
+    int e, l = 0;
+    for (e = 0; e < d; ++e)
+        if (!cont[e]) l = e;
+    *last = l;
+    if (d < 1 || l > 3 || d - l > 3) return 0;
+    for (e = 0; e < l; ++e)
+        if (cont[e]) return 0;
+    return 1;
+}
+
+/* The entries of every particle's row in link order: start (n + 1) and ent
+   (2 links), in the scratch after the rows. */
+CD_FN void cd__rows_entries(const cd_system *s, int *start, int *ent) {
+    const cd_links *l = &s->l;
+    int i, k, n = s->p.n;
+    memset(start, 0, sizeof(int) * ((size_t)n + 1));
+    for (k = 0; k < l->n; ++k) {
+        start[l->i[k] + 1]++;
+        start[l->j[k] + 1]++;
+    }
+    for (i = 0; i < n; ++i) start[i + 1] += start[i];
+    for (k = 0; k < l->n; ++k) {
+        ent[start[l->i[k]]++] = k; /* start runs ahead ... */
+        ent[start[l->j[k]]++] = ~k;
+    }
+    for (i = n; i > 0; --i) start[i] = start[i - 1]; /* ... and is shifted back */
+    start[0] = 0;
+}
+
+/* The runs: one per change of pattern, with their entries and the band
+   (the largest |j - i|). */
+CD_FN void cd__rows_runs(const cd_system *s, cd__rows *r, const int *start, const int *ent) {
+    char *base = (char *)s->work;
+    cd__run *runs = (cd__run *)(void *)(base + r->runs);
+    int *off = (int *)(void *)(base + r->off), i, e;
+    unsigned char *cont = (unsigned char *)(base + r->cont);
+    r->nruns = 0;
+    r->nent = 0;
+    r->band = 0;
+    for (i = 0; i < s->p.n; ++i) {
+        cd__run *q = &runs[r->nruns];
+        if (i > 0 && cd__same_pattern(&s->l, start, ent, i)) {
+            runs[r->nruns - 1].len++;
+            continue;
+        }
+        q->i0 = i;
+        q->len = 1;
+        q->d = start[i + 1] - start[i];
+        q->e0 = r->nent;
+        for (e = 0; e < q->d; ++e) {
+            int o = cd__entry_other(&s->l, ent[start[i] + e]) - i;
+            off[q->e0 + e] = o;
+            cont[q->e0 + e] = (unsigned char)cd__entry_cont(ent, start[i] + e, start[i]);
+            if (o > r->band) r->band = o;
+            if (-o > r->band) r->band = -o;
+        }
+        q->short_form = cd__short_form(cont + q->e0, q->d, &q->last);
+        r->nent += q->d;
+        r->nruns++;
+    }
+}
+
+/* The conductance copy (entry e of particle i0 + t of a run at g0 + e len +
+   t), 1/measure, and the run holding each block's first particle. */
+CD_FN void cd__rows_rest(const cd_system *s, cd__rows *r, const int *start, const int *ent) {
+    char *base = (char *)s->work;
+    cd__run *runs = (cd__run *)(void *)(base + r->runs);
+    cd_real *gc = (cd_real *)(void *)(base + r->gc), *inv = (cd_real *)(void *)(base + r->inv);
+    int *bmap = (int *)(void *)(base + r->bmap), k, t, e, b, nb = cd__blocks(s->p.n);
+    size_t g0 = 0;
+    for (k = 0; k < r->nruns; ++k) {
+        cd__run *q = &runs[k];
+        q->g0 = g0;
+        for (t = 0; s->l.g && t < q->len; ++t)
+            for (e = 0; e < q->d; ++e) {
+                int code = ent[start[q->i0 + t] + e];
+                gc[g0 + (size_t)e * (size_t)q->len + (size_t)t] = s->l.g[code >= 0 ? code : ~code];
+            }
+        g0 += (size_t)q->len * (size_t)q->d;
+    }
+    for (k = 0; s->p.measure && k < s->p.n; ++k) inv[k] = 1 / s->p.measure[k];
+    for (b = 0, k = 0; b < nb; ++b) {
+        while (runs[k].i0 + runs[k].len <= b * CD__BLOCK) ++k;
+        bmap[b] = k;
+    }
+}
+
+/* Builds the rows of the present views at the start of the work block (the
+   links are valid: cd__row_sums checked them), with the scratch after them. */
+CD_FN void cd__rows_build(cd_system *s) {
+    cd__rows plan, *r = (cd__rows *)s->work;
+    int ok = 1, *start, *ent;
+    cd__rows_plan(s, &plan, &ok);
+    if (plan.end == 0) return;
+    start = (int *)(void *)((char *)s->work + plan.end);
+    ent = (int *)(void *)((char *)start + cd__span((size_t)s->p.n + 1, sizeof(int), &ok));
+    *r = plan;
+    cd__rows_entries(s, start, ent);
+    cd__rows_runs(s, r, start, ent);
+    cd__rows_rest(s, r, start, ent);
+    r->li = s->l.i;
+    r->lj = s->l.j;
+    r->g = s->l.g;
+    r->measure = s->p.measure;
+    r->n = s->p.n;
+    r->nl = s->l.n;
+    r->magic = CD__ROWS_MAGIC;
+}
+
+/* The rows, when the block holds rows built for the present views (the same
+   counts and arrays); NULL otherwise, and the steps use the link list. */
+CD_FN const cd__rows *cd__rows_of(const cd_system *s) {
+    const cd__rows *r = (const cd__rows *)s->work;
+    cd__rows plan;
+    int ok = 1;
+    cd__rows_plan(s, &plan, &ok);
+    if (!(s->dt_max > 0) || plan.end == 0 || !s->work || s->work_bytes < plan.end || r->magic != CD__ROWS_MAGIC)
+        return NULL;
+    if (r->li != s->l.i || r->lj != s->l.j || r->g != s->l.g || r->measure != s->p.measure) return NULL;
+    if (r->n != s->p.n || r->nl != s->l.n || r->end != plan.end || r->runs != plan.runs || r->off != plan.off ||
+        r->cont != plan.cont || r->gc != plan.gc || r->inv != plan.inv || r->bmap != plan.bmap)
+        return NULL;
+    if (r->nruns < 1 || r->nruns > r->n || r->nent < 0 || r->nent > 2 * r->nl || r->band < 0) return NULL;
+    return r;
+}
+
+/* Computes s->dt_max: the limit rounded down to a cd_real value, and builds
+   the link rows in the work block. Call again after changing links, g,
+   measures, roles or k_env. On failure s->dt_max is left as it was. */
 CD_FN int cd_prepare(cd_system *s) {
     double dt = 0;
     int st = cd_stable_dt(s, &dt);
-    if (st == CD_OK) s->dt_max = cd__round_down(dt);
-    return st;
+    if (st) return st;
+    s->dt_max = cd__round_down(dt);
+    cd__rows_build(s);
+    return CD_OK;
 }
 
+/* ---- passes over the rows ------------------------------------------------------ */
+
+/* What a pass reads: the rows, the concentrations its links read (src), dt
+   and the conductances (the copy, or g_all). */
+typedef struct cd__pass {
+    const cd__run *runs;
+    const int *off, *bmap;
+    const unsigned char *cont;
+    const cd_real *gc, *src;     /* gc NULL: g_all for every link */
+    size_t ng;                   /* conductances in the copy */
+    cd_real dt, dtg;             /* dt, dt g_all */
+    int n, nruns, nent;
+} cd__pass;
+
+CD_FN void cd__pass_init(cd__pass *x, const cd_system *s, const cd__rows *r, const cd_real *src, cd_real dt) {
+    const char *base = (const char *)s->work;
+    x->runs = (const cd__run *)(const void *)(base + r->runs);
+    x->off = (const int *)(const void *)(base + r->off);
+    x->cont = (const unsigned char *)(base + r->cont);
+    x->bmap = (const int *)(const void *)(base + r->bmap);
+    x->gc = s->l.g ? (const cd_real *)(const void *)(base + r->gc) : NULL;
+    x->ng = s->l.g ? 2 * (size_t)s->l.n : 0;
+    x->src = src;
+    x->dt = dt;
+    x->dtg = dt * s->l.g_all;
+    x->n = s->p.n;
+    x->nruns = r->nruns;
+    x->nent = r->nent;
+}
+
+/* Run q of a pass covers particle i and stays inside the rows: its entries,
+   its conductances and every neighbour of its particles in range (checked
+   where a pass uses it, so that a work block changed between calls gives a
+   status, never an access out of bounds). */
+CD_FN int cd__run_ok(const cd__pass *x, int q, int i) {
+    const cd__run *r;
+    int e;
+    if (q < 0 || q >= x->nruns) return 0;
+    r = &x->runs[q];
+    if (r->i0 < 0 || r->len < 1 || r->i0 > x->n - r->len || i < r->i0 || i - r->i0 >= r->len) return 0;
+    if (r->d < 0 || r->e0 < 0 || r->e0 > x->nent - r->d) return 0;
+    if (x->gc && (r->g0 > x->ng || (size_t)r->len * (size_t)r->d > x->ng - r->g0)) return 0;
+    for (e = 0; e < r->d; ++e) {
+        int o = x->off[r->e0 + e];
+        if (o < -r->i0 || o > x->n - r->len - r->i0) return 0;
+    }
+    return 1;
+}
+
+/* Particle i's amount from its row (in run q): the entries in link order,
+   each group summed before it is added, as cd__link_amounts does. The
+   amount that link k moves into particle i is dt g (src_j - src_i) on
+   either side: the negation of the link's q = dt g (c_i - c_j) on the side i
+   (IEEE subtraction and multiplication are exactly antisymmetric), q itself
+   on the side j; the groups start from +0, which no total ever equals -0. */
+CD_FN cd_real cd__gather(const cd__pass *x, const cd__run *q, int i) {
+    const int *off = x->off + q->e0;
+    const unsigned char *cont = x->cont + q->e0;
+    const cd_real *gc = x->gc ? x->gc + q->g0 + (size_t)(i - q->i0) : NULL;
+    cd_real ci = x->src[i], tot = 0, acc = 0;
+    int e;
+    for (e = 0; e < q->d; ++e) {
+        cd_real f = (gc ? x->dt * gc[(size_t)e * (size_t)q->len] : x->dtg) * (x->src[i + off[e]] - ci);
+        if (!cont[e]) {
+            tot += acc;
+            acc = 0;
+        }
+        acc += f;
+    }
+    return tot + acc;
+}
+
+/* A run in the short form, from its particle p on: slot k of particle p + t
+   reads s[k][t] (and, per link, the conductance g[k][t]); slots 0-2 are the
+   single links, 3-5 the last group. A missing link reads the particle itself:
+   its zero difference adds +0, which changes no sum. */
+typedef struct cd__short {
+    const cd_real *s[6], *g[6];
+} cd__short;
+
+CD_FN void cd__short_at(const cd__pass *x, const cd__run *q, int p, cd__short *h) {
+    int k, e;
+    for (k = 0; k < 6; ++k) {
+        h->s[k] = x->src + p;
+        h->g[k] = NULL;
+    }
+    for (e = 0; e < q->d; ++e) {
+        k = e < q->last ? e : 3 + e - q->last;
+        h->s[k] = x->src + p + x->off[q->e0 + e];
+        if (x->gc) h->g[k] = x->gc + q->g0 + (size_t)e * (size_t)q->len + (size_t)(p - q->i0);
+    }
+    for (k = 0; k < 6; ++k)
+        if (!h->g[k]) h->g[k] = h->g[3]; /* slot 3 is always a link of the particle */
+}
+
+/* The amounts of the CD__W particles p + t .. of a short-form run, whose
+   concentrations are ci: uniform and per-link conductance. */
+CD_FN cd__vec cd__short_u(const cd__short *h, int t, cd__vec ci, cd_real dtg) {
+    cd__vec z = cd__vzero(), b, a;
+    b = z + dtg * (cd__vload(h->s[0] + t) - ci);
+    b += dtg * (cd__vload(h->s[1] + t) - ci);
+    b += dtg * (cd__vload(h->s[2] + t) - ci);
+    a = z + dtg * (cd__vload(h->s[3] + t) - ci);
+    a += dtg * (cd__vload(h->s[4] + t) - ci);
+    a += dtg * (cd__vload(h->s[5] + t) - ci);
+    return b + a;
+}
+CD_FN cd__vec cd__short_g(const cd__short *h, int t, cd__vec ci, cd_real dt) {
+    cd__vec z = cd__vzero(), b, a;
+    b = z + dt * cd__vload(h->g[0] + t) * (cd__vload(h->s[0] + t) - ci);
+    b += dt * cd__vload(h->g[1] + t) * (cd__vload(h->s[1] + t) - ci);
+    b += dt * cd__vload(h->g[2] + t) * (cd__vload(h->s[2] + t) - ci);
+    a = z + dt * cd__vload(h->g[3] + t) * (cd__vload(h->s[3] + t) - ci);
+    a += dt * cd__vload(h->g[4] + t) * (cd__vload(h->s[4] + t) - ci);
+    a += dt * cd__vload(h->g[5] + t) * (cd__vload(h->s[5] + t) - ci);
+    return b + a;
+}
+
+/* out[i] = particle i's amount for the particles p .. end - 1 of run q. */
+CD_FN void cd__amounts_piece(const cd__pass *x, const cd__run *q, int p, int end, cd_real *out) {
+    int i = p, t = 0;
+    if (q->short_form) {
+        cd__short h;
+        cd__short_at(x, q, p, &h);
+        if (x->gc)
+            for (; t + CD__W <= end - p; t += CD__W)
+                cd__vstore(out + p + t, cd__short_g(&h, t, cd__vload(x->src + p + t), x->dt));
+        else
+            for (; t + CD__W <= end - p; t += CD__W)
+                cd__vstore(out + p + t, cd__short_u(&h, t, cd__vload(x->src + p + t), x->dtg));
+        i = p + t;
+    }
+    for (; i < end; ++i) out[i] = cd__gather(x, q, i);
+}
+
+/* The runs of block b, piece by piece: out[i] for its particles. */
+CD_FN void cd__amounts_block(const cd__pass *x, int b, cd_real *out, cd__part *pt) {
+    int i = b * CD__BLOCK, hi = cd__block_end(x->n, b), q = x->bmap[b];
+    pt->status = CD_OK;
+    while (i < hi) {
+        const cd__run *r;
+        int end;
+        if (!cd__run_ok(x, q, i)) {
+            pt->status = CD_ERR_INDEX_RANGE;
+            return;
+        }
+        r = &x->runs[q];
+        end = r->i0 + r->len < hi ? r->i0 + r->len : hi;
+        cd__amounts_piece(x, r, i, end, out);
+        if (end == r->i0 + r->len) ++q;
+        i = end;
+    }
+}
+
+/* diag[i] = the sum of particle i's conductances in link order, for block b. */
+CD_FN void cd__diag_block(const cd__pass *x, cd_real g_all, int b, cd_real *diag, cd__part *pt) {
+    int i = b * CD__BLOCK, hi = cd__block_end(x->n, b), q = x->bmap[b], e;
+    pt->status = CD_OK;
+    while (i < hi) {
+        const cd__run *r;
+        if (!cd__run_ok(x, q, i)) {
+            pt->status = CD_ERR_INDEX_RANGE;
+            return;
+        }
+        r = &x->runs[q];
+        for (; i < hi && i - r->i0 < r->len; ++i) {
+            cd_real sum = 0;
+            for (e = 0; e < r->d; ++e)
+                sum += x->gc ? x->gc[r->g0 + (size_t)e * (size_t)r->len + (size_t)(i - r->i0)] : g_all;
+            diag[i] = sum;
+        }
+        if (i - r->i0 >= r->len) ++q;
+    }
+}
 /* ---- the explicit step ------------------------------------------------------------ */
 
 /* What every step checks before it reads the arrays: the views, dt (finite,
@@ -748,13 +1246,13 @@ CD_FN int cd__step_guard(const cd_system *s, double dt) {
     return CD_OK;
 }
 
-/* The link kernel: dn[i] += sum over links of the amount moved into i,
-   q = dt g (c_i - c_j) per link (paper eq. 1). Consecutive links that share
-   their first particle (as the packing builders list them) sum its amount in
-   a register: the read-modify-write of dn[] is what bounds this loop, not
-   memory bandwidth (bench/bench_links.c). Correct for links in any order.
-   An index outside [0, n) stops it before it is used (CD_ERR_INDEX_RANGE;
-   dn is scratch). */
+/* The link kernel on the link list (the steps use it when the block holds no
+   rows for the present views): dn[i] += sum over links of the amount moved
+   into i, q = dt g (c_i - c_j) per link (paper eq. 1). Consecutive links that
+   share their first particle (as the packing builders list them) sum its
+   amount in a register, then add it: the rows (cd__gather) reproduce exactly
+   this order and grouping. Correct for links in any order. An index outside
+   [0, n) stops it before it is used (CD_ERR_INDEX_RANGE; dn is scratch). */
 CD_FN int cd__link_amounts(const cd_links *l, int n, const cd_real *CD_RESTRICT c,
                            cd_real *CD_RESTRICT dn, cd_real dt) {
     const int *CD_RESTRICT li = l->i;
@@ -816,8 +1314,8 @@ typedef struct cd__apply_sums {
 /* Applies the amount w[i] to particle i by its role. Returns, in float
    builds, the rounding gain m (c_new - c_old) - amount (in double, where it
    cannot overflow), in double builds c_new itself: either way the pass's sum
-   of them (four partial sums, off the critical path) is finite when every
-   new concentration is, which makes it the step's finiteness test. */
+   of them is finite when every new concentration is, which makes it the
+   step's finiteness test. */
 CD_FN double cd__apply_one(const cd__apply_ctx *x, int i, cd__apply_sums *t) {
     int r = x->role ? (int)x->role[i] : (int)CD_FREE;
     cd_real dn = x->w[i], old = x->c[i];
@@ -883,27 +1381,33 @@ CD_FN int cd__euler_add_each(cd_system *s, const cd_real *w, cd_real dt) {
 
 /* Applies the amounts w to the concentrations by role, in place, and adds
    the amount released (into fixed particles and to the environment) and the
-   rounding gain to the budgets. When a result is not finite (or a role or
-   an environment array is at fault) it puts the old concentrations back and
-   changes nothing. */
+   rounding gain to the budgets. The gains sum per block of CD__BLOCK
+   particles in four partial sums (the block's last n mod 4 into the first),
+   then the blocks in order, as the rows' step does. When a result is not
+   finite (or a role or an environment array is at fault) it puts the old
+   concentrations back and changes nothing. */
 CD_FN int cd__apply_amounts(cd_system *s, cd_real *w, cd_real dt) {
     cd__apply_ctx x;
     cd__apply_sums t;
-    double r0 = 0, r1 = 0, r2 = 0, r3 = 0, sum, released, rounding = s->rounding;
-    int i = 0, n = s->p.n, st;
+    double sum = 0, released, rounding = s->rounding;
+    int b, n = s->p.n, st;
     x.c = s->p.c; x.w = w; x.role = s->p.role; x.measure = s->p.measure;
     x.k_env = s->p.k_env; x.c_env = s->p.c_env;
     x.measure_all = s->p.measure_all; x.inv_all = 1 / s->p.measure_all; x.dt = dt;
     t.released = 0; t.status = CD_OK;
-    for (; i + 4 <= n; i += 4) {
-        r0 += cd__apply_one(&x, i, &t);
-        r1 += cd__apply_one(&x, i + 1, &t);
-        r2 += cd__apply_one(&x, i + 2, &t);
-        r3 += cd__apply_one(&x, i + 3, &t);
+    for (b = 0; b < cd__blocks(n); ++b) {
+        double r0 = 0, r1 = 0, r2 = 0, r3 = 0;
+        int i = b * CD__BLOCK, hi = cd__block_end(n, b);
+        for (; i + 4 <= hi; i += 4) {
+            r0 += cd__apply_one(&x, i, &t);
+            r1 += cd__apply_one(&x, i + 1, &t);
+            r2 += cd__apply_one(&x, i + 2, &t);
+            r3 += cd__apply_one(&x, i + 3, &t);
+        }
+        for (; i < hi; ++i) r0 += cd__apply_one(&x, i, &t);
+        sum += (r0 + r1) + (r2 + r3);
     }
-    for (; i < n; ++i) r0 += cd__apply_one(&x, i, &t);
     released = s->released + t.released;
-    sum = (r0 + r1) + (r2 + r3);
     if (CD__NARROW) rounding += sum;
     st = t.status;
     if (st == CD_OK && (!cd__finite(released) || !cd__finite(rounding) ||
@@ -919,12 +1423,228 @@ CD_FN int cd__apply_amounts(cd_system *s, cd_real *w, cd_real dt) {
     return CD_OK;
 }
 
+/* ---- the explicit step on the rows ------------------------------------------------
+   One pass, in place: each particle's amount from its row at the old
+   concentrations, which w holds (copied CD__CHUNK particles at a time, band
+   particles ahead of the ones updated), its update by role, the amount it
+   released booked in order. The threads take contiguous ranges of blocks;
+   each first copies the band particles at both ends of its range, which its
+   neighbours read, and waits for the others (then no thread reads a
+   concentration another one has changed). After the pass: the verdict in
+   block order, then the budgets (or, on any fault, c back from w). */
+
+typedef struct cd__euler {
+    cd__pass x;                  /* src = w */
+    cd_real *c, *w, *amounts;    /* amounts: the released amounts of a block's non-free particles, in order */
+    const unsigned char *role;
+    const cd_real *inv, *measure, *k_env, *c_env;
+    const double *each;
+    cd__part *parts;
+    cd_real dt, inv_all, measure_all;
+    int band;
+} cd__euler;
+
+/* Particle i's update by its role from its old concentration and the amount
+   dn it receives, as cd__apply_one does; into its block's part (the block
+   starts at lo; its particles from hi4 on are summed in the first of the
+   four partial sums, as in cd__apply_amounts). */
+CD_FN void cd__euler_one(const cd__euler *u, int i, int lo, int hi4, cd_real old, cd_real dn, cd__part *pt) {
+    int r = u->role ? (int)u->role[i] : (int)CD_FREE;
+    cd_real amount = 0;
+    double v;
+    if (r == CD_FIXED) {
+        amount = dn;
+        v = CD__NARROW ? (double)(old - old) : (double)old; /* it must be finite too */
+    } else {
+        cd_real cn;
+        if (r == CD_EXPOSED && u->k_env && u->c_env) {
+            amount = u->dt * u->k_env[i] * (old - u->c_env[i]);
+            dn -= amount;
+        } else if (r != CD_FREE) {
+            pt->status = r != CD_EXPOSED ? CD_ERR_BAD_ROLE : CD_ERR_NO_ENVIRONMENT;
+            return;
+        }
+        cn = old + dn * (u->inv ? u->inv[i] : u->inv_all);
+        u->c[i] = cn;
+        v = CD__NARROW ? (double)(u->measure ? u->measure[i] : u->measure_all) * ((double)cn - (double)old) - (double)dn
+                       : (double)cn;
+    }
+    pt->sum[i < hi4 ? (i - lo) & 3 : 0] += v;
+    if (r != CD_FREE) u->amounts[lo + pt->count++] = amount;
+    if (u->each && !cd__finite(u->each[i] + (double)amount)) pt->bad_each = 1;
+}
+
+/* CD__W particles from i with their old concentrations ci and amounts dn:
+   free ones in vectors (without released_each), any other one by one. */
+CD_FN void cd__euler_group(const cd__euler *u, int i, int lo, int hi4, cd__vec ci, cd__vec dn, cd__part *pt,
+                           cd__vec *fin) {
+    cd_real cl[CD__W], dl[CD__W];
+    int k, any = 0;
+    if (u->role)
+        for (k = 0; k < CD__W; ++k) any |= u->role[i + k];
+    if (!any && !u->each) {
+        cd__vec cn = ci + dn * (u->inv ? cd__vload(u->inv + i) : cd__vzero() + u->inv_all);
+        cd__vstore(u->c + i, cn);
+        if (!CD__NARROW) {
+            *fin += cn; /* only its finiteness matters */
+            return;
+        }
+        memcpy(cl, &ci, sizeof ci);
+        memcpy(dl, &dn, sizeof dn);
+        for (k = 0; k < CD__W; ++k) {
+            double m = (double)(u->measure ? u->measure[i + k] : u->measure_all);
+            pt->sum[i + k < hi4 ? (i + k - lo) & 3 : 0] += m * ((double)u->c[i + k] - (double)cl[k]) - (double)dl[k];
+        }
+        return;
+    }
+    memcpy(cl, &ci, sizeof ci);
+    memcpy(dl, &dn, sizeof dn);
+    for (k = 0; k < CD__W; ++k) cd__euler_one(u, i + k, lo, hi4, cl[k], dl[k], pt);
+}
+
+/* The particles p .. end - 1 of run q. */
+CD_FN void cd__euler_piece(const cd__euler *u, const cd__run *q, int p, int end, int lo, int hi4, cd__part *pt,
+                           cd__vec *fin) {
+    const cd__pass *x = &u->x;
+    int i = p, t = 0;
+    if (q->short_form) {
+        cd__short h;
+        cd__short_at(x, q, p, &h);
+        if (x->gc)
+            for (; t + CD__W <= end - p; t += CD__W) {
+                cd__vec ci = cd__vload(u->w + p + t);
+                cd__euler_group(u, p + t, lo, hi4, ci, cd__short_g(&h, t, ci, x->dt), pt, fin);
+            }
+        else
+            for (; t + CD__W <= end - p; t += CD__W) {
+                cd__vec ci = cd__vload(u->w + p + t);
+                cd__euler_group(u, p + t, lo, hi4, ci, cd__short_u(&h, t, ci, x->dtg), pt, fin);
+            }
+        i = p + t;
+    }
+    for (; i < end; ++i) cd__euler_one(u, i, lo, hi4, u->w[i], cd__gather(x, q, i), pt);
+}
+
+/* Before the particles p .. pe - 1 of the range rlo .. rhi - 1 are updated:
+   the old concentrations up to pe - 1 + band into w (those of the range's
+   first and last band particles are there already, cd__euler_edges). */
+CD_FN void cd__euler_ahead(const cd__euler *u, int p, int pe, int rlo, int rhi) {
+    int band = u->band, from, to;
+    if (band >= rhi - p || band >= rhi - rlo - band) return;
+    from = p + band;
+    to = band >= rhi - pe ? rhi : pe + band;
+    if (to > rhi - band) to = rhi - band;
+    if (from < to) memcpy(u->w + from, u->c + from, sizeof(cd_real) * (size_t)(to - from));
+}
+CD_FN void cd__euler_edges(const cd__euler *u, int rlo, int rhi) {
+    size_t m = (size_t)(u->band < rhi - rlo ? u->band : rhi - rlo);
+    memcpy(u->w + rlo, u->c + rlo, sizeof(cd_real) * m);
+    memcpy(u->w + rhi - (int)m, u->c + rhi - (int)m, sizeof(cd_real) * m);
+}
+
+/* Block b of the range rlo .. rhi - 1, a chunk at a time. A run that does
+   not fit the rows stops the block's updates (CD_ERR_INDEX_RANGE; the
+   copies go on, so that w holds every old concentration for the roll-back). */
+CD_FN void cd__euler_block(const cd__euler *u, int b, int rlo, int rhi) {
+    const cd__pass *x = &u->x;
+    cd__part *pt = &u->parts[b];
+    cd__vec fin = cd__vzero();
+    cd_real lanes[CD__W];
+    int lo = b * CD__BLOCK, hi = cd__block_end(x->n, b), hi4 = lo + ((hi - lo) & ~3), q = x->bmap[b], p, k;
+    memset(pt, 0, sizeof *pt);
+    for (p = lo; p < hi;) {
+        int pe = hi - p > CD__CHUNK ? p + CD__CHUNK : hi, i = p;
+        cd__euler_ahead(u, p, pe, rlo, rhi);
+        while (pt->status != CD_ERR_INDEX_RANGE && i < pe) {
+            const cd__run *r;
+            int end;
+            if (!cd__run_ok(x, q, i)) {
+                pt->status = CD_ERR_INDEX_RANGE;
+                break;
+            }
+            r = &x->runs[q];
+            end = r->i0 + r->len < pe ? r->i0 + r->len : pe;
+            cd__euler_piece(u, r, i, end, lo, hi4, pt, &fin);
+            if (end == r->i0 + r->len) ++q;
+            i = end;
+        }
+        p = pe;
+    }
+    memcpy(lanes, &fin, sizeof fin);
+    for (k = 0; k < CD__W; ++k) pt->sum[0] += (double)lanes[k];
+}
+
+/* The budgets from the blocks in order, then the new state, or the old one
+   back on any fault. */
+CD_FN int cd__euler_verdict(cd_system *s, const cd__euler *u) {
+    double released = 0, rounding = 0;
+    int b, k, nb = cd__blocks(s->p.n), st = CD_OK, bad = 0, bad_each = 0;
+    for (b = 0; b < nb; ++b) {
+        const cd__part *pt = &u->parts[b];
+        int lo = b * CD__BLOCK;
+        double sum = (pt->sum[0] + pt->sum[1]) + (pt->sum[2] + pt->sum[3]);
+        if (pt->status) st = pt->status;
+        for (k = 0; k < pt->count; ++k) released += (double)u->amounts[lo + k];
+        rounding += sum;
+        if (!cd__finite(sum) && (CD__NARROW || !cd__all_finite(u->c + lo, cd__block_end(s->p.n, b) - lo))) bad = 1;
+        bad_each |= pt->bad_each;
+    }
+    released = s->released + released;
+    rounding = CD__NARROW ? s->rounding + rounding : s->rounding;
+    if (st == CD_OK && (!cd__finite(released) || !cd__finite(rounding) || bad || bad_each)) st = CD_ERR_NON_FINITE;
+    if (st) {
+        memcpy(u->c, u->w, sizeof(cd_real) * (size_t)s->p.n);
+        return st;
+    }
+    if (s->p.released_each) {
+        CD__OMP(omp parallel for schedule(static) if(nb > 1))
+        for (b = 0; b < nb; ++b) {
+            int i, j = 0, lo = b * CD__BLOCK, hi = cd__block_end(s->p.n, b);
+            for (i = lo; i < hi; ++i)
+                if (u->role && u->role[i] != CD_FREE) s->p.released_each[i] += (double)u->amounts[lo + j++];
+        }
+    }
+    s->released = released;
+    s->rounding = rounding;
+    return CD_OK;
+}
+
+CD_FN int cd__euler_rows(cd_system *s, const cd__rows *r, cd_real dt) {
+    cd__euler u;
+    int nb = cd__blocks(s->p.n);
+    cd__pass_init(&u.x, s, r, cd__reals(s, 0), dt);
+    u.c = s->p.c; u.w = cd__reals(s, 0); u.amounts = cd__reals(s, 1);
+    u.role = s->p.role; u.measure = s->p.measure; u.k_env = s->p.k_env; u.c_env = s->p.c_env;
+    u.inv = s->p.measure ? (const cd_real *)(const void *)((const char *)s->work + r->inv) : NULL;
+    u.each = s->p.released_each; u.parts = cd__parts(s);
+    u.dt = dt; u.inv_all = 1 / s->p.measure_all; u.measure_all = s->p.measure_all;
+    u.band = r->band;
+    CD__OMP(omp parallel if(nb > 1))
+    {
+        int t = 0, nt = 1, b0, b1, rlo, rhi, b;
+#if defined(_OPENMP)
+        t = omp_get_thread_num();
+        nt = omp_get_num_threads();
+#endif
+        b0 = (int)((double)nb * t / nt);
+        b1 = (int)((double)nb * (t + 1) / nt);
+        rlo = b0 * CD__BLOCK;
+        rhi = b1 == nb ? s->p.n : b1 * CD__BLOCK;
+        if (rlo < rhi) cd__euler_edges(&u, rlo, rhi);
+        CD__OMP(omp barrier)
+        for (b = b0; b < b1; ++b) cd__euler_block(&u, b, rlo, rhi);
+    }
+    return cd__euler_verdict(s, &u);
+}
+
 /* One explicit Euler step of size dt <= s->dt_max. */
 CD_FN int cd_step_euler(cd_system *s, double dt) {
+    const cd__rows *r;
     cd_real *w;
     int st = cd__step_guard(s, dt);
     if (st == CD_OK) st = cd__work_status(s, CD_EULER);
     if (st || s->p.n == 0) return st;
+    if ((r = cd__rows_of(s)) != NULL) return cd__euler_rows(s, r, (cd_real)dt);
     w = cd__reals(s, 0);
     memset(w, 0, sizeof(cd_real) * (size_t)s->p.n);
     st = cd__link_amounts(&s->l, s->p.n, s->p.c, w, (cd_real)dt);
@@ -933,17 +1653,93 @@ CD_FN int cd_step_euler(cd_system *s, double dt) {
 
 /* ---- the rate operator, shared by the multi-stage and implicit methods ------------ */
 
+/* A loop over the particles whose iterations are independent: split among
+   the threads (results do not depend on the split), serial for one block. */
+#define CD__OMP_FOR(n) CD__OMP(omp parallel for schedule(static) if((n) > CD__BLOCK))
+
+CD_FN void cd__copy(cd_real *dst, const cd_real *src, int n) {
+    int b, nb = cd__blocks(n);
+    CD__OMP(omp parallel for schedule(static) if(nb > 1))
+    for (b = 0; b < nb; ++b) {
+        int lo = b * CD__BLOCK;
+        memcpy(dst + lo, src + lo, sizeof(cd_real) * (size_t)(cd__block_end(n, b) - lo));
+    }
+}
+CD_FN void cd__zero(cd_real *dst, int n) {
+    int b, nb = cd__blocks(n);
+    CD__OMP(omp parallel for schedule(static) if(nb > 1))
+    for (b = 0; b < nb; ++b) {
+        int lo = b * CD__BLOCK;
+        memset(dst + lo, 0, sizeof(cd_real) * (size_t)(cd__block_end(n, b) - lo));
+    }
+}
+
+/* out[i] = the amount particle i receives per unit time at the state y, the
+   sum over its links of g (y_j - y_i): from the rows when the block holds
+   them for the present views (the blocks in parallel), else from the link
+   list. */
+CD_FN int cd__amounts(const cd_system *s, const cd_real *y, cd_real *out) {
+    const cd__rows *r = cd__rows_of(s);
+    cd__part *pt = cd__parts(s);
+    cd__pass x;
+    int b, nb = cd__blocks(s->p.n), st = CD_OK;
+    if (!r) {
+        cd__zero(out, s->p.n);
+        return cd__link_amounts(&s->l, s->p.n, y, out, 1);
+    }
+    cd__pass_init(&x, s, r, y, 1);
+    CD__OMP(omp parallel for schedule(static) if(nb > 1))
+    for (b = 0; b < nb; ++b) cd__amounts_block(&x, b, out, &pt[b]);
+    for (b = 0; b < nb; ++b)
+        if (pt[b].status) st = pt[b].status;
+    return st;
+}
+
+/* diag[i] = the sum of particle i's conductances, in link order. */
+CD_FN int cd__diag(const cd_system *s, cd_real *diag) {
+    const cd__rows *r = cd__rows_of(s);
+    cd__part *pt = cd__parts(s);
+    cd__pass x;
+    int b, k, n = s->p.n, nb = cd__blocks(n), st = CD_OK;
+    if (!r) {
+        cd__zero(diag, n);
+        for (k = 0; k < s->l.n; ++k) {
+            int a = s->l.i[k], c = s->l.j[k];
+            cd_real g = s->l.g ? s->l.g[k] : s->l.g_all;
+            if ((unsigned)a >= (unsigned)n || (unsigned)c >= (unsigned)n) return CD_ERR_INDEX_RANGE;
+            diag[a] += g;
+            diag[c] += g;
+        }
+        return CD_OK;
+    }
+    cd__pass_init(&x, s, r, NULL, 1);
+    CD__OMP(omp parallel for schedule(static) if(nb > 1))
+    for (b = 0; b < nb; ++b) cd__diag_block(&x, s->l.g_all, b, diag, &pt[b]);
+    for (b = 0; b < nb; ++b)
+        if (pt[b].status) st = pt[b].status;
+    return st;
+}
+
 /* Roles valid, and the environment arrays present where a particle is
    exposed: what the rate operator indexes (one pass over the roles, which the
-   multi-stage and implicit methods pay once per step). */
-CD_FN int cd__check_roles(const cd_particles *p) {
-    int i;
+   multi-stage and implicit methods pay once per step). The first fault. */
+CD_FN int cd__check_roles(const cd_system *s) {
+    const cd_particles *p = &s->p;
+    cd__part *pt;
+    int b, nb = cd__blocks(p->n), st = CD_OK;
     if (!p->role) return CD_OK;
-    for (i = 0; i < p->n; ++i) {
-        if (p->role[i] > CD_EXPOSED) return CD_ERR_BAD_ROLE;
-        if (p->role[i] == CD_EXPOSED && (!p->k_env || !p->c_env)) return CD_ERR_NO_ENVIRONMENT;
+    pt = cd__parts(s);
+    CD__OMP(omp parallel for schedule(static) if(nb > 1))
+    for (b = 0; b < nb; ++b) {
+        int i, hi = cd__block_end(p->n, b);
+        pt[b].status = CD_OK;
+        for (i = b * CD__BLOCK; i < hi && pt[b].status == CD_OK; ++i) {
+            if (p->role[i] > CD_EXPOSED) pt[b].status = CD_ERR_BAD_ROLE;
+            else if (p->role[i] == CD_EXPOSED && (!p->k_env || !p->c_env)) pt[b].status = CD_ERR_NO_ENVIRONMENT;
+        }
     }
-    return CD_OK;
+    for (b = 0; b < nb && st == CD_OK; ++b) st = pt[b].status;
+    return st;
 }
 
 /* What the multi-stage and implicit steps check before they start. */
@@ -952,7 +1748,7 @@ CD_FN int cd__heavy_guard(const cd_system *s, double dt, cd_method method) {
     if (st == CD_ERR_UNSTABLE) st = CD_OK; /* their own limits are checked where they apply */
     if (st == CD_OK) st = cd__check_settings(s, method != CD_RKL2);
     if (st == CD_OK) st = cd__work_status(s, method);
-    if (st == CD_OK) st = cd__check_roles(&s->p);
+    if (st == CD_OK) st = cd__check_roles(s);
     return st;
 }
 
@@ -970,9 +1766,9 @@ CD_FN double cd__held(const cd_particles *p, const cd_real *y) {
    time at y (into it if fixed, to the environment if exposed) to each[i]. */
 CD_FN int cd__rate(const cd_system *s, const cd_real *y, cd_real *rate, cd_real *each, double scale) {
     const cd_particles *p = &s->p;
-    int i, st;
-    memset(rate, 0, sizeof(cd_real) * (size_t)p->n);
-    if ((st = cd__link_amounts(&s->l, p->n, y, rate, 1)) != CD_OK) return st;
+    int i, st = cd__amounts(s, y, rate);
+    if (st) return st;
+    CD__OMP_FOR(p->n)
     for (i = 0; i < p->n; ++i) {
         cd_real k = cd__k_env(p, i), env = k > 0 ? k * (p->c_env[i] - y[i]) : 0;
         if (cd__fixed(p, i)) {
@@ -992,9 +1788,10 @@ CD_FN int cd__rate(const cd_system *s, const cd_real *y, cd_real *rate, cd_real 
    dt <= dt_max (s^2 + s - 2)/4 (dt_max bounds the forward-Euler limit from
    below), second order in dt. Each particle's release follows the same
    linear recurrence as the stages; the step books the fall of the amount
-   held, sum m_i (c_i - y_i), which stays exact to round-off however many
-   stages (the recurrence of the total would gather their rounding). Fixed
-   particles keep their concentration in every stage. */
+   held, sum m_i (c_i - y_i) (per block, then the blocks in order), which
+   stays exact to round-off however many stages (the recurrence of the total
+   would gather their rounding). Fixed particles keep their concentration in
+   every stage. */
 
 /* The fewest stages (>= 2) that make a step of dt stable; -1 when dt is
    negative or not finite, dt_max not positive, or more than 2e9 stages would
@@ -1025,17 +1822,20 @@ CD_FN int cd__rkl2_run(const cd_system *s, double dt, int stages, cd__rkl2 *k) {
     const cd_particles *p = &s->p;
     double w1 = 4.0 / ((double)stages * stages + stages - 2);
     int n = p->n, i, j, st;
-    if (k->e0) memset(k->e0, 0, sizeof(cd_real) * (size_t)n);
-    memcpy(k->y0, p->c, sizeof(cd_real) * (size_t)n);
+    if (k->e0) cd__zero(k->e0, n);
+    cd__copy(k->y0, p->c, n);
     if ((st = cd__rate(s, k->y0, k->r0, k->e0, 1)) != CD_OK) return st;
     /* stage 1: y1 = y0 + mu~_1 dt M(y0) */
+    CD__OMP_FOR(n)
     for (i = 0; i < n; ++i) k->y1[i] = k->y0[i] + (cd_real)(cd__rkl2_b(1) * w1 * dt) * k->r0[i];
-    if (k->e0)
+    if (k->e0) {
+        CD__OMP_FOR(n)
         for (i = 0; i < n; ++i) {
             k->e1[i] = (cd_real)(cd__rkl2_b(1) * w1 * dt * (double)k->e0[i]);
             k->e2[i] = 0;
         }
-    memcpy(k->y2, k->y0, sizeof(cd_real) * (size_t)n); /* y_{j-2} for j = 2 */
+    }
+    cd__copy(k->y2, k->y0, n); /* y_{j-2} for j = 2 */
     for (j = 2; j <= stages; ++j) {
         double b = cd__rkl2_b(j), b1 = cd__rkl2_b(j - 1), b2 = cd__rkl2_b(j - 2);
         double mu = (2.0 * j - 1) / j * b / b1, nu = -(j - 1.0) / j * b / b2;
@@ -1043,12 +1843,14 @@ CD_FN int cd__rkl2_run(const cd_system *s, double dt, int stages, cd__rkl2 *k) {
         cd_real *yj = k->y2; /* overwrites y_{j-2} */
         if (k->e0) {
             cd_real *t = k->e2; /* e_j = mu e_{j-1} + nu e_{j-2} + gat dt e_0 + mut dt e(y_{j-1}) */
+            CD__OMP_FOR(n)
             for (i = 0; i < n; ++i)
                 k->e2[i] = (cd_real)(mu * (double)k->e1[i] + nu * (double)k->e2[i] + gat * dt * (double)k->e0[i]);
             k->e2 = k->e1;
             k->e1 = t;
         }
         if ((st = cd__rate(s, k->y1, k->r, k->e1, mut * dt)) != CD_OK) return st;
+        CD__OMP_FOR(n)
         for (i = 0; i < n; ++i)
             yj[i] = cd__fixed(p, i) ? k->y0[i]
                     : (cd_real)(mu * (double)k->y1[i] + nu * (double)k->y2[i] + (1 - mu - nu) * (double)k->y0[i] +
@@ -1064,21 +1866,29 @@ CD_FN int cd__rkl2_run(const cd_system *s, double dt, int stages, cd__rkl2 *k) {
    held takes up their rounding too (s->rounding is left as it is). */
 CD_FN int cd__rkl2_commit(cd_system *s, const cd__rkl2 *k) {
     const cd_particles *p = &s->p;
-    double out = 0, released;
-    int i, n = p->n;
-    for (i = 0; i < n; ++i) {
-        if (!cd__finite((double)k->y1[i])) return CD_ERR_NON_FINITE;
-        if (!cd__fixed(p, i)) out += (double)cd__measure(p, i) * ((double)p->c[i] - (double)k->y1[i]);
+    cd__part *pt = cd__parts(s);
+    double released;
+    int i, b, n = p->n, nb = cd__blocks(n), bad = 0;
+    CD__OMP(omp parallel for schedule(static) if(nb > 1))
+    for (b = 0; b < nb; ++b) {
+        double out = 0;
+        int j, hi = cd__block_end(n, b), bd = 0;
+        for (j = b * CD__BLOCK; j < hi; ++j) {
+            if (!cd__finite((double)k->y1[j])) bd = 1;
+            if (k->e1 && !cd__finite(p->released_each[j] + (double)k->e1[j])) bd = 1;
+            if (!cd__fixed(p, j)) out += (double)cd__measure(p, j) * ((double)p->c[j] - (double)k->y1[j]);
+        }
+        pt[b].sum[0] = out;
+        pt[b].bad = bd;
     }
-    if (k->e1)
-        for (i = 0; i < n; ++i)
-            if (!cd__finite(p->released_each[i] + (double)k->e1[i])) return CD_ERR_NON_FINITE;
-    released = s->released + out;
-    if (!cd__finite(released)) return CD_ERR_NON_FINITE;
-    for (i = 0; i < n; ++i)
+    for (b = 0; b < nb; ++b) bad |= pt[b].bad;
+    released = s->released + cd__sum_parts(pt, nb, 0);
+    if (bad || !cd__finite(released)) return CD_ERR_NON_FINITE;
+    CD__OMP_FOR(n)
+    for (i = 0; i < n; ++i) {
         if (!cd__fixed(p, i)) p->c[i] = k->y1[i];
-    if (k->e1)
-        for (i = 0; i < n; ++i) p->released_each[i] += (double)k->e1[i];
+        if (k->e1) p->released_each[i] += (double)k->e1[i];
+    }
     s->released = released;
     return CD_OK;
 }
@@ -1106,7 +1916,7 @@ CD_FN int cd_step_rkl2(cd_system *s, double dt) {
    (Q the amount rate, fixed particles as Dirichlet values), i.e. the
    symmetric positive definite system (M + theta dt L) x = rhs, solved by
    conjugate gradients with a Jacobi preconditioner, matrix-free on the link
-   list. The system is solved in scaled units (concentrations divided by their
+   rows. The system is solved in scaled units (concentrations divided by their
    largest magnitude C, rows by the largest diagonal S) so that CG's dot
    products neither overflow nor underflow for concentrations up to 1e300 or
    measures from 1e-200 to 1e200. Summed over the non-fixed particles the
@@ -1114,8 +1924,10 @@ CD_FN int cd_step_rkl2(cd_system *s, double dt) {
    the step books sum m_i (c_i - x_i) as released: exact to round-off at any
    dt, where dt (theta f(x) + (1 - theta) f(c)) would cancel (the fluxes in
    and out of a sample near its steady state are large, their difference is
-   not). Work: x, r, z, d, q, diag (6 n reals). Nothing is written to the
-   caller's arrays unless CG converges and every result is finite. */
+   not). The dot products and sums go per block of CD__BLOCK particles, then
+   the blocks in order. Work: x, r, z, d, q, diag (6 n reals). Nothing is
+   written to the caller's arrays unless CG converges and every result is
+   finite. */
 
 /* The theta step's arrays and scales. */
 typedef struct cd__theta {
@@ -1128,8 +1940,8 @@ typedef struct cd__theta {
 CD_FN int cd__apply_implicit(const cd_system *s, const cd__theta *t, const cd_real *v, cd_real *out) {
     const cd_particles *p = &s->p;
     int i, st;
-    memset(out, 0, sizeof(cd_real) * (size_t)p->n);
-    if ((st = cd__link_amounts(&s->l, p->n, v, out, 1)) != CD_OK) return st; /* out = sum_j g (v_j - v_i) */
+    if ((st = cd__amounts(s, v, out)) != CD_OK) return st; /* out = sum_j g (v_j - v_i) */
+    CD__OMP_FOR(p->n)
     for (i = 0; i < p->n; ++i)
         out[i] = cd__fixed(p, i) ? 0
                  : (cd_real)(t->inv_s * ((double)(cd__measure(p, i) * v[i]) +
@@ -1137,11 +1949,25 @@ CD_FN int cd__apply_implicit(const cd_system *s, const cd__theta *t, const cd_re
     return CD_OK;
 }
 
-CD_FN double cd__dot(const cd_real *a, const cd_real *b, int n) {
-    double d = 0;
-    int i;
-    for (i = 0; i < n; ++i) d += (double)a[i] * (double)b[i];
-    return d;
+/* sum of a_i b_i in double: per block four partial sums over i mod 4 (the
+   block's last n mod 4 into the first), then the blocks in order. */
+CD_FN double cd__dot(const cd_system *s, const cd_real *a, const cd_real *b) {
+    cd__part *pt = cd__parts(s);
+    int k, n = s->p.n, nb = cd__blocks(n);
+    CD__OMP(omp parallel for schedule(static) if(nb > 1))
+    for (k = 0; k < nb; ++k) {
+        double d0 = 0, d1 = 0, d2 = 0, d3 = 0;
+        int i = k * CD__BLOCK, hi = cd__block_end(n, k);
+        for (; i + 4 <= hi; i += 4) {
+            d0 += (double)a[i] * (double)b[i];
+            d1 += (double)a[i + 1] * (double)b[i + 1];
+            d2 += (double)a[i + 2] * (double)b[i + 2];
+            d3 += (double)a[i + 3] * (double)b[i + 3];
+        }
+        for (; i < hi; ++i) d0 += (double)a[i] * (double)b[i];
+        pt[k].sum[0] = (d0 + d1) + (d2 + d3);
+    }
+    return cd__sum_parts(pt, nb, 0);
 }
 
 /* The scales C (largest concentration, of the particles and of the exposed
@@ -1150,29 +1976,38 @@ CD_FN double cd__dot(const cd_real *a, const cd_real *b, int n) {
    infinite input. */
 CD_FN int cd__theta_scales(const cd_system *s, cd__theta *t) {
     const cd_particles *p = &s->p;
+    cd__part *pt;
     double cmax = 0, smax = 0;
-    int i, k;
-    memset(t->diag, 0, sizeof(cd_real) * (size_t)p->n);
-    for (k = 0; k < s->l.n; ++k) {
-        int a = s->l.i[k], b = s->l.j[k];
-        cd_real g = s->l.g ? s->l.g[k] : s->l.g_all;
-        if ((unsigned)a >= (unsigned)p->n || (unsigned)b >= (unsigned)p->n) return CD_ERR_INDEX_RANGE;
-        t->diag[a] += g;
-        t->diag[b] += g;
+    int i, b, nb = cd__blocks(p->n), st, bad = 0;
+    if ((st = cd__diag(s, t->diag)) != CD_OK) return st;
+    pt = cd__parts(s);
+    CD__OMP(omp parallel for schedule(static) if(nb > 1))
+    for (b = 0; b < nb; ++b) {
+        double cm = 0, sm = 0;
+        int j, hi = cd__block_end(p->n, b), bd = 0;
+        for (j = b * CD__BLOCK; j < hi; ++j) {
+            cd_real k_env = cd__k_env(p, j);
+            double c = fabs((double)p->c[j]), e = k_env > 0 ? fabs((double)p->c_env[j]) : 0;
+            if (!cd__finite(c) || !cd__finite(e)) bd = 1;
+            if (c > cm) cm = c;
+            if (e > cm) cm = e;
+            t->diag[j] = cd__fixed(p, j) ? 0
+                         : (cd_real)((double)cd__measure(p, j) + t->tdt * (double)(t->diag[j] + k_env));
+            if ((double)t->diag[j] > sm) sm = (double)t->diag[j];
+        }
+        pt[b].sum[0] = cm;
+        pt[b].sum[1] = sm;
+        pt[b].bad = bd;
     }
-    for (i = 0; i < p->n; ++i) {
-        cd_real k_env = cd__k_env(p, i);
-        double c = fabs((double)p->c[i]), e = k_env > 0 ? fabs((double)p->c_env[i]) : 0;
-        if (!cd__finite(c) || !cd__finite(e)) return CD_ERR_NON_FINITE;
-        if (c > cmax) cmax = c;
-        if (e > cmax) cmax = e;
-        t->diag[i] = cd__fixed(p, i) ? 0
-                     : (cd_real)((double)cd__measure(p, i) + t->tdt * (double)(t->diag[i] + k_env));
-        if ((double)t->diag[i] > smax) smax = (double)t->diag[i];
+    for (b = 0; b < nb; ++b) {
+        bad |= pt[b].bad;
+        if (pt[b].sum[0] > cmax) cmax = pt[b].sum[0];
+        if (pt[b].sum[1] > smax) smax = pt[b].sum[1];
     }
-    if (!cd__finite(cmax) || !cd__finite(smax)) return CD_ERR_NON_FINITE;
+    if (bad || !cd__finite(cmax) || !cd__finite(smax)) return CD_ERR_NON_FINITE;
     t->inv_c = cmax > 0 ? 1 / cmax : 1;
     t->inv_s = smax > 0 ? 1 / smax : 1;
+    CD__OMP_FOR(p->n)
     for (i = 0; i < p->n; ++i) t->diag[i] = cd__fixed(p, i) ? 1 : (cd_real)((double)t->diag[i] * t->inv_s);
     return CD_OK;
 }
@@ -1184,12 +2019,13 @@ CD_FN int cd__theta_scales(const cd_system *s, cd__theta *t) {
 CD_FN int cd__theta_rhs(const cd_system *s, const cd__theta *t) {
     const cd_particles *p = &s->p;
     int i, n = p->n, st;
+    CD__OMP_FOR(n)
     for (i = 0; i < n; ++i) t->x[i] = (cd_real)((double)p->c[i] * t->inv_c);
-    memset(t->q, 0, sizeof(cd_real) * (size_t)n);
-    if ((st = cd__link_amounts(&s->l, n, t->x, t->q, 1)) != CD_OK) return st;
+    if ((st = cd__amounts(s, t->x, t->q)) != CD_OK) return st;
+    CD__OMP_FOR(n)
     for (i = 0; i < n; ++i) t->z[i] = cd__fixed(p, i) ? t->x[i] : 0;
-    memset(t->r, 0, sizeof(cd_real) * (size_t)n);
-    if ((st = cd__link_amounts(&s->l, n, t->z, t->r, 1)) != CD_OK) return st;
+    if ((st = cd__amounts(s, t->z, t->r)) != CD_OK) return st;
+    CD__OMP_FOR(n)
     for (i = 0; i < n; ++i) {
         cd_real m = cd__measure(p, i), k_env = cd__k_env(p, i);
         double env_c = k_env > 0 ? t->inv_c * (double)p->c_env[i] : 0, x = (double)t->x[i];
@@ -1197,6 +2033,7 @@ CD_FN int cd__theta_rhs(const cd_system *s, const cd__theta *t) {
         t->r[i] = cd__fixed(p, i) ? 0
                   : (cd_real)(t->inv_s * ((double)(m * t->x[i]) + (1 - t->theta) * t->dt * qi + t->tdt * bi));
     }
+    CD__OMP_FOR(n)
     for (i = 0; i < n; ++i)
         if (cd__fixed(p, i)) t->x[i] = 0;
     return CD_OK;
@@ -1213,28 +2050,31 @@ CD_FN int cd__cg(cd_system *s, const cd__theta *t) {
     const cd_real *diag = t->diag;
     double rz, bnorm, rnorm;
     int i, it, n = s->p.n, st;
-    bnorm = sqrt(cd__dot(r, r, n));
+    bnorm = sqrt(cd__dot(s, r, r));
     if ((st = cd__apply_implicit(s, t, x, q)) != CD_OK) return st;
+    CD__OMP_FOR(n)
     for (i = 0; i < n; ++i) {
         r[i] -= q[i];
         z[i] = r[i] / diag[i];
         d[i] = z[i];
     }
-    rz = cd__dot(r, z, n);
-    rnorm = sqrt(cd__dot(r, r, n));
+    rz = cd__dot(s, r, z);
+    rnorm = sqrt(cd__dot(s, r, r));
     for (it = 0; it < s->cg_max_iter && rnorm > s->cg_tol * bnorm; ++it) {
         double alpha, rz_new;
         if ((st = cd__apply_implicit(s, t, d, q)) != CD_OK) return st;
-        alpha = rz / cd__dot(d, q, n);
+        alpha = rz / cd__dot(s, d, q);
+        CD__OMP_FOR(n)
         for (i = 0; i < n; ++i) {
             x[i] += (cd_real)(alpha * (double)d[i]);
             r[i] -= (cd_real)(alpha * (double)q[i]);
             z[i] = r[i] / diag[i];
         }
-        rz_new = cd__dot(r, z, n);
+        rz_new = cd__dot(s, r, z);
+        CD__OMP_FOR(n)
         for (i = 0; i < n; ++i) d[i] = (cd_real)((double)z[i] + rz_new / rz * (double)d[i]);
         rz = rz_new;
-        rnorm = sqrt(cd__dot(r, r, n));
+        rnorm = sqrt(cd__dot(s, r, r));
     }
     s->last_iterations = it;
     return rnorm <= s->cg_tol * bnorm ? CD_OK : CD_ERR_NO_CONVERGENCE;
@@ -1265,20 +2105,33 @@ CD_FN double cd__theta_each(const cd_system *s, const cd__theta *t, int i) {
    finite in cd_real. */
 CD_FN int cd__theta_unscale(const cd_system *s, const cd__theta *t, double *out, double *gain) {
     const cd_particles *p = &s->p;
-    int i;
-    *out = 0;
-    *gain = 0;
-    for (i = 0; i < p->n; ++i) {
-        double xn, m;
-        if (cd__fixed(p, i)) continue;
-        xn = (double)t->x[i] / t->inv_c;
-        if (!(fabs(xn) <= CD__REAL_MAX)) return CD_ERR_NON_FINITE;
-        m = (double)cd__measure(p, i);
-        t->d[i] = (cd_real)xn;
-        *out += m * ((double)p->c[i] - xn);
-        if (CD__NARROW) *gain += m * ((double)t->d[i] - xn);
+    cd__part *pt = cd__parts(s);
+    int b, nb = cd__blocks(p->n), bad = 0;
+    CD__OMP(omp parallel for schedule(static) if(nb > 1))
+    for (b = 0; b < nb; ++b) {
+        double o = 0, g = 0;
+        int i, hi = cd__block_end(p->n, b), bd = 0;
+        for (i = b * CD__BLOCK; i < hi; ++i) {
+            double xn, m;
+            if (cd__fixed(p, i)) continue;
+            xn = (double)t->x[i] / t->inv_c;
+            if (!(fabs(xn) <= CD__REAL_MAX)) {
+                bd = 1;
+                continue;
+            }
+            m = (double)cd__measure(p, i);
+            t->d[i] = (cd_real)xn;
+            o += m * ((double)p->c[i] - xn);
+            if (CD__NARROW) g += m * ((double)t->d[i] - xn);
+        }
+        pt[b].sum[0] = o;
+        pt[b].sum[1] = g;
+        pt[b].bad = bd;
     }
-    return cd__finite(*out) && cd__finite(*gain) ? CD_OK : CD_ERR_NON_FINITE;
+    for (b = 0; b < nb; ++b) bad |= pt[b].bad;
+    *out = cd__sum_parts(pt, nb, 0);
+    *gain = cd__sum_parts(pt, nb, 1);
+    return !bad && cd__finite(*out) && cd__finite(*gain) ? CD_OK : CD_ERR_NON_FINITE;
 }
 
 /* Writes the new state, released_each and the budgets, or nothing when one
@@ -1286,7 +2139,8 @@ CD_FN int cd__theta_unscale(const cd_system *s, const cd__theta *t, double *out,
 CD_FN int cd__theta_commit(cd_system *s, const cd__theta *t) {
     cd_particles *p = &s->p;
     double out, gain, released, rounding;
-    int i, n = p->n, st;
+    int i, n = p->n, st, bad = 0;
+    CD__OMP_FOR(n)
     for (i = 0; i < n; ++i)
         if (cd__fixed(p, i)) t->x[i] = (cd_real)((double)p->c[i] * t->inv_c);
     if ((st = cd__theta_unscale(s, t, &out, &gain)) != CD_OK) return st;
@@ -1294,15 +2148,17 @@ CD_FN int cd__theta_commit(cd_system *s, const cd__theta *t) {
     rounding = s->rounding + gain;
     if (!cd__finite(released) || !cd__finite(rounding)) return CD_ERR_NON_FINITE;
     if (p->released_each) { /* link amounts at the new (q) and the old (z, r) scaled state */
-        memset(t->q, 0, sizeof(cd_real) * (size_t)n);
-        if ((st = cd__link_amounts(&s->l, n, t->x, t->q, 1)) != CD_OK) return st;
+        if ((st = cd__amounts(s, t->x, t->q)) != CD_OK) return st;
+        CD__OMP_FOR(n)
         for (i = 0; i < n; ++i) t->z[i] = (cd_real)((double)p->c[i] * t->inv_c);
-        memset(t->r, 0, sizeof(cd_real) * (size_t)n);
-        if ((st = cd__link_amounts(&s->l, n, t->z, t->r, 1)) != CD_OK) return st;
-        for (i = 0; i < n; ++i)
-            if (!cd__finite(p->released_each[i] + cd__theta_each(s, t, i))) return CD_ERR_NON_FINITE;
+        if ((st = cd__amounts(s, t->z, t->r)) != CD_OK) return st;
+        CD__OMP(omp parallel for schedule(static) reduction(|:bad) if(n > CD__BLOCK))
+        for (i = 0; i < n; ++i) bad |= !cd__finite(p->released_each[i] + cd__theta_each(s, t, i));
+        if (bad) return CD_ERR_NON_FINITE;
+        CD__OMP_FOR(n)
         for (i = 0; i < n; ++i) p->released_each[i] += cd__theta_each(s, t, i);
     }
+    CD__OMP_FOR(n)
     for (i = 0; i < n; ++i)
         if (!cd__fixed(p, i)) p->c[i] = t->d[i];
     s->released = released;
@@ -1425,7 +2281,7 @@ CD_FN int cd_surface_from_coordination(const cd_system *s, int z, double g, cd_r
     if (st == CD_OK && !(g * z <= CD__REAL_MAX)) st = CD_ERR_NON_FINITE;
     if (st == CD_OK) st = cd__work_status(s, CD_EULER);
     if (st || s->p.n == 0) return st;
-    count = (int *)s->work;
+    count = (int *)(void *)cd__scratch(s);
     memset(count, 0, sizeof(int) * (size_t)s->p.n);
     for (k = 0; k < s->l.n; ++k) {
         int a = s->l.i[k], b = s->l.j[k];
@@ -1544,7 +2400,7 @@ CD_FN int cd_open_links(cd_system *s, const cd_exposure *e, const int *links, in
         if (st == CD_OK && opened) *opened = 0;
         return st;
     }
-    d = (double *)s->work;
+    d = (double *)(void *)cd__scratch(s);
     st = cd__row_sums(s, d); /* the present state, as cd_prepare sees it */
     if (st == CD_OK && !(cd__round_down(cd__limit(s, d)) > 0)) st = CD_ERR_NO_STABLE_STEP;
     if (st == CD_OK) st = cd__open_rows(s, e, links, count, d);
@@ -3829,6 +4685,12 @@ CD_FN double cd_sphere_profile(double rho, double tau, double c0, double c1, int
 #undef CD__REAL_MIN
 #undef CD__EPS
 #undef CD__ALIGN
+#undef CD__W
+#undef CD__BLOCK
+#undef CD__CHUNK
+#undef CD__ROWS_MAGIC
+#undef CD__OMP_FOR
+#undef CD__OMP
 #undef CD__PI
 
 #endif /* COALDIFF_H */

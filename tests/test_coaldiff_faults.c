@@ -415,25 +415,68 @@ static void test_settings(void) {
 
 /* ---- what the hot steps index ------------------------------------------------------------ */
 
-/* After cd_prepare a link index, a role or an environment array changes: the
-   steps refuse with the state as it was (no access out of bounds). */
+/* After cd_prepare a role or an environment array changes: the steps refuse
+   with the state as it was. A link index changed in place is not seen: the
+   steps use the link rows cd_prepare built (the same step as before the
+   change; the next cd_prepare refuses the index). Link arrays replaced by
+   others are: the rows no longer match, the steps read the link list and
+   refuse. Either way no access out of bounds. */
 static void test_changed_after_prepare(void) {
     int m, fault;
     for (m = 0; m < 4; ++m)
-        for (fault = 0; fault < 4; ++fault) {
-            tiny t;
+        for (fault = 0; fault < 6; ++fault) {
+            tiny t, u;
             copy k;
-            int st, expect;
+            int st, expect = CD_OK, lj2[2 * TN];
             tiny_chain(&t, 6);
-            CHECK(cd_prepare(&t.s) == CD_OK, "prepare");
-            if (fault == 0) { t.lj[2] = 6; expect = CD_ERR_INDEX_RANGE; }
-            else if (fault == 1) { t.li[0] = -1; expect = CD_ERR_INDEX_RANGE; }
+            tiny_chain(&u, 6);
+            CHECK(cd_prepare(&t.s) == CD_OK && cd_prepare(&u.s) == CD_OK, "prepare");
+            if (fault == 0) t.lj[2] = 6;
+            else if (fault == 1) t.li[0] = -1;
             else if (fault == 2) { t.role[3] = 9; expect = CD_ERR_BAD_ROLE; }
-            else { t.role[3] = CD_EXPOSED; t.s.p.c_env = NULL; expect = CD_ERR_NO_ENVIRONMENT; }
+            else if (fault == 3) { t.role[3] = CD_EXPOSED; t.s.p.c_env = NULL; expect = CD_ERR_NO_ENVIRONMENT; }
+            else {
+                memcpy(lj2, t.lj, sizeof lj2);
+                lj2[2] = fault == 4 ? 6 : -1;
+                t.s.l.j = lj2;
+                expect = CD_ERR_INDEX_RANGE;
+            }
             take(&k, &t);
             st = cd_step(&t.s, METHODS[m], 0.5 * t.s.dt_max);
-            CHECK(st == expect && same(&k, &t), "%s, fault %d: %s, expected %s", NAMES[m], fault,
-                  cd_status_message(st), cd_status_message(expect));
+            if (expect != CD_OK) {
+                CHECK(st == expect && same(&k, &t), "%s, fault %d: %s, expected %s", NAMES[m], fault,
+                      cd_status_message(st), cd_status_message(expect));
+                continue;
+            }
+            CHECK(st == CD_OK && cd_step(&u.s, METHODS[m], 0.5 * u.s.dt_max) == CD_OK &&
+                      memcmp(t.c, u.c, sizeof t.c) == 0 && memcmp(t.each, u.each, sizeof t.each) == 0 &&
+                      t.s.released == u.s.released,
+                  "%s, fault %d: %s, not the step of the links as prepared", NAMES[m], fault, cd_status_message(st));
+            CHECK(cd_prepare(&t.s) == CD_ERR_INDEX_RANGE, "%s, fault %d: the next cd_prepare refuses it", NAMES[m],
+                  fault);
+        }
+}
+
+/* The link rows in the work block changed between calls (a neighbour beyond
+   the particles, a run longer than the system): the steps refuse with the
+   state as it was, never read out of bounds. */
+static void test_rows_corrupted(void) {
+    int m, fault;
+    for (m = 0; m < 4; ++m)
+        for (fault = 0; fault < 2; ++fault) {
+            tiny t;
+            copy k;
+            const cd__rows *r;
+            int st;
+            tiny_chain(&t, 6);
+            CHECK(cd_prepare(&t.s) == CD_OK, "prepare");
+            r = (const cd__rows *)t.s.work;
+            if (fault == 0) ((int *)(void *)((char *)t.s.work + r->off))[0] = 1000000;
+            else ((cd__run *)(void *)((char *)t.s.work + r->runs))[0].len = 1000;
+            take(&k, &t);
+            st = cd_step(&t.s, METHODS[m], 0.5 * t.s.dt_max);
+            CHECK(st == CD_ERR_INDEX_RANGE && same(&k, &t), "%s, rows fault %d: %s", NAMES[m], fault,
+                  cd_status_message(st));
         }
 }
 
@@ -563,6 +606,7 @@ int main(int argc, char **argv) {
     RUN_GROUP(test_work_limits);
     RUN_GROUP(test_settings);
     RUN_GROUP(test_changed_after_prepare);
+    RUN_GROUP(test_rows_corrupted);
     RUN_GROUP(test_tiny_measures);
     RUN_GROUP(test_stats_overflow);
     RUN_GROUP(test_crank_ranges);

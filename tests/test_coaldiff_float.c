@@ -239,7 +239,7 @@ static void test_float_range(void) {
     float c[2] = {1, 0}, m[2] = {2.8e-45f, 1}, g[1] = {3}; /* limit 9.3e-46: float rounds it up */
     unsigned char role[2] = {CD_FREE, CD_FREE};
     int li[1] = {0}, lj[1] = {1}, st;
-    double work[64], dt = 0;
+    double work[128], dt = 0;
     long where = -9;
     cd_system s = cd_default_system();
     s.p.n = 2; s.p.c = c; s.p.measure = m; s.p.role = role;
