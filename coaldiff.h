@@ -263,6 +263,7 @@
 #endif
 #ifndef CD_FN
 #define CD_FN static inline
+#define CD__FN_DEFAULT
 #endif
 #ifndef CD_RESTRICT
 #if defined(__cplusplus)
@@ -282,6 +283,14 @@
 #endif
 #if CD_SIMD_BYTES != 0 && CD_SIMD_BYTES != 16 && CD_SIMD_BYTES != 32 && CD_SIMD_BYTES != 64
 #error "CD_SIMD_BYTES must be 0, 16, 32 or 64"
+#endif
+
+/* The rare paths of the link kernel, kept out of its loops (GCC and clang,
+   with the default CD_FN). */
+#if defined(__GNUC__) && defined(CD__FN_DEFAULT)
+#define CD__FN_COLD static __attribute__((noinline, cold, unused))
+#else
+#define CD__FN_COLD CD_FN
 #endif
 
 #if defined(_OPENMP)
@@ -478,17 +487,17 @@ CD_FN double cd__round_down(double x) {
    the same bits in any lane as alone. */
 #if CD_SIMD_BYTES > 0
 typedef cd_real cd__vec __attribute__((vector_size(CD_SIMD_BYTES)));
+/* the same, at any address of a cd_real (a vector of cd_real may access
+   cd_real objects: it aliases its element type, and nothing else) */
+typedef cd_real cd__vecu __attribute__((vector_size(CD_SIMD_BYTES), aligned(sizeof(cd_real))));
 #else
 typedef cd_real cd__vec;
+typedef cd_real cd__vecu;
 #endif
 #define CD__W ((int)(sizeof(cd__vec) / sizeof(cd_real)))
 
-CD_FN cd__vec cd__vload(const cd_real *p) {
-    cd__vec v;
-    memcpy(&v, p, sizeof v);
-    return v;
-}
-CD_FN void cd__vstore(cd_real *p, cd__vec v) { memcpy(p, &v, sizeof v); }
+CD_FN cd__vec cd__vload(const cd_real *p) { return *(const cd__vecu *)(const void *)p; }
+CD_FN void cd__vstore(cd_real *p, cd__vec v) { *(cd__vecu *)(void *)p = v; }
 CD_FN cd__vec cd__vzero(void) {
     cd__vec v;
     memset(&v, 0, sizeof v);
@@ -1177,21 +1186,20 @@ CD_FN cd__vec cd__short_g(const cd__short *h, int t, cd__vec ci, cd_real dt) {
     return b + a;
 }
 
-/* out[i] = particle i's amount for the particles p .. end - 1 of run q. */
-CD_FN void cd__amounts_piece(const cd__pass *x, const cd__run *q, int p, int end, cd_real *out) {
-    int i = p, t = 0;
+/* out[t] = the amount of particle p + t, for the particles p .. end - 1 of
+   run q: in the short form CD__W at a time. */
+CD_FN void cd__amounts_piece(const cd__pass *x, const cd__run *q, int p, int end, cd_real *CD_RESTRICT out) {
+    const cd_real *CD_RESTRICT src = x->src + p;
+    int t = 0, len = end - p;
     if (q->short_form) {
         cd__short h;
         cd__short_at(x, q, p, &h);
         if (x->gc)
-            for (; t + CD__W <= end - p; t += CD__W)
-                cd__vstore(out + p + t, cd__short_g(&h, t, cd__vload(x->src + p + t), x->dt));
+            for (; t + CD__W <= len; t += CD__W) cd__vstore(out + t, cd__short_g(&h, t, cd__vload(src + t), x->dt));
         else
-            for (; t + CD__W <= end - p; t += CD__W)
-                cd__vstore(out + p + t, cd__short_u(&h, t, cd__vload(x->src + p + t), x->dtg));
-        i = p + t;
+            for (; t + CD__W <= len; t += CD__W) cd__vstore(out + t, cd__short_u(&h, t, cd__vload(src + t), x->dtg));
     }
-    for (; i < end; ++i) out[i] = cd__gather(x, q, i);
+    for (; t < len; ++t) out[t] = cd__gather(x, q, p + t);
 }
 
 /* The runs of block b, piece by piece: out[i] for its particles. */
@@ -1207,7 +1215,7 @@ CD_FN void cd__amounts_block(const cd__pass *x, int b, cd_real *out, cd__part *p
         }
         r = &x->runs[q];
         end = r->i0 + r->len < hi ? r->i0 + r->len : hi;
-        cd__amounts_piece(x, r, i, end, out);
+        cd__amounts_piece(x, r, i, end, out + i);
         if (end == r->i0 + r->len) ++q;
         i = end;
     }
@@ -1440,6 +1448,7 @@ typedef struct cd__euler {
     const cd_real *inv, *measure, *k_env, *c_env;
     const double *each;
     cd__part *parts;
+    cd__vec inv_v;               /* 1 / measure_all in every lane */
     cd_real dt, inv_all, measure_all;
     int band;
 } cd__euler;
@@ -1474,55 +1483,89 @@ CD_FN void cd__euler_one(const cd__euler *u, int i, int lo, int hi4, cd_real old
     if (u->each && !cd__finite(u->each[i] + (double)amount)) pt->bad_each = 1;
 }
 
-/* CD__W particles from i with their old concentrations ci and amounts dn:
-   free ones in vectors (without released_each), any other one by one. */
-CD_FN void cd__euler_group(const cd__euler *u, int i, int lo, int hi4, cd__vec ci, cd__vec dn, cd__part *pt,
-                           cd__vec *fin) {
+/* The roles of the CD__W particles from i: 1 all free, 2 all fixed, 0 mixed
+   (up to eight roles in one integer compare). */
+CD_FN int cd__roles_of(const unsigned char *role, int i) {
+    unsigned long long v = 0, fixed = 0x0101010101010101ULL >> 8 * (8 - (CD__W < 8 ? CD__W : 8));
+    int k, any = 0, all = 1;
+    if (!role) return 1;
+    if (CD__W <= 8) {
+        memcpy(&v, role + i, (size_t)CD__W);
+        return v == 0 ? 1 : v == fixed ? 2 : 0;
+    }
+    for (k = 0; k < CD__W; ++k) {
+        any |= role[i + k];
+        all &= role[i + k] == CD_FIXED;
+    }
+    return any == 0 ? 1 : all ? 2 : 0;
+}
+
+/* The CD__W particles from i with their old concentrations ci and amounts
+   dn that the loop of cd__euler_chunk leaves: free ones in float builds
+   (stored already: their rounding gains), fixed ones (in vectors in double
+   builds), any other group (or with released_each) one by one. Returns
+   what the group adds to the finiteness sum in vectors. */
+CD__FN_COLD cd__vec cd__euler_group(const cd__euler *u, int i, int lo, int hi4, cd__vec ci, cd__vec dn,
+                                    cd__part *pt) {
     cd_real cl[CD__W], dl[CD__W];
-    int k, any = 0;
-    if (u->role)
-        for (k = 0; k < CD__W; ++k) any |= u->role[i + k];
-    if (!any && !u->each) {
-        cd__vec cn = ci + dn * (u->inv ? cd__vload(u->inv + i) : cd__vzero() + u->inv_all);
-        cd__vstore(u->c + i, cn);
-        if (!CD__NARROW) {
-            *fin += cn; /* only its finiteness matters */
-            return;
-        }
-        memcpy(cl, &ci, sizeof ci);
-        memcpy(dl, &dn, sizeof dn);
+    int k, kind = u->each ? 0 : cd__roles_of(u->role, i);
+    memcpy(cl, &ci, sizeof ci);
+    memcpy(dl, &dn, sizeof dn);
+    if (kind == 1) {
         for (k = 0; k < CD__W; ++k) {
             double m = (double)(u->measure ? u->measure[i + k] : u->measure_all);
             pt->sum[i + k < hi4 ? (i + k - lo) & 3 : 0] += m * ((double)u->c[i + k] - (double)cl[k]) - (double)dl[k];
         }
-        return;
+    } else if (kind == 2 && !CD__NARROW) {
+        cd__vstore(u->amounts + lo + pt->count, dn);
+        pt->count += CD__W;
+        return ci; /* it must be finite too */
+    } else {
+        for (k = 0; k < CD__W; ++k) cd__euler_one(u, i + k, lo, hi4, cl[k], dl[k], pt);
     }
-    memcpy(cl, &ci, sizeof ci);
-    memcpy(dl, &dn, sizeof dn);
-    for (k = 0; k < CD__W; ++k) cd__euler_one(u, i + k, lo, hi4, cl[k], dl[k], pt);
+    return cd__vzero();
 }
 
-/* The particles p .. end - 1 of run q. */
-CD_FN void cd__euler_piece(const cd__euler *u, const cd__run *q, int p, int end, int lo, int hi4, cd__part *pt,
-                           cd__vec *fin) {
+/* The particles p .. pe - 1 (a chunk of block b, whose first particle is
+   lo), from run *q on: their amounts, run by run, then their updates, the
+   free ones CD__W at a time. A run that does not fit the rows stops the
+   block's updates (CD_ERR_INDEX_RANGE). Returns the finiteness sum of the
+   groups updated in vectors. */
+CD_FN cd__vec cd__euler_chunk(const cd__euler *u, int p, int pe, int lo, int hi4, int *q, cd__part *pt) {
     const cd__pass *x = &u->x;
-    int i = p, t = 0;
-    if (q->short_form) {
-        cd__short h;
-        cd__short_at(x, q, p, &h);
-        if (x->gc)
-            for (; t + CD__W <= end - p; t += CD__W) {
-                cd__vec ci = cd__vload(u->w + p + t);
-                cd__euler_group(u, p + t, lo, hi4, ci, cd__short_g(&h, t, ci, x->dt), pt, fin);
-            }
-        else
-            for (; t + CD__W <= end - p; t += CD__W) {
-                cd__vec ci = cd__vload(u->w + p + t);
-                cd__euler_group(u, p + t, lo, hi4, ci, cd__short_u(&h, t, ci, x->dtg), pt, fin);
-            }
-        i = p + t;
+    const cd_real *CD_RESTRICT w = u->w + p, *CD_RESTRICT inv = u->inv ? u->inv + p : NULL;
+    const unsigned char *role = u->role ? u->role + p : NULL;
+    cd_real *CD_RESTRICT c = u->c + p;
+    cd_real dn[CD__CHUNK];
+    cd__vec fin = cd__vzero();
+    int i = p, t = 0, len = pe - p;
+    while (i < pe) {
+        const cd__run *r;
+        int end;
+        if (!cd__run_ok(x, *q, i)) {
+            pt->status = CD_ERR_INDEX_RANGE;
+            return fin;
+        }
+        r = &x->runs[*q];
+        end = r->i0 + r->len < pe ? r->i0 + r->len : pe;
+        cd__amounts_piece(x, r, i, end, dn + (i - p));
+        if (end == r->i0 + r->len) ++*q;
+        i = end;
     }
-    for (; i < end; ++i) cd__euler_one(u, i, lo, hi4, u->w[i], cd__gather(x, q, i), pt);
+    for (; t + CD__W <= len; t += CD__W) {
+        cd__vec ci = cd__vload(w + t), d = cd__vload(dn + t);
+        if (!u->each && (!role || cd__roles_of(role, t) == 1)) {
+            cd__vec cn = ci + d * (inv ? cd__vload(inv + t) : u->inv_v);
+            cd__vstore(c + t, cn);
+            if (!CD__NARROW) {
+                fin += cn; /* only its finiteness matters */
+                continue;
+            }
+        }
+        fin += cd__euler_group(u, p + t, lo, hi4, ci, d, pt);
+    }
+    for (; t < len; ++t) cd__euler_one(u, p + t, lo, hi4, w[t], dn[t], pt);
+    return fin;
 }
 
 /* Before the particles p .. pe - 1 of the range rlo .. rhi - 1 are updated:
@@ -1542,32 +1585,19 @@ CD_FN void cd__euler_edges(const cd__euler *u, int rlo, int rhi) {
     memcpy(u->w + rhi - (int)m, u->c + rhi - (int)m, sizeof(cd_real) * m);
 }
 
-/* Block b of the range rlo .. rhi - 1, a chunk at a time. A run that does
-   not fit the rows stops the block's updates (CD_ERR_INDEX_RANGE; the
-   copies go on, so that w holds every old concentration for the roll-back). */
+/* Block b of the range rlo .. rhi - 1, a chunk at a time (after a fault in
+   the rows the copies go on, so that w holds every old concentration for
+   the roll-back). */
 CD_FN void cd__euler_block(const cd__euler *u, int b, int rlo, int rhi) {
-    const cd__pass *x = &u->x;
     cd__part *pt = &u->parts[b];
     cd__vec fin = cd__vzero();
     cd_real lanes[CD__W];
-    int lo = b * CD__BLOCK, hi = cd__block_end(x->n, b), hi4 = lo + ((hi - lo) & ~3), q = x->bmap[b], p, k;
+    int lo = b * CD__BLOCK, hi = cd__block_end(u->x.n, b), hi4 = lo + ((hi - lo) & ~3), q = u->x.bmap[b], p, k;
     memset(pt, 0, sizeof *pt);
     for (p = lo; p < hi;) {
-        int pe = hi - p > CD__CHUNK ? p + CD__CHUNK : hi, i = p;
+        int pe = hi - p > CD__CHUNK ? p + CD__CHUNK : hi;
         cd__euler_ahead(u, p, pe, rlo, rhi);
-        while (pt->status != CD_ERR_INDEX_RANGE && i < pe) {
-            const cd__run *r;
-            int end;
-            if (!cd__run_ok(x, q, i)) {
-                pt->status = CD_ERR_INDEX_RANGE;
-                break;
-            }
-            r = &x->runs[q];
-            end = r->i0 + r->len < pe ? r->i0 + r->len : pe;
-            cd__euler_piece(u, r, i, end, lo, hi4, pt, &fin);
-            if (end == r->i0 + r->len) ++q;
-            i = end;
-        }
+        if (pt->status != CD_ERR_INDEX_RANGE) fin += cd__euler_chunk(u, p, pe, lo, hi4, &q, pt);
         p = pe;
     }
     memcpy(lanes, &fin, sizeof fin);
@@ -1618,6 +1648,7 @@ CD_FN int cd__euler_rows(cd_system *s, const cd__rows *r, cd_real dt) {
     u.inv = s->p.measure ? (const cd_real *)(const void *)((const char *)s->work + r->inv) : NULL;
     u.each = s->p.released_each; u.parts = cd__parts(s);
     u.dt = dt; u.inv_all = 1 / s->p.measure_all; u.measure_all = s->p.measure_all;
+    u.inv_v = cd__vzero() + u.inv_all;
     u.band = r->band;
     CD__OMP(omp parallel if(nb > 1))
     {
@@ -4690,6 +4721,8 @@ CD_FN double cd_sphere_profile(double rho, double tau, double c0, double c1, int
 #undef CD__CHUNK
 #undef CD__ROWS_MAGIC
 #undef CD__OMP_FOR
+#undef CD__FN_COLD
+#undef CD__FN_DEFAULT
 #undef CD__OMP
 #undef CD__PI
 
