@@ -558,13 +558,13 @@ CD_FN size_t cd__times(size_t k, size_t a, int *ok) {
 CD_FN size_t cd__max(size_t a, size_t b) { return a > b ? a : b; }
 
 /* A run: particles i0 .. i0 + len - 1 whose d links have the same offsets
-   j - i and the same grouping (entries e0 .. e0 + d - 1 of the rows). Their
-   conductances (per link) are copied entry by entry: entry e of particle
-   i0 + t at g0 + e len + t. Short form (cd__short): up to three single links,
-   then one group of up to three; last = where the last group starts. */
+   j - i and the same grouping (entries e0 .. e0 + d - 1 of the rows). The
+   conductance (per link) of entry e of particle i0 + t is at gof[e0 + e] + t
+   of the conductance copy (cd__rows_gc). Short form (cd__short): up to three
+   single links, then one group of up to three; last = where the last group
+   starts. */
 typedef struct cd__run {
     int i0, len, d, e0;
-    size_t g0;
     int last, short_form;
 } cd__run;
 
@@ -576,7 +576,7 @@ typedef struct cd__rows {
     const int *li, *lj;
     const cd_real *g, *measure;
     int n, nl, band, nruns, nent, pad;
-    size_t runs, off, cont, gc, inv, bmap, end;
+    size_t runs, off, cont, gc, gof, inv, bmap, end;
 } cd__rows;
 #define CD__ROWS_MAGIC 0xcd0d1ff5UL
 
@@ -585,7 +585,8 @@ typedef struct cd__rows {
    cont: the link continues its predecessor's group): up to 2 links; the
    conductance copy: 2 links; 1/measure: n (both used only when l.g and
    p.measure are set, reserved always: the size depends on the counts
-   alone); bmap: the run holding each block's first particle. */
+   alone); gof: where each entry's conductances start in the copy (2
+   links); bmap: the run holding each block's first particle. */
 CD_FN void cd__rows_plan(const cd_system *s, cd__rows *r, int *ok) {
     size_t n = (size_t)s->p.n, e = 2 * (size_t)s->l.n, at;
     memset(r, 0, sizeof *r);
@@ -599,6 +600,8 @@ CD_FN void cd__rows_plan(const cd_system *s, cd__rows *r, int *ok) {
     at = cd__sum(at, cd__span(e, 1, ok), ok);
     r->gc = at;
     at = cd__sum(at, cd__span(e, sizeof(cd_real), ok), ok);
+    r->gof = at;
+    at = cd__sum(at, cd__span(e, sizeof(int), ok), ok);
     r->inv = at;
     at = cd__sum(at, cd__span(n, sizeof(cd_real), ok), ok);
     r->bmap = at;
@@ -992,24 +995,126 @@ CD_FN void cd__rows_runs(const cd_system *s, cd__rows *r, const int *start, cons
     }
 }
 
-/* The conductance copy (entry e of particle i0 + t of a run at g0 + e len +
-   t), 1/measure, and the run holding each block's first particle. */
+/* The conductance copy. Each link's conductance is read from both of its
+   particles' rows; stored once, the pass reads it from memory once (the
+   second read, band particles later, finds it in the cache). Planes do
+   that: plane o holds the conductance of every link k with j - i = o at
+   base + i - amin, so an entry whose links are all on the side i (offset
+   o) reads it at base + p - amin for its particle p, one whose links are
+   all on the side j (offset -o) at base + p - o - amin: in both, stride 1
+   along the run. A plane is used where at least half its span holds links
+   (the hexagonal packings: nearly all), up to CD__PLANES of them; any
+   other entry gets its own copy (len reals). When the planes and copies do
+   not fit the 2 links reals reserved, or two links land on one place of a
+   plane (duplicates) with different values, every entry gets its own copy
+   (2 links reals exactly). Either way entry e of particle i0 + t of a run
+   reads gc[gof[e0 + e] + t] == g of its link, bit for bit. */
+#define CD__PLANES 16
+typedef struct cd__plane {
+    int o, amin, amax, used;
+    size_t count, base;
+} cd__plane;
+
+/* The plane of offset o, or -1. */
+CD_FN int cd__plane_of(const cd__plane *pl, int np, int o) {
+    int k;
+    for (k = 0; k < np; ++k)
+        if (pl[k].o == o) return pl[k].used ? k : -1;
+    return -1;
+}
+
+/* The planes of the links' offsets (the first CD__PLANES offsets met), their
+   spans and bases; returns their total size. */
+CD_FN size_t cd__planes_plan(const cd_links *l, cd__plane *pl, int *np) {
+    size_t at = 0;
+    int k, m = 0, last = 0;
+    *np = 0;
+    for (k = 0; k < l->n; ++k) {
+        int o = l->j[k] - l->i[k], a = l->i[k];
+        if (*np == 0 || pl[last].o != o) {
+            for (m = 0; m < *np && pl[m].o != o; ++m) {}
+            if (m == *np) {
+                if (*np == CD__PLANES) continue;
+                pl[m].o = o; pl[m].amin = a; pl[m].amax = a; pl[m].count = 0; ++*np;
+            }
+            last = m;
+        }
+        if (a < pl[last].amin) pl[last].amin = a;
+        if (a > pl[last].amax) pl[last].amax = a;
+        pl[last].count++;
+    }
+    for (m = 0; m < *np; ++m) {
+        size_t span = (size_t)(pl[m].amax - pl[m].amin) + 1;
+        pl[m].used = span <= 2 * pl[m].count;
+        pl[m].base = at;
+        if (pl[m].used) at += span;
+    }
+    return at;
+}
+
+/* The plane that holds entry e of run q (all its links on one side and that
+   side's offset has a plane), -1 if none; *at = the place of its particle
+   i0's conductance there. */
+CD_FN int cd__entry_plane(const cd__plane *pl, int np, const cd__run *q, int e, int o, const int *start,
+                          const int *ent, size_t *at) {
+    int t, side = ent[start[q->i0] + e] >= 0, k;
+    for (t = 1; t < q->len; ++t)
+        if ((ent[start[q->i0 + t] + e] >= 0) != side) return -1;
+    k = cd__plane_of(pl, np, side ? o : -o);
+    if (k < 0) return -1;
+    *at = pl[k].base + (size_t)((side ? q->i0 : q->i0 + o) - pl[k].amin);
+    return k;
+}
+
+/* Fills gof and the copy, with planes when planes is set; 0 when the planes
+   do not fit or do not hold every entry's conductances (then nothing read
+   from gc is valid: the caller fills it again without planes). */
+CD_FN int cd__rows_gc(const cd_system *s, cd__rows *r, const int *start, const int *ent, int planes) {
+    char *base = (char *)s->work;
+    const cd__run *runs = (const cd__run *)(const void *)(base + r->runs);
+    const int *off = (const int *)(const void *)(base + r->off);
+    cd_real *gc = (cd_real *)(void *)(base + r->gc);
+    int *gof = (int *)(void *)(base + r->gof), q, e, t, np = 0, k;
+    size_t cap = 2 * (size_t)s->l.n, at = 0, own;
+    cd__plane pl[CD__PLANES];
+    if (planes) at = cd__planes_plan(&s->l, pl, &np);
+    if (at > cap) return 0;
+    for (q = 0; q < r->nruns; ++q) /* where each entry reads */
+        for (e = 0; e < runs[q].d; ++e) {
+            if (cd__entry_plane(pl, np, &runs[q], e, off[runs[q].e0 + e], start, ent, &own) >= 0) {
+                gof[runs[q].e0 + e] = (int)own;
+                continue;
+            }
+            if (at > cap || (size_t)runs[q].len > cap - at) return 0;
+            gof[runs[q].e0 + e] = (int)at;
+            at += (size_t)runs[q].len;
+        }
+    for (k = 0; k < s->l.n; ++k) { /* the planes, then the own copies */
+        int m = cd__plane_of(pl, np, s->l.j[k] - s->l.i[k]);
+        if (m >= 0) gc[pl[m].base + (size_t)(s->l.i[k] - pl[m].amin)] = s->l.g[k];
+    }
+    for (q = 0; q < r->nruns; ++q)
+        for (e = 0; e < runs[q].d; ++e) {
+            int in_plane = cd__entry_plane(pl, np, &runs[q], e, off[runs[q].e0 + e], start, ent, &own) >= 0;
+            for (t = 0; t < runs[q].len; ++t) {
+                int code = ent[start[runs[q].i0 + t] + e];
+                const cd_real *g = &s->l.g[code >= 0 ? code : ~code];
+                cd_real *dst = &gc[(size_t)gof[runs[q].e0 + e] + (size_t)t];
+                if (!in_plane) *dst = *g;
+                else if (memcmp(dst, g, sizeof *g) != 0) return 0;
+            }
+        }
+    return 1;
+}
+
+/* The conductance copy, 1/measure, and the run holding each block's first
+   particle. */
 CD_FN void cd__rows_rest(const cd_system *s, cd__rows *r, const int *start, const int *ent) {
     char *base = (char *)s->work;
-    cd__run *runs = (cd__run *)(void *)(base + r->runs);
-    cd_real *gc = (cd_real *)(void *)(base + r->gc), *inv = (cd_real *)(void *)(base + r->inv);
-    int *bmap = (int *)(void *)(base + r->bmap), k, t, e, b, nb = cd__blocks(s->p.n);
-    size_t g0 = 0;
-    for (k = 0; k < r->nruns; ++k) {
-        cd__run *q = &runs[k];
-        q->g0 = g0;
-        for (t = 0; s->l.g && t < q->len; ++t)
-            for (e = 0; e < q->d; ++e) {
-                int code = ent[start[q->i0 + t] + e];
-                gc[g0 + (size_t)e * (size_t)q->len + (size_t)t] = s->l.g[code >= 0 ? code : ~code];
-            }
-        g0 += (size_t)q->len * (size_t)q->d;
-    }
+    const cd__run *runs = (const cd__run *)(const void *)(base + r->runs);
+    cd_real *inv = (cd_real *)(void *)(base + r->inv);
+    int *bmap = (int *)(void *)(base + r->bmap), k, b, nb = cd__blocks(s->p.n);
+    if (s->l.g && !cd__rows_gc(s, r, start, ent, 1)) cd__rows_gc(s, r, start, ent, 0);
     for (k = 0; s->p.measure && k < s->p.n; ++k) inv[k] = 1 / s->p.measure[k];
     for (b = 0, k = 0; b < nb; ++b) {
         while (runs[k].i0 + runs[k].len <= b * CD__BLOCK) ++k;
@@ -1050,7 +1155,7 @@ CD_FN const cd__rows *cd__rows_of(const cd_system *s) {
         return NULL;
     if (r->li != s->l.i || r->lj != s->l.j || r->g != s->l.g || r->measure != s->p.measure) return NULL;
     if (r->n != s->p.n || r->nl != s->l.n || r->end != plan.end || r->runs != plan.runs || r->off != plan.off ||
-        r->cont != plan.cont || r->gc != plan.gc || r->inv != plan.inv || r->bmap != plan.bmap)
+        r->cont != plan.cont || r->gc != plan.gc || r->gof != plan.gof || r->inv != plan.inv || r->bmap != plan.bmap)
         return NULL;
     if (r->nruns < 1 || r->nruns > r->n || r->nent < 0 || r->nent > 2 * r->nl || r->band < 0) return NULL;
     return r;
@@ -1074,7 +1179,7 @@ CD_FN int cd_prepare(cd_system *s) {
    and the conductances (the copy, or g_all). */
 typedef struct cd__pass {
     const cd__run *runs;
-    const int *off, *bmap;
+    const int *off, *gof, *bmap;
     const unsigned char *cont;
     const cd_real *gc, *src;     /* gc NULL: g_all for every link */
     size_t ng;                   /* conductances in the copy */
@@ -1086,6 +1191,7 @@ CD_FN void cd__pass_init(cd__pass *x, const cd_system *s, const cd__rows *r, con
     const char *base = (const char *)s->work;
     x->runs = (const cd__run *)(const void *)(base + r->runs);
     x->off = (const int *)(const void *)(base + r->off);
+    x->gof = (const int *)(const void *)(base + r->gof);
     x->cont = (const unsigned char *)(base + r->cont);
     x->bmap = (const int *)(const void *)(base + r->bmap);
     x->gc = s->l.g ? (const cd_real *)(const void *)(base + r->gc) : NULL;
@@ -1109,10 +1215,11 @@ CD_FN int cd__run_ok(const cd__pass *x, int q, int i) {
     r = &x->runs[q];
     if (r->i0 < 0 || r->len < 1 || r->i0 > x->n - r->len || i < r->i0 || i - r->i0 >= r->len) return 0;
     if (r->d < 0 || r->e0 < 0 || r->e0 > x->nent - r->d) return 0;
-    if (x->gc && (r->g0 > x->ng || (size_t)r->len * (size_t)r->d > x->ng - r->g0)) return 0;
+    if (x->gc && (size_t)r->len > x->ng) return 0;
     for (e = 0; e < r->d; ++e) {
         int o = x->off[r->e0 + e];
         if (o < -r->i0 || o > x->n - r->len - r->i0) return 0;
+        if (x->gc && (x->gof[r->e0 + e] < 0 || (size_t)x->gof[r->e0 + e] > x->ng - (size_t)r->len)) return 0;
     }
     return 1;
 }
@@ -1124,13 +1231,13 @@ CD_FN int cd__run_ok(const cd__pass *x, int q, int i) {
    (IEEE subtraction and multiplication are exactly antisymmetric), q itself
    on the side j; the groups start from +0, which no total ever equals -0. */
 CD_FN cd_real cd__gather(const cd__pass *x, const cd__run *q, int i) {
-    const int *off = x->off + q->e0;
+    const int *off = x->off + q->e0, *gof = x->gof + q->e0;
     const unsigned char *cont = x->cont + q->e0;
-    const cd_real *gc = x->gc ? x->gc + q->g0 + (size_t)(i - q->i0) : NULL;
+    const cd_real *gc = x->gc ? x->gc + (i - q->i0) : NULL;
     cd_real ci = x->src[i], tot = 0, acc = 0;
     int e;
     for (e = 0; e < q->d; ++e) {
-        cd_real f = (gc ? x->dt * gc[(size_t)e * (size_t)q->len] : x->dtg) * (x->src[i + off[e]] - ci);
+        cd_real f = (gc ? x->dt * gc[gof[e]] : x->dtg) * (x->src[i + off[e]] - ci);
         if (!cont[e]) {
             tot += acc;
             acc = 0;
@@ -1157,7 +1264,7 @@ CD_FN void cd__short_at(const cd__pass *x, const cd__run *q, int p, cd__short *h
     for (e = 0; e < q->d; ++e) {
         k = e < q->last ? e : 3 + e - q->last;
         h->s[k] = x->src + p + x->off[q->e0 + e];
-        if (x->gc) h->g[k] = x->gc + q->g0 + (size_t)e * (size_t)q->len + (size_t)(p - q->i0);
+        if (x->gc) h->g[k] = x->gc + (size_t)x->gof[q->e0 + e] + (size_t)(p - q->i0);
     }
     for (k = 0; k < 6; ++k)
         if (!h->g[k]) h->g[k] = h->g[3]; /* slot 3 is always a link of the particle */
@@ -1235,7 +1342,7 @@ CD_FN void cd__diag_block(const cd__pass *x, cd_real g_all, int b, cd_real *diag
         for (; i < hi && i - r->i0 < r->len; ++i) {
             cd_real sum = 0;
             for (e = 0; e < r->d; ++e)
-                sum += x->gc ? x->gc[r->g0 + (size_t)e * (size_t)r->len + (size_t)(i - r->i0)] : g_all;
+                sum += x->gc ? x->gc[(size_t)x->gof[r->e0 + e] + (size_t)(i - r->i0)] : g_all;
             diag[i] = sum;
         }
         if (i - r->i0 >= r->len) ++q;
@@ -4719,6 +4826,7 @@ CD_FN double cd_sphere_profile(double rho, double tau, double c0, double c1, int
 #undef CD__W
 #undef CD__BLOCK
 #undef CD__CHUNK
+#undef CD__PLANES
 #undef CD__ROWS_MAGIC
 #undef CD__OMP_FOR
 #undef CD__FN_COLD

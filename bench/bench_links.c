@@ -27,12 +27,20 @@
 
    BUILD AND RUN (from the repository root; make bench does this)
      cc -std=c99 -O2 -I. bench/bench_links.c bench/bench_links_float.c -o bench_links -lm
-     ./bench_links [--quick] [--small] [--double | --float]
+     ./bench_links [--quick] [--small] [--double | --float] [--only SHEET] [--cpu-time]
        --quick: shorter repeats (0.05 s, 5 repeats instead of 0.25 s, 7)
-       --small: without the 1024 x 1024 packing */
+       --small: without the 1024 x 1024 packing
+       --only SHEET: that sheet alone (N2006, N204000 or 1024x1024)
+       --cpu-time: the calling thread's CPU time instead of the wall clock (leaves out
+         the slices other jobs take on a shared core; for one thread only)
+   Built with -fopenmp, coaldiff.h's steps use OMP_NUM_THREADS threads (the "# " line
+   at the start says how many). */
 #define _POSIX_C_SOURCE 200809L
 #include <stdio.h>
 #include <string.h>
+#if defined(_OPENMP)
+#include <omp.h>
+#endif
 
 #define BENCH_UTIL_IMPLEMENTATION
 #include "bench_util.h"
@@ -49,18 +57,26 @@ int main(int argc, char **argv) {
     o.seconds = 0.25;
     o.repeats = 7;
     o.big = 1;
+    o.only = NULL;
     for (k = 1; k < argc; ++k) {
         if (!strcmp(argv[k], "--quick")) { o.seconds = 0.05; o.repeats = 5; }
         else if (!strcmp(argv[k], "--small")) o.big = 0;
         else if (!strcmp(argv[k], "--double")) do_float = 0;
         else if (!strcmp(argv[k], "--float")) do_double = 0;
+        else if (!strcmp(argv[k], "--only") && k + 1 < argc) o.only = argv[++k];
+        else if (!strcmp(argv[k], "--cpu-time")) bu_set_cpu_clock(1);
         else {
-            fprintf(stderr, "usage: %s [--quick] [--small] [--double | --float]\n", argv[0]);
+            fprintf(stderr, "usage: %s [--quick] [--small] [--double | --float] [--only N2006|N204000|1024x1024] [--cpu-time]\n", argv[0]);
             return 2;
         }
     }
     bu_begin("links");
     printf("# links: every figure the median of %d repeats of >= %.2f s\n", o.repeats, o.seconds);
+#if defined(_OPENMP)
+    printf("# links: OpenMP, %d threads\n", omp_get_max_threads());
+#else
+    printf("# links: without OpenMP (one thread)\n");
+#endif
     if (!bu_yardstick()->ok) return 1;
     if (do_double && run_links_double(&o)) return 1;
     if (do_float && run_links_float(&o)) return 1;

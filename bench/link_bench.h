@@ -9,6 +9,7 @@ typedef struct lb_opts {
     double seconds;  /* per repeat of every timing */
     int repeats;     /* repeats of every timing; medians are reported */
     int big;         /* also the 1024 x 1024 packing (beyond the last-level cache) */
+    const char *only; /* NULL, or the one sheet to run: "N2006", "N204000", "1024x1024" */
 } lb_opts;
 
 /* one per translation unit; 0 on success */

@@ -135,23 +135,37 @@ static void lbk_step(void *ctx) {
     x->status |= cd_step(&x->s, CD_EULER, x->dt);
 }
 
-/* The bytes one Euler step must move (index-pair layout: int i[L], j[L]; R =
-   sizeof(cd_real), n particles, L links), each array once per pass that reads or
-   writes it, as cd_step's Euler step is written:
+/* The bytes one Euler step must move in each layout (R = sizeof(cd_real), n particles,
+   L links), each array once per pass that reads or writes it (no write-allocate):
+   INDEX PAIRS (int i[L], j[L]: the link list, as cd__link_amounts reads it)
      clear the amounts       R n                                  (write)
      link pass               8 L (i, j) [+ R L g] + R n (gather c) + 2 R n (amounts r+w)
      particle pass           n (role) + 2 R n (amounts read, old c kept there)
                              + 2 R n (c r+w) [+ R n measure]
-   uniform 8 R n + n + 8 L;  per link 9 R n + n + (8 + R) L. */
-static double lbk_bytes(const lbk_problem *p, int perlink) {
+     uniform 8 R n + n + 8 L;  per link 9 R n + n + (8 + R) L.
+   LINK ROWS (what cd_prepare builds and cd_step's Euler step reads: runs of particles
+   sharing their offsets j - i, each particle's links in link order; one pass, in place)
+     c read (copied ahead into w) R n, w written R n (its reads are of lines just
+     written), c written R n, role n [+ the conductances R L (each link's g stored
+     once, in the planes cd_prepare lays out on these lattices, and read from memory
+     once: its second read, band particles later, is from the cache) + 1/measure R n;
+     float builds also read measure for the rounding gain, + R n]; the runs themselves
+     (offsets, grouping) are O(runs), 204 on the 68 x 3000 sheet, not counted
+     uniform 3 R n + n;  per link 4 R n + n + R L (+ R n in float). */
+static double lbk_bytes_pairs(const lbk_problem *p, int perlink) {
     double R = (double)sizeof(cd_real), n = p->n, L = p->nl;
     return 8 * R * n + n + 8 * L + (perlink ? R * n + R * L : 0);
 }
+static double lbk_bytes(const lbk_problem *p, int perlink) {
+    double R = (double)sizeof(cd_real), n = p->n, L = p->nl;
+    return 3 * R * n + n + (perlink ? R * n + R * L + (R < 8 ? R * n : 0) : 0);
+}
 
-/* The arrays the step touches: c, the amounts, role, i, j [, g, measure]. */
+/* The arrays the step touches in the rows layout: c, the old c, role [, the
+   conductances, 1/measure]. */
 static double lbk_working_set(const lbk_problem *p, int perlink) {
     double R = (double)sizeof(cd_real), n = p->n, L = p->nl;
-    return 2 * R * n + n + 8 * L + (perlink ? R * n + R * L : 0);
+    return 2 * R * n + n + (perlink ? R * n + R * L : 0);
 }
 
 static int lbk_config(const lb_opts *o, lbk_problem *p, const lbk_sheet *sh, int perlink) {
@@ -179,6 +193,9 @@ static int lbk_config(const lb_opts *o, lbk_problem *p, const lbk_sheet *sh, int
               sh->suffix);
     bu_report(gbs, "GB/s", bu_roofline(gbs), "link_euler_%s_%s%s_bw", cfg, ty, sh->suffix);
     bu_report(bytes / p->nl, "B/link", BU_NO_ROOFLINE, "link_euler_%s_%s%s_bytes", cfg, ty, sh->suffix);
+    printf("# link_euler_%s_%s%s: index pairs would count %.1f B per link-update: %.1f GB/s at this speed, "
+           "roofline=%.0f%%\n", cfg, ty, sh->suffix, lbk_bytes_pairs(p, perlink) / p->nl,
+           lbk_bytes_pairs(p, perlink) / t.median * 1e-9, bu_roofline(lbk_bytes_pairs(p, perlink) / t.median * 1e-9));
     return 0;
 }
 
@@ -191,6 +208,7 @@ int LB_RUN_NAME(const lb_opts *o) {
     int k, perlink;
     for (k = 0; k < (o->big ? 3 : 2); ++k) {
         lbk_problem p;
+        if (o->only && strcmp(o->only, sheets[k].suffix[0] ? sheets[k].suffix + 1 : "1024x1024") != 0) continue;
         if (lbk_build(&p, &sheets[k])) return -1;
         printf("# %s%s: %d x %d hexagonal sheet, %s x, %d particles, %d links (%.3f per particle), "
                "sizeof(cd_real) = %zu\n", LB_TYPE_NAME, sheets[k].suffix[0] ? sheets[k].suffix : " (1024 x 1024)",

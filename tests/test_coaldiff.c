@@ -1063,6 +1063,81 @@ static int hex_rule_off(const sheet *sh, double dp) {
     return off;
 }
 
+
+/* The largest place of the conductance copy any entry of the rows reads + 1. */
+static size_t rows_copy_used(const cd_system *s) {
+    const cd__rows *r = (const cd__rows *)s->work;
+    const cd__run *runs = (const cd__run *)(const void *)((const char *)s->work + r->runs);
+    const int *gof = (const int *)(const void *)((const char *)s->work + r->gof);
+    size_t used = 0;
+    int q, e;
+    for (q = 0; q < r->nruns; ++q)
+        for (e = 0; e < runs[q].d; ++e)
+            if ((size_t)gof[runs[q].e0 + e] + (size_t)runs[q].len > used)
+                used = (size_t)gof[runs[q].e0 + e] + (size_t)runs[q].len;
+    return used;
+}
+
+/* The link rows give the link list's bits: Euler and RKL2 steps on a periodic
+   hexagonal sheet with a conductance per link and a measure per particle,
+   through the rows cd_prepare built and through the link list (the rows'
+   header marked stale, which makes the steps read the list). Variants: the
+   packing as built (each link's conductance stored once, in planes: the copy
+   holds fewer than links + particles reals); a duplicate of link 0 with
+   another conductance (two links on one place of a plane: every entry its
+   own copy, 2 links reals); every other link with i and j swapped (mixed
+   sides in the runs). The budgets agree too, and stay within round-off of
+   the initial content. */
+static void test_rows_same_bits(void) {
+    static const cd_method methods[2] = {CD_EULER, CD_RKL2};
+    int variant, m;
+    for (variant = 0; variant < 3; ++variant)
+        for (m = 0; m < 2; ++m) {
+            sheet sh[2];
+            int v, k, step, ok = 1;
+            double held0 = 0;
+            for (v = 0; v < 2; ++v) {
+                sheet_init(&sh[v], 12, 40, 1, 1.0, 6.0, 0.5, 0.2, 0.6);
+                lcg_state = 777u;
+                for (k = 0; k < sh[v].np; ++k) sh[v].m[k] = (cd_real)(sh[v].area * (0.9 + 0.2 * lcg_uniform()));
+                for (k = 0; k < sh[v].nl; ++k) sh[v].g[k] = (cd_real)(6.0 * (0.5 + lcg_uniform()));
+                if (variant == 1) {
+                    sh[v].li[sh[v].nl - 1] = sh[v].li[0];
+                    sh[v].lj[sh[v].nl - 1] = sh[v].lj[0];
+                    sh[v].g[sh[v].nl - 1] = sh[v].g[0] * (cd_real)0.75;
+                }
+                for (k = 0; variant == 2 && k < sh[v].nl; k += 2) {
+                    int t = sh[v].li[k];
+                    sh[v].li[k] = sh[v].lj[k];
+                    sh[v].lj[k] = t;
+                }
+                sh[v].s.l.g = sh[v].g;
+                CHECK(cd_prepare(&sh[v].s) == CD_OK, "variant %d: prepare", variant);
+            }
+            held0 = held_of(&sh[0].s);
+            if (variant == 0)
+                CHECK(rows_copy_used(&sh[0].s) < (size_t)(sh[0].nl + sh[0].np), "planes: %zu reals for %d links",
+                      rows_copy_used(&sh[0].s), sh[0].nl);
+            if (variant == 1)
+                CHECK(rows_copy_used(&sh[0].s) == 2 * (size_t)sh[0].nl, "duplicate: %zu reals for %d links",
+                      rows_copy_used(&sh[0].s), sh[0].nl);
+            ((cd__rows *)sh[1].s.work)->magic = 0;
+            for (step = 0; step < 5; ++step)
+                for (v = 0; v < 2; ++v)
+                    ok &= cd_step(&sh[v].s, methods[m], (m ? 3 : 1) * sh[v].s.dt_max) == CD_OK;
+            CHECK(ok, "variant %d, %s: steps", variant, m ? "RKL2" : "Euler");
+            CHECK(memcmp(sh[0].c, sh[1].c, sizeof(cd_real) * (size_t)sh[0].np) == 0 &&
+                      sh[0].s.released == sh[1].s.released && sh[0].s.rounding == sh[1].s.rounding,
+                  "variant %d, %s: the rows' steps differ from the link list's", variant, m ? "RKL2" : "Euler");
+            CHECK(fabs(held_of(&sh[0].s) + sh[0].s.released - sh[0].s.rounding - held0) <=
+                      (sizeof(cd_real) < sizeof(double) ? 1e-6 : 1e-13) * held0,
+                  "variant %d, %s: budget off by %.3g", variant, m ? "RKL2" : "Euler",
+                  (held_of(&sh[0].s) + sh[0].s.released - sh[0].s.rounding - held0) / held0);
+            sheet_free(&sh[0]);
+            sheet_free(&sh[1]);
+        }
+}
+
 /* The arrays the exposure writes, for "nothing changed" checks. */
 typedef struct exp_copy { cd_real *g, *k_env; unsigned char *role; double dt_max; } exp_copy;
 static void exp_take(exp_copy *k, const sheet *sh) {
@@ -1192,6 +1267,7 @@ int main(void) {
     RUN(test_calibration);
     RUN(test_statuses);
     RUN(test_edge_cases);
+    RUN(test_rows_same_bits);
     RUN(test_exposure);
     return check_summary();
 }
