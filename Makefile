@@ -6,13 +6,15 @@ CFLAGS  ?= -std=c99 -O2 -Wall -Wextra -Wpedantic
 LDFLAGS ?=
 LDLIBS  ?= -lm
 GSL_LIBS ?= -lgsl -lgslcblas
+# test_coaldiff_threads is built with these (empty: it says so and passes)
+OPENMP_FLAGS ?= -fopenmp
 PREFIX  ?= /usr/local
 BUILD   ?= build
 
 HEADERS  = coaldiff.h dem.h lbm.h
 SUPPORT  = $(wildcard examples/support/*.h)
 EXAMPLES = sheet cylinder minimal crush crush_fluid dp_cost
-TESTS    = test_coaldiff test_coaldiff_float test_coaldiff_faults test_integrators test_extremes test_extremes_mech test_cylinder test_dem test_dem_mechanics test_geometry test_lbm test_cells test_cells_float
+TESTS    = test_coaldiff test_coaldiff_float test_coaldiff_faults test_coaldiff_threads test_integrators test_extremes test_extremes_mech test_cylinder test_dem test_dem_mechanics test_geometry test_lbm test_cells test_cells_float
 BENCHES  = bench_links bench_dem bench_scene bench_lbm bench_lbm_float bench_lbm_native bench_lbm_native_float bench_cells
 
 EXAMPLE_BINS = $(addprefix $(BUILD)/,$(EXAMPLES))
@@ -39,6 +41,10 @@ $(BUILD)/test_%: tests/test_%.c tests/check.h tests/dem_test_util.h $(HEADERS) $
 # The benchmarks (bench/): every one prints "bench: NAME VALUE UNIT [roofline=PCT%]"
 # lines through bench/bench_util.h, which also appends them to the file named by BENCH_CSV.
 BENCH_UTIL = bench/bench_util.h
+
+# The steps' bits for 1, 2 and 3 OpenMP threads.
+$(BUILD)/test_coaldiff_threads: tests/test_coaldiff_threads.c tests/check.h $(HEADERS) | $(BUILD)
+	$(CC) $(CFLAGS) $(OPENMP_FLAGS) -I. $< -o $@ $(LDFLAGS) $(LDLIBS)
 
 $(BUILD)/bench_links: bench/bench_links.c bench/bench_links_float.c bench/link_bench.h bench/link_bench_body.h $(BENCH_UTIL) $(HEADERS) | $(BUILD)
 	$(CC) $(CFLAGS) -I. bench/bench_links.c bench/bench_links_float.c -o $@ $(LDFLAGS) $(LDLIBS)

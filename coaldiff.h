@@ -185,6 +185,20 @@
    CD_ERR_TOO_MUCH_WORK. Orders and budgets are checked against the exact
    semi-discrete solution in tests/test_integrators.c.
 
+   THE LINK KERNEL AND THREADS
+   cd_prepare lays the links out at the start of the work block as rows:
+   every particle's links in link order, as runs of consecutive particles
+   whose links have the same offsets j - i (a few runs per row of a regular
+   packing, summed in vectors), each link's conductance stored once where
+   the links' offsets allow it. Each particle sums its own row in the order
+   and grouping of the link list, so the rows give the link list's bits;
+   a step whose views no longer match the rows (other arrays or counts)
+   reads the link list. Built with OpenMP (-fopenmp; without it nothing
+   changes and nothing is required), the steps split the particles into
+   blocks of 4096 among the threads and form every sum per block in index
+   order, then over the blocks in order: the same bits for any number of
+   threads (tests/test_coaldiff_threads.c).
+
    FAILURES
    A call that returns a status other than CD_OK has changed none of the
    caller's arrays, none of the budgets and not s.dt_max. A step whose result
