@@ -1089,10 +1089,11 @@ CD_FN int cd__rows_gc(const cd_system *s, cd__rows *r, const int *start, const i
     const int *off = (const int *)(const void *)(base + r->off);
     cd_real *gc = (cd_real *)(void *)(base + r->gc);
     int *gof = (int *)(void *)(base + r->gof), q, e, t, np = 0, k;
-    size_t cap = 2 * (size_t)s->l.n, at = 0, own;
+    size_t cap = 2 * (size_t)s->l.n, at = 0, own, in_planes;
     cd__plane pl[CD__PLANES];
     if (planes) at = cd__planes_plan(&s->l, pl, &np);
     if (at > cap) return 0;
+    in_planes = at; /* the own copies come after the planes */
     for (q = 0; q < r->nruns; ++q) /* where each entry reads */
         for (e = 0; e < runs[q].d; ++e) {
             if (cd__entry_plane(pl, np, &runs[q], e, off[runs[q].e0 + e], start, ent, &own) >= 0) {
@@ -1109,7 +1110,7 @@ CD_FN int cd__rows_gc(const cd_system *s, cd__rows *r, const int *start, const i
     }
     for (q = 0; q < r->nruns; ++q)
         for (e = 0; e < runs[q].d; ++e) {
-            int in_plane = cd__entry_plane(pl, np, &runs[q], e, off[runs[q].e0 + e], start, ent, &own) >= 0;
+            int in_plane = (size_t)gof[runs[q].e0 + e] < in_planes;
             for (t = 0; t < runs[q].len; ++t) {
                 int code = ent[start[runs[q].i0 + t] + e];
                 const cd_real *g = &s->l.g[code >= 0 ? code : ~code];

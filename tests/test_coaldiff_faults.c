@@ -458,12 +458,13 @@ static void test_changed_after_prepare(void) {
 }
 
 /* The link rows in the work block changed between calls (a neighbour beyond
-   the particles, a run longer than the system): the steps refuse with the
-   state as it was, never read out of bounds. */
+   the particles, a run longer than the system, an entry's conductances
+   beyond the copy or before it): the steps refuse with the state as it was,
+   never read out of bounds. */
 static void test_rows_corrupted(void) {
     int m, fault;
     for (m = 0; m < 4; ++m)
-        for (fault = 0; fault < 2; ++fault) {
+        for (fault = 0; fault < 4; ++fault) {
             tiny t;
             copy k;
             const cd__rows *r;
@@ -472,7 +473,8 @@ static void test_rows_corrupted(void) {
             CHECK(cd_prepare(&t.s) == CD_OK, "prepare");
             r = (const cd__rows *)t.s.work;
             if (fault == 0) ((int *)(void *)((char *)t.s.work + r->off))[0] = 1000000;
-            else ((cd__run *)(void *)((char *)t.s.work + r->runs))[0].len = 1000;
+            else if (fault == 1) ((cd__run *)(void *)((char *)t.s.work + r->runs))[0].len = 1000;
+            else ((int *)(void *)((char *)t.s.work + r->gof))[0] = fault == 2 ? 2 * t.s.l.n : -1;
             take(&k, &t);
             st = cd_step(&t.s, METHODS[m], 0.5 * t.s.dt_max);
             CHECK(st == CD_ERR_INDEX_RANGE && same(&k, &t), "%s, rows fault %d: %s", NAMES[m], fault,
