@@ -1,5 +1,5 @@
 /* geometry.h - particle and bond lists from text files: coaldiff's own
- *              format and GenGeo / Esys-Particle ".geo" files.
+ *              format and GenGeo / Esys-Particle ".geo" files, 2D and 3D.
  *
  * Part of the coaldiff example support code. Self-contained: needs only
  * libc and libm; no POSIX features. C99 and C++11. Only sup_geometry_load
@@ -19,6 +19,16 @@
  *        bonds 2
  *        0 1                  # i j [tag]: 0-based particle indices
  *        1 2 7
+ *
+ *    A 3D file (spheres) says so on the line after the header, and its
+ *    particle lines carry z:
+ *
+ *        coaldiff-geometry 1
+ *        dimension 3          # optional; "dimension 2" is the default
+ *        particles 2
+ *        0.0 0.0 0.0 0.5      # x y z radius [tag]
+ *        1.0 0.0 0.0 0.5
+ *        bonds 0
  *
  *    Lines are split at blanks (space, tab, CR, VT, FF); blank lines and
  *    comments are allowed anywhere. The three sections come in this order
@@ -51,12 +61,21 @@
  *        EndConnect
  *
  *    Same lexical rules (blank lines and '#' comments are accepted, an
- *    extension). coaldiff is 2D: z must be exactly 0 (GenGeo writes 0 in
- *    2D); "Dimension 3D" gives SUP_GEOMETRY_EUNSUPPORTED. Particle ids are
+ *    extension). Without "Dimension 3D" the file is 2D and z must be
+ *    exactly 0 (GenGeo writes 0 in 2D); with it (MNTable3D.write) z is
+ *    read. Particle ids are
  *    any int, need not be 0..N-1 or sorted (GenGeo's are not), must be
  *    unique; they are mapped to indices in file order: particle k of the
  *    file is index k of the output, and bonds are returned as indices.
  *    Tags are ints. Bonds: both ids listed, id1 != id2, no pair twice.
+ *
+ * ------------------------------------------------------------ 2D and 3D
+ * A reader reads 3D files only when its caller asks for them: the 2D calls
+ * (sup_geometry_counts, sup_geometry_read with out.z = NULL,
+ * sup_geometry_load) refuse a 3D file with SUP_GEOMETRY_EUNSUPPORTED, so a
+ * 2D host never takes spheres for disks; sup_geometry_counts_any,
+ * sup_geometry_read with out.z set, and sup_geometry_load_any read both
+ * and say which (dim 2 or 3; z = 0 for a 2D file).
  *
  * ------------------------------------------------------------ API
  *   int sup_geometry_counts(buf, len, &np, &nb, &err)
@@ -65,11 +84,13 @@
  *       counts. Not checked here, because they need scratch memory: that
  *       GenGeo ids are unique and every bond id is listed, and duplicate
  *       bonds. sup_geometry_read checks those too.
+ *   int sup_geometry_counts_any(buf, len, &np, &nb, &dim, &err)
+ *       the same for a 2D or 3D file; dim = 2 or 3.
  *   size_t sup_geometry_work_count(np, nb)
  *       number of sup_geometry_work entries read needs (np + nb).
  *   int sup_geometry_read(buf, len, &out, &err)
  *       parses and checks everything, then fills the caller's arrays in
- *       out (a sup_geometry_out: x, y, radius [, tag] of capacity cap_p;
+ *       out (a sup_geometry_out: x, y, radius [, tag] [, z] of capacity cap_p;
  *       bi, bj [, btag] of capacity cap_b; work of capacity cap_work
  *       entries, scratch). Sets out.np, out.nb, out.format on success and
  *       on SUP_GEOMETRY_ECAPACITY (buffers too small: out.np / out.nb and
@@ -77,13 +98,18 @@
  *       NOTHING is written to the output arrays unless the whole file
  *       parses (work, being scratch, may be overwritten). tag and btag may
  *       be NULL (not wanted); the others may be NULL only when their count
- *       is 0.
+ *       is 0. z: NULL reads 2D files only; set, it reads both, out.dim
+ *       says which and a 2D file gives z = 0.
  *   int sup_geometry_load(path, &g, &err)
  *       reads a file into a sup_geometry it allocates; sup_geometry_free(&g)
- *       releases it (also safe on a zeroed or failed one).
+ *       releases it (also safe on a zeroed or failed one). 2D only.
+ *   int sup_geometry_load_any(path, &g, &err)
+ *       the same for a 2D or 3D file: g.dim, and g.z (zeros in 2D).
  *   int sup_geometry_write_fp(f, np, x, y, radius, tag, nb, bi, bj, btag)
  *       writes format 1 (%.17g, so it reads back bit for bit); tag, btag
  *       may be NULL (0). 0, or -1 if the stream failed.
+ *   int sup_geometry_write3_fp(f, np, x, y, z, radius, tag, nb, bi, bj, btag)
+ *       the same for spheres (format 1 with "dimension 3").
  *   int sup_geometry_format(buf, len)
  *       SUP_GEOMETRY_NATIVE, SUP_GEOMETRY_GENGEO or SUP_GEOMETRY_UNKNOWN
  *       from the first word only.
@@ -148,6 +174,8 @@ typedef struct {
     size_t cap_work;
     int np, nb;             /* out: counts */
     int format;             /* out: SUP_GEOMETRY_NATIVE or SUP_GEOMETRY_GENGEO */
+    double *z;              /* cap_p entries, or NULL: 2D files only (3D refused) */
+    int dim;                /* out: 2 or 3 */
 } sup_geometry_out;
 
 typedef struct {
@@ -155,6 +183,8 @@ typedef struct {
     double *x, *y, *radius;
     int *tag;
     int *bi, *bj, *btag;
+    int dim;                /* 2 or 3 */
+    double *z;              /* sup_geometry_load_any: np entries (0 in 2D); else NULL */
 } sup_geometry;
 
 /* ------------------------------------------------------------- errors */
@@ -449,8 +479,16 @@ enum { SUP_GEOM_CHECK_ = 0, SUP_GEOM_KEYS_ = 1, SUP_GEOM_WRITE_ = 2 };
 typedef struct {
     int mode;              /* SUP_GEOM_CHECK_, _KEYS_ (fills work), _WRITE_ (fills o) */
     sup_geometry_out *o;   /* modes 1 and 2 */
-    int np, nb, format;    /* results */
+    int allow3d;           /* 0: a 3D file is SUP_GEOMETRY_EUNSUPPORTED */
+    int np, nb, format, dim; /* results */
 } sup_geom_pass_;
+
+static inline int sup_geom_no3d_(const sup_geom_lex_ *L, sup_geometry_error *err)
+{
+    return sup_geom_fail_(err, SUP_GEOMETRY_EUNSUPPORTED, L->line,
+                          "a 3D geometry, read by a 2D reader (sup_geometry_load_any, "
+                          "sup_geometry_counts_any or out.z read 3D ones)");
+}
 
 /* next line, or an end-of-file error naming what was expected */
 static inline int sup_geom_expect_(sup_geom_lex_ *L, sup_geometry_error *err, const char *what)
@@ -495,6 +533,17 @@ static inline int sup_geom_native_(sup_geom_lex_ *L, sup_geom_pass_ *ps, sup_geo
                               "coaldiff-geometry version '%s' is not supported (1 is)",
                               sup_geom_tok_(L, 1).s);
     if ((st = sup_geom_expect_(L, err, "'particles N'"))) return st;
+    ps->dim = 2;
+    if (sup_geom_is_(L, 0, "dimension")) {
+        if (L->ntok != 2 || !(sup_geom_is_(L, 1, "2") || sup_geom_is_(L, 1, "3")))
+            return sup_geom_fail_(err, SUP_GEOMETRY_EPARSE, L->line,
+                                  "expected 'dimension 2' or 'dimension 3'");
+        if (sup_geom_is_(L, 1, "3")) {
+            if (!ps->allow3d) return sup_geom_no3d_(L, err);
+            ps->dim = 3;
+        }
+        if ((st = sup_geom_expect_(L, err, "'particles N'"))) return st;
+    }
     if (!sup_geom_is_(L, 0, "particles") || L->ntok != 2)
         return sup_geom_fail_(err, SUP_GEOMETRY_EPARSE, L->line,
                               "expected 'particles N', got '%s'%s", sup_geom_tok_(L, 0).s,
@@ -502,8 +551,9 @@ static inline int sup_geom_native_(sup_geom_lex_ *L, sup_geom_pass_ *ps, sup_geo
     if ((st = sup_geom_count_(L, 1, "particle", &np, err))) return st;
     cline = L->line;
     for (k = 0; k < np; k++) {
-        double x = 0, y = 0, r = 0;
+        double x = 0, y = 0, z = 0, r = 0;
         long long tag = 0;
+        int d3 = ps->dim == 3;
         if (!sup_geom_next_(L, err, &st)) {
             if (st) return st;
             return sup_geom_fail_(err, SUP_GEOMETRY_EPARSE, sup_geom_eof_line_(L),
@@ -516,23 +566,26 @@ static inline int sup_geom_native_(sup_geom_lex_ *L, sup_geom_pass_ *ps, sup_geo
                                   "'bonds' after %d particle lines, but line %ld says "
                                   "'particles %d'",
                                   k, cline, np);
-        if (L->ntok != 3 && L->ntok != 4)
+        if (L->ntok != 3 + d3 && L->ntok != 4 + d3)
             return sup_geom_fail_(err, SUP_GEOMETRY_EPARSE, L->line,
-                                  "a particle line is 'x y radius [tag]', got %s%d words",
+                                  "a particle line is '%s', got %s%d words",
+                                  d3 ? "x y z radius [tag]" : "x y radius [tag]",
                                   L->ntok > SUP_GEOM_MAXTOK_ ? "more than " : "",
                                   L->ntok > SUP_GEOM_MAXTOK_ ? SUP_GEOM_MAXTOK_ : L->ntok);
         if ((st = sup_geom_num_(L, 0, "x", &x, err))) return st;
         if ((st = sup_geom_num_(L, 1, "y", &y, err))) return st;
-        if ((st = sup_geom_num_(L, 2, "radius", &r, err))) return st;
+        if (d3 && (st = sup_geom_num_(L, 2, "z", &z, err))) return st;
+        if ((st = sup_geom_num_(L, 2 + d3, "radius", &r, err))) return st;
         if (!(r > 0))
             return sup_geom_fail_(err, SUP_GEOMETRY_EPARSE, L->line,
-                                  "radius must be > 0, got '%s'", sup_geom_tok_(L, 2).s);
-        if (L->ntok == 4 &&
-            (st = sup_geom_intv_(L, 3, "tag", INT_MIN, INT_MAX, &tag, err)))
+                                  "radius must be > 0, got '%s'", sup_geom_tok_(L, 2 + d3).s);
+        if (L->ntok == 4 + d3 &&
+            (st = sup_geom_intv_(L, 3 + d3, "tag", INT_MIN, INT_MAX, &tag, err)))
             return st;
         if (ps->mode == SUP_GEOM_WRITE_ && k < o->cap_p) {
             o->x[k] = x;
             o->y[k] = y;
+            if (o->z) o->z[k] = z;
             o->radius[k] = r;
             if (o->tag) o->tag[k] = (int)tag;
         }
@@ -628,13 +681,15 @@ static inline int sup_geom_gengeo_(sup_geom_lex_ *L, sup_geom_pass_ *ps, sup_geo
                                   "a PeriodicBoundaries flag must be 0 or 1, got '%s'",
                                   sup_geom_tok_(L, k).s);
     if ((st = sup_geom_expect_(L, err, "'BeginParticles'"))) return st;
+    ps->dim = 2;
     if (sup_geom_is_(L, 0, "Dimension")) {
         if (L->ntok != 2 || !(sup_geom_is_(L, 1, "2D") || sup_geom_is_(L, 1, "3D")))
             return sup_geom_fail_(err, SUP_GEOMETRY_EPARSE, L->line,
                                   "expected 'Dimension 2D' or 'Dimension 3D'");
-        if (sup_geom_is_(L, 1, "3D"))
-            return sup_geom_fail_(err, SUP_GEOMETRY_EUNSUPPORTED, L->line,
-                                  "a 3D geometry: coaldiff reads 2D ones only");
+        if (sup_geom_is_(L, 1, "3D")) {
+            if (!ps->allow3d) return sup_geom_no3d_(L, err);
+            ps->dim = 3;
+        }
         if ((st = sup_geom_expect_(L, err, "'BeginParticles'"))) return st;
     }
     if (L->ntok != 1 || !sup_geom_is_(L, 0, "BeginParticles"))
@@ -679,7 +734,7 @@ static inline int sup_geom_gengeo_(sup_geom_lex_ *L, sup_geom_pass_ *ps, sup_geo
         if ((st = sup_geom_num_(L, 0, "x", &x, err))) return st;
         if ((st = sup_geom_num_(L, 1, "y", &y, err))) return st;
         if ((st = sup_geom_num_(L, 2, "z", &z, err))) return st;
-        if (z != 0)
+        if (z != 0 && ps->dim == 2)
             return sup_geom_fail_(err, SUP_GEOMETRY_EPARSE, L->line,
                                   "z must be 0 in a 2D geometry, got '%s'",
                                   sup_geom_tok_(L, 2).s);
@@ -696,6 +751,7 @@ static inline int sup_geom_gengeo_(sup_geom_lex_ *L, sup_geom_pass_ *ps, sup_geo
         } else if (ps->mode == SUP_GEOM_WRITE_ && k < o->cap_p) {
             o->x[k] = x;
             o->y[k] = y;
+            if (o->z) o->z[k] = z;
             o->radius[k] = r;
             if (o->tag) o->tag[k] = (int)tag;
         }
@@ -781,6 +837,7 @@ static inline int sup_geom_scan_(const char *buf, size_t len, sup_geom_pass_ *ps
     sup_geom_lex_init_(&L, buf, len);
     ps->np = ps->nb = 0;
     ps->format = SUP_GEOMETRY_UNKNOWN;
+    ps->dim = 2;
     if (!sup_geom_next_(&L, err, &st)) {
         if (st) return st;
         return sup_geom_fail_(err, SUP_GEOMETRY_EPARSE, sup_geom_eof_line_(&L),
@@ -820,8 +877,8 @@ static inline size_t sup_geometry_work_count(int np, int nb)
     return (np > 0 ? (size_t)np : 0) + (nb > 0 ? (size_t)nb : 0);
 }
 
-static inline int sup_geometry_counts(const char *buf, size_t len, int *np, int *nb,
-                                      sup_geometry_error *err)
+static inline int sup_geom_counts_(const char *buf, size_t len, int allow3d, int *np, int *nb,
+                                   int *dim, sup_geometry_error *err)
 {
     sup_geometry_error local;
     sup_geom_pass_ ps;
@@ -832,12 +889,26 @@ static inline int sup_geometry_counts(const char *buf, size_t len, int *np, int 
     if (!buf) buf = "";
     memset(&ps, 0, sizeof ps);
     ps.mode = SUP_GEOM_CHECK_;
+    ps.allow3d = allow3d;
     st = sup_geom_scan_(buf, len, &ps, err);
     if (st) return st;
     if (np) *np = ps.np;
     if (nb) *nb = ps.nb;
+    if (dim) *dim = ps.dim;
     sup_geom_ok_(err);
     return SUP_GEOMETRY_OK;
+}
+
+static inline int sup_geometry_counts(const char *buf, size_t len, int *np, int *nb,
+                                      sup_geometry_error *err)
+{
+    return sup_geom_counts_(buf, len, 0, np, nb, NULL, err);
+}
+
+static inline int sup_geometry_counts_any(const char *buf, size_t len, int *np, int *nb,
+                                          int *dim, sup_geometry_error *err)
+{
+    return sup_geom_counts_(buf, len, 1, np, nb, dim, err);
 }
 
 static inline int sup_geometry_read(const char *buf, size_t len, sup_geometry_out *o,
@@ -850,6 +921,7 @@ static inline int sup_geometry_read(const char *buf, size_t len, sup_geometry_ou
     if (!o) return sup_geom_fail_(err, SUP_GEOMETRY_EARG, 0, "sup_geometry_read: out is NULL");
     o->np = o->nb = 0;
     o->format = SUP_GEOMETRY_UNKNOWN;
+    o->dim = 2;
     if (!buf && len > 0)
         return sup_geom_fail_(err, SUP_GEOMETRY_EARG, 0, "sup_geometry_read: buf is NULL");
     if (!buf) buf = "";
@@ -859,10 +931,12 @@ static inline int sup_geometry_read(const char *buf, size_t len, sup_geometry_ou
     memset(&ps, 0, sizeof ps);
     ps.mode = SUP_GEOM_CHECK_;
     ps.o = o;
+    ps.allow3d = o->z != NULL;
     if ((st = sup_geom_scan_(buf, len, &ps, err))) return st;
     o->np = ps.np;
     o->nb = ps.nb;
     o->format = ps.format;
+    o->dim = ps.dim;
     if ((ps.np > 0 && (!o->x || !o->y || !o->radius)) || (ps.nb > 0 && (!o->bi || !o->bj)))
         return sup_geom_fail_(err, SUP_GEOMETRY_EARG, 0,
                               "sup_geometry_read: NULL output array for %d particles and %d "
@@ -896,10 +970,12 @@ static inline void sup_geometry_free(sup_geometry *g)
     free(g->bi);
     free(g->bj);
     free(g->btag);
+    free(g->z);
     memset(g, 0, sizeof *g);
 }
 
-static inline int sup_geometry_load(const char *path, sup_geometry *g, sup_geometry_error *err)
+static inline int sup_geom_load_(const char *path, int allow3d, sup_geometry *g,
+                                 sup_geometry_error *err)
 {
     sup_geometry_error local;
     sup_geometry_out o;
@@ -937,7 +1013,7 @@ static inline int sup_geometry_load(const char *path, sup_geometry *g, sup_geome
         return sup_geom_fail_(err, SUP_GEOMETRY_EIO, 0, "cannot read: %s", strerror(e));
     }
     fclose(f);
-    if ((st = sup_geometry_counts(buf, len, &np, &nb, err))) {
+    if ((st = sup_geom_counts_(buf, len, allow3d, &np, &nb, NULL, err))) {
         free(buf);
         return st;
     }
@@ -951,6 +1027,7 @@ static inline int sup_geometry_load(const char *path, sup_geometry *g, sup_geome
         o.bi = (int *)malloc(mb * sizeof(int));
         o.bj = (int *)malloc(mb * sizeof(int));
         o.btag = (int *)malloc(mb * sizeof(int));
+        o.z = allow3d ? (double *)malloc(mp * sizeof(double)) : NULL;
         o.cap_work = sup_geometry_work_count(np, nb);
         o.work = (sup_geometry_work *)malloc((o.cap_work ? o.cap_work : 1) *
                                              sizeof(sup_geometry_work));
@@ -964,7 +1041,9 @@ static inline int sup_geometry_load(const char *path, sup_geometry *g, sup_geome
     g->bi = o.bi;
     g->bj = o.bj;
     g->btag = o.btag;
-    if (!o.x || !o.y || !o.radius || !o.tag || !o.bi || !o.bj || !o.btag || !o.work) {
+    g->z = o.z;
+    if (!o.x || !o.y || !o.radius || !o.tag || !o.bi || !o.bj || !o.btag || !o.work ||
+        (allow3d && !o.z)) {
         st = sup_geom_fail_(err, SUP_GEOMETRY_ENOMEM, 0,
                             "out of memory for %d particles and %d bonds", np, nb);
     } else {
@@ -979,7 +1058,19 @@ static inline int sup_geometry_load(const char *path, sup_geometry *g, sup_geome
     g->np = o.np;
     g->nb = o.nb;
     g->format = o.format;
+    g->dim = o.dim;
     return SUP_GEOMETRY_OK;
+}
+
+static inline int sup_geometry_load(const char *path, sup_geometry *g, sup_geometry_error *err)
+{
+    return sup_geom_load_(path, 0, g, err);
+}
+
+static inline int sup_geometry_load_any(const char *path, sup_geometry *g,
+                                        sup_geometry_error *err)
+{
+    return sup_geom_load_(path, 1, g, err);
 }
 
 static inline int sup_geometry_write_fp(FILE *f, int np, const double *x, const double *y,
@@ -995,6 +1086,24 @@ static inline int sup_geometry_write_fp(FILE *f, int np, const double *x, const 
     fprintf(f, "coaldiff-geometry 1\nparticles %d\n", np);
     for (k = 0; k < np; k++)
         fprintf(f, "%.17g %.17g %.17g %d\n", x[k], y[k], radius[k], tag ? tag[k] : 0);
+    fprintf(f, "bonds %d\n", nb);
+    for (k = 0; k < nb; k++) fprintf(f, "%d %d %d\n", bi[k], bj[k], btag ? btag[k] : 0);
+    return ferror(f) ? -1 : 0;
+}
+
+static inline int sup_geometry_write3_fp(FILE *f, int np, const double *x, const double *y,
+                                         const double *z, const double *radius, const int *tag,
+                                         int nb, const int *bi, const int *bj, const int *btag)
+{
+    int k;
+    if (!f || np < 0 || nb < 0 || (np > 0 && (!x || !y || !z || !radius)) ||
+        (nb > 0 && (!bi || !bj))) {
+        errno = EINVAL;
+        return -1;
+    }
+    fprintf(f, "coaldiff-geometry 1\ndimension 3\nparticles %d\n", np);
+    for (k = 0; k < np; k++)
+        fprintf(f, "%.17g %.17g %.17g %.17g %d\n", x[k], y[k], z[k], radius[k], tag ? tag[k] : 0);
     fprintf(f, "bonds %d\n", nb);
     for (k = 0; k < nb; k++) fprintf(f, "%d %d %d\n", bi[k], bj[k], btag ? btag[k] : 0);
     return ferror(f) ? -1 : 0;
