@@ -11,15 +11,15 @@ BUILD   ?= build
 
 HEADERS  = coaldiff.h dem.h lbm.h
 SUPPORT  = $(wildcard examples/support/*.h)
-EXAMPLES = sheet cylinder minimal crush crush_fluid dp_cost
-TESTS    = test_coaldiff test_coaldiff_float test_coaldiff_faults test_integrators test_extremes test_extremes_mech test_cylinder test_dem test_dem_mechanics test_geometry test_lbm test_cells test_cells_float
+EXAMPLES = sheet cylinder minimal crush crush_fluid dp_cost calibrate laguerre
+TESTS    = test_coaldiff test_coaldiff_float test_coaldiff_faults test_integrators test_extremes test_extremes_mech test_cylinder test_dem test_dem_mechanics test_geometry test_lbm test_cells test_cells_float test_packings
 BENCHES  = bench_links
 
 EXAMPLE_BINS = $(addprefix $(BUILD)/,$(EXAMPLES))
 TEST_BINS    = $(addprefix $(BUILD)/,$(TESTS))
 BENCH_BINS   = $(addprefix $(BUILD)/,$(BENCHES))
 
-.PHONY: all examples tests benches run test bench install uninstall clean deps tradeoff fuzz crush crush-fluid dp-cost
+.PHONY: all examples tests benches run test bench install uninstall clean deps tradeoff fuzz crush crush-fluid dp-cost calibrate laguerre
 
 all: examples tests benches
 
@@ -31,6 +31,16 @@ $(BUILD):
 	mkdir -p $(BUILD)
 
 $(BUILD)/%: examples/%.c $(HEADERS) $(SUPPORT) examples/crush_scene.h | $(BUILD)
+	$(CC) $(CFLAGS) -I. $< -o $@ $(LDFLAGS) $(LDLIBS)
+
+# The sheet test on any packing (examples/cells_scene.h), shared by calibrate and laguerre.
+$(BUILD)/calibrate: examples/calibrate.c examples/cells_scene.h coaldiff.h $(SUPPORT) | $(BUILD)
+	$(CC) $(CFLAGS) -I. $< -o $@ $(LDFLAGS) $(LDLIBS)
+
+$(BUILD)/laguerre: examples/laguerre.c examples/cells_scene.h $(HEADERS) $(SUPPORT) | $(BUILD)
+	$(CC) $(CFLAGS) -I. $< -o $@ $(LDFLAGS) $(LDLIBS)
+
+$(BUILD)/test_packings: tests/test_packings.c tests/check.h examples/cells_scene.h $(HEADERS) $(SUPPORT) | $(BUILD)
 	$(CC) $(CFLAGS) -I. $< -o $@ $(LDFLAGS) $(LDLIBS)
 
 $(BUILD)/test_%: tests/test_%.c tests/check.h tests/dem_test_util.h $(HEADERS) $(SUPPORT) | $(BUILD)
@@ -55,6 +65,16 @@ tradeoff: $(BUILD)/tradeoff $(BUILD)/tradeoff_fluid
 # What small D_p costs at a fixed mechanical step, per integrator: the sheet and the crushing scene (~35 s).
 dp-cost: $(BUILD)/dp_cost
 	$(BUILD)/dp_cost
+
+# D_m of a packing along each axis, the uniform rule against the Laguerre cells (about a second):
+# ./build/calibrate --geometry FILE for your own packing.
+calibrate: $(BUILD)/calibrate
+	$(BUILD)/calibrate --geometry examples/data/dem2d_r4_t40.cdg
+
+# Issue 12's verification: random packings (sheet), the cylinder and the sphere against Crank
+# (about 5 minutes; ./build/laguerre --big 1 adds the 3D packings 40 diameters thick).
+laguerre: $(BUILD)/laguerre
+	$(BUILD)/laguerre
 
 # The paper's Figure 6: the bonded sample crushed while it desorbs, with its defaults.
 crush: $(BUILD)/crush

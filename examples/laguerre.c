@@ -1,0 +1,476 @@
+/* laguerre.c - the Laguerre-cell conductances of coaldiff.h verified on packings that are
+   not lattices (issue 12), every number against Crank's analytic solutions.
+
+   Part "sheet": the plane-sheet test of examples/cells_scene.h (half time, Crank eq. 6,
+   and the steady flux) along every axis of random packings, with the Laguerre
+   conductances and with the paper's uniform rule, and the size study:
+     dem2d_rR_tT   dem_random_pack (dem.h), radius ratio 1:R (radii in [1/R, 1]), about
+                   T mean diameters thick (examples/data, made by --write-samples);
+     gengeo*       GenGeo's InsertGenerator2D / 3D (examples/data/make_gengeo.py);
+     pack3d_rR_tT  dem_random_pack3d (dem.h), made here (seeded; T = 40 with --big 1,
+                   about 3 minutes each).
+   Part "cylinder" (paper Figures 4-5): a disc cut from the hexagonal packing of radius-1
+   disks (every centre within R of the centre disk, dem_disc_build), its cells clipped by
+   the circle of radius a = R + 1 (the particles' outer edge): a regular polygon of N
+   half-planes (facets 0.25 long) whose area is pi a^2; the boundary faces exchange with
+   the surface concentration 0 (cd_cells_boundary), the rest starts at 1. M_t/M_inf =
+   released / (pi a^2) against Crank's eq. 12 at tau = D_m t / a^2, D_m = 1, up to tau = 1.
+   Part "sphere": the same for a ball of radius a cut from FCC (nearest neighbours 2, the
+   spheres whose centre is within a - 1 of a lattice site) and from a random 3D packing
+   (the spheres of pack3d_r2 wholly inside the ball about the box centre), the ball a
+   polyhedron of tangent planes at a Fibonacci set of points (facets of area 0.25) scaled
+   to the ball's volume, against cd_sphere_loss (Crank 6.20).
+   Integrator of the curves: Crank-Nicolson (cd_step) on a time grid that starts at
+   dt_max / 100 and grows as dt = eps t (eps = 0.01; 0.005 with --check-integrator to
+   show the time error): second order, and every mode is resolved (lambda dt < 1) until
+   lambda t > 1/eps, by when it has decayed, so CN's undamped response to unresolved
+   modes never shows.
+
+   Outputs (in --out): laguerre_sheet.csv, laguerre_cylinder.csv, laguerre_sphere.csv.
+   Deterministic: the same numbers on every run. */
+#define _POSIX_C_SOURCE 200809L
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "../coaldiff.h"
+#include "../dem.h"
+#include "support/cli.h"
+#include "support/fs.h"
+#include "support/geometry.h"
+#include "support/progress.h"
+#include "cells_scene.h"
+
+#define PI 3.14159265358979323846
+
+static const char *prog = "laguerre";
+
+/* ---- the packings ------------------------------------------------------------------ */
+
+/* A packing of the sheet study: a file of the data directory, or made here. */
+typedef struct sample_def {
+    const char *name;
+    int dim, ratio, thick; /* made here when file is NULL */
+    const char *file;
+    int big;               /* only with --big 1 */
+} sample_def;
+
+static const sample_def samples[] = {
+    {"dem2d_r2_t10", 2, 2, 10, "dem2d_r2_t10.cdg", 0}, {"dem2d_r2_t20", 2, 2, 20, "dem2d_r2_t20.cdg", 0},
+    {"dem2d_r2_t40", 2, 2, 40, "dem2d_r2_t40.cdg", 0}, {"dem2d_r4_t10", 2, 4, 10, "dem2d_r4_t10.cdg", 0},
+    {"dem2d_r4_t20", 2, 4, 20, "dem2d_r4_t20.cdg", 0}, {"dem2d_r4_t40", 2, 4, 40, "dem2d_r4_t40.cdg", 0},
+    {"gengeo2d_r2", 2, 2, 40, "gengeo2d_r2.geo", 0},   {"gengeo2d_r4", 2, 4, 40, "gengeo2d_r4.geo", 0},
+    {"gengeo3d_r2", 3, 2, 16, "gengeo3d_r2.geo", 0},   {"gengeo3d_r4", 3, 4, 16, "gengeo3d_r4.geo", 0},
+    {"pack3d_r2_t10", 3, 2, 10, NULL, 0},              {"pack3d_r2_t20", 3, 2, 20, NULL, 0},
+    {"pack3d_r2_t40", 3, 2, 40, NULL, 1},              {"pack3d_r4_t10", 3, 4, 10, NULL, 0},
+    {"pack3d_r4_t20", 3, 4, 20, NULL, 0},              {"pack3d_r4_t40", 3, 4, 40, NULL, 1},
+};
+#define NSAMPLES ((int)(sizeof samples / sizeof samples[0]))
+
+/* Radii uniform in [1/ratio, 1]; n for a box about thick mean diameters wide at the packing
+   fraction the packer reaches (0.84 in 2D, 0.63 in 3D). */
+static int packing_count(int dim, int ratio, int thick) {
+    double rmin = 1.0 / ratio, L = thick * (1 + rmin), er2 = (1 - rmin * rmin * rmin) / (3 * (1 - rmin));
+    double er3 = (1 - pow(rmin, 4)) / (4 * (1 - rmin));
+    if (ratio == 1) er2 = er3 = 1;
+    return dim == 2 ? (int)(0.84 * L * L / (PI * er2) + 0.5) : (int)(0.63 * L * L * L / (4.0 / 3 * PI * er3) + 0.5);
+}
+
+/* A packing from dem_random_pack (2D) or dem_random_pack3d (3D), seed 1000 ratio + thick. */
+static int packing_make(int dim, int ratio, int thick, cs_packing *p) {
+    dem_pack_spec sp = dem_default_pack_spec();
+    double box[6];
+    size_t wb;
+    void *w;
+    int st;
+    sp.n = packing_count(dim, ratio, thick);
+    sp.r_min = 1.0 / ratio; sp.r_max = 1; sp.seed = (unsigned long long)(1000 * ratio + thick);
+    wb = dim == 2 ? dem_pack_work_bytes(sp.n) : dem_pack3d_work_bytes(sp.n);
+    w = malloc(wb);
+    if (!w || cs_packing_alloc(p, dim, sp.n, 0) != 0) { free(w); return DEM_ERR_WORK_SIZE; }
+    st = dim == 2 ? dem_random_pack(&sp, p->x, p->y, p->r, w, wb, box)
+                  : dem_random_pack3d(&sp, p->x, p->y, p->z, p->r, w, wb, box);
+    free(w);
+    if (st == DEM_OK) cs_packing_box(p);
+    else cs_packing_free(p);
+    return st;
+}
+
+/* Closes f; 0, or -1 with a message when a write or the close failed. */
+static int close_checked(FILE *f, const char *path) {
+    int bad = ferror(f) != 0;
+    if (fclose(f) != 0) bad = 1;
+    if (bad) fprintf(stderr, "%s: writing %s failed\n", prog, path);
+    return bad ? -1 : 0;
+}
+
+/* --write-samples: the dem_random_pack samples of the data directory. */
+static int write_samples(const char *dir) {
+    int k;
+    for (k = 0; k < NSAMPLES; ++k) {
+        const sample_def *d = samples + k;
+        cs_packing p;
+        char path[1024];
+        FILE *f;
+        int st;
+        if (!d->file || strncmp(d->name, "dem2d", 5) != 0) continue;
+        fprintf(stderr, "%s: making %s (%d disks)\n", prog, d->name, packing_count(2, d->ratio, d->thick));
+        if ((st = packing_make(2, d->ratio, d->thick, &p)) != DEM_OK) {
+            fprintf(stderr, "%s: %s\n", prog, dem_status_message(st));
+            return 1;
+        }
+        if (!(f = sup_open_out(dir, d->file, path, sizeof path))) { cs_packing_free(&p); return 1; }
+        fprintf(f, "# dem_random_pack (dem.h): %d disks, radii uniform in [%g, 1], seed %d, box %.17g x %.17g\n"
+                   "# (examples/laguerre.c --write-samples)\n",
+                p.n, 1.0 / d->ratio, 1000 * d->ratio + d->thick, p.hi[0] - p.lo[0], p.hi[1] - p.lo[1]);
+        st = sup_geometry_write_fp(f, p.n, p.x, p.y, p.r, NULL, 0, NULL, NULL, NULL);
+        cs_packing_free(&p);
+        if (st != 0 || close_checked(f, path) != 0) return 1;
+        printf("%s: wrote %s\n", prog, path);
+    }
+    return 0;
+}
+
+/* ---- part 1: the sheet --------------------------------------------------------------- */
+
+static const char *axis_name = "xyz";
+
+/* One packing: cells, contacts, and per axis and rule the half time and the steady flux;
+   a line each on stdout and two CSV rows. */
+static int sheet_sample(const sample_def *d, const cs_packing *p, FILE *csv, int check) {
+    cs_cells c;
+    int *ci = NULL, *cj = NULL, nc = 0, ax, rule, st, bad = 0;
+    double thick = (p->hi[0] - p->lo[0]) / (2 * p->r_mean);
+    if ((st = cs_cells_build(p, NULL, NULL, 0, NULL, &c)) != CD_OK) {
+        fprintf(stderr, "%s: %s: cells: %s (particle %ld)\n", prog, d->name, cd_status_message(st), c.where);
+        cs_cells_free(&c);
+        return 1;
+    }
+    if (cs_contacts(p, &c, 1e-3, &ci, &cj, &nc) != 0) { cs_cells_free(&c); return 1; }
+    printf("%-14s %dD 1:%d  n = %6d  %5.1f d thick  cells %.2f s  contacts %d (z = %.2f%s)\n", d->name, p->dim,
+           d->ratio, p->n, thick, c.seconds, nc, 2.0 * nc / p->n, p->nb ? ", the file's bonds" : "");
+    for (ax = 0; ax < p->dim; ++ax)
+        for (rule = 0; rule < 2; ++rule) {
+            cs_sheet r;
+            const char *cname = rule == CS_LAGUERRE ? "laguerre" : "uniform";
+            if ((st = cs_sheet_run(p, &c, ax, rule, 1.0, nc, ci, cj, CD_RKL2, &r)) != CD_OK) {
+                fprintf(stderr, "%s: %s %c %s: %s\n", prog, d->name, axis_name[ax], cname, cd_status_message(st));
+                bad = 1;
+                continue;
+            }
+            printf("  %c %-8s half time D_m %.6f (%+.3f%%)  steady flux D_m %.15f (%+.2e)  max|M-eq.6| %.4f"
+                   "  %d links  %.2f + %.2f s\n", axis_name[ax], cname, r.D_half, 100 * (r.D_half - 1), r.D_flux,
+                   r.D_flux - 1, r.max_dev, r.n_links, r.seconds_half, r.seconds_flux);
+            fprintf(csv, "%s,%d,%d,%d,%.4f,%c,%s,half_time,1,%.10g,%.6e,%.6e\n", d->name, p->dim, d->ratio, p->n,
+                    thick, axis_name[ax], cname, r.D_half, r.D_half - 1, r.max_dev);
+            fprintf(csv, "%s,%d,%d,%d,%.4f,%c,%s,steady_flux,1,%.17g,%.6e,\n", d->name, p->dim, d->ratio, p->n,
+                    thick, axis_name[ax], cname, r.D_flux, r.D_flux - 1);
+            if (check && ax == 0 && rule == CS_LAGUERRE) {
+                cs_sheet e;
+                if (cs_sheet_run(p, &c, ax, rule, 1.0, nc, ci, cj, CD_EULER, &e) == CD_OK)
+                    printf("  x laguerre, Euler at the stability limit: D_m %.8f against RKL2 %.8f: %.1e relative"
+                           " (%ld steps against %ld stages)\n", e.D_half, r.D_half, e.D_half / r.D_half - 1,
+                           e.rate_evals, r.rate_evals);
+            }
+        }
+    free(ci); free(cj);
+    cs_cells_free(&c);
+    return bad;
+}
+
+static int part_sheet(const char *data, const char *out, int big, int check) {
+    char path[1024], msg[1400];
+    FILE *csv = sup_open_out(out, "laguerre_sheet.csv", path, sizeof path);
+    int k, bad = 0;
+    if (!csv) return 1;
+    fprintf(csv, "packing,dim,ratio,n,thickness_d,axis,conductance,method,D_m_target,D_m_measured,rel_error,"
+                 "max_dev_eq6\n");
+    for (k = 0; k < NSAMPLES; ++k) {
+        const sample_def *d = samples + k;
+        cs_packing p;
+        if (d->big && !big) continue;
+        if (d->file) {
+            char file[1024];
+            snprintf(file, sizeof file, "%s/%s", data, d->file);
+            if (cs_packing_load(file, &p, msg, sizeof msg) != 0) { fprintf(stderr, "%s: %s\n", prog, msg); bad = 1; continue; }
+        } else {
+            double t0 = sup_now();
+            int st;
+            fprintf(stderr, "%s: packing %s (%d spheres) ...\n", prog, d->name, packing_count(3, d->ratio, d->thick));
+            if ((st = packing_make(3, d->ratio, d->thick, &p)) != DEM_OK) {
+                fprintf(stderr, "%s: %s: %s\n", prog, d->name, dem_status_message(st));
+                bad = 1;
+                continue;
+            }
+            fprintf(stderr, "%s: packed in %.1f s\n", prog, sup_now() - t0);
+        }
+        bad |= sheet_sample(d, &p, csv, check && k == 1);
+        cs_packing_free(&p);
+        fflush(stdout);
+    }
+    if (close_checked(csv, path) != 0) bad = 1;
+    return bad;
+}
+
+/* ---- parts 2 and 3: the cylinder and the sphere --------------------------------------- */
+
+typedef struct curve {
+    double a, max_err, tau_max, mid_err, late_err, measure_err, seconds; /* mid: tau >= 0.01, late: >= 0.05 */
+    long steps;
+    int n, nplanes;
+} curve;
+
+/* The cells of p clipped by the planes, held at 0 on them, 1 inside; Crank-Nicolson on
+   the growing time grid to tau = 1; the largest |M_t/M_inf - Crank| (and over tau >= 0.01,
+   >= 0.05). sphere: cd_sphere_loss, else cd_cylinder_loss, at the radius a of the disc or
+   ball of the cells' total measure (the polygon's area is pi a^2 by construction, the
+   polyhedron's volume 4/3 pi a^3 (1 + 5e-4 / a^2)). */
+static int curve_run(const cs_packing *p, double a, int nplanes, const double *planes, int sphere, double eps,
+                     curve *r) {
+    double lo[3] = {-a - 1, -a - 1, -a - 1}, hi[3] = {a + 1, a + 1, a + 1}, *plane_c, V, t = 0, t0;
+    double t_start = sup_now();
+    cs_cells c;
+    cs_net q;
+    int i, st, np = 2 * p->dim + nplanes;
+    long where;
+    if (p->dim == 2) { lo[2] = 0; hi[2] = 1; }
+    if ((st = cs_cells_build(p, lo, hi, nplanes, planes, &c)) != CD_OK) { cs_cells_free(&c); return st; }
+    st = cs_net_build(p, &c, CS_LAGUERRE, 1.0, 0, NULL, NULL, &q);
+    plane_c = (double *)cs_alloc((size_t)np, sizeof(double));
+    if (st == CD_OK && !plane_c) st = CD_ERR_WORK_SIZE;
+    for (i = 0; st == CD_OK && i < np; ++i) plane_c[i] = i < 2 * p->dim ? NAN : 0.0;
+    if (st == CD_OK) st = cd_cells_boundary(&c.s, &c.o, 1.0, plane_c, q.k, q.ce, &where);
+    free(plane_c);
+    V = c.o.stats.total_measure;
+    memset(r, 0, sizeof *r);
+    r->measure_err = (sphere ? V / (4.0 / 3 * PI * a * a * a) : V / (PI * a * a)) - 1; /* the body against a */
+    a = sphere ? cbrt(V / (4.0 / 3 * PI)) : sqrt(V / PI);
+    r->a = a; r->n = p->n; r->nplanes = nplanes;
+    for (i = 0; i < p->n; ++i) {
+        if (q.role[i] != CD_FIXED) q.role[i] = q.k[i] > 0 ? CD_EXPOSED : CD_FREE;
+        q.c[i] = 1;
+    }
+    if (st == CD_OK && !(q.s.work = cs_alloc(q.s.work_bytes = cd_work_bytes(&q.s, CD_CRANK_NICOLSON), 1)))
+        st = CD_ERR_WORK_SIZE;
+    if (st == CD_OK) st = cd_check(&q.s, &where);
+    if (st == CD_OK) st = cd_prepare(&q.s);
+    t0 = 0.01 * q.s.dt_max;
+    while (st == CD_OK && t < a * a) {
+        double dt = eps * t > t0 ? eps * t : t0, M, tau, e;
+        if ((st = cd_step(&q.s, CD_CRANK_NICOLSON, dt)) != CD_OK) break;
+        t += dt;
+        r->steps++;
+        M = q.s.released / V;
+        tau = t / (a * a);
+        e = fabs(M - (sphere ? cd_sphere_loss(tau, 1e-12) : cd_cylinder_loss(tau, 1e-12)));
+        if (e > r->max_err) { r->max_err = e; r->tau_max = tau; }
+        if (tau >= 0.01 && e > r->mid_err) r->mid_err = e;
+        if (tau >= 0.05 && e > r->late_err) r->late_err = e;
+    }
+    r->seconds = sup_now() - t_start;
+    cs_net_free(&q);
+    cs_cells_free(&c);
+    return st;
+}
+
+/* The regular polygon of N = ceil(2 pi a / 0.25) tangent half-planes n.x <= b whose area,
+   N b^2 tan(pi/N), is pi a^2. *planes allocated here. */
+static int circle_planes(double a, double **planes) {
+    int N = (int)ceil(2 * PI * a / 0.25), k;
+    double b = a * sqrt(PI / (N * tan(PI / N)));
+    if (!(*planes = (double *)malloc(sizeof(double) * 3 * (size_t)N))) return -1;
+    for (k = 0; k < N; ++k) {
+        (*planes)[3 * k] = cos(2 * PI * k / N);
+        (*planes)[3 * k + 1] = sin(2 * PI * k / N);
+        (*planes)[3 * k + 2] = b;
+    }
+    return N;
+}
+
+/* The polyhedron of tangent planes at N = ceil(4 pi a^2) Fibonacci points (facets of unit area) on the
+   sphere of radius a (curve_run compares at the radius of the ball of its volume). */
+static int ball_planes(double a, double **planes) {
+    int N = (int)ceil(4 * PI * a * a), k;
+    double ga = PI * (3 - sqrt(5.0));
+    if (!(*planes = (double *)malloc(sizeof(double) * 4 * (size_t)N))) return -1;
+    for (k = 0; k < N; ++k) {
+        double zk = 1 - (2 * k + 1.0) / N, rk = sqrt(1 - zk * zk);
+        (*planes)[4 * k] = rk * cos(ga * k);
+        (*planes)[4 * k + 1] = rk * sin(ga * k);
+        (*planes)[4 * k + 2] = zk;
+        (*planes)[4 * k + 3] = a;
+    }
+    return N;
+}
+
+static double order(double e0, double e1, double a0, double a1) { return log(e0 / e1) / log(a1 / a0); }
+
+static const char *curve_head = "%-10s %8s %9s %7s %9s %8s %6s %9s %6s %9s %6s %7s\n";
+static const char *curve_csv_head = "packing,a,particles,planes,max_abs_err,tau_at_max,order,max_abs_err_tau_ge_0.01,"
+                                    "order_0.01,max_abs_err_tau_ge_0.05,order_0.05,steps\n";
+
+/* One row: the three windows' largest errors, each with its order from the row before. */
+static void curve_print(FILE *csv, const char *name, const curve *r, const curve *prev) {
+    double o1 = prev ? order(prev->max_err, r->max_err, prev->a, r->a) : NAN;
+    double o2 = prev ? order(prev->mid_err, r->mid_err, prev->a, r->a) : NAN;
+    double o3 = prev ? order(prev->late_err, r->late_err, prev->a, r->a) : NAN;
+    printf("%-10s %8.3f %9d %7d %9.6f %8.5f %6.2f %9.6f %6.2f %9.6f %6.2f %7.2f\n", name, r->a, r->n, r->nplanes,
+           r->max_err, r->tau_max, o1, r->mid_err, o2, r->late_err, o3, r->seconds);
+    fprintf(csv, "%s,%.6f,%d,%d,%.6e,%.6e,%.4f,%.6e,%.4f,%.6e,%.4f,%ld\n", name, r->a, r->n, r->nplanes, r->max_err,
+            r->tau_max, o1, r->mid_err, o2, r->late_err, o3, r->steps);
+    if (fabs(r->measure_err) > 1e-12) printf("  (the body's measure is %+.1e from that of the nominal radius)\n", r->measure_err);
+}
+
+static int part_cylinder(const char *out, int check) {
+    static const double radii[5] = {10, 20, 40, 80, 160};
+    char path[1024];
+    FILE *csv = sup_open_out(out, "laguerre_cylinder.csv", path, sizeof path);
+    curve prev = {0, 0, 0, 0, 0, 0, 0, 0, 0, 0};
+    int k, bad = 0;
+    if (!csv) return 1;
+    fprintf(csv, "%s", curve_csv_head);
+    printf("cylinder: hexagonal disc, cells clipped by the circle a = R + 1, rim exposed through its boundary faces\n");
+    printf(curve_head, "packing", "a", "particles", "planes", "max_err", "at tau", "order", "tau>=.01", "order",
+           "tau>=.05", "order", "seconds");
+    for (k = 0; k < 5; ++k) {
+        dem_disc spec = dem_default_disc();
+        cs_packing p;
+        curve r;
+        double *planes = NULL;
+        int n, nl, st, N, i;
+        spec.radius = radii[k]; spec.disk_radius = 1;
+        if (dem_disc_counts(&spec, &n, &nl) != DEM_OK || cs_packing_alloc(&p, 2, n, nl) != 0) return 1;
+        if (dem_disc_build(&spec, p.x, p.y, NULL, n, p.bi, p.bj, nl) != DEM_OK) return 1;
+        for (i = 0; i < n; ++i) p.r[i] = 1;
+        cs_packing_box(&p);
+        N = circle_planes(radii[k] + 1, &planes);
+        st = N > 0 ? curve_run(&p, radii[k] + 1, N, planes, 0, 0.01, &r) : CD_ERR_WORK_SIZE;
+        if (st != CD_OK) { fprintf(stderr, "%s: cylinder R = %g: %s\n", prog, radii[k], cd_status_message(st)); bad = 1; }
+        else {
+            curve_print(csv, "hex_disc", &r, k ? &prev : NULL);
+            if (check && radii[k] == 40) {
+                curve h;
+                if (curve_run(&p, radii[k] + 1, N, planes, 0, 0.005, &h) == CD_OK)
+                    printf("  R = 40 with eps = 0.005: max_err %.6f (%+.1e: the time error)\n", h.max_err, h.max_err - r.max_err);
+            }
+            prev = r;
+        }
+        free(planes);
+        cs_packing_free(&p);
+        fflush(stdout);
+    }
+    return close_checked(csv, path) != 0 || bad;
+}
+
+/* The FCC spheres (radius 1, nearest neighbours 2) whose centre is within R of the origin,
+   a lattice site. */
+static int fcc_ball(double R, cs_packing *p) {
+    static const double basis[4][3] = {{0, 0, 0}, {0.5, 0.5, 0}, {0.5, 0, 0.5}, {0, 0.5, 0.5}};
+    double ac = 2 * CS_SQRT2;
+    int m = (int)ceil(R / ac) + 1, pass, i, j, k, b, n = 0;
+    for (pass = 0; pass < 2; ++pass) {
+        if (pass == 1 && cs_packing_alloc(p, 3, n, 0) != 0) return -1;
+        n = 0;
+        for (i = -m; i <= m; ++i)
+            for (j = -m; j <= m; ++j)
+                for (k = -m; k <= m; ++k)
+                    for (b = 0; b < 4; ++b) {
+                        double x = ac * (i + basis[b][0]), y = ac * (j + basis[b][1]), z = ac * (k + basis[b][2]);
+                        if (x * x + y * y + z * z > R * R * (1 + 1e-12)) continue;
+                        if (pass == 1) { p->x[n] = x; p->y[n] = y; p->z[n] = z; p->r[n] = 1; }
+                        ++n;
+                    }
+    }
+    cs_packing_box(p);
+    return 0;
+}
+
+/* The spheres of pk wholly inside the ball of radius a about the box centre, centred. */
+static int random_ball(const cs_packing *pk, double a, cs_packing *p) {
+    double c[3];
+    int i, k, n = 0, pass;
+    for (k = 0; k < 3; ++k) c[k] = 0.5 * (pk->lo[k] + pk->hi[k]);
+    for (pass = 0; pass < 2; ++pass) {
+        if (pass == 1 && cs_packing_alloc(p, 3, n, 0) != 0) return -1;
+        n = 0;
+        for (i = 0; i < pk->n; ++i) {
+            double dx = pk->x[i] - c[0], dy = pk->y[i] - c[1], dz = pk->z[i] - c[2];
+            if (sqrt(dx * dx + dy * dy + dz * dz) + pk->r[i] > a) continue;
+            if (pass == 1) { p->x[n] = dx; p->y[n] = dy; p->z[n] = dz; p->r[n] = pk->r[i]; }
+            ++n;
+        }
+    }
+    cs_packing_box(p);
+    return 0;
+}
+
+static int part_sphere(const char *out, int big) {
+    static const double fcc_R[4] = {4, 8, 16, 32};
+    char path[1024];
+    FILE *csv = sup_open_out(out, "laguerre_sphere.csv", path, sizeof path);
+    cs_packing pk;
+    curve prev = {0, 0, 0, 0, 0, 0, 0, 0, 0, 0};
+    int k, bad = 0, nr = big ? 3 : 2, st;
+    if (!csv) return 1;
+    fprintf(csv, "%s", curve_csv_head);
+    printf("sphere: cells clipped by the ball (a polyhedron of its volume), surface exposed through the boundary faces\n");
+    printf(curve_head, "packing", "a", "particles", "planes", "max_err", "at tau", "order", "tau>=.01", "order",
+           "tau>=.05", "order", "seconds");
+    for (k = 0; k < 4 + nr; ++k) {
+        cs_packing p;
+        curve r;
+        double *planes = NULL, a;
+        const char *name = k < 4 ? "fcc" : "pack3d_r2";
+        int N;
+        if (k == 4) { /* the random packing the balls are cut from */
+            fprintf(stderr, "%s: packing pack3d_r2_t%d ...\n", prog, big ? 40 : 20);
+            if ((st = packing_make(3, 2, big ? 40 : 20, &pk)) != DEM_OK) { fprintf(stderr, "%s: %s\n", prog, dem_status_message(st)); break; }
+        }
+        a = k < 4 ? fcc_R[k] + 1 : 1.5 * (k == 4 ? 4 : k == 5 ? 8 : 16); /* random: 4, 8, 16 mean diameters */
+        if ((k < 4 ? fcc_ball(fcc_R[k], &p) : random_ball(&pk, a, &p)) != 0) { bad = 1; break; }
+        N = ball_planes(a, &planes);
+        st = N > 0 ? curve_run(&p, a, N, planes, 1, 0.01, &r) : CD_ERR_WORK_SIZE;
+        if (st != CD_OK) { fprintf(stderr, "%s: sphere %s a = %g: %s\n", prog, name, a, cd_status_message(st)); bad = 1; }
+        else {
+            curve_print(csv, name, &r, k != 0 && k != 4 ? &prev : NULL);
+            prev = r;
+        }
+        free(planes);
+        cs_packing_free(&p);
+        fflush(stdout);
+    }
+    if (4 + nr > 4) cs_packing_free(&pk);
+    return close_checked(csv, path) != 0 || bad;
+}
+
+/* ---- main -------------------------------------------------------------------------- */
+
+int main(int argc, char **argv) {
+    static const char *const parts[3] = {"sheet", "cylinder", "sphere"};
+    const char *part = "sheet,cylinder,sphere", *out = "out", *data = "examples/data", *write_dir = "";
+    int big = 0, check = 0, bad = 0, st;
+    double t0 = sup_now();
+    sup_option opts[] = {
+        {"--part", SUP_OPT_STRING, &part, NULL, 0, "what to run: a comma list of sheet, cylinder, sphere", SUP_RANGE_NONE, 0, 0},
+        {"--data", SUP_OPT_STRING, &data, NULL, 0, "folder of the shipped packings", SUP_RANGE_NONE, 0, 0},
+        {"--out", SUP_OPT_STRING, &out, NULL, 0, "output folder", SUP_RANGE_NONE, 0, 0},
+        {"--big", SUP_OPT_INT, &big, NULL, 0, "1: also the 3D packings 40 mean diameters thick (about 3 minutes each "
+         "to pack) and a ball of 16 mean diameters", SUP_MIN | SUP_MAX, 0, 1},
+        {"--check-integrator", SUP_OPT_INT, &check, NULL, 0, "1: also the half time by Euler at the stability limit "
+         "(one packing) and the cylinder at R = 40 with half the time steps", SUP_MIN | SUP_MAX, 0, 1},
+        {"--write-samples", SUP_OPT_STRING, &write_dir, NULL, 0, "make the dem_random_pack samples into this folder and "
+         "stop", SUP_RANGE_NONE, 0, 0},
+    };
+    st = sup_parse(argc, argv, prog, "Laguerre-cell conductances on random packings, the cylinder and the sphere "
+                   "against Crank (issue 12).", opts, (int)(sizeof opts / sizeof opts[0]));
+    if (st) return st > 0 ? 0 : 2;
+    if (*write_dir) return write_samples(write_dir);
+    if (!sup_list_valid(prog, "part", part, parts, 3)) return 2;
+    if (sup_mkdir_p(out)) return 1;
+    if (sup_list_has(part, "sheet")) bad |= part_sheet(data, out, big, check);
+    if (sup_list_has(part, "cylinder")) bad |= part_cylinder(out, check);
+    if (sup_list_has(part, "sphere")) bad |= part_sphere(out, big);
+    printf("%s: %.1f s; wrote %s/laguerre_{sheet,cylinder,sphere}.csv\n", prog, sup_now() - t0, out);
+    return bad ? 1 : 0;
+}
