@@ -2071,30 +2071,37 @@ DEM_FN int dem_random_pack(const dem_pack_spec *spec, dem_real *x, dem_real *y, 
 
 /* ==== the random dense packing of spheres (3D) ================================================
 
-   dem_pack3d_work_bytes(n)                                  scratch of the sphere packer
+   dem_pack3d_work_bytes(n)                                      scratch of the sphere packer
    dem_random_pack3d(&spec, x, y, z, r, work, work_bytes, box)   a jammed random packing
 
-   The 3D sample builder for a host whose spheres diffuse with coaldiff.h (the mechanics of
-   this header are 2D). The spec is dem_pack_spec: n spheres, radii uniform in
-   [r_min, r_max], the box [0, aspect L] x [0, L] x [0, L], the seed. Soft-sphere jamming
-   (O'Hern, Silbert, Liu and Nagel 2003), frictionless: the spheres are dropped at random
-   (overlapping) into a box of packing fraction 0.68, and the energy of harmonic overlaps
-   with each other and with the six walls, sum (1/2) delta^2, is minimised by FIRE (Bitzek et
-   al. 2006, with the semi-implicit Euler and the backstep of Guenole et al. 2020; unit
-   masses and stiffness) until no sphere's net force exceeds 1% of the target contact
-   force. The box is then scaled (positions affinely) and the packing relaxed again, by the
-   secant on the mean overlap of the contacts and by bisection across the unjamming
-   point, until that mean overlap is within 10% of 1e-3 r_mean: a jammed, isotropic
-   packing (volume fraction near 0.63 for 1:2 in a box whose walls order the first
-   layers; the bulk random close packing is 0.64), overlapping by about 1e-3 r_mean, as
-   dem_random_pack's disks do. Rattlers (spheres without a contact) stay where the
-   minimisation left them. Deterministic for a seed (SplitMix64).
-   Cost: O(n) per iteration (a cell grid and a Verlet list with a skin of 0.3 r_min);
-   tens of thousands of iterations in all; about 20 us per sphere on one core for 1e4
-   to 1e5 spheres at 1:2 (measured: see the function).
-   Why not dynamics with moving walls as in 2D: near jamming a damped simulation needs its
-   wall speed far below the sound speed and so ~1e6 steps; the minimiser reaches the same
-   kind of state (frictionless, force-balanced) at a fixed volume in ~1e4 iterations. */
+   The 3D sample builder, for a host whose spheres diffuse with coaldiff.h (this header's
+   mechanics are 2D). The spec is dem_pack_spec: n spheres, radii uniform in
+   [r_min, r_max], the box [0, aspect L] x [0, L] x [0, L], the seed (SplitMix64:
+   deterministic, no global state). Soft-sphere jamming (O'Hern, Silbert, Liu and Nagel
+   2003), frictionless: the spheres are dropped at random, overlapping, into a box of
+   packing fraction 0.66, and the energy of harmonic overlaps with each other and with the
+   six walls, sum delta^2 / 2 (unit stiffness and masses), is minimised by FIRE (Bitzek et
+   al. 2006: velocity mixing, a step that grows while the power F.v stays positive; half a
+   step back and a restart when it turns negative). The box is then scaled, the positions
+   with it, and the packing relaxed again, by the secant on the mean overlap of the
+   contacts and by bisection across the unjamming point, until that mean overlap is within
+   10% of 1e-3 r_mean (the window widens by 10% every 20 tries when a small sample's mean
+   is noisy), the last relaxation to a largest net force of 2% of the contact force
+   1e-3 r_mean (30% while the box is being found). The result is a jammed, frictionless,
+   isotropic packing overlapping by about 1e-3 r_mean, as dem_random_pack's disks do:
+   measured at 1:2, volume fraction 0.58 (400 spheres), 0.62 (3000) and 0.63 (2e4) as the
+   share of the loose layers at the walls falls (random close packing: 0.64), 6.0 contacts
+   per sphere that has any (the isostatic 2 x 3), 8% rattlers with none
+   (tests/test_packings.c recomputes the overlaps and forces). Why not dynamics with
+   servo-driven walls as in 2D: near jamming a damped simulation needs its walls far slower
+   than sound and ~1e6 steps, where the minimiser reaches the same kind of force-balanced
+   state at fixed volumes in ~1e4 iterations.
+   Cost: O(n) per iteration (a cell grid and a Verlet list with a skin of 0.3 r_min, the
+   spheres sorted by cell first), about 1e4 iterations in all, slowly rising with n: 1.4 s
+   for 1083 spheres, 23 s for 8663, 1:2 (one core of a shared 2-vCPU VM). Work:
+   3n doubles each for positions, velocities, forces and the positions at the last list
+   build, n for the radii, 2 x (16 n + 64) ints for the list and 2n + 1 for the grid, about
+   230 bytes per sphere. */
 
 DEM_FN int dem__pack3d_n_ok(int n) { return n >= 1 && n <= (INT_MAX - 64) / 16; }
 DEM_FN int dem__pack3d_cap(int n) { return 16 * n + 64; }

@@ -73,7 +73,7 @@ static int calibrate_axis(const cs_packing *p, const cs_cells *c, int axis, doub
         cs_sheet r;
         double v[2];
         int m;
-        if ((st = cs_sheet_run(p, c, axis, rule, dm, nc, ci, cj, CD_RKL2, &r)) != CD_OK) {
+        if ((st = cs_sheet_run(p, c, axis, rule, dm, nc, ci, cj, CD_RKL2, 0, &r)) != CD_OK) {
             fprintf(stderr, "%s: axis %c, %s: %s\n", prog, "xyz"[axis], rules[rule], cd_status_message(st));
             return 1;
         }

@@ -372,19 +372,20 @@ static double cs_inverse_quadratic(const double t[3], const double M[3]) {
     return s;
 }
 
-/* The half time along axis: 200 steps of the expected t_1/2 (RKL2, or Euler sub-cycled at
-   the stability limit) until M_t/M_inf passes 1/2. */
-static int cs_half_time(cs_net *q, const cs_cells *c, int axis, double D, cd_method method, cs_sheet *out) {
+/* The half time along axis: steps of 1/nsteps of the expected t_1/2 (RKL2, or Euler
+   sub-cycled at the stability limit) until M_t/M_inf passes 1/2. */
+static int cs_half_time(cs_net *q, const cs_cells *c, int axis, double D, cd_method method, int nsteps,
+                        cs_sheet *out) {
     double tau_h = cd_sheet_half_tau(), dt, t = 0, M_inf = 0, tk[3] = {0, 0, 0}, Mk[3] = {0, 0, 0};
     double t0 = sup_now();
     int i, st, k;
     if ((st = cs_net_hold(q, c, axis, D, 0.0, 0.0, 1.0)) != CD_OK) return st;
     for (i = 0; i < q->n; ++i)
         if (q->role[i] != CD_FIXED) M_inf += (double)q->m[i];
-    dt = tau_h * out->l * out->l / D / 200;
+    dt = tau_h * out->l * out->l / D / nsteps;
     out->max_dev = 0;
     out->rate_evals = 0;
-    for (k = 0; k < 20000; ++k) {
+    for (k = 0; k < 100 * nsteps; ++k) {
         double M;
         if ((st = cd_advance(&q->s, method, dt)) != CD_OK) return st;
         out->rate_evals += q->s.last_iterations;
@@ -396,7 +397,7 @@ static int cs_half_time(cs_net *q, const cs_cells *c, int axis, double D, cd_met
             out->max_dev = fabs(M - cd_sheet_loss(D * t / (out->l * out->l), 1e-12));
         if (M >= 0.5 && k >= 2) break;
     }
-    if (k == 20000) return CD_ERR_TOO_MUCH_WORK;
+    if (k == 100 * nsteps) return CD_ERR_TOO_MUCH_WORK;
     out->t_half = cs_inverse_quadratic(tk, Mk);
     out->D_half = tau_h * out->l * out->l / out->t_half;
     out->seconds_half = sup_now() - t0;
@@ -427,10 +428,10 @@ static int cs_steady_flux(cs_net *q, const cs_cells *c, int axis, double D, cs_s
     return CD_OK;
 }
 
-/* The sheet test of one rule along one axis: the half time (CD_RKL2 or CD_EULER) and the
-   steady flux. */
+/* The sheet test of one rule along one axis: the half time (CD_RKL2 or CD_EULER, nsteps
+   steps to the expected half time; 0: 200) and the steady flux. */
 static int cs_sheet_run(const cs_packing *p, const cs_cells *c, int axis, int rule, double D, int ncon,
-                        const int *ci, const int *cj, cd_method method, cs_sheet *out) {
+                        const int *ci, const int *cj, cd_method method, int nsteps, cs_sheet *out) {
     cs_net q;
     int k, st;
     memset(out, 0, sizeof *out);
@@ -439,7 +440,7 @@ static int cs_sheet_run(const cs_packing *p, const cs_cells *c, int axis, int ru
     for (k = 0; k < p->dim; ++k)
         if (k != axis) out->section *= p->hi[k] - p->lo[k];
     st = cs_net_build(p, c, rule, D, ncon, ci, cj, &q);
-    if (st == CD_OK) st = cs_half_time(&q, c, axis, D, method, out);
+    if (st == CD_OK) st = cs_half_time(&q, c, axis, D, method, nsteps > 0 ? nsteps : 200, out);
     if (st == CD_OK) st = cs_steady_flux(&q, c, axis, D, out);
     out->n_links = q.nl;
     out->n_empty = q.n_empty;

@@ -11,15 +11,21 @@
                    about 3 minutes each).
    Part "cylinder" (paper Figures 4-5): a disc cut from the hexagonal packing of radius-1
    disks (every centre within R of the centre disk, dem_disc_build), its cells clipped by
-   the circle of radius a = R + 1 (the particles' outer edge): a regular polygon of N
-   half-planes (facets 0.25 long) whose area is pi a^2; the boundary faces exchange with
-   the surface concentration 0 (cd_cells_boundary), the rest starts at 1. M_t/M_inf =
-   released / (pi a^2) against Crank's eq. 12 at tau = D_m t / a^2, D_m = 1, up to tau = 1.
-   Part "sphere": the same for a ball of radius a cut from FCC (nearest neighbours 2, the
-   spheres whose centre is within a - 1 of a lattice site) and from a random 3D packing
-   (the spheres of pack3d_r2 wholly inside the ball about the box centre), the ball a
-   polyhedron of tangent planes at a Fibonacci set of points (facets of area 0.25) scaled
-   to the ball's volume, against cd_sphere_loss (Crank 6.20).
+   the circle of radius a: a regular polygon of N half-planes (facets 0.25 long) whose area
+   is pi a^2. a = a_cells = sqrt(N 2 sqrt(3) / pi), the disc of the particles' hexagonal
+   cells (section 5 of docs/VALIDATION.md), so that the rim cells are about the size of the
+   others; and, to show how much the choice matters, a = R + 1, the rim particles' outer
+   edge. The boundary faces exchange with the surface concentration 0 (cd_cells_boundary),
+   the rest starts at 1. M_t/M_inf = released / (pi a^2) against Crank's eq. 12 at
+   tau = D_m t / a^2, D_m = 1, up to tau = 1; and D_m from the half time,
+   tau_1/2 a^2 / t_1/2 (cd_cylinder_half_tau).
+   Part "sphere": the same for a ball cut from FCC (nearest neighbours 2, the spheres
+   whose centre is within R of a lattice site; a = a_cells, the ball of N rhombic
+   dodecahedra 4 sqrt(2)) and from the random packing pack3d_r2_t20 (the spheres whose
+   centre is within R of the box centre; a = the ball of their Laguerre cells in the
+   packing), clipped by a polyhedron of tangent planes at a Fibonacci set of points (facets
+   of unit area; its volume is within 2e-4 / a^2 of the ball's: the comparison uses the
+   radius of its volume), against cd_sphere_loss (Crank 6.20) and cd_sphere_half_tau.
    Integrator of the curves: Crank-Nicolson (cd_step) on a time grid that starts at
    dt_max / 100 and grows as dt = eps t (eps = 0.01; 0.005 with --check-integrator to
    show the time error): second order, and every mode is resolved (lambda dt < 1) until
@@ -154,7 +160,7 @@ static int sheet_sample(const sample_def *d, const cs_packing *p, FILE *csv, int
         for (rule = 0; rule < 2; ++rule) {
             cs_sheet r;
             const char *cname = rule == CS_LAGUERRE ? "laguerre" : "uniform";
-            if ((st = cs_sheet_run(p, &c, ax, rule, 1.0, nc, ci, cj, CD_RKL2, &r)) != CD_OK) {
+            if ((st = cs_sheet_run(p, &c, ax, rule, 1.0, nc, ci, cj, CD_RKL2, 0, &r)) != CD_OK) {
                 fprintf(stderr, "%s: %s %c %s: %s\n", prog, d->name, axis_name[ax], cname, cd_status_message(st));
                 bad = 1;
                 continue;
@@ -166,12 +172,13 @@ static int sheet_sample(const sample_def *d, const cs_packing *p, FILE *csv, int
                     thick, axis_name[ax], cname, r.D_half, r.D_half - 1, r.max_dev);
             fprintf(csv, "%s,%d,%d,%d,%.4f,%c,%s,steady_flux,1,%.17g,%.6e,\n", d->name, p->dim, d->ratio, p->n,
                     thick, axis_name[ax], cname, r.D_flux, r.D_flux - 1);
-            if (check && ax == 0 && rule == CS_LAGUERRE) {
-                cs_sheet e;
-                if (cs_sheet_run(p, &c, ax, rule, 1.0, nc, ci, cj, CD_EULER, &e) == CD_OK)
-                    printf("  x laguerre, Euler at the stability limit: D_m %.8f against RKL2 %.8f: %.1e relative"
-                           " (%ld steps against %ld stages)\n", e.D_half, r.D_half, e.D_half / r.D_half - 1,
-                           e.rate_evals, r.rate_evals);
+            if (check && ax == 0 && rule == CS_LAGUERRE) { /* the time error of the 200 RKL2 steps */
+                cs_sheet e, f;
+                if (cs_sheet_run(p, &c, ax, rule, 1.0, nc, ci, cj, CD_RKL2, 2000, &e) == CD_OK &&
+                    cs_sheet_run(p, &c, ax, rule, 1.0, nc, ci, cj, CD_EULER, 20000, &f) == CD_OK)
+                    printf("  x laguerre half time: RKL2 in 200 steps %.8f, in 2000 steps %.8f (%+.1e); Euler in"
+                           " 20000 steps %.8f (%+.1e; %ld steps)\n", r.D_half, e.D_half, r.D_half / e.D_half - 1,
+                           f.D_half, f.D_half / e.D_half - 1, f.rate_evals);
             }
         }
     free(ci); free(cj);
@@ -217,6 +224,7 @@ static int part_sheet(const char *data, const char *out, int big, int check) {
 
 typedef struct curve {
     double a, max_err, tau_max, mid_err, late_err, measure_err, seconds; /* mid: tau >= 0.01, late: >= 0.05 */
+    double half_err;        /* D_m from the half time (tau_1/2 a^2 / t_1/2), relative to the target 1 */
     long steps;
     int n, nplanes;
 } curve;
@@ -229,6 +237,7 @@ typedef struct curve {
 static int curve_run(const cs_packing *p, double a, int nplanes, const double *planes, int sphere, double eps,
                      curve *r) {
     double lo[3] = {-a - 1, -a - 1, -a - 1}, hi[3] = {a + 1, a + 1, a + 1}, *plane_c, V, t = 0, t0;
+    double tk[3] = {0, 0, 0}, Mk[3] = {0, 0, 0}, tau_h = sphere ? cd_sphere_half_tau() : cd_cylinder_half_tau();
     double t_start = sup_now();
     cs_cells c;
     cs_net q;
@@ -266,6 +275,9 @@ static int curve_run(const cs_packing *p, double a, int nplanes, const double *p
         e = fabs(M - (sphere ? cd_sphere_loss(tau, 1e-12) : cd_cylinder_loss(tau, 1e-12)));
         if (e > r->max_err) { r->max_err = e; r->tau_max = tau; }
         if (tau >= 0.01 && e > r->mid_err) r->mid_err = e;
+        tk[0] = tk[1]; tk[1] = tk[2]; tk[2] = t;
+        Mk[0] = Mk[1]; Mk[1] = Mk[2]; Mk[2] = M;
+        if (M >= 0.5 && Mk[1] < 0.5 && r->steps >= 3) r->half_err = tau_h * a * a / cs_inverse_quadratic(tk, Mk) - 1;
         if (tau >= 0.05 && e > r->late_err) r->late_err = e;
     }
     r->seconds = sup_now() - t_start;
@@ -306,59 +318,99 @@ static int ball_planes(double a, double **planes) {
 
 static double order(double e0, double e1, double a0, double a1) { return log(e0 / e1) / log(a1 / a0); }
 
-static const char *curve_head = "%-10s %8s %9s %7s %9s %8s %6s %9s %6s %9s %6s %7s\n";
+static const char *curve_head = "%-10s %8s %9s %7s %9s %8s %6s %9s %6s %9s %6s %10s %6s %7s\n";
 static const char *curve_csv_head = "packing,a,particles,planes,max_abs_err,tau_at_max,order,max_abs_err_tau_ge_0.01,"
-                                    "order_0.01,max_abs_err_tau_ge_0.05,order_0.05,steps\n";
+                                    "order_0.01,max_abs_err_tau_ge_0.05,order_0.05,D_m_half_time_rel_error,"
+                                    "order_half,steps\n";
 
 /* One row: the three windows' largest errors, each with its order from the row before. */
 static void curve_print(FILE *csv, const char *name, const curve *r, const curve *prev) {
     double o1 = prev ? order(prev->max_err, r->max_err, prev->a, r->a) : NAN;
     double o2 = prev ? order(prev->mid_err, r->mid_err, prev->a, r->a) : NAN;
     double o3 = prev ? order(prev->late_err, r->late_err, prev->a, r->a) : NAN;
-    printf("%-10s %8.3f %9d %7d %9.6f %8.5f %6.2f %9.6f %6.2f %9.6f %6.2f %7.2f\n", name, r->a, r->n, r->nplanes,
-           r->max_err, r->tau_max, o1, r->mid_err, o2, r->late_err, o3, r->seconds);
-    fprintf(csv, "%s,%.6f,%d,%d,%.6e,%.6e,%.4f,%.6e,%.4f,%.6e,%.4f,%ld\n", name, r->a, r->n, r->nplanes, r->max_err,
-            r->tau_max, o1, r->mid_err, o2, r->late_err, o3, r->steps);
-    if (fabs(r->measure_err) > 1e-12) printf("  (the body's measure is %+.1e from that of the nominal radius)\n", r->measure_err);
+    double o4 = prev ? order(fabs(prev->half_err), fabs(r->half_err), prev->a, r->a) : NAN;
+    printf("%-10s %8.3f %9d %7d %9.6f %8.5f %6.2f %9.6f %6.2f %9.6f %6.2f %+10.3e %6.2f %7.2f\n", name, r->a, r->n,
+           r->nplanes, r->max_err, r->tau_max, o1, r->mid_err, o2, r->late_err, o3, r->half_err, o4, r->seconds);
+    fprintf(csv, "%s,%.6f,%d,%d,%.6e,%.6e,%.4f,%.6e,%.4f,%.6e,%.4f,%.6e,%.4f,%ld\n", name, r->a, r->n, r->nplanes,
+            r->max_err, r->tau_max, o1, r->mid_err, o2, r->late_err, o3, r->half_err, o4, r->steps);
 }
 
+/* The hexagonal disc of radius R (radius-1 disks, every centre within R of the centre
+   disk), links dropped. */
+static int hex_disc(double R, cs_packing *p) {
+    dem_disc spec = dem_default_disc();
+    int n, nl, i;
+    spec.radius = R; spec.disk_radius = 1;
+    if (dem_disc_counts(&spec, &n, &nl) != DEM_OK || cs_packing_alloc(p, 2, n, nl) != 0) return -1;
+    if (dem_disc_build(&spec, p->x, p->y, NULL, n, p->bi, p->bj, nl) != DEM_OK) { cs_packing_free(p); return -1; }
+    for (i = 0; i < n; ++i) p->r[i] = 1;
+    p->nb = 0;
+    cs_packing_box(p);
+    return 0;
+}
+
+/* The largest centre distance from the origin. */
+static double outermost(const cs_packing *p) {
+    double m = 0;
+    int i;
+    for (i = 0; i < p->n; ++i) {
+        double d = sqrt(p->x[i] * p->x[i] + p->y[i] * p->y[i] + p->z[i] * p->z[i]);
+        if (d > m) m = d;
+    }
+    return m;
+}
+
+/* One body: its clipping planes at radius a, the run, a row (orders from prev). */
+static int curve_row(FILE *csv, const char *name, const cs_packing *p, double a, int sphere, int check, curve *r,
+                     const curve *prev) {
+    double *planes = NULL;
+    int N = sphere ? ball_planes(a, &planes) : circle_planes(a, &planes), st;
+    memset(r, 0, sizeof *r);
+    if (!(a > outermost(p))) { /* a centre on or outside the boundary: no positive h_b */
+        fprintf(stderr, "%s: %s a = %g: a centre lies at %g\n", prog, name, a, outermost(p));
+        free(planes);
+        return 1;
+    }
+    st = N > 0 ? curve_run(p, a, N, planes, sphere, 0.01, r) : CD_ERR_WORK_SIZE;
+    if (st == CD_OK) curve_print(csv, name, r, prev);
+    else fprintf(stderr, "%s: %s a = %g: %s\n", prog, name, a, cd_status_message(st));
+    if (st == CD_OK && check) {
+        curve h;
+        if (curve_run(p, a, N, planes, sphere, 0.005, &h) == CD_OK)
+            printf("  with eps = 0.005 (half the steps): max_err %+.1e, tau >= 0.05 %+.1e, D_m(t1/2) %+.1e: the time "
+                   "error\n", h.max_err - r->max_err, h.late_err - r->late_err, h.half_err - r->half_err);
+    }
+    free(planes);
+    fflush(stdout);
+    return st != CD_OK;
+}
+
+/* The disc cut from the hexagonal packing, R = 10 .. 160: the circle at a_cells =
+   sqrt(N 2 sqrt(3) / pi) (the disc of the particles' hexagonal cells, rim included, as
+   section 5 of docs/VALIDATION.md), and at R + 1 (the rim particles' outer edge). */
 static int part_cylinder(const char *out, int check) {
     static const double radii[5] = {10, 20, 40, 80, 160};
+    static const char *const names[2] = {"hex_acells", "hex_R+1"};
     char path[1024];
     FILE *csv = sup_open_out(out, "laguerre_cylinder.csv", path, sizeof path);
-    curve prev = {0, 0, 0, 0, 0, 0, 0, 0, 0, 0};
-    int k, bad = 0;
+    int k, def, bad = 0;
     if (!csv) return 1;
     fprintf(csv, "%s", curve_csv_head);
-    printf("cylinder: hexagonal disc, cells clipped by the circle a = R + 1, rim exposed through its boundary faces\n");
+    printf("cylinder: hexagonal disc, cells clipped by the circle of radius a, rim exposed through its boundary faces\n");
     printf(curve_head, "packing", "a", "particles", "planes", "max_err", "at tau", "order", "tau>=.01", "order",
-           "tau>=.05", "order", "seconds");
-    for (k = 0; k < 5; ++k) {
-        dem_disc spec = dem_default_disc();
-        cs_packing p;
-        curve r;
-        double *planes = NULL;
-        int n, nl, st, N, i;
-        spec.radius = radii[k]; spec.disk_radius = 1;
-        if (dem_disc_counts(&spec, &n, &nl) != DEM_OK || cs_packing_alloc(&p, 2, n, nl) != 0) return 1;
-        if (dem_disc_build(&spec, p.x, p.y, NULL, n, p.bi, p.bj, nl) != DEM_OK) return 1;
-        for (i = 0; i < n; ++i) p.r[i] = 1;
-        cs_packing_box(&p);
-        N = circle_planes(radii[k] + 1, &planes);
-        st = N > 0 ? curve_run(&p, radii[k] + 1, N, planes, 0, 0.01, &r) : CD_ERR_WORK_SIZE;
-        if (st != CD_OK) { fprintf(stderr, "%s: cylinder R = %g: %s\n", prog, radii[k], cd_status_message(st)); bad = 1; }
-        else {
-            curve_print(csv, "hex_disc", &r, k ? &prev : NULL);
-            if (check && radii[k] == 40) {
-                curve h;
-                if (curve_run(&p, radii[k] + 1, N, planes, 0, 0.005, &h) == CD_OK)
-                    printf("  R = 40 with eps = 0.005: max_err %.6f (%+.1e: the time error)\n", h.max_err, h.max_err - r.max_err);
-            }
+           "tau>=.05", "order", "D_m(t1/2)", "order", "seconds");
+    for (def = 0; def < 2; ++def) {
+        curve prev;
+        for (k = 0; k < 5; ++k) {
+            cs_packing p;
+            curve r;
+            double a;
+            if (hex_disc(radii[k], &p) != 0) return 1;
+            a = def == 0 ? sqrt(p.n * 2 * CS_SQRT3 / PI) : radii[k] + 1;
+            if (curve_row(csv, names[def], &p, a, 0, check && def == 0 && radii[k] == 40, &r, k ? &prev : NULL)) bad = 1;
             prev = r;
+            cs_packing_free(&p);
         }
-        free(planes);
-        cs_packing_free(&p);
-        fflush(stdout);
     }
     return close_checked(csv, path) != 0 || bad;
 }
@@ -386,18 +438,20 @@ static int fcc_ball(double R, cs_packing *p) {
     return 0;
 }
 
-/* The spheres of pk wholly inside the ball of radius a about the box centre, centred. */
-static int random_ball(const cs_packing *pk, double a, cs_packing *p) {
+/* The spheres of pk whose centre is within R of the box centre, centred there; *V the
+   sum of their Laguerre cells in pk (cells of pk in pc). */
+static int random_ball(const cs_packing *pk, const cs_cells *pc, double R, cs_packing *p, double *V) {
     double c[3];
     int i, k, n = 0, pass;
     for (k = 0; k < 3; ++k) c[k] = 0.5 * (pk->lo[k] + pk->hi[k]);
+    *V = 0;
     for (pass = 0; pass < 2; ++pass) {
         if (pass == 1 && cs_packing_alloc(p, 3, n, 0) != 0) return -1;
         n = 0;
         for (i = 0; i < pk->n; ++i) {
             double dx = pk->x[i] - c[0], dy = pk->y[i] - c[1], dz = pk->z[i] - c[2];
-            if (sqrt(dx * dx + dy * dy + dz * dz) + pk->r[i] > a) continue;
-            if (pass == 1) { p->x[n] = dx; p->y[n] = dy; p->z[n] = dz; p->r[n] = pk->r[i]; }
+            if (dx * dx + dy * dy + dz * dz > R * R) continue;
+            if (pass == 1) { p->x[n] = dx; p->y[n] = dy; p->z[n] = dz; p->r[n] = pk->r[i]; *V += (double)pc->o.measure[i]; }
             ++n;
         }
     }
@@ -405,42 +459,51 @@ static int random_ball(const cs_packing *pk, double a, cs_packing *p) {
     return 0;
 }
 
-static int part_sphere(const char *out, int big) {
+/* Balls cut from FCC (R = 4 .. 32) and from the random packing pack3d_r2 (R = 4, 8 (16
+   with --big) mean diameters), clipped at a_cells: the ball of the particles' cells in
+   the packing they were cut from (FCC: N 4 sqrt(2), the rhombic dodecahedron; random: the
+   sum of their Laguerre cells in the packing). */
+static int part_sphere(const char *out, int big, int check) {
     static const double fcc_R[4] = {4, 8, 16, 32};
     char path[1024];
     FILE *csv = sup_open_out(out, "laguerre_sphere.csv", path, sizeof path);
     cs_packing pk;
-    curve prev = {0, 0, 0, 0, 0, 0, 0, 0, 0, 0};
-    int k, bad = 0, nr = big ? 3 : 2, st;
+    cs_cells pc;
+    curve prev, r;
+    int k, bad = 0, st;
     if (!csv) return 1;
     fprintf(csv, "%s", curve_csv_head);
-    printf("sphere: cells clipped by the ball (a polyhedron of its volume), surface exposed through the boundary faces\n");
+    printf("sphere: cells clipped by the ball of radius a (a polyhedron of its volume), surface exposed through the "
+           "boundary faces\n");
     printf(curve_head, "packing", "a", "particles", "planes", "max_err", "at tau", "order", "tau>=.01", "order",
-           "tau>=.05", "order", "seconds");
-    for (k = 0; k < 4 + nr; ++k) {
+           "tau>=.05", "order", "D_m(t1/2)", "order", "seconds");
+    for (k = 0; k < 4; ++k) {
         cs_packing p;
-        curve r;
-        double *planes = NULL, a;
-        const char *name = k < 4 ? "fcc" : "pack3d_r2";
-        int N;
-        if (k == 4) { /* the random packing the balls are cut from */
-            fprintf(stderr, "%s: packing pack3d_r2_t%d ...\n", prog, big ? 40 : 20);
-            if ((st = packing_make(3, 2, big ? 40 : 20, &pk)) != DEM_OK) { fprintf(stderr, "%s: %s\n", prog, dem_status_message(st)); break; }
-        }
-        a = k < 4 ? fcc_R[k] + 1 : 1.5 * (k == 4 ? 4 : k == 5 ? 8 : 16); /* random: 4, 8, 16 mean diameters */
-        if ((k < 4 ? fcc_ball(fcc_R[k], &p) : random_ball(&pk, a, &p)) != 0) { bad = 1; break; }
-        N = ball_planes(a, &planes);
-        st = N > 0 ? curve_run(&p, a, N, planes, 1, 0.01, &r) : CD_ERR_WORK_SIZE;
-        if (st != CD_OK) { fprintf(stderr, "%s: sphere %s a = %g: %s\n", prog, name, a, cd_status_message(st)); bad = 1; }
-        else {
-            curve_print(csv, name, &r, k != 0 && k != 4 ? &prev : NULL);
-            prev = r;
-        }
-        free(planes);
+        if (fcc_ball(fcc_R[k], &p) != 0) return 1;
+        if (curve_row(csv, "fcc", &p, cbrt(3 * p.n * 4 * CS_SQRT2 / (4 * PI)), 1, check && k == 2, &r, k ? &prev : NULL))
+            bad = 1;
+        prev = r;
         cs_packing_free(&p);
-        fflush(stdout);
     }
-    if (4 + nr > 4) cs_packing_free(&pk);
+    fprintf(stderr, "%s: packing pack3d_r2_t%d ...\n", prog, big ? 40 : 20);
+    if ((st = packing_make(3, 2, big ? 40 : 20, &pk)) != DEM_OK) {
+        fprintf(stderr, "%s: %s\n", prog, dem_status_message(st));
+        return 1;
+    }
+    if ((st = cs_cells_build(&pk, NULL, NULL, 0, NULL, &pc)) != CD_OK) {
+        fprintf(stderr, "%s: pack3d_r2 cells: %s\n", prog, cd_status_message(st));
+        return 1;
+    }
+    for (k = 0; k < (big ? 3 : 2); ++k) {
+        cs_packing p;
+        double V;
+        if (random_ball(&pk, &pc, 1.5 * (4 << k), &p, &V) != 0) return 1;
+        if (curve_row(csv, "pack3d_r2", &p, cbrt(3 * V / (4 * PI)), 1, 0, &r, k ? &prev : NULL)) bad = 1;
+        prev = r;
+        cs_packing_free(&p);
+    }
+    cs_cells_free(&pc);
+    cs_packing_free(&pk);
     return close_checked(csv, path) != 0 || bad;
 }
 
@@ -470,7 +533,7 @@ int main(int argc, char **argv) {
     if (sup_mkdir_p(out)) return 1;
     if (sup_list_has(part, "sheet")) bad |= part_sheet(data, out, big, check);
     if (sup_list_has(part, "cylinder")) bad |= part_cylinder(out, check);
-    if (sup_list_has(part, "sphere")) bad |= part_sphere(out, big);
+    if (sup_list_has(part, "sphere")) bad |= part_sphere(out, big, check);
     printf("%s: %.1f s; wrote %s/laguerre_{sheet,cylinder,sphere}.csv\n", prog, sup_now() - t0, out);
     return bad ? 1 : 0;
 }

@@ -221,7 +221,7 @@ static double sheet_checks(const char *name, const cs_packing *p, double half_to
     for (axis = 0; st == CD_OK && axis < p->dim; ++axis) {
         cs_sheet r, u;
         double D = 0.37; /* any target */
-        st = cs_sheet_run(p, &c, axis, CS_LAGUERRE, D, nc, ci, cj, CD_RKL2, &r);
+        st = cs_sheet_run(p, &c, axis, CS_LAGUERRE, D, nc, ci, cj, CD_RKL2, 0, &r);
         CHECK(st == CD_OK, "%s: sheet %s", name, cd_status_message(st));
         if (st != CD_OK) break;
         CHECK(fabs(r.D_flux / D - 1) < 1e-12, "%s %c: steady flux D_m %.17g against %.17g", name, "xyz"[axis], r.D_flux, D);
@@ -230,7 +230,7 @@ static double sheet_checks(const char *name, const cs_packing *p, double half_to
         CHECK(fabs(r.D_half / D - 1) < half_tol, "%s %c: half time D_m %.6f, %+.3f%% (tolerance %.1f%%)", name, "xyz"[axis],
               r.D_half, 100 * (r.D_half / D - 1), 100 * half_tol);
         if (fabs(r.D_half / D - 1) > worst) worst = fabs(r.D_half / D - 1);
-        st = cs_sheet_run(p, &c, axis, CS_UNIFORM, D, nc, ci, cj, CD_RKL2, &u);
+        st = cs_sheet_run(p, &c, axis, CS_UNIFORM, D, nc, ci, cj, CD_RKL2, 0, &u);
         CHECK(st == CD_OK && u.D_flux < 0.8 * D, "%s %c: the uniform rule's steady flux %.4f is far below D_m (z < 6)", name,
               "xyz"[axis], u.D_flux / D);
         printf("  %-14s %c: steady flux %+.1e, half time %+.3f%% (uniform rule: %+.1f%%, %+.1f%%)\n", name, "xyz"[axis],
