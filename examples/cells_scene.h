@@ -16,17 +16,20 @@
                   quadratic interpolation through the three steps around it), and
                   D_m = tau_1/2 l^2 / t_1/2 with tau_1/2 = cd_sheet_half_tau() (Crank eq. 6).
                   Also the largest |M_t/M_inf - eq. 6 at D_target| up to there.
-     steady flux  the low face held at 1, the high one at 0; the steady state by backward
-                  Euler steps of 1e12 l^2 / D (each shrinks the distance to it by that
-                  factor times lambda_1), CG to 1e-14; the fluxes F_lo, F_hi through the
-                  two held planes (the boundary faces' D_m A_b / h_b times the drop), and
+     steady flux  the low face held at 1, the high one at 0; the steady state by three
+                  backward Euler steps of 1e12 l^2 / D (each shrinks the distance to it by
+                  that factor times lambda_1), CG to a relative residual of 1e-16 (then
+                  the flux is D_m to ~1e-15; at 1e-14 it is ~1e-13: the flux error
+                  follows the residual); the fluxes F_lo, F_hi through the two held
+                  planes (the boundary faces' D_m A_b / h_b times the drop), and
                   D_m = (F_lo + F_hi)/2 l / (dC A_section).
    Integrator of the half time: RKL2 (cd_advance) in 200 equal steps of the expected half
    time. The half time is set by the slow modes (lambda_1 t_1/2 = pi^2 tau_1/2 = 0.485);
-   RKL2 is second order for them, so its error there is of order (lambda_1 dt)^2 ~ 6e-6
-   relative; the fast modes only need to be stable (they have fully decayed, so their
-   share of M_t is exact whatever their timing). Explicit Euler at the stability limit
-   gives the same D_m to ~1e-5 (laguerre --check-integrator).
+   RKL2 is second order for them; the fast modes only need to be stable (once decayed,
+   their share of M_t is exact whatever their timing). Measured (laguerre
+   --check-integrator, dem2d_r2_t20 along x): 2000 RKL2 steps move D_m by 1.5e-6, Euler
+   in 20000 steps (first order) lies 1.4e-5 above; Euler at the stability limit is off by
+   7e-4.
    The two conductance rules:
      laguerre  g_ij = D_m A_ij / d_ij on every face (cd_cells_links), m_i the cell measure;
                an empty cell (a particle swallowed by overlapping neighbours) is left out
@@ -353,6 +356,7 @@ typedef struct cs_sheet {
     double D_flux, flux_lo, flux_hi;
     long rate_evals;          /* RKL2 stages or Euler steps of the half-time run */
     int cg_iterations;        /* of the last steady-state step */
+    double cg_tol;            /* the CG tolerance it reached (1e-16, or 1e-14 .. 1e-12 after stagnation) */
     int n_links, n_empty, n_exposed;
     double seconds_half, seconds_flux;
     int status;
@@ -409,12 +413,16 @@ static int cs_steady_flux(cs_net *q, const cs_cells *c, int axis, double D, cs_s
     double t0 = sup_now(), dt;
     int k, st;
     if ((st = cs_net_hold(q, c, axis, D, 1.0, 0.0, 0.0)) != CD_OK) return st;
-    q->s.cg_tol = 1e-14;
-    q->s.cg_max_iter = 200000;
+    q->s.cg_tol = 1e-16; /* round-off; a CG that stagnates above it tries 100 times looser */
+    q->s.cg_max_iter = 5000 + q->n / 2;
     dt = 1e12 * out->l * out->l / D;
-    for (k = 0; k < 3; ++k)
-        if ((st = cd_step(&q->s, CD_BACKWARD_EULER, dt)) != CD_OK) return st;
+    for (k = 0; k < 3; ++k) {
+        while ((st = cd_step(&q->s, CD_BACKWARD_EULER, dt)) == CD_ERR_NO_CONVERGENCE && q->s.cg_tol < 1e-11)
+            q->s.cg_tol *= 100;
+        if (st != CD_OK) return st;
+    }
     out->cg_iterations = q->s.last_iterations;
+    out->cg_tol = q->s.cg_tol;
     out->flux_lo = out->flux_hi = 0;
     for (k = 0; k < c->o.n_bfaces; ++k) {
         int i = c->o.bf_particle[k], pl = c->o.bf_plane[k];

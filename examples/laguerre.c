@@ -104,6 +104,39 @@ static int packing_make(int dim, int ratio, int thick, cs_packing *p) {
 }
 
 /* Closes f; 0, or -1 with a message when a write or the close failed. */
+static int close_checked(FILE *f, const char *path);
+
+/* A packing made here (3D), read from keep/NAME.cdg when that file exists, else made and,
+   with keep set, written there: the packer is deterministic, so the file only saves time. */
+static int packing_get(const char *keep, int dim, int ratio, int thick, cs_packing *p) {
+    char name[64], path[1024], msg[1400];
+    FILE *f;
+    int st;
+    double t0 = sup_now();
+    snprintf(name, sizeof name, "pack%dd_r%d_t%d.cdg", dim, ratio, thick);
+    snprintf(path, sizeof path, "%s/%s", keep, name);
+    if (*keep && (f = fopen(path, "rb")) != NULL) {
+        fclose(f);
+        if (cs_packing_load(path, p, msg, sizeof msg) == 0) {
+            fprintf(stderr, "%s: read %s\n", prog, path);
+            return DEM_OK;
+        }
+        fprintf(stderr, "%s: %s\n", prog, msg);
+    }
+    fprintf(stderr, "%s: packing %s (%d particles) ...\n", prog, name, packing_count(dim, ratio, thick));
+    if ((st = packing_make(dim, ratio, thick, p)) != DEM_OK) return st;
+    fprintf(stderr, "%s: packed in %.1f s\n", prog, sup_now() - t0);
+    if (*keep && (f = sup_open_out(keep, name, path, sizeof path)) != NULL) {
+        fprintf(f, "# dem_random_pack3d (dem.h): %d spheres, radii uniform in [%g, 1], seed %d (examples/laguerre.c)\n",
+                p->n, 1.0 / ratio, 1000 * ratio + thick);
+        st = dim == 3 ? sup_geometry_write3_fp(f, p->n, p->x, p->y, p->z, p->r, NULL, 0, NULL, NULL, NULL)
+                      : sup_geometry_write_fp(f, p->n, p->x, p->y, p->r, NULL, 0, NULL, NULL, NULL);
+        if (close_checked(f, path) != 0 || st != 0) return DEM_ERR_INVALID_ARGUMENT;
+    }
+    return DEM_OK;
+}
+
+/* Closes f; 0, or -1 with a message when a write or the close failed. */
 static int close_checked(FILE *f, const char *path) {
     int bad = ferror(f) != 0;
     if (fclose(f) != 0) bad = 1;
@@ -186,7 +219,7 @@ static int sheet_sample(const sample_def *d, const cs_packing *p, FILE *csv, int
     return bad;
 }
 
-static int part_sheet(const char *data, const char *out, int big, int check) {
+static int part_sheet(const char *data, const char *keep, const char *out, int big, int check) {
     char path[1024], msg[1400];
     FILE *csv = sup_open_out(out, "laguerre_sheet.csv", path, sizeof path);
     int k, bad = 0;
@@ -202,15 +235,12 @@ static int part_sheet(const char *data, const char *out, int big, int check) {
             snprintf(file, sizeof file, "%s/%s", data, d->file);
             if (cs_packing_load(file, &p, msg, sizeof msg) != 0) { fprintf(stderr, "%s: %s\n", prog, msg); bad = 1; continue; }
         } else {
-            double t0 = sup_now();
-            int st;
-            fprintf(stderr, "%s: packing %s (%d spheres) ...\n", prog, d->name, packing_count(3, d->ratio, d->thick));
-            if ((st = packing_make(3, d->ratio, d->thick, &p)) != DEM_OK) {
+            int st = packing_get(keep, 3, d->ratio, d->thick, &p);
+            if (st != DEM_OK) {
                 fprintf(stderr, "%s: %s: %s\n", prog, d->name, dem_status_message(st));
                 bad = 1;
                 continue;
             }
-            fprintf(stderr, "%s: packed in %.1f s\n", prog, sup_now() - t0);
         }
         bad |= sheet_sample(d, &p, csv, check && k == 1);
         cs_packing_free(&p);
@@ -225,6 +255,7 @@ static int part_sheet(const char *data, const char *out, int big, int check) {
 typedef struct curve {
     double a, max_err, tau_max, mid_err, late_err, measure_err, seconds; /* mid: tau >= 0.01, late: >= 0.05 */
     double half_err;        /* D_m from the half time (tau_1/2 a^2 / t_1/2), relative to the target 1 */
+    double bound;           /* the lower bound on max_err of any finite boundary conductance (see curve_run) */
     long steps;
     int n, nplanes;
 } curve;
@@ -253,6 +284,19 @@ static int curve_run(const cs_packing *p, double a, int nplanes, const double *p
     free(plane_c);
     V = c.o.stats.total_measure;
     memset(r, 0, sizeof *r);
+    /* No concentration exceeds 1, so M_t <= K t with K = sum D A_b / h_b / V, while Crank's
+       loss starts as (S/V) 2 sqrt(D t / pi) (S = sum A_b, the surface): their difference
+       reaches (S/V)^2 / (pi K) = (S/V) h_H / pi, h_H = S / sum(A_b / h_b), at t = h_H^2 / (pi D).
+       That is first order in h/a for any particle model with a finite boundary conductance. */
+    {
+        double S = 0, Sk = 0;
+        for (i = 0; i < c.o.n_bfaces; ++i)
+            if (c.o.bf_plane[i] >= 2 * p->dim && c.o.bf_face[i] > 0) {
+                S += (double)c.o.bf_face[i];
+                Sk += (double)c.o.bf_face[i] / (double)c.o.bf_h[i];
+            }
+        r->bound = Sk > 0 ? S * S / (V * Sk * PI) : 0;
+    }
     r->measure_err = (sphere ? V / (4.0 / 3 * PI * a * a * a) : V / (PI * a * a)) - 1; /* the body against a */
     a = sphere ? cbrt(V / (4.0 / 3 * PI)) : sqrt(V / PI);
     r->a = a; r->n = p->n; r->nplanes = nplanes;
@@ -318,8 +362,8 @@ static int ball_planes(double a, double **planes) {
 
 static double order(double e0, double e1, double a0, double a1) { return log(e0 / e1) / log(a1 / a0); }
 
-static const char *curve_head = "%-10s %8s %9s %7s %9s %8s %6s %9s %6s %9s %6s %10s %6s %7s\n";
-static const char *curve_csv_head = "packing,a,particles,planes,max_abs_err,tau_at_max,order,max_abs_err_tau_ge_0.01,"
+static const char *curve_head = "%-10s %8s %9s %7s %9s %8s %6s %8s %9s %6s %9s %6s %10s %6s %7s\n";
+static const char *curve_csv_head = "packing,a,particles,planes,max_abs_err,tau_at_max,order,bound,max_abs_err_tau_ge_0.01,"
                                     "order_0.01,max_abs_err_tau_ge_0.05,order_0.05,D_m_half_time_rel_error,"
                                     "order_half,steps\n";
 
@@ -329,10 +373,11 @@ static void curve_print(FILE *csv, const char *name, const curve *r, const curve
     double o2 = prev ? order(prev->mid_err, r->mid_err, prev->a, r->a) : NAN;
     double o3 = prev ? order(prev->late_err, r->late_err, prev->a, r->a) : NAN;
     double o4 = prev ? order(fabs(prev->half_err), fabs(r->half_err), prev->a, r->a) : NAN;
-    printf("%-10s %8.3f %9d %7d %9.6f %8.5f %6.2f %9.6f %6.2f %9.6f %6.2f %+10.3e %6.2f %7.2f\n", name, r->a, r->n,
-           r->nplanes, r->max_err, r->tau_max, o1, r->mid_err, o2, r->late_err, o3, r->half_err, o4, r->seconds);
-    fprintf(csv, "%s,%.6f,%d,%d,%.6e,%.6e,%.4f,%.6e,%.4f,%.6e,%.4f,%.6e,%.4f,%ld\n", name, r->a, r->n, r->nplanes,
-            r->max_err, r->tau_max, o1, r->mid_err, o2, r->late_err, o3, r->half_err, o4, r->steps);
+    printf("%-10s %8.3f %9d %7d %9.6f %8.5f %6.2f %8.5f %9.6f %6.2f %9.6f %6.2f %+10.3e %6.2f %7.2f\n", name, r->a,
+           r->n, r->nplanes, r->max_err, r->tau_max, o1, r->bound, r->mid_err, o2, r->late_err, o3, r->half_err, o4,
+           r->seconds);
+    fprintf(csv, "%s,%.6f,%d,%d,%.6e,%.6e,%.4f,%.6e,%.6e,%.4f,%.6e,%.4f,%.6e,%.4f,%ld\n", name, r->a, r->n, r->nplanes,
+            r->max_err, r->tau_max, o1, r->bound, r->mid_err, o2, r->late_err, o3, r->half_err, o4, r->steps);
 }
 
 /* The hexagonal disc of radius R (radius-1 disks, every centre within R of the centre
@@ -397,7 +442,7 @@ static int part_cylinder(const char *out, int check) {
     if (!csv) return 1;
     fprintf(csv, "%s", curve_csv_head);
     printf("cylinder: hexagonal disc, cells clipped by the circle of radius a, rim exposed through its boundary faces\n");
-    printf(curve_head, "packing", "a", "particles", "planes", "max_err", "at tau", "order", "tau>=.01", "order",
+    printf(curve_head, "packing", "a", "particles", "planes", "max_err", "at tau", "order", "bound", "tau>=.01", "order",
            "tau>=.05", "order", "D_m(t1/2)", "order", "seconds");
     for (def = 0; def < 2; ++def) {
         curve prev;
@@ -463,7 +508,7 @@ static int random_ball(const cs_packing *pk, const cs_cells *pc, double R, cs_pa
    with --big) mean diameters), clipped at a_cells: the ball of the particles' cells in
    the packing they were cut from (FCC: N 4 sqrt(2), the rhombic dodecahedron; random: the
    sum of their Laguerre cells in the packing). */
-static int part_sphere(const char *out, int big, int check) {
+static int part_sphere(const char *keep, const char *out, int big, int check) {
     static const double fcc_R[4] = {4, 8, 16, 32};
     char path[1024];
     FILE *csv = sup_open_out(out, "laguerre_sphere.csv", path, sizeof path);
@@ -475,7 +520,7 @@ static int part_sphere(const char *out, int big, int check) {
     fprintf(csv, "%s", curve_csv_head);
     printf("sphere: cells clipped by the ball of radius a (a polyhedron of its volume), surface exposed through the "
            "boundary faces\n");
-    printf(curve_head, "packing", "a", "particles", "planes", "max_err", "at tau", "order", "tau>=.01", "order",
+    printf(curve_head, "packing", "a", "particles", "planes", "max_err", "at tau", "order", "bound", "tau>=.01", "order",
            "tau>=.05", "order", "D_m(t1/2)", "order", "seconds");
     for (k = 0; k < 4; ++k) {
         cs_packing p;
@@ -485,8 +530,7 @@ static int part_sphere(const char *out, int big, int check) {
         prev = r;
         cs_packing_free(&p);
     }
-    fprintf(stderr, "%s: packing pack3d_r2_t%d ...\n", prog, big ? 40 : 20);
-    if ((st = packing_make(3, 2, big ? 40 : 20, &pk)) != DEM_OK) {
+    if ((st = packing_get(keep, 3, 2, big ? 40 : 20, &pk)) != DEM_OK) {
         fprintf(stderr, "%s: %s\n", prog, dem_status_message(st));
         return 1;
     }
@@ -511,7 +555,7 @@ static int part_sphere(const char *out, int big, int check) {
 
 int main(int argc, char **argv) {
     static const char *const parts[3] = {"sheet", "cylinder", "sphere"};
-    const char *part = "sheet,cylinder,sphere", *out = "out", *data = "examples/data", *write_dir = "";
+    const char *part = "sheet,cylinder,sphere", *out = "out", *data = "examples/data", *write_dir = "", *keep = "";
     int big = 0, check = 0, bad = 0, st;
     double t0 = sup_now();
     sup_option opts[] = {
@@ -522,6 +566,8 @@ int main(int argc, char **argv) {
          "to pack) and a ball of 16 mean diameters", SUP_MIN | SUP_MAX, 0, 1},
         {"--check-integrator", SUP_OPT_INT, &check, NULL, 0, "1: also the half time by Euler at the stability limit "
          "(one packing) and the cylinder at R = 40 with half the time steps", SUP_MIN | SUP_MAX, 0, 1},
+        {"--keep-packings", SUP_OPT_STRING, &keep, NULL, 0, "folder: the 3D packings made here are written there, "
+         "and read from there when present (\"\": made each run)", SUP_RANGE_NONE, 0, 0},
         {"--write-samples", SUP_OPT_STRING, &write_dir, NULL, 0, "make the dem_random_pack samples into this folder and "
          "stop", SUP_RANGE_NONE, 0, 0},
     };
@@ -531,9 +577,9 @@ int main(int argc, char **argv) {
     if (*write_dir) return write_samples(write_dir);
     if (!sup_list_valid(prog, "part", part, parts, 3)) return 2;
     if (sup_mkdir_p(out)) return 1;
-    if (sup_list_has(part, "sheet")) bad |= part_sheet(data, out, big, check);
+    if (sup_list_has(part, "sheet")) bad |= part_sheet(data, keep, out, big, check);
     if (sup_list_has(part, "cylinder")) bad |= part_cylinder(out, check);
-    if (sup_list_has(part, "sphere")) bad |= part_sphere(out, big, check);
+    if (sup_list_has(part, "sphere")) bad |= part_sphere(keep, out, big, check);
     printf("%s: %.1f s; wrote %s/laguerre_{sheet,cylinder,sphere}.csv\n", prog, sup_now() - t0, out);
     return bad ? 1 : 0;
 }

@@ -224,7 +224,8 @@ static double sheet_checks(const char *name, const cs_packing *p, double half_to
         st = cs_sheet_run(p, &c, axis, CS_LAGUERRE, D, nc, ci, cj, CD_RKL2, 0, &r);
         CHECK(st == CD_OK, "%s: sheet %s", name, cd_status_message(st));
         if (st != CD_OK) break;
-        CHECK(fabs(r.D_flux / D - 1) < 1e-12, "%s %c: steady flux D_m %.17g against %.17g", name, "xyz"[axis], r.D_flux, D);
+        CHECK(fabs(r.D_flux / D - 1) < 1e-13, "%s %c: steady flux D_m %.17g against %.17g (CG to %.0e)", name, "xyz"[axis],
+              r.D_flux, D, r.cg_tol);
         CHECK(fabs(r.flux_lo - r.flux_hi) < 1e-12 * r.flux_lo, "%s %c: flux in %.17g, out %.17g", name, "xyz"[axis],
               r.flux_lo, r.flux_hi);
         CHECK(fabs(r.D_half / D - 1) < half_tol, "%s %c: half time D_m %.6f, %+.3f%% (tolerance %.1f%%)", name, "xyz"[axis],
