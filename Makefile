@@ -75,8 +75,9 @@ dp-cost: $(BUILD)/dp_cost
 calibrate: $(BUILD)/calibrate
 	$(BUILD)/calibrate --geometry examples/data/dem2d_r4_t40.cdg
 
-# Issue 12's verification: random packings (sheet), the cylinder and the sphere against Crank
-# (about 5 minutes; ./build/laguerre --big 1 adds the 3D packings 40 diameters thick).
+# Issue 12's verification: random packings (sheet), the regular lattices, the cylinder and the
+# sphere against Crank (about 5 minutes; ./build/laguerre --big 1 adds the 3D packings 40
+# diameters thick, --part lattice the lattices alone in seconds).
 laguerre: $(BUILD)/laguerre
 	$(BUILD)/laguerre
 
@@ -124,8 +125,8 @@ deps:
 
 test: tests
 test: $(BUILD)/sheet $(BUILD)/cylinder $(BUILD)/minimal $(BUILD)/tradeoff $(BUILD)/dp_cost
-test: $(BUILD)/crush $(BUILD)/crush_fluid $(BUILD)/tradeoff_fluid
-	@sh tests/run.sh $(TEST_BINS) tests/test_examples.sh:$(BUILD) tests/test_examples_crush.sh:$(BUILD)
+test: $(BUILD)/crush $(BUILD)/crush_fluid $(BUILD)/tradeoff_fluid $(BUILD)/calibrate $(BUILD)/laguerre
+	@sh tests/run.sh $(TEST_BINS) tests/test_examples.sh:$(BUILD) tests/test_examples_crush.sh:$(BUILD) tests/test_examples_cells.sh:$(BUILD)
 
 # Every benchmark and peer comparison (a few minutes): each figure a "bench:" line, and
 # all of them in out/bench.csv (name,value,unit,roofline_pct; the file is started

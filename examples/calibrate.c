@@ -3,7 +3,7 @@
    Laguerre-cell conductances of coaldiff.h, and the cells' conductances and measures
    written for a host.
 
-     ./build/calibrate --geometry FILE [--dm D_m] [--touch GAP] [--out DIR]
+     ./build/calibrate --geometry FILE [--dm D_m] [--touch GAP] [--out DIR] [--force]
 
    FILE: the coaldiff geometry format (2D, or 3D with its "dimension 3" line) or a GenGeo
    .geo file (2D or 3D), read by examples/support/geometry.h. The sample is the box that
@@ -39,6 +39,12 @@
      cells_boundary.csv     particle,plane,face,h,conductance
                             every face on the box: plane 0..5 = x lo, x hi, y lo, y hi,
                             z lo, z hi; conductance = D_m A_b / h_b to the plane's value
+   WORK. Before anything runs, the work of every axis and rule is estimated from the
+   networks' stability limits (cs_sheet_work: the half time's RKL2 stages, the steady
+   state's CG bound), in particle-passes (support/work.h); above 3e10 (some minutes) the
+   run is refused with one sentence unless --force is given. Exit codes: 0, 1 (a file
+   that cannot be read or written, cells that cannot be built), 2 (an option refused).
+
    `make calibrate` runs it on examples/data/dem2d_r4_t40.cdg (1530 disks, radius ratio
    1:4, 40 mean diameters: dem_random_pack). */
 #define _POSIX_C_SOURCE 200809L
@@ -56,12 +62,29 @@
 
 static const char *prog = "calibrate";
 
-/* Closes f; 0, or -1 with a message when a write or the close failed. */
-static int close_checked(FILE *f, const char *path) {
-    int bad = ferror(f) != 0;
-    if (fclose(f) != 0) bad = 1;
-    if (bad) fprintf(stderr, "%s: writing %s failed\n", prog, path);
-    return bad ? -1 : 0;
+/* Particle-passes (support/work.h) a run may start without --force: some minutes. */
+#define CALIBRATE_WORK_LIMIT 3e10
+
+/* The work of every axis and rule (cs_sheet_work) against the limit: 0 to run, 2 after
+   one sentence on stderr when it is above the limit without --force, 1 when a network
+   cannot be set up. */
+static int calibrate_plan(const char *file, const cs_packing *p, const cs_cells *c, double dm, int nc, const int *ci,
+                          const int *cj, int force) {
+    double work = 0, w;
+    int axis, rule, st;
+    char what[1200];
+    for (axis = 0; axis < p->dim; ++axis)
+        for (rule = 0; rule < 2; ++rule) {
+            if ((st = cs_sheet_work(p, c, axis, rule, dm, nc, ci, cj, CD_RKL2, 0, &w)) != CD_OK) {
+                fprintf(stderr, "%s: --geometry %s: the %s network along %c: %s\n", prog, file,
+                        rule == CS_LAGUERRE ? "laguerre" : "uniform", "xyz"[axis], cd_status_message(st));
+                return 1;
+            }
+            work += w;
+        }
+    snprintf(what, sizeof what, "--geometry %s (%d particles, radii %g .. %g)", file, p->n, p->r_min, p->r_max);
+    printf("%s: work estimate %.3g particle-passes (limit %.3g without --force)\n", prog, work, CALIBRATE_WORK_LIMIT);
+    return sup_work_refused(prog, what, work, CALIBRATE_WORK_LIMIT, force) ? 2 : 0;
 }
 
 /* The sheet test along one axis with both rules: four table lines and CSV rows. */
@@ -121,7 +144,7 @@ static int write_cells(const char *out, const cs_packing *p, const cs_cells *c, 
                     (double)c->o.bf_h[k], c->o.bf_face[k] > 0 ? dm * c->o.bf_face[k] / c->o.bf_h[k] : 0.0);
     }
     for (k = 0; k < 3; ++k)
-        if (f[k] && close_checked(f[k], path[k]) != 0) bad = 1;
+        if (f[k] && sup_close_out(f[k], path[k]) != 0) bad = 1;
     free(g); free(ks);
     return bad;
 }
@@ -144,7 +167,7 @@ int main(int argc, char **argv) {
     const char *file = "examples/data/dem2d_r4_t40.cdg", *out = "out";
     double dm = 1, touch = 1e-3, t0 = sup_now();
     char msg[1400], path[1024];
-    int *ci = NULL, *cj = NULL, nc = 0, axis, st, bad = 0;
+    int *ci = NULL, *cj = NULL, nc = 0, axis, st, bad = 0, force = 0;
     cs_packing p;
     cs_cells c;
     FILE *csv;
@@ -156,6 +179,8 @@ int main(int argc, char **argv) {
         {"--touch", SUP_OPT_DOUBLE, &touch, NULL, 0, "uniform rule without bonds in the file: a contact where the gap "
          "is below this times r_i + r_j (dimensionless)", SUP_MIN | SUP_MAX, 0, 1},
         {"--out", SUP_OPT_STRING, &out, NULL, 0, "output folder", SUP_RANGE_NONE, 0, 0},
+        {"--force", SUP_OPT_FLAG, &force, NULL, 0, "run even when the work estimate is above 3e10 particle-passes "
+         "(some minutes)", SUP_RANGE_NONE, 0, 0},
     };
     st = sup_parse(argc, argv, prog, "D_m of a packing along each axis by the sheet test (half time, steady flux), "
                    "with the uniform and the Laguerre conductances; writes the cells' conductances and measures.",
@@ -167,19 +192,32 @@ int main(int argc, char **argv) {
     }
     if ((st = cs_cells_build(&p, NULL, NULL, 0, NULL, &c)) != CD_OK) {
         fprintf(stderr, "%s: the cells: %s (where %ld)\n", prog, cd_status_message(st), c.where);
+        cs_cells_free(&c); cs_packing_free(&p);
         return 1;
     }
-    if (cs_contacts(&p, &c, touch, &ci, &cj, &nc) != 0) return 1;
+    if (cs_contacts(&p, &c, touch, &ci, &cj, &nc) != 0) {
+        fprintf(stderr, "%s: out of memory for the contacts of %d particles\n", prog, p.n);
+        free(ci); free(cj); cs_cells_free(&c); cs_packing_free(&p);
+        return 1;
+    }
     describe(file, &p, &c, nc, touch);
-    if (!(csv = sup_open_out(out, "calibration_any.csv", path, sizeof path))) return 1;
+    if ((st = calibrate_plan(file, &p, &c, dm, nc, ci, cj, force)) != 0) {
+        free(ci); free(cj); cs_cells_free(&c); cs_packing_free(&p);
+        return st;
+    }
+    if (!(csv = sup_open_out(out, "calibration_any.csv", path, sizeof path))) {
+        free(ci); free(cj); cs_cells_free(&c); cs_packing_free(&p);
+        return 1;
+    }
     fprintf(csv, "axis,conductance,method,D_m_target,D_m_measured,rel_error\n");
     printf("axis  conductance  method       D_m target  D_m measured      rel. error   time\n");
     for (axis = 0; axis < p.dim && !bad; ++axis) bad = calibrate_axis(&p, &c, axis, dm, nc, ci, cj, csv);
-    if (close_checked(csv, path) != 0) bad = 1;
+    if (sup_close_out(csv, path) != 0) bad = 1;
     if (!bad) bad = write_cells(out, &p, &c, dm);
     if (!bad)
         printf("%s: %.2f s in all; wrote %s/calibration_any.csv, cells_particles.csv, cells_links.csv, "
                "cells_boundary.csv\n", prog, sup_now() - t0, out);
+    if (sup_check_stdout(prog) != 0) bad = 1;
     free(ci); free(cj);
     cs_cells_free(&c);
     cs_packing_free(&p);

@@ -48,6 +48,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "support/work.h"
+
 enum { CS_LAGUERRE = 0, CS_UNIFORM = 1 };
 
 #define CS_SQRT2 1.4142135623730951
@@ -454,6 +456,29 @@ static int cs_sheet_run(const cs_packing *p, const cs_cells *c, int axis, int ru
     out->n_empty = q.n_empty;
     out->n_exposed = q.n_exposed;
     out->status = st;
+    cs_net_free(&q);
+    return st;
+}
+
+/* The work of cs_sheet_run before it runs, in particle-passes (work.h): the half time's
+   nsteps (+ 3) steps of cd_advance at the network's dt_max (RKL2 stages or Euler
+   sub-steps), and the steady state's three backward Euler steps at their CG bound, capped
+   by cg_max_iter. 0 with *passes set, or a status. */
+static inline int cs_sheet_work(const cs_packing *p, const cs_cells *c, int axis, int rule, double D, int ncon,
+                         const int *ci, const int *cj, cd_method method, int nsteps, double *passes) {
+    cs_net q;
+    double l = p->hi[axis] - p->lo[axis], dt, per_step, cg;
+    int st = cs_net_build(p, c, rule, D, ncon, ci, cj, &q);
+    *passes = HUGE_VAL;
+    if (nsteps <= 0) nsteps = 200;
+    if (st == CD_OK) st = cs_net_hold(&q, c, axis, D, 0.0, 0.0, 1.0);
+    if (st == CD_OK) {
+        dt = cd_sheet_half_tau() * l * l / D / nsteps;
+        per_step = sup_step_passes(method, dt, q.s.dt_max, 1e-16);
+        cg = sup_step_passes(CD_BACKWARD_EULER, 1e12 * l * l / D, q.s.dt_max, 1e-16);
+        if (cg > 5.0 + 5000 + q.n / 2) cg = 5.0 + 5000 + q.n / 2;
+        *passes = ((nsteps + 3) * per_step + 3 * cg) * q.n;
+    }
     cs_net_free(&q);
     return st;
 }

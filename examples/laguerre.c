@@ -35,6 +35,7 @@
    Outputs (in --out): laguerre_sheet.csv, laguerre_cylinder.csv, laguerre_sphere.csv.
    Deterministic: the same numbers on every run. */
 #define _POSIX_C_SOURCE 200809L
+#include <errno.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -103,9 +104,6 @@ static int packing_make(int dim, int ratio, int thick, cs_packing *p) {
     return st;
 }
 
-/* Closes f; 0, or -1 with a message when a write or the close failed. */
-static int close_checked(FILE *f, const char *path);
-
 /* A packing made here (3D), read from keep/NAME.cdg when that file exists, else made and,
    with keep set, written there: the packer is deterministic, so the file only saves time. */
 static int packing_get(const char *keep, int dim, int ratio, int thick, cs_packing *p) {
@@ -131,18 +129,11 @@ static int packing_get(const char *keep, int dim, int ratio, int thick, cs_packi
                 p->n, 1.0 / ratio, 1000 * ratio + thick);
         st = dim == 3 ? sup_geometry_write3_fp(f, p->n, p->x, p->y, p->z, p->r, NULL, 0, NULL, NULL, NULL)
                       : sup_geometry_write_fp(f, p->n, p->x, p->y, p->r, NULL, 0, NULL, NULL, NULL);
-        if (close_checked(f, path) != 0 || st != 0) return DEM_ERR_INVALID_ARGUMENT;
+        if (sup_close_out(f, path) != 0 || st != 0) return DEM_ERR_INVALID_ARGUMENT;
     }
     return DEM_OK;
 }
 
-/* Closes f; 0, or -1 with a message when a write or the close failed. */
-static int close_checked(FILE *f, const char *path) {
-    int bad = ferror(f) != 0;
-    if (fclose(f) != 0) bad = 1;
-    if (bad) fprintf(stderr, "%s: writing %s failed\n", prog, path);
-    return bad ? -1 : 0;
-}
 
 /* --write-samples: the dem_random_pack samples of the data directory. */
 static int write_samples(const char *dir) {
@@ -165,7 +156,7 @@ static int write_samples(const char *dir) {
                 p.n, 1.0 / d->ratio, 1000 * d->ratio + d->thick, p.hi[0] - p.lo[0], p.hi[1] - p.lo[1]);
         st = sup_geometry_write_fp(f, p.n, p.x, p.y, p.r, NULL, 0, NULL, NULL, NULL);
         cs_packing_free(&p);
-        if (st != 0 || close_checked(f, path) != 0) return 1;
+        if (sup_close_out(f, path) != 0 || st != 0) return 1;
         printf("%s: wrote %s\n", prog, path);
     }
     return 0;
@@ -219,6 +210,24 @@ static int sheet_sample(const sample_def *d, const cs_packing *p, FILE *csv, int
     return bad;
 }
 
+/* Every shipped sample of the sheet study opens (checked before anything runs): 1, or 0
+   after one sentence on stderr naming --data and the file. */
+static int samples_present(const char *data) {
+    char file[1024];
+    int k;
+    for (k = 0; k < NSAMPLES; ++k) {
+        FILE *f;
+        if (!samples[k].file) continue;
+        snprintf(file, sizeof file, "%s/%s", data, samples[k].file);
+        if (!(f = fopen(file, "rb"))) {
+            fprintf(stderr, "%s: --data %s: cannot open %s: %s\n", prog, data, samples[k].file, strerror(errno));
+            return 0;
+        }
+        fclose(f);
+    }
+    return 1;
+}
+
 static int part_sheet(const char *data, const char *keep, const char *out, int big, int check) {
     char path[1024], msg[1400];
     FILE *csv = sup_open_out(out, "laguerre_sheet.csv", path, sizeof path);
@@ -246,8 +255,138 @@ static int part_sheet(const char *data, const char *keep, const char *out, int b
         cs_packing_free(&p);
         fflush(stdout);
     }
-    if (close_checked(csv, path) != 0) bad = 1;
+    if (sup_close_out(csv, path) != 0) bad = 1;
     return bad;
+}
+
+/* ---- part "lattice": the regular packings, where every number has a closed form ---------- */
+
+/* A lattice of radius-1 particles (nearest neighbours 2), L layers along every axis, in
+   integer site coordinates (i, j, k) times the layer spacing u:
+     square  all (i, j), u = 2;           hex  x = 2 i + (j odd), y = sqrt(3) j;
+     sc      all (i, j, k), u = 2;        fcc  i + j + k even, u = sqrt(2) (cube side 2 sqrt 2);
+     bcc     i, j, k all even or all odd, u = 2 / sqrt(3) (cube side 4 / sqrt(3)). */
+static int lattice_make(const char *kind, int L, cs_packing *p) {
+    int dim = !strcmp(kind, "square") || !strcmp(kind, "hex") ? 2 : 3, pass, i, j, k, n = 0;
+    double u = !strcmp(kind, "fcc") ? CS_SQRT2 : !strcmp(kind, "bcc") ? 2 / CS_SQRT3 : 2;
+    for (pass = 0; pass < 2; ++pass) {
+        if (pass == 1 && cs_packing_alloc(p, dim, n, 0) != 0) return -1;
+        n = 0;
+        for (i = 0; i < L; ++i)
+            for (j = 0; j < L; ++j)
+                for (k = 0; k < (dim == 3 ? L : 1); ++k) {
+                    if (!strcmp(kind, "fcc") && (i + j + k) % 2) continue;
+                    if (!strcmp(kind, "bcc") && !((i % 2 == 0 && j % 2 == 0 && k % 2 == 0) || (i % 2 && j % 2 && k % 2)))
+                        continue;
+                    if (pass == 1) {
+                        p->x[n] = !strcmp(kind, "hex") ? 2 * i + (j % 2) : u * i;
+                        p->y[n] = !strcmp(kind, "hex") ? CS_SQRT3 * j : u * j;
+                        p->z[n] = dim == 3 ? u * k : 0;
+                        p->r[n] = 1;
+                    }
+                    ++n;
+                }
+    }
+    cs_packing_box(p);
+    return 0;
+}
+
+/* The plane sheet of N cells of thickness h (Dirichlet 0 on both faces through half-cells,
+   the cell-centred finite volumes of a square or simple cubic lattice along an axis):
+   C_t = (D/h^2) (C_{i-1} - 2 C_i + C_{i+1}) with the ghosts C_0 = -C_1, C_{N+1} = -C_N.
+   Its modes are sin(k pi (i - 1/2) / N), rates (4 D / h^2) sin^2(k pi / (2 N)), so from
+   C = 1: M_t/M_inf = 1 - sum_k a_k S_k exp(-lambda_k t) / N with S_k = sum_i v_k(i) and
+   a_k = S_k / sum_i v_k(i)^2. Returns D_m = tau_1/2 (N h)^2 / t_1/2 of that solution
+   (bisection on t), what the lattice's half time gives without any time error. */
+static double ghost_sheet_D(int N, double h, double D) {
+    double lo = 0, hi = 1, tau = cd_sheet_half_tau(), l = N * h;
+    int it, k, i;
+    for (it = 0; it < 200; ++it) {
+        double t = 0.5 * (lo + hi) * l * l / D, M = 1;
+        for (k = 1; k <= N; ++k) {
+            double S = 0, S2 = 0, lam = 4 * D / (h * h) * pow(sin(k * PI / (2.0 * N)), 2);
+            for (i = 1; i <= N; ++i) {
+                double v = sin(k * PI * (i - 0.5) / N);
+                S += v; S2 += v * v;
+            }
+            M -= S * S / S2 / N * exp(-lam * t);
+        }
+        if (M < 0.5) lo = 0.5 * (lo + hi); else hi = 0.5 * (lo + hi);
+    }
+    return tau * l * l / (0.5 * (lo + hi) * l * l / D);
+}
+
+/* The uniform rule's steady flux on a lattice (N layers along the axis). square and sc,
+   closed forms: every column is a chain of N - 1 links D_p between two boundary faces
+   D_m A_b / h_b (A_b = d, d^2; h_b = d/2), so D_flux = N D_m / (1 + (N - 1) sqrt 3) and
+   N D_m / (1 + 2 sqrt 2 (N - 1)). hex, fcc and bcc: the interior lattice's value, D_m for
+   the rule's own lattices (hex, fcc: D_p is the Laguerre conductance of every contact) and
+   sqrt(3) D_m / (2 sqrt 2) for bcc (4 links D_m d / (2 sqrt 2) to the next layer at a/2, one
+   sphere per a^2); the sample's differs from it because the lateral walls cut the edge
+   cells, whose boundary faces then no longer balance their contacts (a linear field is
+   not the uniform network's steady state there). *exact says which. */
+static double uniform_flux_ref(const char *kind, int N, int *exact) {
+    *exact = 1;
+    if (!strcmp(kind, "square")) return N / (1 + (N - 1) * CS_SQRT3);
+    if (!strcmp(kind, "sc")) return N / (1 + 2 * CS_SQRT2 * (N - 1));
+    *exact = 0;
+    return !strcmp(kind, "bcc") ? CS_SQRT3 / (2 * CS_SQRT2) : 1;
+}
+
+/* Every lattice along every axis, both rules, each number beside its reference. */
+static int part_lattice(const char *out) {
+    static const char *const kinds[5] = {"hex", "square", "fcc", "bcc", "sc"};
+    static const int layers[5] = {40, 40, 16, 16, 16};
+    char path[1024];
+    FILE *csv = sup_open_out(out, "laguerre_lattice.csv", path, sizeof path);
+    int k, ax, rule, bad = 0;
+    if (!csv) return 1;
+    fprintf(csv, "lattice,dim,n,layers,axis,conductance,method,D_m_measured,reference,reference_value,rel_diff\n");
+    printf("lattice: radius-1 particles, L layers along every axis; D_m target 1\n");
+    for (k = 0; k < 5; ++k) {
+        cs_packing p;
+        cs_cells c;
+        int *ci = NULL, *cj = NULL, nc = 0, st;
+        if (lattice_make(kinds[k], layers[k], &p) != 0) { fclose(csv); return 1; }
+        if ((st = cs_cells_build(&p, NULL, NULL, 0, NULL, &c)) != CD_OK || cs_contacts(&p, &c, 1e-3, &ci, &cj, &nc) != 0) {
+            fprintf(stderr, "%s: %s: cells: %s\n", prog, kinds[k], cd_status_message(st));
+            bad = 1;
+        }
+        printf("%-7s %dD n = %5d  L = %d  contacts %d\n", kinds[k], p.dim, p.n, layers[k], nc);
+        for (ax = 0; !bad && ax < p.dim; ++ax)
+            for (rule = 0; rule < 2; ++rule) {
+                cs_sheet r;
+                const char *cname = rule == CS_LAGUERRE ? "laguerre" : "uniform";
+                double ref_flux = 1, gh = NAN;
+                int exact = 1;
+                if ((st = cs_sheet_run(&p, &c, ax, rule, 1.0, nc, ci, cj, CD_RKL2, 0, &r)) != CD_OK) {
+                    fprintf(stderr, "%s: %s %c %s: %s\n", prog, kinds[k], axis_name[ax], cname, cd_status_message(st));
+                    bad = 1;
+                    continue;
+                }
+                if (rule == CS_UNIFORM) ref_flux = uniform_flux_ref(kinds[k], layers[k], &exact);
+                fprintf(csv, "%s,%d,%d,%d,%c,%s,steady_flux,%.17g,%s,%.17g,%.6e\n", kinds[k], p.dim, p.n, layers[k],
+                        axis_name[ax], cname, r.D_flux, rule == CS_LAGUERRE ? "target" : exact ? "closed_form" : "interior_lattice", ref_flux,
+                        r.D_flux / ref_flux - 1);
+                fprintf(csv, "%s,%d,%d,%d,%c,%s,half_time,%.10g,crank_eq6,1,%.6e\n", kinds[k], p.dim, p.n, layers[k],
+                        axis_name[ax], cname, r.D_half, r.D_half - 1);
+                if (rule == CS_LAGUERRE && (!strcmp(kinds[k], "square") || !strcmp(kinds[k], "sc"))) {
+                    gh = ghost_sheet_D(layers[k], 2, 1.0);
+                    fprintf(csv, "%s,%d,%d,%d,%c,%s,half_time,%.10g,ghost_cell_series,%.10g,%.6e\n", kinds[k], p.dim,
+                            p.n, layers[k], axis_name[ax], cname, r.D_half, gh, r.D_half / gh - 1);
+                }
+                printf("  %c %-8s steady flux D_m %.15f (%s %.15f: %+.1e)  half time D_m %.6f (Crank %+.3f%%", axis_name[ax],
+                       cname, r.D_flux, rule == CS_LAGUERRE ? "target" : exact ? "closed form" : "interior lattice", ref_flux, r.D_flux / ref_flux - 1,
+                       r.D_half, 100 * (r.D_half - 1));
+                if (gh == gh) printf("; ghost-cell series %.6f: %+.1e", gh, r.D_half / gh - 1);
+                printf(")\n");
+            }
+        free(ci); free(cj);
+        cs_cells_free(&c);
+        cs_packing_free(&p);
+        fflush(stdout);
+    }
+    return sup_close_out(csv, path) != 0 || bad;
 }
 
 /* ---- parts 2 and 3: the cylinder and the sphere --------------------------------------- */
@@ -457,7 +596,7 @@ static int part_cylinder(const char *out, int check) {
             cs_packing_free(&p);
         }
     }
-    return close_checked(csv, path) != 0 || bad;
+    return sup_close_out(csv, path) != 0 || bad;
 }
 
 /* The FCC spheres (radius 1, nearest neighbours 2) whose centre is within R of the origin,
@@ -548,18 +687,18 @@ static int part_sphere(const char *keep, const char *out, int big, int check) {
     }
     cs_cells_free(&pc);
     cs_packing_free(&pk);
-    return close_checked(csv, path) != 0 || bad;
+    return sup_close_out(csv, path) != 0 || bad;
 }
 
 /* ---- main -------------------------------------------------------------------------- */
 
 int main(int argc, char **argv) {
-    static const char *const parts[3] = {"sheet", "cylinder", "sphere"};
-    const char *part = "sheet,cylinder,sphere", *out = "out", *data = "examples/data", *write_dir = "", *keep = "";
+    static const char *const parts[4] = {"sheet", "lattice", "cylinder", "sphere"};
+    const char *part = "sheet,lattice,cylinder,sphere", *out = "out", *data = "examples/data", *write_dir = "", *keep = "";
     int big = 0, check = 0, bad = 0, st;
     double t0 = sup_now();
     sup_option opts[] = {
-        {"--part", SUP_OPT_STRING, &part, NULL, 0, "what to run: a comma list of sheet, cylinder, sphere", SUP_RANGE_NONE, 0, 0},
+        {"--part", SUP_OPT_STRING, &part, NULL, 0, "what to run: a comma list of sheet, lattice, cylinder, sphere", SUP_RANGE_NONE, 0, 0},
         {"--data", SUP_OPT_STRING, &data, NULL, 0, "folder of the shipped packings", SUP_RANGE_NONE, 0, 0},
         {"--out", SUP_OPT_STRING, &out, NULL, 0, "output folder", SUP_RANGE_NONE, 0, 0},
         {"--big", SUP_OPT_INT, &big, NULL, 0, "1: also the 3D packings 40 mean diameters thick (about 3 minutes each "
@@ -575,11 +714,14 @@ int main(int argc, char **argv) {
                    "against Crank (issue 12).", opts, (int)(sizeof opts / sizeof opts[0]));
     if (st) return st > 0 ? 0 : 2;
     if (*write_dir) return write_samples(write_dir);
-    if (!sup_list_valid(prog, "part", part, parts, 3)) return 2;
+    if (!sup_list_valid(prog, "part", part, parts, 4)) return 2;
+    if (sup_list_has(part, "sheet") && !samples_present(data)) return 1;
     if (sup_mkdir_p(out)) return 1;
     if (sup_list_has(part, "sheet")) bad |= part_sheet(data, keep, out, big, check);
+    if (sup_list_has(part, "lattice")) bad |= part_lattice(out);
     if (sup_list_has(part, "cylinder")) bad |= part_cylinder(out, check);
     if (sup_list_has(part, "sphere")) bad |= part_sphere(keep, out, big, check);
-    printf("%s: %.1f s; wrote %s/laguerre_{sheet,cylinder,sphere}.csv\n", prog, sup_now() - t0, out);
+    printf("%s: %.1f s; wrote %s/laguerre_{sheet,lattice,cylinder,sphere}.csv\n", prog, sup_now() - t0, out);
+    if (sup_check_stdout(prog) != 0) bad = 1;
     return bad ? 1 : 0;
 }

@@ -271,10 +271,102 @@ static void test_sheet3d(void) {
     cs_packing_free(&p);
 }
 
+/* ---- the regular lattices: closed forms -------------------------------------------------- */
+
+/* Radius-1 particles on a lattice of L layers per axis (site (i, j, k) times the spacing):
+   square, sc: all sites, spacing 2; hex: x = 2 i + (j odd), y = sqrt(3) j; fcc: i + j + k
+   even, spacing sqrt 2; bcc: all even or all odd, spacing 2 / sqrt 3. */
+static void lattice(const char *kind, int L, cs_packing *p) {
+    int dim = kind[0] == 's' && kind[1] == 'q' ? 2 : kind[0] == 'h' ? 2 : 3, pass, i, j, k, n = 0;
+    double u = !strcmp(kind, "fcc") ? sqrt(2.0) : !strcmp(kind, "bcc") ? 2 / sqrt(3.0) : 2;
+    for (pass = 0; pass < 2; ++pass) {
+        if (pass) cs_packing_alloc(p, dim, n, 0);
+        n = 0;
+        for (i = 0; i < L; ++i)
+            for (j = 0; j < L; ++j)
+                for (k = 0; k < (dim == 3 ? L : 1); ++k) {
+                    if (!strcmp(kind, "fcc") && (i + j + k) % 2) continue;
+                    if (!strcmp(kind, "bcc") && !((i % 2 == 0 && j % 2 == 0 && k % 2 == 0) || (i % 2 && j % 2 && k % 2)))
+                        continue;
+                    if (pass) {
+                        p->x[n] = kind[0] == 'h' ? 2 * i + (j % 2) : u * i;
+                        p->y[n] = kind[0] == 'h' ? sqrt(3.0) * j : u * j;
+                        p->z[n] = dim == 3 ? u * k : 0;
+                        p->r[n] = 1;
+                    }
+                    ++n;
+                }
+    }
+    cs_packing_box(p);
+}
+
+/* The N-cell sheet with half-cells at both faces (the square / simple cubic lattice along
+   an axis, spacing h): the modes sin(k pi (i - 1/2) / N) at rates 4 D / h^2
+   sin^2(k pi / 2N) give M_t/M_inf; its half time by bisection, as D_m = tau_1/2 (N h)^2 / t. */
+static double ghost_series_D(int N, double h, double D) {
+    double lo = 0, hi = 1, l = N * h;
+    int it, k, i;
+    for (it = 0; it < 60; ++it) {
+        double t = 0.5 * (lo + hi) * l * l / D, M = 1;
+        for (k = 1; k <= N; ++k) {
+            double S = 0, S2 = 0, s = sin(k * 3.14159265358979323846 / (2.0 * N));
+            for (i = 1; i <= N; ++i) {
+                double v = sin(k * 3.14159265358979323846 * (i - 0.5) / N);
+                S += v; S2 += v * v;
+            }
+            M -= S * S / (S2 * N) * exp(-4 * D / (h * h) * s * s * t);
+        }
+        if (M < 0.5) lo = 0.5 * (lo + hi); else hi = 0.5 * (lo + hi);
+    }
+    return cd_sheet_half_tau() / (0.5 * (lo + hi)) * D; /* t = tau l^2 / D */
+}
+
+/* Laguerre: the steady flux is D_m to round-off on every lattice and axis; square and sc:
+   the half time is the N-cell series' (to the 200 RKL2 steps' time error), and the uniform
+   rule's steady flux its closed form N D / (1 + (N - 1) sqrt 3), N D / (1 + 2 sqrt 2 (N - 1)). */
+static void test_lattices(void) {
+    static const char *const kinds[5] = {"square", "hex", "sc", "fcc", "bcc"};
+    static const int L[5] = {12, 12, 6, 8, 8};
+    int k, ax, st;
+    for (k = 0; k < 5; ++k) {
+        cs_packing p;
+        cs_cells c;
+        int *ci = NULL, *cj = NULL, nc = 0;
+        double D = 0.37, N = L[k];
+        lattice(kinds[k], L[k], &p);
+        st = cs_cells_build(&p, NULL, NULL, 0, NULL, &c);
+        CHECK(st == CD_OK, "%s: cells %s", kinds[k], cd_status_message(st));
+        if (st == CD_OK) cs_contacts(&p, &c, 1e-3, &ci, &cj, &nc);
+        for (ax = 0; st == CD_OK && ax < p.dim; ++ax) {
+            cs_sheet r, u;
+            st = cs_sheet_run(&p, &c, ax, CS_LAGUERRE, D, nc, ci, cj, CD_RKL2, 0, &r);
+            CHECK(st == CD_OK && fabs(r.D_flux / D - 1) < 1e-13, "%s %c: Laguerre steady flux %.17g, D_m %g", kinds[k],
+                  "xyz"[ax], r.D_flux, D);
+            if (kinds[k][0] != 's') continue;
+            {
+                double g = ghost_series_D(L[k], 2, D);
+                double cf = p.dim == 2 ? N * D / (1 + (N - 1) * sqrt(3.0)) : N * D / (1 + 2 * sqrt(2.0) * (N - 1));
+                CHECK(fabs(r.D_half / g - 1) < 2e-5, "%s %c: half time D_m %.8f, the %d-cell series %.8f", kinds[k],
+                      "xyz"[ax], r.D_half, L[k], g);
+                st = cs_sheet_run(&p, &c, ax, CS_UNIFORM, D, nc, ci, cj, CD_RKL2, 0, &u);
+                CHECK(st == CD_OK && fabs(u.D_flux / cf - 1) < 1e-13, "%s %c: uniform steady flux %.17g, closed form %.17g",
+                      kinds[k], "xyz"[ax], u.D_flux, cf);
+                if (ax == 0)
+                    printf("  %-6s L = %d: half time %+.1e from the series (Crank %+.2f%%), uniform flux %+.1e from %.6f D\n",
+                           kinds[k], L[k], r.D_half / g - 1, 100 * (g / D - 1), u.D_flux / cf - 1, cf / D);
+            }
+        }
+        free(ci); free(cj);
+        cs_cells_free(&c);
+        cs_packing_free(&p);
+    }
+}
+
 int main(void) {
     RUN(test_geometry3d);
     RUN(test_pack3d);
     RUN(test_sheet2d);
     RUN(test_sheet3d);
+    RUN(test_lattices);
     return check_summary();
 }
