@@ -9,6 +9,14 @@
      gengeo*       GenGeo's InsertGenerator2D / 3D (examples/data/make_gengeo.py);
      pack3d_rR_tT  dem_random_pack3d (dem.h), made here (seeded; T = 40 with --big 1,
                    about 3 minutes each).
+   Part "lattice": the same test on hex and square (40 layers per axis) and FCC, BCC and
+   simple cubic (16 layers) lattices of radius-1 particles. Laguerre: the steady flux
+   against the target D_m; the half time against Crank's eq. 6 and, on square and simple
+   cubic, where the lattice along an axis is the N-cell sheet with half-cells at its
+   faces, against that sheet's own sine series (ghost_sheet_D): what is left is the time
+   error of the 200 RKL2 steps. Uniform rule: the steady flux against its closed form on
+   square and simple cubic (uniform_flux_ref), against the interior lattice's value on
+   the others.
    Part "cylinder" (paper Figures 4-5): a disc cut from the hexagonal packing of radius-1
    disks (every centre within R of the centre disk, dem_disc_build), its cells clipped by
    the circle of radius a: a regular polygon of N half-planes (facets 0.25 long) whose area
@@ -32,8 +40,14 @@
    lambda t > 1/eps, by when it has decayed, so CN's undamped response to unresolved
    modes never shows.
 
-   Outputs (in --out): laguerre_sheet.csv, laguerre_cylinder.csv, laguerre_sphere.csv.
-   Deterministic: the same numbers on every run. */
+   Outputs (in --out): laguerre_sheet.csv, laguerre_lattice.csv, laguerre_cylinder.csv,
+   laguerre_sphere.csv; every file and stdout checked (a failed write: exit 1).
+   Deterministic: the same numbers on every run.
+   WORK. The study is fixed: no option sets a size, so none can start an endless run
+   (--big and --check-integrator are 0 or 1, --part a list of the four parts); its cost
+   is what the Makefile's laguerre target states. The shipped samples are checked before
+   anything runs. Exit codes: 0, 1 (a file that cannot be read or written, a run that
+   failed), 2 (an option refused). */
 #define _POSIX_C_SOURCE 200809L
 #include <errno.h>
 #include <math.h>
