@@ -76,8 +76,9 @@ calibrate: $(BUILD)/calibrate
 	$(BUILD)/calibrate --geometry examples/data/dem2d_r4_t40.cdg
 
 # Issue 12's verification: random packings (sheet), the regular lattices, the cylinder and the
-# sphere against Crank (about 5 minutes; ./build/laguerre --big 1 adds the 3D packings 40
-# diameters thick, --part lattice the lattices alone in seconds).
+# sphere against Crank (90 s of CPU, most of it packing the 3D samples and the largest cylinder;
+# ./build/laguerre --big 1 adds the 3D packings 40 diameters thick, --part lattice runs the
+# lattices alone in a second).
 laguerre: $(BUILD)/laguerre
 	$(BUILD)/laguerre
 
