@@ -43,7 +43,7 @@ $(BUILD)/laguerre: examples/laguerre.c examples/cells_scene.h $(HEADERS) $(SUPPO
 $(BUILD)/test_packings: tests/test_packings.c tests/check.h examples/cells_scene.h $(HEADERS) $(SUPPORT) | $(BUILD)
 	$(CC) $(CFLAGS) -I. $< -o $@ $(LDFLAGS) $(LDLIBS)
 
-$(BUILD)/test_%: tests/test_%.c tests/check.h tests/dem_test_util.h $(HEADERS) $(SUPPORT) | $(BUILD)
+$(BUILD)/test_%: tests/test_%.c tests/check.h tests/cd_test_util.h tests/dem_test_util.h $(HEADERS) $(SUPPORT) | $(BUILD)
 	$(CC) $(CFLAGS) -I. $< -o $@ $(LDFLAGS) $(GSL_LIBS) $(LDLIBS)
 
 # The benchmarks (bench/): every one prints "bench: NAME VALUE UNIT [roofline=PCT%]"
@@ -120,14 +120,15 @@ run: $(BUILD)/sheet $(BUILD)/cylinder
 	$(BUILD)/sheet
 	$(BUILD)/cylinder
 
-# Installs GSL (tests only) when missing, then builds and runs every test.
+# Installs GSL (tests only) when missing, then builds and runs every test
+# (tests/test_threads.sh also builds dem.h's OpenMP version with $(CC) -fopenmp).
 deps:
 	@sh tools/ensure-gsl.sh
 
 test: tests
 test: $(BUILD)/sheet $(BUILD)/cylinder $(BUILD)/minimal $(BUILD)/tradeoff $(BUILD)/dp_cost
 test: $(BUILD)/crush $(BUILD)/crush_fluid $(BUILD)/tradeoff_fluid $(BUILD)/calibrate $(BUILD)/laguerre
-	@sh tests/run.sh $(TEST_BINS) tests/test_examples.sh:$(BUILD) tests/test_examples_crush.sh:$(BUILD) tests/test_examples_cells.sh:$(BUILD)
+	@sh tests/run.sh $(TEST_BINS) tests/test_examples.sh:$(BUILD) tests/test_examples_crush.sh:$(BUILD) tests/test_examples_cells.sh:$(BUILD) tests/test_threads.sh:$(BUILD)
 
 # Every benchmark and peer comparison (a few minutes): each figure a "bench:" line, and
 # all of them in out/bench.csv (name,value,unit,roofline_pct; the file is started
