@@ -21,15 +21,16 @@
      lbm_tau_from_nu, lbm_nu_from_tau, lbm_dt_from_tau, lbm_to_lattice_velocity,
      lbm_to_lattice_accel                     unit conversion (SI <-> lattice)
      lbm_cells(nx, ny)                        cells of a grid (0: invalid size)
-     lbm_work_bytes(nx, ny)                   bytes of the work block (populations, PSM scratch)
+     lbm_work_bytes(nx, ny)                   bytes of the work block (populations, step scratch)
      g = lbm_default_grid()                   a cleared grid with the defaults (BGK, tau 1, periodic)
      e = lbm_default_edge(), d = lbm_default_disks()   cleared edge and disk views
      g.work = block; g.work_bytes = its size; lbm_attach(&g, nx, ny, type)
-                                              lays f and f_next out in the block
+                                              lays the populations out in the block
      set g.tau, g.collision, g.magic, g.force, g.u_wall, g.left / g.right or
          g.bottom / g.top (edges), g.sigma / g.sigma_all (porous cells),
          g.obstacle, g.n_obstacles, g.obstacle_ux / _uy (labelled walls)
      lbm_init_uniform(&g, rho, ux, uy), lbm_init_equilibrium(&g, rho[], ux[], uy[])
+     lbm_set_populations(&g, c, f)            a cell's nine populations set by hand
      lbm_check(&g, &where)                    full validation, one status per fault
      lbm_psm_map(&g, &disks, type, frac, owner)   moving disks -> LBM_PARTIAL cells
      lbm_step(&g)                             one step; forces on the disks out
@@ -39,6 +40,7 @@
                                               gas into the cells around it
      lbm_sample(&g, &disks, reach, rho0, active[], excess[])  mean rho - rho0 around each disk
      lbm_cover_cell(&g, type, cell, to, drop)  a fluid cell turned solid, its mass handed on
+     lbm_populations(&g, c, f)                a cell's nine post-collision populations
      lbm_moments(&g, rho[], ux[], uy[])       density and velocity fields
      lbm_obstacle_forces(&g, fx[], fy[], torque[], px[], py[])  force on each labelled obstacle
      lbm_get_stats(&g, &stats)                mass, density range, max |u|, Mach, tau, nu
@@ -49,7 +51,7 @@
    INVALID_ARGUMENT, BAD_TAU, UNSTABLE, NON_FINITE, BAD_CELL_TYPE, BAD_EDGE,
    MACH, WORK_SIZE, CAPACITY, NO_FLUID (-1 .. -10). A failed call leaves the
    state, the budgets and the caller's arrays as they were (scratch excepted:
-   f_next, the work block's PSM part, lbm_release's source list).
+   the work block's scratch parts, lbm_release's source list).
 
    EXAMPLE (a force-driven channel between two walls; compiles as it stands)
      #include <stdio.h>
@@ -106,22 +108,49 @@
               (tests/test_extremes_mech.c); both return a status. The forcing
               term is split the same way: S^+ with (1 - omega+/2), S^- with
               (1 - omega-/2). BGK is run as TRT with omega- = omega+.
-   The stored state f (lbm_grid.f) is the post-collision population of the
-   last step; a step pulls f_i(x - c_i), collides and writes f_next ("pull",
-   fused stream-and-collide, Krueger 13.3.2), then swaps the two buffers, so
-   f_next is scratch between steps.
+
+   THE STORAGE: ONE ARRAY, STREAMED IN PLACE (the AA pattern, Bailey et al. 2009)
+   The state is the post-collision population f_i(x) of the last step, nine
+   arrays (one per direction) in the work block, updated in place by fused
+   stream-and-collide steps that alternate between two layouts of the same
+   memory. After an even number of steps (and after lbm_init_*), f_i(x) sits
+   in slot i of cell x: the natural order. An even step pulls f_i(x - c_i),
+   collides and writes each new f_-i where it read f_i, so that in the odd
+   layout f_i(x) sits at x + c_i, already streamed; an odd step reads and
+   writes the nine slots of its own cell and restores the natural order.
+   Either way an update reads nine values and writes nine back to the same
+   places: no second grid, no write-allocate, 144 bytes per update in double
+   (72 in float) against 216 for a two-grid pull with ordinary stores. A
+   population that would stream into a non-fluid cell or out through a
+   non-periodic edge stays in its own cell (in slot -i) in the odd layout,
+   where bounce-back and the edge conditions look for it; so the odd layout
+   depends on which cells are fluid-like (a byte per cell in the work block
+   remembers which were) and on which edges are periodic. Read the state
+   with lbm_populations and set it with lbm_init_* or lbm_set_populations
+   (the raw arrays are not in natural order after an odd number of steps).
+   Cell types changed by hand between steps are found by the next step,
+   which moves the populations concerned to where the layout wants them
+   (lbm_cover_cell and lbm_psm_map keep the layout themselves). Why AA and
+   not the esoteric twist (Geier and Schoenherr 2017), which moves the same
+   bytes with a single kernel: the AA layout is the natural one after every
+   second step, and its odd step touches one cell only, so bounce-back and
+   the edges stay local and rows split among threads without care; the
+   esoteric twist spreads every cell over four and never returns to the
+   natural order.
 
    THE WORK BLOCK
    The caller allocates one block of lbm_work_bytes(nx, ny) bytes (address
    aligned to a double) and hands it over in g.work / g.work_bytes;
    lbm_attach lays out in it, each array 64-byte aligned relative to the
-   block: the 18 population arrays f[0..8], f_next[0..8] (a pad of 192 bytes
-   after each, so that the 18 streams of a step fall on different cache sets
-   where power-of-two grids would alias them), then three reals per cell in
-   which a step keeps each partially covered cell's force and torque until it
-   knows the step succeeded. Every call that reads the grid checks that the
-   block is there, long enough, and holds f and f_next (LBM_ERR_WORK_SIZE,
-   LBM_ERR_INVALID_ARGUMENT).
+   block: the nine population arrays (a pad of LBM__PAD bytes after each, so
+   that the nine streams of a step start at different offsets of a 4 KiB page
+   where power-of-two grids would alias them), three reals per cell in which
+   a step keeps each partially covered cell's force and torque until it knows
+   the step succeeded, a byte per cell (the fluid-like cells the layout was
+   made for), a byte per row and 6 max(nx, ny) reals for the open edges: 97
+   bytes per cell in double, 49 in float (a two-grid scheme: 168 and 84).
+   Every call that reads the grid checks that the block is there and long
+   enough (LBM_ERR_WORK_SIZE).
 
    BOUNDARIES
    - Cell types (lbm_grid.type, one unsigned char per cell, NULL: all fluid):
@@ -244,16 +273,19 @@
    minus a part the host names to a fluid cell of its choice.
 
    THE FAST KERNEL
-   Interior cells whose eight neighbours are fluid (the whole row between
-   non-fluid cells) run a branch-free kernel over blocks of 16 cells with
-   restrict pointers and a fixed trip count, the stability flags checked in a
-   loop of their own, so that gcc -O2 vectorises it (SSE2: 2 doubles or 4
-   floats); without a body force a variant drops the forcing terms (~110
-   instead of ~130 flops per update). Results are bitwise those of the general
-   path (same arithmetic; the zero terms dropped are exact zeros). Porous and
-   partially covered cells whose eight neighbours all carry fluid gather their
-   populations directly (no bounce-back or edge tests); only cells next to
-   walls or on an edge take the general per-direction path.
+   Runs of plain fluid cells whose eight neighbours are fluid-like or resting
+   walls (LBM_SOLID), with the same walls around each cell of the run, go
+   through a branch-free kernel over blocks of 16 cells with restrict pointers
+   and a fixed trip count, so that gcc -O2 vectorises it (SSE2: 2 doubles or
+   4 floats); a resting wall only changes the pointer of its direction
+   (bounce-back reads the cell's own opposite slot), and in the odd step every
+   such cell reads its own slots, so whole rows run there. Without a body
+   force a variant drops the forcing terms (~110 instead of ~130 flops per
+   update). Results are bitwise those of the general path (same arithmetic;
+   the zero terms dropped are exact zeros). Porous and partially covered cells
+   whose eight neighbours all carry fluid gather their populations directly;
+   only cells next to moving walls, partial or porous cells next to walls,
+   and cells on an edge take the general per-direction path.
 
    STABILITY AND FAILED STEPS
    tau <= 1/2 (zero or negative viscosity) is refused (LBM_ERR_BAD_TAU). A step
@@ -262,14 +294,40 @@
    paths (edges, walls, porous and partial cells) test the sum of all nine new
    populations, the fast kernel the density, the velocity and the new rest
    population f_0, which carries the sums of the equilibrium and forcing terms
-   (all nine there would add eight additions to a kernel of ~110 flops; so a
-   state whose densities come within a factor ~2 of the largest lbm_real can
-   still overflow there without a status). The disks' positions, velocities
-   and spins, the edges' velocities as they are used and the new budgets are
-   tested too. A failed step leaves f, the budgets, steps and the disks'
-   forces as they were (f_next and the work block's scratch are not state).
+   (so a state whose densities come within a factor ~2 of the largest
+   lbm_real could overflow there without a status; such states never take the
+   written-at-once path below). The disks' positions, velocities and spins,
+   the edges' velocities as they are used and the new budgets are tested too.
+   A failed step leaves the populations, the budgets, steps and the disks'
+   forces as they were. Updating in place, a step may write only once it
+   knows it succeeds, and it knows that without a second pass over the
+   populations in the common case:
+   - the cell types, drags, partial cells' owners and fractions, labels,
+     edges and disks are checked first (one pass over the type bytes);
+   - every successful step also returns the range [lo, hi] of the populations
+     it wrote (a vector min and max per population, no memory traffic), and
+     the calls that change populations between steps widen it. If lo > 0 and
+     lo, hi, the force, the disks' speeds and tau keep every intermediate
+     far from overflow, no cell whose nine sources are stored values (from
+     fluid-like cells or resting walls) can fail: positive populations sum to
+     rho > 0 and give |u| <= 1 + |F|/(2 rho). Only the cells that add terms of
+     their own (edges, cells next to a moving wall) are then computed once
+     without writing, before the step writes;
+   - otherwise (a population <= 0 or huge somewhere, or the range unknown) the
+     step is first computed in full without writing (a read of the
+     populations and the flops of a step, on one thread), then written.
    Accuracy needs a small Mach number Ma = max|u|/c_s (errors ~ Ma^2; keep
    Ma < ~0.1-0.3), reported by lbm_get_stats() with tau and nu.
+
+   THREADS
+   Compiled with -fopenmp, lbm_step and lbm_psm_map share their rows among
+   the threads (OMP_NUM_THREADS); without it nothing changes and no pragma is
+   seen. Results are bit-identical for any number of threads: every update
+   reads and writes places that no other cell's update touches, the sums in
+   floating point (outflow, wall force, disk forces and torques) are taken in
+   serial passes in the order of the cells, and the only parallel reductions
+   are an OR of flags and the min / max of the range written (exact in any
+   order).
 
    ACCURACY (measured in tests/test_lbm.c)
    Poiseuille (Guo force, bounce-back, H = 8 to 64): L2 error second order
@@ -316,6 +374,7 @@
 #ifndef LBM_H
 #define LBM_H
 
+#include <float.h>
 #include <limits.h>
 #include <math.h>
 #include <stddef.h>
@@ -336,6 +395,12 @@
 #else
 #define LBM__RESTRICT restrict
 #endif
+/* OpenMP pragmas only when compiled with -fopenmp (no unknown-pragma warnings otherwise) */
+#if defined(_OPENMP)
+#define LBM__OMP(...) _Pragma(#__VA_ARGS__)
+#else
+#define LBM__OMP(...)
+#endif
 
 typedef LBM_REAL lbm_real;
 
@@ -343,7 +408,7 @@ typedef LBM_REAL lbm_real;
 
 #define LBM__STATUS_LIST(X)                                                                  \
     X(LBM_OK, 0, "ok")                                                                       \
-    X(LBM_ERR_INVALID_ARGUMENT, -1, "invalid argument (null pointer, bad size, a density <= 0, a cell index out of range or not a fluid cell, an obstacle label out of range, f or f_next outside the work block)") \
+    X(LBM_ERR_INVALID_ARGUMENT, -1, "invalid argument (null pointer, bad size, a density <= 0, a cell index out of range or not a fluid cell, an obstacle label out of range, a population index out of range)") \
     X(LBM_ERR_BAD_TAU, -2, "tau <= 1/2 (zero or negative viscosity), TRT magic parameter <= 0, or not finite; nothing was changed") \
     X(LBM_ERR_UNSTABLE, -3, "the step met a density <= 0 (the flow is unstable: lower the velocity, raise tau, or use LBM_TRT); the state is as before the step") \
     X(LBM_ERR_NON_FINITE, -4, "a population, density, velocity, force, position, amount or budget is NaN or infinite, or would become so; the state is as before the call") \
@@ -388,12 +453,20 @@ typedef struct lbm_edge {
     const lbm_real *uy_profile;   /* VELOCITY, y edges: uy per column x (nx values); NULL: uy */
 } lbm_edge;
 
+/* how the populations are stored (kept by the calls; not for the host to set) */
+typedef struct lbm__store {
+    int odd;                      /* 1: the odd layout of THE STORAGE (after an odd number of steps) */
+    int xp, yp;                   /* the x and y periodicity the odd layout was made for */
+    int mask_all;                 /* 1: the block's byte per cell marks every cell fluid-like */
+    int cert;                     /* 1: every population of a fluid-like cell lies in [lo, hi] */
+    double lo, hi;
+} lbm__store;
+
 typedef struct lbm_grid {
     int nx, ny;                   /* cells; cell index c = x + nx y */
-    void *work;                   /* the work block (caller's, lbm_work_bytes(nx, ny) bytes) */
+    void *work;                   /* the work block (caller's, lbm_work_bytes(nx, ny) bytes): holds
+                                     the populations (lbm_populations reads them) */
     size_t work_bytes;            /* its length */
-    lbm_real *f[9];               /* state: post-collision populations f[i][c] (in work) */
-    lbm_real *f_next[9];          /* second buffer, written by lbm_step, then swapped (in work) */
     const unsigned char *type;    /* LBM_FLUID / SOLID / MOVING_WALL / POROUS / PARTIAL; NULL: all fluid */
     const lbm_real *sigma;        /* LBM_POROUS cells: Brinkman drag nu/K per cell; NULL: sigma_all */
     lbm_real sigma_all;           /* drag nu/K of every porous cell when sigma is NULL, in [0, 2) */
@@ -425,6 +498,7 @@ typedef struct lbm_grid {
     double wall_force[2];         /* force of the fluid on all solid cells, last step
                                      (per obstacle: lbm_obstacle_forces) */
     long steps;                   /* successful steps */
+    lbm__store store;             /* set by lbm_attach, kept by every call that writes populations */
 } lbm_grid;
 
 typedef struct lbm_stats {
@@ -446,6 +520,15 @@ typedef struct lbm_units {
 
 LBM_FN int lbm__finite(double v) { return v == v && v - v == 0; }
 LBM_FN int lbm__finite_r(lbm_real v) { return lbm__finite((double)v); }
+
+/* cell types and per-cell parameters */
+LBM_FN int lbm__type(const lbm_grid *g, size_t c) { return g->type ? (int)g->type[c] : LBM_FLUID; }
+/* cells that carry fluid: plain, porous and partially covered */
+LBM_FN int lbm__fluidlike(int t) { return t == LBM_FLUID || t == LBM_POROUS || t == LBM_PARTIAL; }
+LBM_FN int lbm__known_type(int t) { return t >= 0 && t < LBM__N_TYPES; }
+LBM_FN lbm_real lbm__sigma(const lbm_grid *g, size_t c) { return g->sigma ? g->sigma[c] : g->sigma_all; }
+LBM_FN int lbm__xperiodic(const lbm_grid *g) { return g->left.kind == LBM_EDGE_PERIODIC; }
+LBM_FN int lbm__yperiodic(const lbm_grid *g) { return g->bottom.kind == LBM_EDGE_PERIODIC; }
 
 /* ---- units (physical SI <-> lattice) --------------------------------------------------- */
 
@@ -476,7 +559,7 @@ LBM_FN int lbm_units_check(double nu, double dx, double dt, double u_max, double
 /* ---- sizes ---------------------------------------------------------------------------- */
 
 /* nx ny, or 0 when nx or ny is not positive or the grid is too large to index with a
-   long cell number and to size in bytes (the work block's 21 reals per cell) */
+   long cell number and to size in bytes (the work block's 12 reals per cell) */
 LBM_FN size_t lbm_cells(int nx, int ny) {
     size_t n;
     if (nx <= 0 || ny <= 0) return 0;
@@ -486,26 +569,39 @@ LBM_FN size_t lbm_cells(int nx, int ny) {
 }
 
 #define LBM__ALIGN 64 /* every array of the work block starts at a multiple of this */
-#define LBM__PAD 192  /* bytes after each population array: 18 x 192 < 4096, so the 18 streams
-                         of a step start on different 4 KiB offsets (no 4K aliasing) */
+#define LBM__PAD 448  /* bytes after each population array: 9 x 448 < 4096, so the nine streams
+                         of a step start at nine different offsets of a 4 KiB page */
 LBM_FN size_t lbm__round_up(size_t b) { return (b + (LBM__ALIGN - 1)) / LBM__ALIGN * LBM__ALIGN; }
 /* bytes from one population array to the next (0: invalid grid) */
 LBM_FN size_t lbm__stride(size_t n) { return n ? lbm__round_up(n * sizeof(lbm_real)) + LBM__PAD : 0; }
-/* bytes of one per-cell array of the partially saturated cells' forces */
-LBM_FN size_t lbm__psm_bytes(size_t n) { return lbm__round_up(n * sizeof(lbm_real)); }
 
-/* Bytes of the work block for an nx x ny grid: the 18 population arrays (f and f_next,
-   padded) and three reals per cell for the forces of partially covered cells. 0 when
-   nx or ny is invalid (lbm_cells) or the size would not fit in a size_t. */
-LBM_FN size_t lbm_work_bytes(int nx, int ny) {
-    size_t n = lbm_cells(nx, ny), pop, psm;
-    if (n == 0) return 0;
-    /* lbm_cells keeps n sizeof(lbm_real) below SIZE_MAX / 4, so pop and psm do not wrap */
-    pop = lbm__stride(n);
-    psm = lbm__psm_bytes(n);
-    if (pop > (((size_t)-1) - 3 * psm) / 18) return 0;
-    return 18 * pop + 3 * psm;
+/* The parts of the work block, in this order: the nine population arrays, the partially
+   covered cells' force x, force y and torque (a real per cell each), the fluid-like byte
+   per cell of the layout, a byte per row, and 3 reals per cell of two open edges. */
+enum { LBM__P_POP = 0, LBM__P_PSM = 9, LBM__P_MASK = 12, LBM__P_ROWS = 13, LBM__P_EDGE = 14, LBM__P_END = 15 };
+/* Byte offset of part k of the work block (k = LBM__P_END: its length); 0 for an invalid
+   grid or a length beyond size_t. */
+LBM_FN size_t lbm__part(int nx, int ny, int k) {
+    size_t n = lbm_cells(nx, ny), m = (size_t)(nx > ny ? nx : ny), o = 0, len;
+    int i;
+    if (n == 0 || m > ((size_t)-1) / 64 / sizeof(lbm_real)) return 0;
+    /* lbm_cells keeps n sizeof(lbm_real) below SIZE_MAX / 4: no single part wraps */
+    for (i = 0; i < k; ++i) {
+        len = i < LBM__P_PSM ? lbm__stride(n)
+              : i < LBM__P_MASK ? lbm__round_up(n * sizeof(lbm_real))
+              : i == LBM__P_MASK ? lbm__round_up(n)
+              : i == LBM__P_ROWS ? lbm__round_up((size_t)ny)
+                                 : lbm__round_up(6 * m * sizeof(lbm_real));
+        if (len > ((size_t)-1) - o) return 0;
+        o += len;
+    }
+    return o;
 }
+
+/* Bytes of the work block for an nx x ny grid (THE WORK BLOCK): 9 population arrays, 3
+   reals and 2 bytes per cell of scratch, the open edges' part. 0 when nx or ny is invalid
+   (lbm_cells) or the size would not fit in a size_t. */
+LBM_FN size_t lbm_work_bytes(int nx, int ny) { return lbm__part(nx, ny, LBM__P_END); }
 
 /* ---- defaults -------------------------------------------------------------------------- */
 
@@ -540,55 +636,51 @@ LBM_FN lbm_grid lbm_default_grid(void) {
 
 /* ---- attach ------------------------------------------------------------------------------ */
 
-/* Lays f[0..8] and f_next[0..8] out in g->work (checked against g->work_bytes first),
-   sets nx, ny and type (one per cell, NULL: all fluid; lbm_psm_map writes it, so give
-   the same array there). Nothing is written on failure: LBM_ERR_INVALID_ARGUMENT for
-   a NULL g, a bad size or a block not aligned to a double, LBM_ERR_WORK_SIZE for a
-   missing or short block. */
+/* the byte per cell of the work block: 1 where the layout of the populations takes the
+   cell to be fluid-like */
+LBM_FN unsigned char *lbm__mask(const lbm_grid *g) {
+    return (unsigned char *)g->work + lbm__part(g->nx, g->ny, LBM__P_MASK);
+}
+
+/* The layout's fluid-like bytes from the present cell types. */
+LBM_FN void lbm__mask_from_types(lbm_grid *g) {
+    size_t n = lbm_cells(g->nx, g->ny), c;
+    unsigned char *m = lbm__mask(g);
+    int all = 1;
+    for (c = 0; c < n; ++c) {
+        m[c] = (unsigned char)lbm__fluidlike(lbm__type(g, c));
+        all &= m[c];
+    }
+    g->store.mask_all = all;
+}
+
+/* Sets nx, ny and type (one per cell, NULL: all fluid; lbm_psm_map writes it, so give the
+   same array there) and lays the populations out in g->work (checked against
+   g->work_bytes first), in the natural order, no populations set yet (lbm_init_*).
+   Nothing is written on failure: LBM_ERR_INVALID_ARGUMENT for a NULL g, a bad size or a
+   block not aligned to a double, LBM_ERR_WORK_SIZE for a missing or short block. */
 LBM_FN int lbm_attach(lbm_grid *g, int nx, int ny, const unsigned char *type) {
-    size_t need = lbm_work_bytes(nx, ny), stride = lbm__stride(lbm_cells(nx, ny));
-    unsigned char *base;
-    int i;
+    size_t need = lbm_work_bytes(nx, ny);
     if (!g || need == 0) return LBM_ERR_INVALID_ARGUMENT;
     if (!g->work || g->work_bytes < need) return LBM_ERR_WORK_SIZE;
     if ((uintptr_t)g->work % sizeof(double) != 0) return LBM_ERR_INVALID_ARGUMENT;
-    base = (unsigned char *)g->work;
     g->nx = nx;
     g->ny = ny;
-    for (i = 0; i < 9; ++i) {
-        g->f[i] = (lbm_real *)(void *)(base + (size_t)i * stride);
-        g->f_next[i] = (lbm_real *)(void *)(base + (size_t)(9 + i) * stride);
-    }
     g->type = type;
+    memset(&g->store, 0, sizeof g->store);
+    lbm__mask_from_types(g);
     return LBM_OK;
 }
 
-/* the three per-cell arrays after the populations: force x, force y, torque of each
-   partially covered cell in the running step */
-LBM_FN lbm_real *lbm__psm_scratch(const lbm_grid *g, int k) {
-    size_t n = lbm_cells(g->nx, g->ny);
-    return (lbm_real *)(void *)((unsigned char *)g->work + 18 * lbm__stride(n) + (size_t)k * lbm__psm_bytes(n));
-}
-
-/* population array p (n reals) lies in the block's population part */
-LBM_FN int lbm__in_block(const lbm_grid *g, const lbm_real *p, size_t n) {
-    uintptr_t b = (uintptr_t)g->work, a = (uintptr_t)p;
-    size_t len = 18 * lbm__stride(n);
-    return p && a >= b && a - b <= len - n * sizeof(lbm_real);
-}
-
-/* The grid has cells, a work block as long as lbm_work_bytes says, and f, f_next in it
-   (what every call that reads the populations relies on). */
+/* The grid has cells and a work block, aligned, as long as lbm_work_bytes says (what
+   every call that reads the populations relies on). */
 LBM_FN int lbm__check_views(const lbm_grid *g) {
-    size_t n, need;
-    int i;
+    size_t need;
     if (!g) return LBM_ERR_INVALID_ARGUMENT;
-    n = lbm_cells(g->nx, g->ny);
     need = lbm_work_bytes(g->nx, g->ny);
-    if (n == 0 || need == 0) return LBM_ERR_INVALID_ARGUMENT;
+    if (need == 0) return LBM_ERR_INVALID_ARGUMENT;
     if (!g->work || g->work_bytes < need) return LBM_ERR_WORK_SIZE;
-    for (i = 0; i < 9; ++i)
-        if (!lbm__in_block(g, g->f[i], n) || !lbm__in_block(g, g->f_next[i], n)) return LBM_ERR_INVALID_ARGUMENT;
+    if ((uintptr_t)g->work % sizeof(double) != 0) return LBM_ERR_INVALID_ARGUMENT;
     return LBM_OK;
 }
 
@@ -619,31 +711,171 @@ LBM_FN void lbm_equilibrium(lbm_real rho, lbm_real ux, lbm_real uy, lbm_real *fe
 }
 #undef LBM__EQ
 
-/* cell types and per-cell parameters */
-LBM_FN int lbm__type(const lbm_grid *g, size_t c) { return g->type ? (int)g->type[c] : LBM_FLUID; }
-/* cells that carry fluid: plain, porous and partially covered */
-LBM_FN int lbm__fluidlike(int t) { return t == LBM_FLUID || t == LBM_POROUS || t == LBM_PARTIAL; }
-LBM_FN int lbm__known_type(int t) { return t >= 0 && t < LBM__N_TYPES; }
-LBM_FN lbm_real lbm__sigma(const lbm_grid *g, size_t c) { return g->sigma ? g->sigma[c] : g->sigma_all; }
-LBM_FN int lbm__xperiodic(const lbm_grid *g) { return g->left.kind == LBM_EDGE_PERIODIC; }
-LBM_FN int lbm__yperiodic(const lbm_grid *g) { return g->bottom.kind == LBM_EDGE_PERIODIC; }
-/* density of cell c from the stored populations, summed in double in the order of i */
-LBM_FN double lbm__rho(const lbm_grid *g, size_t c) {
+
+/* ---- the storage (see THE STORAGE) ---------------------------------------------------- */
+
+/* Where the populations are: slot i of every cell in s[i] (the physical arrays i and -i
+   trade places in the odd layout), the layout's fluid-like byte per cell, whether the
+   layout is the odd one and the periodicity it was made for. */
+typedef struct lbm__view {
+    lbm_real *s[9];
+    unsigned char *mask;
+    int nx, ny, odd, xp, yp;
+} lbm__view;
+
+LBM_FN lbm__view lbm__view_of(const lbm_grid *g) {
+    lbm__view v;
+    size_t stride = lbm__stride(lbm_cells(g->nx, g->ny));
+    unsigned char *b = (unsigned char *)g->work;
+    int i;
+    v.nx = g->nx;
+    v.ny = g->ny;
+    v.odd = g->store.odd;
+    v.xp = g->store.xp;
+    v.yp = g->store.yp;
+    for (i = 0; i < 9; ++i) v.s[i] = (lbm_real *)(void *)(b + (size_t)(v.odd ? lbm_opposite(i) : i) * stride);
+    v.mask = lbm__mask(g);
+    return v;
+}
+
+/* the cell c + c_i, wrapped on the periodic axes (xp, yp); -1 beyond a non-periodic edge */
+LBM_FN long lbm__beside(const lbm__view *v, size_t c, int i, int xp, int yp) {
+    int x = (int)(c % (size_t)v->nx) + lbm_cx(i), y = (int)(c / (size_t)v->nx) + lbm_cy(i);
+    if (x < 0 || x >= v->nx) {
+        if (!xp) return -1;
+        x = x < 0 ? x + v->nx : x - v->nx;
+    }
+    if (y < 0 || y >= v->ny) {
+        if (!yp) return -1;
+        y = y < 0 ? y + v->ny : y - v->ny;
+    }
+    return (long)x + (long)v->nx * (long)y;
+}
+
+/* Where population i of cell c is kept: slot i of c in the natural layout, and always for
+   a cell the layout takes as non-fluid-like; in the odd layout, slot i of the cell c + c_i
+   it has streamed to, or slot -i of c when c + c_i is not fluid-like or beyond an edge. */
+LBM_FN lbm_real *lbm__loc(const lbm__view *v, size_t c, int i) {
+    long d;
+    if (!v->odd || i == 0 || !v->mask[c]) return v->s[i] + c;
+    d = lbm__beside(v, c, i, v->xp, v->yp);
+    return d >= 0 && v->mask[d] ? v->s[i] + d : v->s[lbm_opposite(i)] + c;
+}
+
+/* the nine populations of cell c in natural order */
+LBM_FN void lbm__pops(const lbm__view *v, size_t c, lbm_real *f) {
+    int i;
+    for (i = 0; i < 9; ++i) f[i] = *lbm__loc(v, c, i);
+}
+
+/* density of cell c, summed in double in the order of i */
+LBM_FN double lbm__rho(const lbm__view *v, size_t c) {
+    lbm_real f[9];
     double r = 0;
     int i;
-    for (i = 0; i < 9; ++i) r += (double)g->f[i][c];
+    lbm__pops(v, c, f);
+    for (i = 0; i < 9; ++i) r += (double)f[i];
     return r;
+}
+
+/* The range of the populations (store.lo, hi, see STABILITY AND FAILED STEPS) widened to
+   take n more values in; a NaN makes it unknown. */
+LBM_FN void lbm__widen(lbm_grid *g, const lbm_real *f, int n) {
+    int i;
+    for (i = 0; i < n; ++i) {
+        double x = (double)f[i];
+        if (!(x == x)) g->store.cert = 0;
+        if (x < g->store.lo) g->store.lo = x;
+        if (x > g->store.hi) g->store.hi = x;
+    }
+}
+
+/* Cell s's fluid-like byte set to `to`, and the populations whose place depends on it
+   moved to where the layout now puts them (in the natural layout nothing moves): those of
+   cell s and those its fluid-like neighbours stream into s. All are read before any is
+   written back: the places they leave are the places they take. zero: cell s's own
+   populations become 0. */
+LBM_FN void lbm__relayout(lbm__view *v, size_t s, int to, int zero) {
+    lbm_real val[17];
+    size_t cell[17];
+    int dir[17], n = 0, i, k;
+    if (!v->odd) {
+        v->mask[s] = (unsigned char)to;
+        for (i = 0; zero && i < 9; ++i) v->s[i][s] = 0;
+        return;
+    }
+    for (i = 0; i < 9; ++i) {
+        cell[n] = s;
+        dir[n++] = i;
+    }
+    for (i = 1; i < 9; ++i) {
+        long w = lbm__beside(v, s, i, v->xp, v->yp);
+        if (w >= 0 && (size_t)w != s && v->mask[w]) {
+            cell[n] = (size_t)w;
+            dir[n++] = lbm_opposite(i);
+        }
+    }
+    for (k = 0; k < n; ++k) val[k] = *lbm__loc(v, cell[k], dir[k]);
+    v->mask[s] = (unsigned char)to;
+    for (k = 0; k < n; ++k) *lbm__loc(v, cell[k], dir[k]) = zero && cell[k] == s ? 0 : val[k];
+}
+
+/* The populations of the fluid-like cells of the edges of axis 0 (x) or 1 (y) that point
+   across the edge, read into tmp (write = 0) or written from it (write = 1), in a fixed
+   order; at most 6 max(nx, ny). */
+LBM_FN void lbm__edge_links(const lbm__view *v, int axis, lbm_real *tmp, int write) {
+    int m = axis ? v->nx : v->ny, side, p, i;
+    size_t k = 0;
+    for (side = 0; side < 2; ++side)
+        for (p = 0; p < m; ++p) {
+            size_t c = axis ? (size_t)p + (size_t)v->nx * (size_t)(side ? v->ny - 1 : 0)
+                            : (size_t)v->nx * (size_t)p + (size_t)(side ? v->nx - 1 : 0);
+            if (!v->mask[c]) continue;
+            for (i = 1; i < 9; ++i) {
+                if ((axis ? lbm_cy(i) : lbm_cx(i)) != (side ? 1 : -1)) continue;
+                if (write) *lbm__loc(v, c, i) = tmp[k++];
+                else tmp[k++] = *lbm__loc(v, c, i);
+            }
+        }
+}
+
+/* The odd layout made for the periodicity (v->xp, v->yp) moved to (xp, yp): only the
+   populations crossing an edge whose periodicity changed move (tmp: 6 max(nx, ny) reals). */
+LBM_FN void lbm__relayout_edges(lbm__view *v, int xp, int yp, lbm_real *tmp) {
+    if (v->odd && xp != v->xp) {
+        lbm__edge_links(v, 0, tmp, 0);
+        v->xp = xp;
+        lbm__edge_links(v, 0, tmp, 1);
+    }
+    v->xp = xp;
+    if (v->odd && yp != v->yp) {
+        lbm__edge_links(v, 1, tmp, 0);
+        v->yp = yp;
+        lbm__edge_links(v, 1, tmp, 1);
+    }
+    v->yp = yp;
 }
 
 /* ---- initial state ------------------------------------------------------------------ */
 
-/* f = f^eq(rho, u) on fluid-like cells, 0 on the others (f_next cleared too) */
-LBM_FN void lbm__set_cell(lbm_grid *g, size_t c, const lbm_real *feq) {
-    int i, fluid = lbm__fluidlike(lbm__type(g, c));
-    for (i = 0; i < 9; ++i) {
-        g->f[i][c] = fluid ? feq[i] : 0;
-        g->f_next[i][c] = 0;
-    }
+/* A fresh state: natural layout, the fluid-like bytes from the types, range unknown until
+   the values come in. */
+LBM_FN lbm__view lbm__fresh(lbm_grid *g) {
+    g->store.odd = 0;
+    g->store.xp = lbm__xperiodic(g);
+    g->store.yp = lbm__yperiodic(g);
+    lbm__mask_from_types(g);
+    g->store.cert = 1;
+    g->store.lo = HUGE_VAL;
+    g->store.hi = -HUGE_VAL;
+    return lbm__view_of(g);
+}
+
+/* f = f^eq(rho, u) on fluid-like cells, 0 on the others (natural layout) */
+LBM_FN void lbm__set_cell(lbm_grid *g, const lbm__view *v, size_t c, const lbm_real *feq) {
+    int i, fluid = v->mask[c];
+    for (i = 0; i < 9; ++i) v->s[i][c] = fluid ? feq[i] : 0;
+    if (fluid) lbm__widen(g, feq, 9);
 }
 
 /* the status of a cell's initial values: finite (LBM_ERR_NON_FINITE), a density > 0
@@ -660,18 +892,20 @@ LBM_FN int lbm__init_status(lbm_real rho, lbm_real ux, lbm_real uy, lbm_real *fe
     return r > 0 ? LBM_OK : LBM_ERR_INVALID_ARGUMENT;
 }
 
-/* f = f^eq(rho, u) on fluid-like cells, 0 on the others (both buffers), the same rho, u
-   everywhere. rho > 0 and finite (LBM_ERR_INVALID_ARGUMENT, LBM_ERR_NON_FINITE with
-   nothing written). */
+/* f = f^eq(rho, u) on fluid-like cells, 0 on the others, the same rho, u everywhere.
+   rho > 0 and finite (LBM_ERR_INVALID_ARGUMENT, LBM_ERR_NON_FINITE with nothing
+   written). */
 LBM_FN int lbm_init_uniform(lbm_grid *g, lbm_real rho, lbm_real ux, lbm_real uy) {
     lbm_real feq[9];
+    lbm__view v;
     size_t n, c;
     int st = lbm__check_views(g);
     if (st) return st;
     st = lbm__init_status(rho, ux, uy, feq);
     if (st) return st;
     n = lbm_cells(g->nx, g->ny);
-    for (c = 0; c < n; ++c) lbm__set_cell(g, c, feq);
+    v = lbm__fresh(g);
+    for (c = 0; c < n; ++c) lbm__set_cell(g, &v, c, feq);
     return LBM_OK;
 }
 
@@ -680,6 +914,7 @@ LBM_FN int lbm_init_uniform(lbm_grid *g, lbm_real rho, lbm_real ux, lbm_real uy)
    t = 0. */
 LBM_FN int lbm_init_equilibrium(lbm_grid *g, const lbm_real *rho, const lbm_real *ux, const lbm_real *uy) {
     lbm_real feq[9];
+    lbm__view v;
     size_t n, c;
     int st = lbm__check_views(g);
     if (st) return st;
@@ -690,10 +925,27 @@ LBM_FN int lbm_init_equilibrium(lbm_grid *g, const lbm_real *rho, const lbm_real
         st = lbm__init_status(rho[c], ux ? ux[c] : 0, uy ? uy[c] : 0, feq);
         if (st) return st;
     }
+    v = lbm__fresh(g);
     for (c = 0; c < n; ++c) {
         lbm_equilibrium(rho[c], ux ? ux[c] : 0, uy ? uy[c] : 0, feq);
-        lbm__set_cell(g, c, feq);
+        lbm__set_cell(g, &v, c, feq);
     }
+    return LBM_OK;
+}
+
+/* Sets the nine populations f[0..8] of cell c (post-collision, natural order, as
+   lbm_populations returns them) wherever the layout keeps them, taken as they are: a
+   value that is not finite or a density <= 0 is found by lbm_check and refused by the
+   next lbm_step. The way to set a state other than an equilibrium (or to restore one).
+   LBM_ERR_INVALID_ARGUMENT for a cell out of range or a NULL f, nothing written. */
+LBM_FN int lbm_set_populations(lbm_grid *g, long c, const lbm_real *f) {
+    lbm__view v;
+    int i, st = lbm__check_views(g);
+    if (st) return st;
+    if (!f || c < 0 || (size_t)c >= lbm_cells(g->nx, g->ny)) return LBM_ERR_INVALID_ARGUMENT;
+    v = lbm__view_of(g);
+    for (i = 0; i < 9; ++i) *lbm__loc(&v, (size_t)c, i) = f[i];
+    if (v.mask[c]) lbm__widen(g, f, 9);
     return LBM_OK;
 }
 
@@ -749,7 +1001,8 @@ LBM_FN int lbm__check_disks(const lbm_grid *g) {
 }
 
 /* one cell: its type and what that type needs (status, LBM_OK when fine) */
-LBM_FN int lbm__check_cell(const lbm_grid *g, size_t c) {
+LBM_FN int lbm__check_cell(const lbm_grid *g, const lbm__view *v, size_t c) {
+    lbm_real f[9];
     int t = lbm__type(g, c), i;
     if (!lbm__known_type(t)) return LBM_ERR_BAD_CELL_TYPE;
     if (t == LBM_PARTIAL) {
@@ -763,9 +1016,11 @@ LBM_FN int lbm__check_cell(const lbm_grid *g, size_t c) {
     if (t == LBM_POROUS && !(lbm__sigma(g, c) >= 0 && lbm__sigma(g, c) < 2)) return LBM_ERR_BAD_CELL_TYPE;
     if (g->obstacle && !lbm__fluidlike(t) && (g->obstacle[c] < -1 || g->obstacle[c] >= g->n_obstacles))
         return LBM_ERR_INVALID_ARGUMENT;
-    if (lbm__fluidlike(t))
+    if (lbm__fluidlike(t)) {
+        lbm__pops(v, c, f);
         for (i = 0; i < 9; ++i)
-            if (!lbm__finite_r(g->f[i][c])) return LBM_ERR_NON_FINITE;
+            if (!lbm__finite_r(f[i])) return LBM_ERR_NON_FINITE;
+    }
     return LBM_OK;
 }
 
@@ -775,6 +1030,7 @@ LBM_FN int lbm__check_cell(const lbm_grid *g, size_t c) {
    (may be NULL) gets the offending cell (profile entry, label; -1 when the fault is
    not at an index). */
 LBM_FN int lbm_check(const lbm_grid *g, long *where) {
+    lbm__view v;
     size_t n, c;
     int st, k;
     if (where) *where = -1;
@@ -785,8 +1041,9 @@ LBM_FN int lbm_check(const lbm_grid *g, long *where) {
     st = lbm__check_disks(g);
     if (st) return st;
     n = lbm_cells(g->nx, g->ny);
+    v = lbm__view_of(g);
     for (c = 0; c < n; ++c) {
-        st = lbm__check_cell(g, c);
+        st = lbm__check_cell(g, &v, c);
         if (st) {
             if (where) *where = (long)c;
             return st;
@@ -1044,16 +1301,52 @@ LBM_FN lbm__coll lbm__coll_make(const lbm_grid *g) {
         f0 += wp_ * ((rho_ - 2 * seq_) - f0);                                          \
     } while (0)
 
-/* ---- the step: what a sweep collects ------------------------------------------------ */
+/* ---- the step: what a sweep works with and collects ---------------------------------- */
 
+#define LBM__BLOCK 16 /* cells per call of the fixed-length kernel */
+
+/* A sweep over the cells: the grid, the collision, where the populations are, the
+   partial cells' force scratch and the open-outflow edges' unknowns gathered before the
+   step; commit: write the new populations (else a trial: compute, write nothing, flag). */
+typedef struct lbm__sweep {
+    const lbm_grid *g;
+    lbm__coll k;
+    lbm__view v;
+    const unsigned char *type;  /* NULL: all fluid */
+    lbm_real *pfx, *pfy, *ptq;  /* per cell: force and torque of a partial cell */
+    const lbm_real *oq;         /* 3 unknowns per open-outflow edge cell */
+    int nx, ny, xp, yp, odd, commit;
+} lbm__sweep;
+
+/* What one thread's part of a sweep collects. */
 typedef struct lbm__acc {
-    double out[4], in[4];   /* mass streamed out / let in through left, right, bottom, top edge */
-    double wf[2];           /* momentum given to solid cells */
-    double psm_abs;         /* sum of |force| + |torque| of the partial cells (finite: so is every
-                               disk's sum) */
-    lbm_real *pfx, *pfy, *ptq; /* per cell: force and torque of a partial cell (work block) */
-    int neg, nonfinite, badcell, badlabel, badedge;
+    double out[4], in[4];  /* budget: mass streamed out / let in through left, right, bottom, top */
+    double psm_abs;        /* sum of |force| + |torque| of the partial cells tried */
+    lbm_real lo, hi;       /* commit: range of the populations written */
+    lbm_real lo16[LBM__BLOCK], hi16[LBM__BLOCK]; /* the same per lane of the fast kernel */
+    int budget;            /* count the edges' mass in out / in */
+    int neg, nonfinite, badedge;
 } lbm__acc;
+
+LBM_FN void lbm__acc_init(lbm__acc *a, int budget) {
+    int j;
+    memset(a, 0, sizeof *a);
+    a->budget = budget;
+    a->lo = (lbm_real)HUGE_VAL;
+    a->hi = -(lbm_real)HUGE_VAL;
+    for (j = 0; j < LBM__BLOCK; ++j) {
+        a->lo16[j] = a->lo;
+        a->hi16[j] = a->hi;
+    }
+}
+/* the fast kernel's lanes folded into lo, hi */
+LBM_FN void lbm__acc_lanes(lbm__acc *a) {
+    int j;
+    for (j = 0; j < LBM__BLOCK; ++j) {
+        if (a->lo16[j] < a->lo) a->lo = a->lo16[j];
+        if (a->hi16[j] > a->hi) a->hi = a->hi16[j];
+    }
+}
 
 /* the stability flags of one cell from its density, |u|^2 and the sum of its new
    populations (finite iff all nine are) */
@@ -1065,88 +1358,125 @@ LBM_FN lbm_real lbm__sum9(const lbm_real *f) {
     return ((f[0] + f[1]) + (f[2] + f[3])) + ((f[4] + f[5]) + (f[6] + f[7])) + f[8];
 }
 
+/* A commit writes the new f_-i where it read f_i (THE STORAGE), widening the range. */
+LBM_FN void lbm__put(lbm_real *const *loc, const lbm_real *f, lbm__acc *a) {
+    int i;
+    for (i = 0; i < 9; ++i) {
+        lbm_real v = f[lbm_opposite(i)];
+        *loc[i] = v;
+        if (v < a->lo) a->lo = v;
+        if (v > a->hi) a->hi = v;
+    }
+}
+
 /* ---- the fast kernel ------------------------------------------------------------------ */
 
-#define LBM__BLOCK 16 /* cells per call of the fixed-length kernel */
-
-/* Cells j < n (n = LBM__BLOCK for the fixed-length version) whose populations are
-   pulled from s0..s8 (already offset by -c_i) and written to d0..d8. Restrict-qualified
-   parameters, no branches and a known trip count let compilers vectorise it (also gcc
-   at -O2, whose "very cheap" cost model needs all three). The stability flags are
-   stored per cell and reduced in a second short loop: an int reduction over floating
-   compares in the main loop would keep gcc -O2 from vectorising it. The flags: the
-   density, |u|^2 and the new rest population f_0 (which carries the sums of the
-   equilibrium and forcing terms: usq + (f0 - f0) is NaN when f_0 is not finite). */
-#define LBM__KERNEL_PARAMS                                                                \
-    const lbm_real *LBM__RESTRICT s0, const lbm_real *LBM__RESTRICT s1,                   \
-    const lbm_real *LBM__RESTRICT s2, const lbm_real *LBM__RESTRICT s3,                   \
-    const lbm_real *LBM__RESTRICT s4, const lbm_real *LBM__RESTRICT s5,                   \
-    const lbm_real *LBM__RESTRICT s6, const lbm_real *LBM__RESTRICT s7,                   \
-    const lbm_real *LBM__RESTRICT s8, lbm_real *LBM__RESTRICT d0,                         \
-    lbm_real *LBM__RESTRICT d1, lbm_real *LBM__RESTRICT d2, lbm_real *LBM__RESTRICT d3,   \
-    lbm_real *LBM__RESTRICT d4, lbm_real *LBM__RESTRICT d5, lbm_real *LBM__RESTRICT d6,   \
-    lbm_real *LBM__RESTRICT d7, lbm_real *LBM__RESTRICT d8, const lbm__coll *k
-#define LBM__KERNEL_BODY(N, COLLIDE)                                                      \
-    const lbm__coll kk = *k;                                                              \
-    lbm_real rr[LBM__BLOCK], uu[LBM__BLOCK];                                              \
-    int j, neg = 0, nonfinite = 0;                                                        \
-    for (j = 0; j < (N); ++j) {                                                           \
-        lbm_real f0 = s0[j], f1 = s1[j], f2 = s2[j], f3 = s3[j], f4 = s4[j];              \
-        lbm_real f5 = s5[j], f6 = s6[j], f7 = s7[j], f8 = s8[j], rho, usq;                \
-        COLLIDE(kk, f0, f1, f2, f3, f4, f5, f6, f7, f8, rho, usq);                        \
-        rr[j] = rho;                                                                      \
-        uu[j] = usq + (f0 - f0);                                                          \
-        d0[j] = f0; d1[j] = f1; d2[j] = f2; d3[j] = f3; d4[j] = f4;                       \
-        d5[j] = f5; d6[j] = f6; d7[j] = f7; d8[j] = f8;                                   \
-    }                                                                                     \
-    for (j = 0; j < (N); ++j) {                                                           \
-        neg |= !(rr[j] > 0);                                                              \
-        nonfinite |= !(uu[j] <= (lbm_real)1e30);                                          \
-    }                                                                                     \
+/* Cells j < N (N = LBM__BLOCK for the fixed-length versions): f_i read from p_i[j] (each
+   pointer already where its direction is read, THE STORAGE), collided. A commit writes
+   the new f_-i to p_i[j] and keeps the smallest and largest of the nine per lane in
+   lo[j], hi[j]; a trial writes nothing and returns the stability flags. Restrict-qualified
+   parameters (the nine places of a cell are nine different places, and no two cells
+   share one), no branches and a known trip count let compilers vectorise both (also gcc
+   at -O2, whose "very cheap" cost model needs all three); min and max as a < b ? a : b
+   are single vector instructions. A trial stores its flags per cell and reduces them in
+   a loop of its own: an int reduction over floating compares in the main loop would keep
+   gcc -O2 from vectorising it. The flags: the density, |u|^2 and the new rest population
+   f_0 (which carries the sums of the equilibrium and forcing terms: usq + (f0 - f0) is
+   NaN when f_0 is not finite). */
+#define LBM__KPARAMS(Q)                                                                    \
+    Q lbm_real *LBM__RESTRICT p0, Q lbm_real *LBM__RESTRICT p1, Q lbm_real *LBM__RESTRICT p2, \
+        Q lbm_real *LBM__RESTRICT p3, Q lbm_real *LBM__RESTRICT p4, Q lbm_real *LBM__RESTRICT p5, \
+        Q lbm_real *LBM__RESTRICT p6, Q lbm_real *LBM__RESTRICT p7, Q lbm_real *LBM__RESTRICT p8, \
+        const lbm__coll *k
+#define LBM__MIN(a, b) ((a) < (b) ? (a) : (b))
+#define LBM__MAX(a, b) ((a) < (b) ? (b) : (a))
+#define LBM__COMMIT_BODY(N, COLLIDE)                                                       \
+    const lbm__coll kk = *k;                                                               \
+    int j;                                                                                 \
+    for (j = 0; j < (N); ++j) {                                                            \
+        lbm_real f0 = p0[j], f1 = p1[j], f2 = p2[j], f3 = p3[j], f4 = p4[j];               \
+        lbm_real f5 = p5[j], f6 = p6[j], f7 = p7[j], f8 = p8[j], rho, usq, l_, h_;         \
+        COLLIDE(kk, f0, f1, f2, f3, f4, f5, f6, f7, f8, rho, usq);                         \
+        (void)rho;                                                                         \
+        (void)usq;                                                                         \
+        p0[j] = f0; p1[j] = f3; p2[j] = f4; p3[j] = f1; p4[j] = f2;                        \
+        p5[j] = f7; p6[j] = f8; p7[j] = f5; p8[j] = f6;                                    \
+        l_ = LBM__MIN(LBM__MIN(LBM__MIN(f0, f1), LBM__MIN(f2, f3)),                        \
+                      LBM__MIN(LBM__MIN(f4, f5), LBM__MIN(f6, f7)));                       \
+        h_ = LBM__MAX(LBM__MAX(LBM__MAX(f0, f1), LBM__MAX(f2, f3)),                        \
+                      LBM__MAX(LBM__MAX(f4, f5), LBM__MAX(f6, f7)));                       \
+        l_ = LBM__MIN(l_, f8);                                                             \
+        h_ = LBM__MAX(h_, f8);                                                             \
+        lo[j] = LBM__MIN(lo[j], l_);                                                       \
+        hi[j] = LBM__MAX(hi[j], h_);                                                       \
+    }
+#define LBM__TRIAL_BODY(N, COLLIDE)                                                        \
+    const lbm__coll kk = *k;                                                               \
+    lbm_real rr[LBM__BLOCK], uu[LBM__BLOCK];                                               \
+    int j, neg = 0, nonfinite = 0;                                                         \
+    for (j = 0; j < (N); ++j) {                                                            \
+        lbm_real f0 = p0[j], f1 = p1[j], f2 = p2[j], f3 = p3[j], f4 = p4[j];               \
+        lbm_real f5 = p5[j], f6 = p6[j], f7 = p7[j], f8 = p8[j], rho, usq;                 \
+        COLLIDE(kk, f0, f1, f2, f3, f4, f5, f6, f7, f8, rho, usq);                         \
+        rr[j] = rho;                                                                       \
+        uu[j] = usq + (f0 - f0);                                                           \
+    }                                                                                      \
+    for (j = 0; j < (N); ++j) {                                                            \
+        neg |= !(rr[j] > 0);                                                               \
+        nonfinite |= !(uu[j] <= (lbm_real)1e30);                                           \
+    }                                                                                      \
     return neg | (nonfinite << 1)
 
-LBM_FN int lbm__kernel_block(LBM__KERNEL_PARAMS) { LBM__KERNEL_BODY(LBM__BLOCK, LBM__COLLIDE); }
-LBM_FN int lbm__kernel_n(LBM__KERNEL_PARAMS, int n) { LBM__KERNEL_BODY(n, LBM__COLLIDE); }
-LBM_FN int lbm__kernel_block_nf(LBM__KERNEL_PARAMS) { LBM__KERNEL_BODY(LBM__BLOCK, LBM__COLLIDE_NF); }
-LBM_FN int lbm__kernel_n_nf(LBM__KERNEL_PARAMS, int n) { LBM__KERNEL_BODY(n, LBM__COLLIDE_NF); }
+#define LBM__LANES lbm_real *LBM__RESTRICT lo, lbm_real *LBM__RESTRICT hi
+LBM_FN void lbm__commit_block(LBM__KPARAMS(), LBM__LANES) { LBM__COMMIT_BODY(LBM__BLOCK, LBM__COLLIDE) }
+LBM_FN void lbm__commit_n(LBM__KPARAMS(), LBM__LANES, int n) { LBM__COMMIT_BODY(n, LBM__COLLIDE) }
+LBM_FN void lbm__commit_block_nf(LBM__KPARAMS(), LBM__LANES) { LBM__COMMIT_BODY(LBM__BLOCK, LBM__COLLIDE_NF) }
+LBM_FN void lbm__commit_n_nf(LBM__KPARAMS(), LBM__LANES, int n) { LBM__COMMIT_BODY(n, LBM__COLLIDE_NF) }
+LBM_FN int lbm__trial_block(LBM__KPARAMS(const)) { LBM__TRIAL_BODY(LBM__BLOCK, LBM__COLLIDE); }
+LBM_FN int lbm__trial_n(LBM__KPARAMS(const), int n) { LBM__TRIAL_BODY(n, LBM__COLLIDE); }
+LBM_FN int lbm__trial_block_nf(LBM__KPARAMS(const)) { LBM__TRIAL_BODY(LBM__BLOCK, LBM__COLLIDE_NF); }
+LBM_FN int lbm__trial_n_nf(LBM__KPARAMS(const), int n) { LBM__TRIAL_BODY(n, LBM__COLLIDE_NF); }
 
-/* Interior run [xa, xb) of row y whose cells and eight neighbours are all fluid.
-   rm, r0, rp: first cell of rows y-1, y, y+1. */
-#define LBM__RUN_ARGS                                                                     \
-    s[0] + r0 + o, s[1] + r0 + o - 1, s[2] + rm + o, s[3] + r0 + o + 1, s[4] + rp + o,    \
-        s[5] + rm + o - 1, s[6] + rm + o + 1, s[7] + rp + o + 1, s[8] + rp + o - 1,        \
-        d[0] + r0 + o, d[1] + r0 + o, d[2] + r0 + o, d[3] + r0 + o, d[4] + r0 + o,         \
-        d[5] + r0 + o, d[6] + r0 + o, d[7] + r0 + o, d[8] + r0 + o, k
-LBM_FN void lbm__run_fast(const lbm_grid *g, const lbm__coll *k, size_t rm, size_t r0, size_t rp,
-                          int xa, int xb, lbm__acc *a) {
-    lbm_real *const *s = g->f, *const *d = g->f_next;
-    int x = xa, fl = 0;
-    size_t o;
-    /* whole blocks; without a force, a remainder is done by one more block ending at
-       xb, which computes some cells a second time (the same values: the step reads f,
-       writes f_next), so that the vectorised fixed-length kernel does nearly all the
-       work */
-    if (k->fx == 0 && k->fy == 0) { /* no body force: the lighter kernel, same numbers */
-        for (; x <= xb - LBM__BLOCK; x += LBM__BLOCK) {
-            o = (size_t)x;
-            fl |= lbm__kernel_block_nf(LBM__RUN_ARGS);
-        }
-        o = (size_t)(xb - LBM__BLOCK);
-        if (x < xb && xb - xa >= LBM__BLOCK) fl |= lbm__kernel_block_nf(LBM__RUN_ARGS);
-        o = (size_t)x;
-        if (x < xb && xb - xa < LBM__BLOCK) fl |= lbm__kernel_n_nf(LBM__RUN_ARGS, xb - x);
-    } else {
-        for (; x <= xb - LBM__BLOCK; x += LBM__BLOCK) {
-            o = (size_t)x;
-            fl |= lbm__kernel_block(LBM__RUN_ARGS);
-        }
-        o = (size_t)x; /* with a force the scalar remainder: the overlapping block does not pay there */
-        if (x < xb) fl |= lbm__kernel_n(LBM__RUN_ARGS, xb - x);
+/* Fast run [xa, xb) of row y (rm, r0, rp: first cell of rows y-1, y, y+1): plain fluid
+   cells whose sources are fluid-like or resting walls, the walls in the directions of the
+   bits of `walls`. In the even step direction i reads slot i of x - c_i, or its own slot
+   -i behind a wall; in the odd step every cell reads its own slots. */
+LBM_FN void lbm__run_fast(const lbm__sweep *w, int walls, size_t rm, size_t r0, size_t rp, int xa, int xb,
+                          lbm__acc *a) {
+    lbm_real *p[9];
+    size_t base[9];
+    int dx[9], i, x = xa, fl = 0, nf = w->k.fx == 0 && w->k.fy == 0;
+    for (i = 0; i < 9; ++i) {
+        int own = w->odd || ((walls >> i) & 1), cy = lbm_cy(i);
+        p[i] = w->v.s[own && !w->odd ? lbm_opposite(i) : i];
+        base[i] = own ? r0 : cy > 0 ? rm : cy < 0 ? rp : r0;
+        dx[i] = own ? 0 : lbm_cx(i);
     }
+    /* cell x's place of direction i: p[i][base[i] + x - dx[i]] (x - dx[i] >= 0: the even
+       step never starts a run at x = 0) */
+#define LBM__AT(i) p[i] + (base[i] + (size_t)(x - dx[i]))
+#define LBM__ALL LBM__AT(0), LBM__AT(1), LBM__AT(2), LBM__AT(3), LBM__AT(4), LBM__AT(5), LBM__AT(6), LBM__AT(7), LBM__AT(8), &w->k
+    for (; x <= xb - LBM__BLOCK; x += LBM__BLOCK) {
+        if (w->commit) {
+            if (nf) lbm__commit_block_nf(LBM__ALL, a->lo16, a->hi16);
+            else lbm__commit_block(LBM__ALL, a->lo16, a->hi16);
+        } else {
+            fl |= nf ? lbm__trial_block_nf(LBM__ALL) : lbm__trial_block(LBM__ALL);
+        }
+    }
+    if (x < xb) {
+        if (w->commit) {
+            if (nf) lbm__commit_n_nf(LBM__ALL, a->lo16, a->hi16, xb - x);
+            else lbm__commit_n(LBM__ALL, a->lo16, a->hi16, xb - x);
+        } else {
+            fl |= nf ? lbm__trial_n_nf(LBM__ALL, xb - x) : lbm__trial_n(LBM__ALL, xb - x);
+        }
+    }
+#undef LBM__ALL
+#undef LBM__AT
     a->neg |= fl & 1;
     a->nonfinite |= fl >> 1;
 }
-#undef LBM__RUN_ARGS
 
 /* ---- the step: boundaries ---------------------------------------------------------- */
 
@@ -1161,10 +1491,10 @@ LBM_FN int lbm__wall_u(const lbm_grid *g, size_t s, lbm_real *ux, lbm_real *uy) 
     return ok;
 }
 
-/* Pulled value of population i at cell (x, y): streamed from x - c_i, or bounced
-   back if that cell is solid (momentum exchange into a->wf). Returns 0 when the
-   source lies outside a non-periodic edge (the boundary condition sets it). */
-LBM_FN int lbm__pull(const lbm_grid *g, int x, int y, int i, lbm__acc *a, lbm_real *v) {
+/* Value of population i that cell (x, y) pulls, from the state before the step:
+   streamed from x - c_i, or bounced back if that cell is not fluid-like (with the
+   moving wall's term). Returns 0 when the source lies beyond a non-periodic edge. */
+LBM_FN int lbm__pull(const lbm_grid *g, const lbm__view *v, int x, int y, int i, lbm_real *val) {
     int nx = g->nx, ny = g->ny, cx = lbm_cx(i), cy = lbm_cy(i), xs = x - cx, ys = y - cy, t;
     size_t s, c = (size_t)x + (size_t)nx * (size_t)y;
     if (xs < 0 || xs >= nx) {
@@ -1178,19 +1508,15 @@ LBM_FN int lbm__pull(const lbm_grid *g, int x, int y, int i, lbm__acc *a, lbm_re
     s = (size_t)xs + (size_t)nx * (size_t)ys;
     t = lbm__type(g, s);
     if (lbm__fluidlike(t)) {
-        *v = g->f[i][s];
+        *val = *lbm__loc(v, s, i);
     } else {
-        lbm_real back = g->f[lbm_opposite(i)][c], val = back;
+        lbm_real back = *lbm__loc(v, c, lbm_opposite(i)), vv = back;
         if (t == LBM_MOVING_WALL) {
             lbm_real wx, wy;
-            if (!lbm__wall_u(g, s, &wx, &wy) && a) a->badlabel = 1;
-            val += 6 * lbm_weight(i) * g->rho_wall * ((lbm_real)cx * wx + (lbm_real)cy * wy);
+            lbm__wall_u(g, s, &wx, &wy);
+            vv += 6 * lbm_weight(i) * g->rho_wall * ((lbm_real)cx * wx + (lbm_real)cy * wy);
         }
-        *v = val;
-        if (a) {
-            a->wf[0] -= (double)cx * ((double)back + (double)val);
-            a->wf[1] -= (double)cy * ((double)back + (double)val);
-        }
+        *val = vv;
     }
     return 1;
 }
@@ -1249,11 +1575,24 @@ LBM_FN int lbm__zou_he_side(const lbm_edge *e, int side, int pos, lbm_real *f) {
     return ok;
 }
 
-/* The open-outflow unknowns of edge cell c = (x, y): the ghost column (row) outside
-   copies the edge column (row): an unknown whose ghost source lies in a solid cell is
-   bounced back; the others are copied from the neighbouring column (row) (zero
-   gradient). un: the three unknown directions. */
-LBM_FN void lbm__outflow(const lbm_grid *g, int side, int x, int y, size_t c, const int *un, lbm_real *f) {
+/* The three directions of side 0..3 (left, right, bottom, top) that point into the grid
+   (un: the edge's unknowns) and the three that point out (ou), each in increasing order
+   (the order of the mass ledger's sums). */
+LBM_FN void lbm__edge_dirs(int side, int *un, int *ou) {
+    int i, j = 0, m = 0;
+    for (i = 1; i < 9; ++i) {
+        int cn = side == 0 ? lbm_cx(i) : side == 1 ? -lbm_cx(i) : side == 2 ? lbm_cy(i) : -lbm_cy(i);
+        if (cn == 1) un[j++] = i;
+        if (cn == -1) ou[m++] = i;
+    }
+}
+
+/* The open-outflow unknowns of edge cell c = (x, y) from the state before the step: the
+   ghost column (row) outside copies the edge column (row): an unknown whose ghost source
+   lies in a solid cell is bounced back; the others are copied from the neighbouring column
+   (row) (zero gradient). un: the three unknown directions. */
+LBM_FN void lbm__outflow(const lbm_grid *g, const lbm__view *v, int side, int x, int y, size_t c, const int *un,
+                         lbm_real *q) {
     int xn = side == 0 ? x + 1 : side == 1 ? x - 1 : x;
     int yn = side == 2 ? y + 1 : side == 3 ? y - 1 : y;
     int j;
@@ -1269,28 +1608,51 @@ LBM_FN void lbm__outflow(const lbm_grid *g, int side, int x, int y, size_t c, co
             if (xs >= g->nx) xs -= g->nx;
         }
         if (!lbm__fluidlike(lbm__type(g, (size_t)xs + (size_t)g->nx * (size_t)ys)))
-            f[i] = g->f[lbm_opposite(i)][c];
-        else if (!lbm__pull(g, xn, yn, i, NULL, &f[i]))
-            f[i] = 0;
+            q[j] = *lbm__loc(v, c, lbm_opposite(i));
+        else if (!lbm__pull(g, v, xn, yn, i, &q[j]))
+            q[j] = 0;
     }
 }
 
-/* The edge condition of cell (x, y) on side 0..3 (left, right, bottom, top): sets
-   its three unknowns and books what crossed the edge. */
-LBM_FN void lbm__edge(const lbm_grid *g, int side, int x, int y, size_t c, lbm_real *f, lbm__acc *a) {
-    const lbm_edge *e = side == 0 ? &g->left : side == 1 ? &g->right : side == 2 ? &g->bottom : &g->top;
-    int un[3], ou[3], i, j = 0, m = 0;
-    /* unknowns: the three directions pointing into the domain; ou: the three pointing
-       out (both in increasing order, the order of the mass ledger's sums) */
-    for (i = 1; i < 9; ++i) {
-        int cn = side == 0 ? lbm_cx(i) : side == 1 ? -lbm_cx(i) : side == 2 ? lbm_cy(i) : -lbm_cy(i);
-        if (cn == 1) un[j++] = i;
-        if (cn == -1) ou[m++] = i;
+/* index of edge cell `pos` of side 0..3 in the open edges' part of the work block (the
+   two sides of the non-periodic pair, 3 reals per cell) */
+LBM_FN size_t lbm__oq_at(const lbm_grid *g, int side, int pos) {
+    return ((size_t)(side & 1) * (size_t)(side < 2 ? g->ny : g->nx) + (size_t)pos) * 3;
+}
+
+/* Every open-outflow edge cell's unknowns, gathered before the step (they come from the
+   neighbouring column, whose places the step overwrites). */
+LBM_FN void lbm__gather_outflow(const lbm_grid *g, const lbm__view *v, lbm_real *q) {
+    int side, pos;
+    for (side = 0; side < 4; ++side) {
+        const lbm_edge *e = side == 0 ? &g->left : side == 1 ? &g->right : side == 2 ? &g->bottom : &g->top;
+        int un[3], ou[3], m = side < 2 ? g->ny : g->nx;
+        if (e->kind != LBM_EDGE_OUTFLOW) continue;
+        lbm__edge_dirs(side, un, ou);
+        for (pos = 0; pos < m; ++pos) {
+            int x = side == 0 ? 0 : side == 1 ? g->nx - 1 : pos, y = side < 2 ? pos : side == 2 ? 0 : g->ny - 1;
+            size_t c = (size_t)x + (size_t)g->nx * (size_t)y;
+            if (lbm__fluidlike(lbm__type(g, c))) lbm__outflow(g, v, side, x, y, c, un, q + lbm__oq_at(g, side, pos));
+        }
     }
-    if (e->kind == LBM_EDGE_OUTFLOW) lbm__outflow(g, side, x, y, c, un, f);
-    else if (!lbm__zou_he_side(e, side, side < 2 ? y : x, f)) a->badedge = 1;
-    for (j = 0; j < 3; ++j) {
-        a->out[side] += (double)g->f[ou[j]][c];
+}
+
+/* The edge condition of cell (x, y) on side 0..3: sets its three unknowns in f (raw: the
+   values read, where the unknowns' places hold the cell's outgoing populations) and, for
+   a budget, books what crossed the edge. */
+LBM_FN void lbm__edge(const lbm__sweep *w, int side, int x, int y, const lbm_real *raw, lbm_real *f, lbm__acc *a) {
+    const lbm_grid *g = w->g;
+    const lbm_edge *e = side == 0 ? &g->left : side == 1 ? &g->right : side == 2 ? &g->bottom : &g->top;
+    int un[3], ou[3], j, pos = side < 2 ? y : x;
+    lbm__edge_dirs(side, un, ou);
+    if (e->kind == LBM_EDGE_OUTFLOW) {
+        const lbm_real *q = w->oq + lbm__oq_at(g, side, pos);
+        for (j = 0; j < 3; ++j) f[un[j]] = q[j];
+    } else if (!lbm__zou_he_side(e, side, pos, f)) {
+        a->badedge = 1;
+    }
+    for (j = 0; a->budget && j < 3; ++j) {
+        a->out[side] += (double)raw[lbm_opposite(ou[j])];
         a->in[side] += (double)f[un[j]];
     }
 }
@@ -1303,9 +1665,9 @@ LBM_FN void lbm__edge(const lbm_grid *g, int side, int x, int y, size_t c, lbm_r
      B = eps (tau - 1/2) / ((1 - eps) + (tau - 1/2)),
    u_s = v_q + omega_q x (x - X_q) the solid's velocity at the cell centre. The disk
    receives the momentum the solid term takes from the fluid, -B sum_i Omega_i^s c_i,
-   and its torque (x - X_q) x that force: kept per cell in the work block (a->pfx,
-   pfy, ptq), added to the disks once the whole step has succeeded. A cell without a
-   valid owner or fraction is refused (a->badcell). */
+   and its torque (x - X_q) x that force: kept per cell in the work block (w->pfx, pfy,
+   ptq), added to the disks once the whole step has succeeded. The step has checked the
+   cell's owner and fraction before (a cell without them keeps its gathered values). */
 /* the arm (rx, ry) from disk q's centre to cell (x, y) (nearest periodic image) and
    the disk's velocity u_s = v + omega x r there */
 LBM_FN void lbm__solid_velocity(const lbm_grid *g, const lbm_disks *d, int q, int x, int y, double *rx, double *ry,
@@ -1319,19 +1681,26 @@ LBM_FN void lbm__solid_velocity(const lbm_grid *g, const lbm_disks *d, int q, in
     *usy = (d->vy ? (double)d->vy[q] : 0) + om * *rx;
 }
 
-LBM_FN void lbm__psm(const lbm_grid *g, const lbm__coll *k, int x, int y, size_t c, lbm_real *f, lbm__acc *a,
-                     lbm_real *rho_out, lbm_real *usq_out) {
+/* partial cell c has a disk and a fraction the step can use */
+LBM_FN int lbm__partial_ok(const lbm_grid *g, size_t c) {
     const lbm_disks *d = g->disks;
-    int q = d && g->psm_owner && g->psm_frac ? g->psm_owner[c] : -1, i;
+    int q = d && g->psm_owner && g->psm_frac ? g->psm_owner[c] : -1;
+    return q >= 0 && q < d->n && (double)g->psm_frac[c] >= 0 && (double)g->psm_frac[c] <= 1;
+}
+
+LBM_FN void lbm__psm(const lbm__sweep *w, int x, int y, size_t c, lbm_real *f, lbm__acc *a, lbm_real *rho_out,
+                     lbm_real *usq_out) {
+    const lbm_grid *g = w->g;
+    const lbm__coll *k = &w->k;
+    const lbm_disks *d = g->disks;
+    int q, i;
     double eps, tm = (double)g->tau - 0.5, B;
     double rx, ry, usx, usy, Fx = 0, Fy = 0, tq;
     lbm_real fc[9], f0[9], feq[9], feqs[9], rho = 0, jx = 0, jy = 0, ux, uy, usq;
-    if (q < 0 || q >= d->n || !((double)g->psm_frac[c] >= 0 && (double)g->psm_frac[c] <= 1)) {
-        a->badcell = 1;
-        *rho_out = 1;
-        *usq_out = 0;
-        return;
-    }
+    *rho_out = 1;
+    *usq_out = 0;
+    if (!lbm__partial_ok(g, c)) return;
+    q = g->psm_owner[c];
     eps = (double)g->psm_frac[c];
     B = eps * tm / ((1 - eps) + tm);
     lbm__solid_velocity(g, d, q, x, y, &rx, &ry, &usx, &usy);
@@ -1355,169 +1724,449 @@ LBM_FN void lbm__psm(const lbm_grid *g, const lbm__coll *k, int x, int y, size_t
         Fy -= B * om * lbm_cy(i);
     }
     tq = rx * Fy - ry * Fx;
-    a->pfx[c] = (lbm_real)Fx;
-    a->pfy[c] = (lbm_real)Fy;
-    a->ptq[c] = (lbm_real)tq;
+    w->pfx[c] = (lbm_real)Fx;
+    w->pfy[c] = (lbm_real)Fy;
+    w->ptq[c] = (lbm_real)tq;
     a->psm_abs += fabs(Fx) + fabs(Fy) + fabs(tq);
     *rho_out = rho;
     *usq_out = usq;
 }
 
 /* Brinkman drag F_d = -rho sigma u inside Guo's force; with u = (j + (F_b + F_d)/2)/rho
-   solved for u: u = (j + F_b/2) / (rho (1 + sigma/2)). A drag outside [0, 2) has no
-   steady solution: refused (a->badcell). */
-LBM_FN void lbm__porous(const lbm_grid *g, const lbm__coll *k, size_t c, lbm_real *f, lbm__acc *a,
-                        lbm_real *rho_out, lbm_real *usq_out) {
-    lbm__coll kp = *k;
-    lbm_real jx = 0, jy = 0, sg = lbm__sigma(g, c), den;
+   solved for u: u = (j + F_b/2) / (rho (1 + sigma/2)). (The step has checked that the
+   drag lies in [0, 2), outside which there is no steady solution.) */
+LBM_FN void lbm__porous(const lbm__sweep *w, size_t c, lbm_real *f, lbm_real *rho_out, lbm_real *usq_out) {
+    lbm__coll kp = w->k;
+    lbm_real jx = 0, jy = 0, sg = lbm__sigma(w->g, c), den;
     int i;
     for (i = 0; i < 9; ++i) {
         jx += (lbm_real)lbm_cx(i) * f[i];
         jy += (lbm_real)lbm_cy(i) * f[i];
     }
-    if (!(sg >= 0 && sg < 2)) a->badcell = 1;
     den = 1 + (lbm_real)0.5 * sg;
-    kp.fx = k->fx - sg * (jx + (lbm_real)0.5 * k->fx) / den;
-    kp.fy = k->fy - sg * (jy + (lbm_real)0.5 * k->fy) / den;
+    kp.fx = w->k.fx - sg * (jx + (lbm_real)0.5 * w->k.fx) / den;
+    kp.fy = w->k.fy - sg * (jy + (lbm_real)0.5 * w->k.fy) / den;
     LBM__COLLIDE(kp, f[0], f[1], f[2], f[3], f[4], f[5], f[6], f[7], f[8], *rho_out, *usq_out);
 }
 
-/* Collides the gathered populations f of fluid-like cell c = (x, y) of type t, writes
-   them to f_next and flags the cell (all nine new populations tested). */
-LBM_FN void lbm__collide_cell(const lbm_grid *g, const lbm__coll *k, int x, int y, size_t c, int t, lbm_real *f,
-                              lbm__acc *a) {
+/* Collides the gathered populations f of fluid-like cell c = (x, y) of type t; a trial
+   flags the cell (all nine new populations tested). */
+LBM_FN void lbm__collide_cell(const lbm__sweep *w, int x, int y, size_t c, int t, lbm_real *f, lbm__acc *a) {
     lbm_real rho, usq;
-    int i;
-    if (t == LBM_PARTIAL) lbm__psm(g, k, x, y, c, f, a, &rho, &usq);
-    else if (t == LBM_POROUS) lbm__porous(g, k, c, f, a, &rho, &usq);
-    else LBM__COLLIDE(*k, f[0], f[1], f[2], f[3], f[4], f[5], f[6], f[7], f[8], rho, usq);
-    lbm__flag(a, rho, usq, lbm__sum9(f));
-    for (i = 0; i < 9; ++i) g->f_next[i][c] = f[i];
+    if (t == LBM_PARTIAL) lbm__psm(w, x, y, c, f, a, &rho, &usq);
+    else if (t == LBM_POROUS) lbm__porous(w, c, f, &rho, &usq);
+    else LBM__COLLIDE(w->k, f[0], f[1], f[2], f[3], f[4], f[5], f[6], f[7], f[8], rho, usq);
+    if (!w->commit) lbm__flag(a, rho, usq, lbm__sum9(f));
 }
 
 /* ---- the step: the sweep ------------------------------------------------------------ */
 
-/* A fluid-like cell (x, y), 0 < x < nx - 1, off any non-periodic edge, whose eight
-   neighbours are all fluid-like (FLUID, POROUS, PARTIAL): plain gather, no bounce-back
-   or edge tests (the same numbers as lbm__cell). rm, r0, rp: rows y-1, y, y+1. */
-LBM_FN void lbm__cell_open(const lbm_grid *g, const lbm__coll *k, int x, int y, size_t rm, size_t r0, size_t rp,
-                           lbm__acc *a) {
-    lbm_real *const *s = g->f;
-    lbm_real f[9];
-    size_t o = (size_t)x;
-    f[0] = s[0][r0 + o];
-    f[1] = s[1][r0 + o - 1];
-    f[2] = s[2][rm + o];
-    f[3] = s[3][r0 + o + 1];
-    f[4] = s[4][rp + o];
-    f[5] = s[5][rm + o - 1];
-    f[6] = s[6][rm + o + 1];
-    f[7] = s[7][rp + o + 1];
-    f[8] = s[8][rp + o - 1];
-    lbm__collide_cell(g, k, x, y, r0 + o, lbm__type(g, r0 + o), f, a);
+/* A fluid-like cell (x, y), 0 < x < nx - 1 in the even step, off any non-periodic edge,
+   whose eight neighbours are all fluid-like: plain gather, no bounce-back or edge tests
+   (the same numbers as lbm__cell). rm, r0, rp: rows y-1, y, y+1. */
+LBM_FN void lbm__cell_open(const lbm__sweep *w, int x, int y, size_t rm, size_t r0, size_t rp, lbm__acc *a) {
+    lbm_real *const *s = w->v.s;
+    lbm_real *loc[9], f[9];
+    size_t o = (size_t)x, c = r0 + o;
+    int i;
+    if (w->odd) {
+        for (i = 0; i < 9; ++i) loc[i] = s[i] + c;
+    } else {
+        loc[0] = s[0] + c;
+        loc[1] = s[1] + (r0 + o - 1);
+        loc[2] = s[2] + (rm + o);
+        loc[3] = s[3] + (r0 + o + 1);
+        loc[4] = s[4] + (rp + o);
+        loc[5] = s[5] + (rm + o - 1);
+        loc[6] = s[6] + (rm + o + 1);
+        loc[7] = s[7] + (rp + o + 1);
+        loc[8] = s[8] + (rp + o - 1);
+    }
+    for (i = 0; i < 9; ++i) f[i] = *loc[i];
+    lbm__collide_cell(w, x, y, c, w->type[c], f, a);
+    if (w->commit) lbm__put(loc, f, a);
 }
 
 /* the fluid-like types as bits (types >= LBM__N_TYPES are none of them) */
 #define LBM__FLUIDLIKE_BITS ((1u << LBM_FLUID) | (1u << LBM_POROUS) | (1u << LBM_PARTIAL))
 LBM_FN unsigned lbm__fluidlike_bit(unsigned char t) { return t < LBM__N_TYPES ? (LBM__FLUIDLIKE_BITS >> t) & 1u : 0u; }
 
-/* all nine cells around x fluid-like */
-LBM_FN int lbm__open3(const unsigned char *tm, const unsigned char *t0, const unsigned char *tp, int x) {
-    unsigned m = 1;
-    int d;
-    for (d = -1; d <= 1; ++d)
-        m &= lbm__fluidlike_bit(tm[x + d]) & lbm__fluidlike_bit(t0[x + d]) & lbm__fluidlike_bit(tp[x + d]);
-    return (int)m;
-}
-/* all nine cells around x plain fluid (LBM_FLUID is 0) */
-LBM_FN int lbm__fluid3(const unsigned char *tm, const unsigned char *t0, const unsigned char *tp, int x) {
-    return !(tm[x - 1] | tm[x] | tm[x + 1] | t0[x - 1] | t0[x] | t0[x + 1] | tp[x - 1] | tp[x] | tp[x + 1]);
+/* all nine cells around x fluid-like; tm, t0, tp: the rows below, of and above the cell,
+   xl, xr: the columns left and right of x */
+LBM_FN int lbm__open3(const unsigned char *tm, const unsigned char *t0, const unsigned char *tp, int xl, int x,
+                      int xr) {
+    return (int)(lbm__fluidlike_bit(tm[xl]) & lbm__fluidlike_bit(tm[x]) & lbm__fluidlike_bit(tm[xr]) &
+                 lbm__fluidlike_bit(t0[xl]) & lbm__fluidlike_bit(t0[x]) & lbm__fluidlike_bit(t0[xr]) &
+                 lbm__fluidlike_bit(tp[xl]) & lbm__fluidlike_bit(tp[x]) & lbm__fluidlike_bit(tp[xr]));
 }
 
-/* Any cell: solid cells get zeros, cells of an unknown type are refused (a->badcell);
-   fluid cells gather with bounce-back and edges. */
-LBM_FN void lbm__cell(const lbm_grid *g, const lbm__coll *k, int x, int y, lbm__acc *a) {
-    size_t c = (size_t)x + (size_t)g->nx * (size_t)y;
-    lbm_real f[9];
-    int i, side = -1, t = lbm__type(g, c);
-    if (!lbm__known_type(t)) {
-        a->badcell = 1;
-        return;
+/* The resting walls around plain fluid cell x (bit i set: its source x - c_i is
+   LBM_SOLID), or -1 when the cell is not plain fluid or a source is neither fluid-like
+   nor a resting wall (the fast kernel's condition). */
+LBM_FN int lbm__walls(const unsigned char *tm, const unsigned char *t0, const unsigned char *tp, int xl, int x,
+                      int xr) {
+    unsigned char src[9];
+    int i, m = 0;
+    if (t0[x] != LBM_FLUID) return -1;
+    if (!(tm[xl] | tm[x] | tm[xr] | t0[xl] | t0[xr] | tp[xl] | tp[x] | tp[xr])) return 0;
+    src[1] = t0[xl];
+    src[2] = tm[x];
+    src[3] = t0[xr];
+    src[4] = tp[x];
+    src[5] = tm[xl];
+    src[6] = tm[xr];
+    src[7] = tp[xr];
+    src[8] = tp[xl];
+    for (i = 1; i < 9; ++i) {
+        if (src[i] == LBM_SOLID) m |= 1 << i;
+        else if (!lbm__fluidlike_bit(src[i])) return -1;
     }
+    return m;
+}
+
+/* Any cell (x, y), direction by direction: a cell that is not fluid-like gets zeros; a
+   fluid-like one gathers each population (streamed, bounced back with a moving wall's
+   term, or set by its edge), collides and a commit writes each new f_-i where f_i was
+   read. (The types were checked before the step.) */
+LBM_FN void lbm__cell(const lbm__sweep *w, int x, int y, lbm__acc *a) {
+    const lbm_grid *g = w->g;
+    size_t c = (size_t)x + (size_t)w->nx * (size_t)y;
+    lbm_real *loc[9], raw[9], f[9];
+    int i, side = -1, t = w->type ? (int)w->type[c] : LBM_FLUID;
     if (!lbm__fluidlike(t)) {
-        for (i = 0; i < 9; ++i) g->f_next[i][c] = 0;
+        for (i = 0; w->commit && i < 9; ++i) w->v.s[i][c] = 0;
         return;
     }
-    for (i = 0; i < 9; ++i)
-        if (!lbm__pull(g, x, y, i, a, &f[i])) f[i] = 0;
-    if (!lbm__xperiodic(g)) {
-        if (x == 0) side = 0;
-        else if (x == g->nx - 1) side = 1;
-    } else if (!lbm__yperiodic(g)) {
-        if (y == 0) side = 2;
-        else if (y == g->ny - 1) side = 3;
+    for (i = 0; i < 9; ++i) {
+        int cx = lbm_cx(i), cy = lbm_cy(i), xs = x - cx, ys = y - cy, ts = -1;
+        size_t s = c;
+        if (xs < 0 || xs >= w->nx) xs = !w->xp ? -1 : xs < 0 ? xs + w->nx : xs - w->nx;
+        if (ys < 0 || ys >= w->ny) ys = !w->yp ? -1 : ys < 0 ? ys + w->ny : ys - w->ny;
+        if (xs >= 0 && ys >= 0) {
+            s = (size_t)xs + (size_t)w->nx * (size_t)ys;
+            ts = w->type ? (int)w->type[s] : LBM_FLUID;
+        }
+        if (w->odd) loc[i] = w->v.s[i] + c;
+        else loc[i] = ts >= 0 && lbm__fluidlike(ts) ? w->v.s[i] + s : w->v.s[lbm_opposite(i)] + c;
+        raw[i] = *loc[i];
+        f[i] = ts < 0 ? 0 : raw[i];
+        if (ts == LBM_MOVING_WALL) {
+            lbm_real wx, wy;
+            lbm__wall_u(g, s, &wx, &wy);
+            f[i] += 6 * lbm_weight(i) * g->rho_wall * ((lbm_real)cx * wx + (lbm_real)cy * wy);
+        }
     }
-    if (side >= 0) lbm__edge(g, side, x, y, c, f, a);
-    lbm__collide_cell(g, k, x, y, c, t, f, a);
+    if (!w->xp) {
+        if (x == 0) side = 0;
+        else if (x == w->nx - 1) side = 1;
+    } else if (!w->yp) {
+        if (y == 0) side = 2;
+        else if (y == w->ny - 1) side = 3;
+    }
+    if (side >= 0) lbm__edge(w, side, x, y, raw, f, a);
+    lbm__collide_cell(w, x, y, c, t, f, a);
+    if (w->commit) lbm__put(loc, f, a);
 }
 
-/* One row y of the sweep: edge columns and cells near walls by lbm__cell, runs of
-   plain fluid by the fast kernel, other open cells by lbm__cell_open. */
-LBM_FN void lbm__row(const lbm_grid *g, const lbm__coll *k, int y, lbm__acc *a) {
-    int nx = g->nx, ny = g->ny, x;
+/* One row y of a sweep: runs of plain fluid by the fast kernel, open porous and partial
+   cells by lbm__cell_open, edges and the cells next to other walls by lbm__cell. */
+LBM_FN void lbm__row(const lbm__sweep *w, int y, lbm__acc *a) {
+    int nx = w->nx, ny = w->ny, x, xa, xb, all;
     size_t rm = (size_t)nx * (size_t)(y == 0 ? ny - 1 : y - 1);
     size_t r0 = (size_t)nx * (size_t)y;
     size_t rp = (size_t)nx * (size_t)(y == ny - 1 ? 0 : y + 1);
-    const unsigned char *tm, *t0, *tp;
-    if (nx < 3 || (!lbm__yperiodic(g) && (y == 0 || y == ny - 1))) {
-        for (x = 0; x < nx; ++x) lbm__cell(g, k, x, y, a);
+    if (nx < 3 || (!w->yp && (y == 0 || y == ny - 1))) {
+        for (x = 0; x < nx; ++x) lbm__cell(w, x, y, a);
         return;
     }
-    lbm__cell(g, k, 0, y, a);
-    if (!g->type) {
-        lbm__run_fast(g, k, rm, r0, rp, 1, nx - 1, a);
+    /* the odd step reads only a cell's own slots: with x periodic the end columns run too */
+    all = w->odd && w->xp;
+    xa = all ? 0 : 1;
+    xb = all ? nx : nx - 1;
+    if (!all) lbm__cell(w, 0, y, a);
+    if (!w->type) {
+        lbm__run_fast(w, 0, rm, r0, rp, xa, xb, a);
     } else {
-        tm = g->type + rm;
-        t0 = g->type + r0;
-        tp = g->type + rp;
-        x = 1;
-        while (x < nx - 1) {
-            if (lbm__fluid3(tm, t0, tp, x)) {
-                int xa = x;
-                while (x < nx - 1 && lbm__fluid3(tm, t0, tp, x)) ++x;
-                lbm__run_fast(g, k, rm, r0, rp, xa, x, a);
+        const unsigned char *tm = w->type + rm, *t0 = w->type + r0, *tp = w->type + rp;
+        x = xa;
+        while (x < xb) {
+            int xl = x == 0 ? nx - 1 : x - 1, xr = x == nx - 1 ? 0 : x + 1;
+            int m = lbm__walls(tm, t0, tp, xl, x, xr);
+            if (m >= 0) {
+                int xs = x;
+                /* a run: the same walls around every cell (the odd step: any walls) */
+                for (++x; x < xb; ++x) {
+                    int m2 = lbm__walls(tm, t0, tp, x - 1, x, x == nx - 1 ? 0 : x + 1);
+                    if (m2 < 0 || (!w->odd && m2 != m)) break;
+                }
+                lbm__run_fast(w, w->odd ? 0 : m, rm, r0, rp, xs, x, a);
             } else {
-                if (lbm__open3(tm, t0, tp, x)) lbm__cell_open(g, k, x, y, rm, r0, rp, a);
-                else lbm__cell(g, k, x, y, a);
+                if (lbm__open3(tm, t0, tp, xl, x, xr)) lbm__cell_open(w, x, y, rm, r0, rp, a);
+                else lbm__cell(w, x, y, a);
                 ++x;
             }
         }
     }
-    lbm__cell(g, k, nx - 1, y, a);
+    if (!all) lbm__cell(w, nx - 1, y, a);
+}
+
+/* ---- the step: before it writes --------------------------------------------------------- */
+
+/* what the pre-pass found in a row (a byte per row in the work block) */
+enum { LBM__ROW_WALL = 1, LBM__ROW_MOVING = 2, LBM__ROW_CHANGE = 4, LBM__ROW_PARTIAL = 8 };
+
+/* Row y's cells as the step needs them: a known type, a porous drag in [0, 2), a partial
+   cell's disk and fraction (1 when one fails: LBM_ERR_BAD_CELL_TYPE); its row flags. */
+LBM_FN int lbm__scan_row(const lbm_grid *g, const unsigned char *mask, int y, unsigned char *flag) {
+    size_t r = (size_t)g->nx * (size_t)y;
+    const unsigned char *t = g->type + r, *m = mask + r;
+    unsigned f = 0;
+    int x = 0, bad = 0;
+    while (x < g->nx) {
+        int ty, fl;
+        if (x + 8 <= g->nx) { /* eight plain fluid cells the layout has as such: nothing to see */
+            uint64_t a, b;
+            memcpy(&a, t + x, 8);
+            memcpy(&b, m + x, 8);
+            if (a == 0 && b == (uint64_t)0x0101010101010101u) {
+                x += 8;
+                continue;
+            }
+        }
+        ty = t[x];
+        fl = lbm__fluidlike(ty);
+        if (!lbm__known_type(ty)) bad = 1;
+        if (fl != m[x]) f |= LBM__ROW_CHANGE;
+        if (!fl) f |= LBM__ROW_WALL;
+        if (ty == LBM_MOVING_WALL) f |= LBM__ROW_MOVING;
+        if (ty == LBM_PARTIAL) {
+            f |= LBM__ROW_PARTIAL;
+            if (!lbm__partial_ok(g, r + (size_t)x)) bad = 1;
+        }
+        if (ty == LBM_POROUS && !(lbm__sigma(g, r + (size_t)x) >= 0 && lbm__sigma(g, r + (size_t)x) < 2)) bad = 1;
+        ++x;
+    }
+    *flag = (unsigned char)f;
+    return bad;
+}
+
+/* Before a step: every cell checked (LBM_ERR_BAD_CELL_TYPE, nothing changed), the row
+   flags set, and the layout brought up to the present cell types and edges: a cell whose
+   fluid-like bit changed since the layout was made has its populations (and its
+   neighbours' that stream into it) moved, one that became fluid-like widens the range
+   with its populations. None of this changes a population's value. */
+LBM_FN int lbm__prescan(lbm_grid *g, lbm__view *v, unsigned char *rows, lbm_real *tmp) {
+    size_t n = lbm_cells(g->nx, g->ny), c;
+    lbm_real f[9];
+    int y, x, bad = 0, all = 1;
+    if (!g->type) {
+        memset(rows, 0, (size_t)g->ny);
+        for (c = 0; !g->store.mask_all && c < n; ++c)
+            if (!v->mask[c]) {
+                lbm__relayout(v, c, 1, 0);
+                lbm__pops(v, c, f);
+                lbm__widen(g, f, 9);
+            }
+        g->store.mask_all = 1;
+    } else {
+        LBM__OMP(omp parallel for schedule(static) reduction(| : bad))
+        for (y = 0; y < g->ny; ++y) bad |= lbm__scan_row(g, v->mask, y, rows + y);
+        if (bad) return LBM_ERR_BAD_CELL_TYPE;
+        for (y = 0; y < g->ny; ++y) {
+            all &= !(rows[y] & LBM__ROW_WALL);
+            for (x = 0; (rows[y] & LBM__ROW_CHANGE) && x < g->nx; ++x) {
+                int fl;
+                c = (size_t)x + (size_t)g->nx * (size_t)y;
+                fl = lbm__fluidlike(g->type[c]);
+                if (fl == v->mask[c]) continue;
+                lbm__relayout(v, c, fl, 0);
+                if (fl) {
+                    lbm__pops(v, c, f);
+                    lbm__widen(g, f, 9);
+                }
+            }
+        }
+        g->store.mask_all = all;
+    }
+    lbm__relayout_edges(v, lbm__xperiodic(g), lbm__yperiodic(g), tmp);
+    g->store.xp = v->xp;
+    g->store.yp = v->yp;
+    return LBM_OK;
+}
+
+/* any of rows y - 1, y, y + 1 (wrapped when y is periodic) has the row flag bit */
+LBM_FN int lbm__near(const unsigned char *rows, int y, int ny, int yp, unsigned bit) {
+    int d;
+    for (d = -1; d <= 1; ++d) {
+        int r = y + d;
+        if (r < 0 || r >= ny) {
+            if (!yp) continue;
+            r = r < 0 ? r + ny : r - ny;
+        }
+        if (rows[r] & bit) return 1;
+    }
+    return 0;
+}
+
+/* The momentum the step exchanges with the walls (Krueger 11.2) into wf, from the state
+   before it, summed over the cells and the directions in order (the order of a serial
+   sweep, so that the sum does not depend on how the sweep is shared among threads).
+   Returns 1 when a moving wall's label is out of range. Only rows next to a wall are
+   visited. */
+LBM_FN int lbm__wall_pass(const lbm_grid *g, const lbm__view *v, const unsigned char *rows, double *wf) {
+    int nx = g->nx, ny = g->ny, xp = lbm__xperiodic(g), yp = lbm__yperiodic(g), x, y, i, bad = 0;
+    wf[0] = wf[1] = 0;
+    if (!g->type) return 0;
+    for (y = 0; y < ny; ++y) {
+        if (!lbm__near(rows, y, ny, yp, LBM__ROW_WALL)) continue;
+        for (x = 0; x < nx; ++x) {
+            size_t c = (size_t)x + (size_t)nx * (size_t)y;
+            if (!lbm__fluidlike(g->type[c])) continue;
+            for (i = 1; i < 9; ++i) {
+                int cx = lbm_cx(i), cy = lbm_cy(i), xs = x - cx, ys = y - cy, t;
+                size_t s;
+                lbm_real back, val;
+                if (xs < 0 || xs >= nx) {
+                    if (!xp) continue;
+                    xs = xs < 0 ? xs + nx : xs - nx;
+                }
+                if (ys < 0 || ys >= ny) {
+                    if (!yp) continue;
+                    ys = ys < 0 ? ys + ny : ys - ny;
+                }
+                s = (size_t)xs + (size_t)nx * (size_t)ys;
+                t = g->type[s];
+                if (lbm__fluidlike(t)) continue;
+                back = *lbm__loc(v, c, lbm_opposite(i));
+                val = back;
+                if (t == LBM_MOVING_WALL) {
+                    lbm_real wx, wy;
+                    if (!lbm__wall_u(g, s, &wx, &wy)) bad = 1;
+                    val += 6 * lbm_weight(i) * g->rho_wall * ((lbm_real)cx * wx + (lbm_real)cy * wy);
+                }
+                wf[0] -= (double)cx * ((double)back + (double)val);
+                wf[1] -= (double)cy * ((double)back + (double)val);
+            }
+        }
+    }
+    return bad;
+}
+
+/* The cells of the open edges, tried in the order of a sweep, with their mass budget. */
+LBM_FN void lbm__edge_pass(const lbm__sweep *w, lbm__acc *a) {
+    int x, y;
+    if (!w->xp) {
+        for (y = 0; y < w->ny; ++y) {
+            lbm__cell(w, 0, y, a);
+            lbm__cell(w, w->nx - 1, y, a);
+        }
+    } else if (!w->yp) {
+        for (x = 0; x < w->nx; ++x) lbm__cell(w, x, 0, a);
+        for (x = 0; x < w->nx; ++x) lbm__cell(w, x, w->ny - 1, a);
+    }
+}
+
+/* The cells next to a moving wall (off the open edges), tried. */
+LBM_FN void lbm__moving_pass(const lbm__sweep *w, const unsigned char *rows, lbm__acc *a) {
+    int x, y, i;
+    if (!w->type) return;
+    for (y = 0; y < w->ny; ++y) {
+        if ((!w->yp && (y == 0 || y == w->ny - 1)) || !lbm__near(rows, y, w->ny, w->yp, LBM__ROW_MOVING)) continue;
+        for (x = 0; x < w->nx; ++x) {
+            size_t c = (size_t)x + (size_t)w->nx * (size_t)y;
+            if ((!w->xp && (x == 0 || x == w->nx - 1)) || !lbm__fluidlike(w->type[c])) continue;
+            for (i = 1; i < 9; ++i) {
+                long s = lbm__beside(&w->v, c, i, w->xp, w->yp);
+                if (s >= 0 && w->type[s] == LBM_MOVING_WALL) break;
+            }
+            if (i < 9) lbm__cell(w, x, y, a);
+        }
+    }
+}
+
+/* Bounds on the disks for the range test: the fastest a disk's surface moves, |v| +
+   |omega| (|X| + |Y| + nx + ny), and the longest arm a torque can have. */
+LBM_FN void lbm__disk_bounds(const lbm_grid *g, double *vs, double *arm) {
+    const lbm_disks *d = g->disks;
+    int q;
+    *vs = 0;
+    *arm = (double)g->nx + (double)g->ny;
+    for (q = 0; d && q < d->n; ++q) {
+        double r = fabs((double)d->x[q]) + fabs((double)d->y[q]) + (double)g->nx + (double)g->ny;
+        double s = (d->vx ? fabs((double)d->vx[q]) : 0) + (d->vy ? fabs((double)d->vy[q]) : 0) +
+                   (d->omega ? fabs((double)d->omega[q]) : 0) * r;
+        if (r > *arm) *arm = r;
+        if (s > *vs) *vs = s;
+    }
+}
+
+/* 1 when no cell whose nine sources are stored populations (from fluid-like cells and
+   resting walls) can fail this step (STABILITY AND FAILED STEPS): every population of
+   the fluid-like cells lies in [lo, hi], lo > 0. Then such a cell gathers rho >= lo > 0,
+   |j| <= rho and so |u| <= U = 3 + 2 |F| / lo (porous cells' drag included), the disks'
+   surfaces move at most vs; with V = max(U, vs), every intermediate of a collision (BGK,
+   TRT, Guo's terms, porous, partially saturated) is below Z = 1e5 (hi + |F|) (1 + V)^2,
+   which must stay 1e4 times below the largest real (and, times the cells and the arm,
+   the partial cells' sum of |force| + |torque| below the largest double); 1 / lo and
+   |u|^2 <= 2 V^2 stay far from overflow and from the 1e30 of the flags. */
+LBM_FN int lbm__range_safe(const lbm_grid *g, double vs, double arm) {
+    double lo = g->store.lo, hi = g->store.hi, U, V, Z;
+    double big = sizeof(lbm_real) == sizeof(float) ? (double)FLT_MAX : DBL_MAX;
+    double F = fabs((double)g->force[0]) + fabs((double)g->force[1]);
+    if (!g->store.cert || !(lo > 0) || !(hi >= lo) || !(hi <= big) || !(lo * big >= 1e6)) return 0;
+    U = 3 + 2 * F / lo;
+    V = U > vs ? U : vs;
+    if (!(V <= 1e7)) return 0;
+    Z = 1e5 * (hi + F) * (1 + V) * (1 + V);
+    return Z <= 1e-4 * big && Z * (2 + 2 * arm) * (double)lbm_cells(g->nx, g->ny) <= 1e-4 * DBL_MAX;
+}
+
+/* ---- the step ------------------------------------------------------------------------- */
+
+LBM_FN lbm__sweep lbm__sweep_of(const lbm_grid *g, const lbm__view *v, const lbm_real *oq) {
+    lbm__sweep w;
+    unsigned char *b = (unsigned char *)g->work;
+    w.g = g;
+    w.k = lbm__coll_make(g);
+    w.v = *v;
+    w.type = g->type;
+    w.pfx = (lbm_real *)(void *)(b + lbm__part(g->nx, g->ny, LBM__P_PSM));
+    w.pfy = (lbm_real *)(void *)(b + lbm__part(g->nx, g->ny, LBM__P_PSM + 1));
+    w.ptq = (lbm_real *)(void *)(b + lbm__part(g->nx, g->ny, LBM__P_PSM + 2));
+    w.oq = oq;
+    w.nx = g->nx;
+    w.ny = g->ny;
+    w.xp = lbm__xperiodic(g);
+    w.yp = lbm__yperiodic(g);
+    w.odd = v->odd;
+    w.commit = 0;
+    return w;
 }
 
 /* The disks' forces and torques from the partial cells' (after a successful sweep),
    summed in the order of the cells. */
-LBM_FN void lbm__disk_forces(lbm_grid *g, const lbm__acc *a) {
+LBM_FN void lbm__disk_forces(lbm_grid *g, const lbm__sweep *w, const unsigned char *rows) {
     const lbm_disks *d = g->disks;
-    size_t n = lbm_cells(g->nx, g->ny), c;
-    int q;
+    int q, x, y;
     for (q = 0; q < d->n; ++q) d->fx[q] = d->fy[q] = d->torque[q] = 0;
     if (!g->type) return;
-    for (c = 0; c < n; ++c) {
-        if (g->type[c] != LBM_PARTIAL) continue;
-        q = g->psm_owner[c];
-        d->fx[q] = (lbm_real)((double)d->fx[q] + (double)a->pfx[c]);
-        d->fy[q] = (lbm_real)((double)d->fy[q] + (double)a->pfy[c]);
-        d->torque[q] = (lbm_real)((double)d->torque[q] + (double)a->ptq[c]);
+    for (y = 0; y < g->ny; ++y) {
+        if (!(rows[y] & LBM__ROW_PARTIAL)) continue;
+        for (x = 0; x < g->nx; ++x) {
+            size_t c = (size_t)x + (size_t)g->nx * (size_t)y;
+            if (g->type[c] != LBM_PARTIAL) continue;
+            q = g->psm_owner[c];
+            d->fx[q] = (lbm_real)((double)d->fx[q] + (double)w->pfx[c]);
+            d->fy[q] = (lbm_real)((double)d->fy[q] + (double)w->pfy[c]);
+            d->torque[q] = (lbm_real)((double)d->torque[q] + (double)w->ptq[c]);
+        }
     }
 }
 
-/* the status of a finished sweep (LBM_OK: commit it) */
-LBM_FN int lbm__sweep_status(const lbm__acc *a, const double *next) {
+/* the status of a tried step (LBM_OK: write it) */
+LBM_FN int lbm__sweep_status(const lbm__acc *a, int badlabel, const double *next) {
     int i;
-    if (a->badcell) return LBM_ERR_BAD_CELL_TYPE;
-    if (a->badlabel) return LBM_ERR_INVALID_ARGUMENT;
+    if (badlabel) return LBM_ERR_INVALID_ARGUMENT;
     if (a->badedge) return LBM_ERR_BAD_EDGE;
     if (a->nonfinite || !lbm__finite(a->psm_abs)) return LBM_ERR_NON_FINITE;
     if (a->neg) return LBM_ERR_UNSTABLE;
@@ -1526,38 +2175,69 @@ LBM_FN int lbm__sweep_status(const lbm__acc *a, const double *next) {
     return LBM_OK;
 }
 
-/* One fused stream-and-collide step (pull), then swaps f and f_next. Checks the work
-   block, the parameters and edges and the disks first; on failure (a status < 0) f,
-   the budgets, steps and the disks' forces are unchanged (f_next and the work block's
-   scratch are not). */
+/* One fused stream-and-collide step, in place (THE STORAGE). Checks the work block, the
+   parameters, edges, disks and cells first; then tries what may fail without writing
+   (STABILITY AND FAILED STEPS) and writes only a step that succeeds: on failure (a status
+   < 0) the populations, the budgets, steps and the disks' forces are unchanged. */
 LBM_FN int lbm_step(lbm_grid *g) {
+    lbm__sweep w;
+    lbm__view v;
     lbm__acc a;
-    lbm__coll k;
-    double next[6];
-    int y, i, st = lbm__check_views(g);
+    unsigned char *rows;
+    lbm_real *edge, lo, hi;
+    double next[6], wf[2], vs, arm;
+    int y, st = lbm__check_views(g), badlabel, safe;
     if (st) return st;
     if ((st = lbm__check_params(g)) != LBM_OK || (st = lbm__check_disks(g)) != LBM_OK) return st;
     if (g->steps == LONG_MAX) return LBM_ERR_CAPACITY;
-    k = lbm__coll_make(g);
-    memset(&a, 0, sizeof a);
-    a.pfx = lbm__psm_scratch(g, 0);
-    a.pfy = lbm__psm_scratch(g, 1);
-    a.ptq = lbm__psm_scratch(g, 2);
-    for (y = 0; y < g->ny; ++y) lbm__row(g, &k, y, &a);
+    v = lbm__view_of(g);
+    rows = (unsigned char *)g->work + lbm__part(g->nx, g->ny, LBM__P_ROWS);
+    edge = (lbm_real *)(void *)((unsigned char *)g->work + lbm__part(g->nx, g->ny, LBM__P_EDGE));
+    if ((st = lbm__prescan(g, &v, rows, edge)) != LBM_OK) return st;
+    badlabel = lbm__wall_pass(g, &v, rows, wf);
+    lbm__gather_outflow(g, &v, edge);
+    w = lbm__sweep_of(g, &v, edge);
+    lbm__disk_bounds(g, &vs, &arm);
+    /* the trial: only the cells that add terms of their own when the range shows that no
+       other cell can fail, else every cell */
+    safe = lbm__range_safe(g, vs, arm);
+    lbm__acc_init(&a, 1);
+    if (safe) {
+        lbm__edge_pass(&w, &a);
+        lbm__moving_pass(&w, rows, &a);
+        safe = a.psm_abs <= 0.5 * DBL_MAX;
+    }
+    if (!safe) {
+        lbm__acc_init(&a, 1);
+        for (y = 0; y < g->ny; ++y) lbm__row(&w, y, &a);
+    }
     next[0] = g->outflow[0] + (a.out[0] - a.in[0]);
     next[1] = g->outflow[1] + (a.out[1] - a.in[1]);
     next[2] = g->outflow_y[0] + (a.out[2] - a.in[2]);
     next[3] = g->outflow_y[1] + (a.out[3] - a.in[3]);
-    next[4] = a.wf[0];
-    next[5] = a.wf[1];
-    st = lbm__sweep_status(&a, next);
+    next[4] = wf[0];
+    next[5] = wf[1];
+    st = lbm__sweep_status(&a, badlabel, next);
     if (st) return st;
-    if (g->disks) lbm__disk_forces(g, &a);
-    for (i = 0; i < 9; ++i) {
-        lbm_real *t = g->f[i];
-        g->f[i] = g->f_next[i];
-        g->f_next[i] = t;
+    /* the step succeeds: write it, rows shared among the threads */
+    w.commit = 1;
+    lo = (lbm_real)HUGE_VAL;
+    hi = -(lbm_real)HUGE_VAL;
+    LBM__OMP(omp parallel)
+    {
+        lbm__acc t;
+        int yy;
+        lbm__acc_init(&t, 0);
+        LBM__OMP(omp for schedule(static))
+        for (yy = 0; yy < g->ny; ++yy) lbm__row(&w, yy, &t);
+        lbm__acc_lanes(&t);
+        LBM__OMP(omp critical(lbm__range))
+        {
+            if (t.lo < lo) lo = t.lo;
+            if (t.hi > hi) hi = t.hi;
+        }
     }
+    if (g->disks) lbm__disk_forces(g, &w, rows);
     g->outflow[0] = next[0];
     g->outflow[1] = next[1];
     g->outflow_y[0] = next[2];
@@ -1565,6 +2245,10 @@ LBM_FN int lbm_step(lbm_grid *g) {
     g->wall_force[0] = next[4];
     g->wall_force[1] = next[5];
     g->steps += 1;
+    g->store.odd = !g->store.odd;
+    g->store.cert = 1;
+    g->store.lo = (double)lo;
+    g->store.hi = (double)hi;
     return LBM_OK;
 }
 
@@ -1577,14 +2261,25 @@ LBM_FN void lbm__source_parts(lbm_real m, lbm_real *a0, lbm_real *a1, lbm_real *
     *a5 = m * (lbm_real)(1.0 / 36.0);
     *a0 = m - (4 * *a1 + 4 * *a5);
 }
+/* the increments of an amount m added to the nine populations f */
+LBM_FN void lbm__source_add(lbm_real m, lbm_real *const *f) {
+    lbm_real a0, a1, a5;
+    int i;
+    lbm__source_parts(m, &a0, &a1, &a5);
+    *f[0] += a0;
+    for (i = 1; i <= 4; ++i) *f[i] += a1;
+    for (i = 5; i <= 8; ++i) *f[i] += a5;
+}
 
-/* lbm_add_mass for n (size_t) sources. The sources are applied, in their order, to
-   copies of their cells in f_next (scratch between steps), so that a cell named twice
-   takes both and a result that would not be finite is found before f or g->added
-   change; then the copies are written back. */
+/* lbm_add_mass for n (size_t) sources, applied in their order (a cell named twice takes
+   both). A result that would not be finite is found before anything changes: surely
+   none when the populations named and the sum of |dm| are far below the largest real,
+   else each cell's sources are tried on a copy first. */
 LBM_FN int lbm__add_mass(lbm_grid *g, size_t n, const long *cell, const lbm_real *dm) {
-    size_t nc, k;
-    double added;
+    lbm__view v;
+    lbm_real *loc[9], f[9], *pf[9];
+    size_t nc, k, j;
+    double added, sum = 0, top = 0, big = sizeof(lbm_real) == sizeof(float) ? (double)FLT_MAX : DBL_MAX;
     int i, st = lbm__check_views(g);
     if (st) return st;
     if (n > 0 && (!cell || !dm)) return LBM_ERR_INVALID_ARGUMENT;
@@ -1594,24 +2289,36 @@ LBM_FN int lbm__add_mass(lbm_grid *g, size_t n, const long *cell, const lbm_real
             return LBM_ERR_INVALID_ARGUMENT;
         if (!lbm__finite_r(dm[k])) return LBM_ERR_NON_FINITE;
     }
-    for (k = 0; k < n; ++k)
-        for (i = 0; i < 9; ++i) g->f_next[i][cell[k]] = g->f[i][cell[k]];
+    v = lbm__view_of(g);
     added = g->added;
     for (k = 0; k < n; ++k) {
-        size_t c = (size_t)cell[k];
         lbm_real a0, a1, a5;
         lbm__source_parts(dm[k], &a0, &a1, &a5);
-        g->f_next[0][c] += a0;
-        for (i = 1; i <= 4; ++i) g->f_next[i][c] += a1;
-        for (i = 5; i <= 8; ++i) g->f_next[i][c] += a5;
         added += (double)a0 + 4.0 * (double)a1 + 4.0 * (double)a5;
+        sum += fabs((double)dm[k]);
+        for (i = 0; i < 9; ++i) {
+            double x = fabs((double)*lbm__loc(&v, (size_t)cell[k], i));
+            if (!(x < HUGE_VAL)) top = HUGE_VAL; /* NaN too */
+            else if (x > top) top = x;
+        }
     }
     if (!lbm__finite(added)) return LBM_ERR_NON_FINITE;
-    for (k = 0; k < n; ++k)
+    for (i = 0; i < 9; ++i) pf[i] = &f[i];
+    for (k = 0; !(top + 2 * sum <= 0.25 * big) && k < n; ++k) {
+        for (j = 0; j < k && cell[j] != cell[k]; ++j) continue;
+        if (j < k) continue; /* this cell was tried with its first source */
+        lbm__pops(&v, (size_t)cell[k], f);
+        for (j = k; j < n; ++j)
+            if (cell[j] == cell[k]) lbm__source_add(dm[j], pf);
         for (i = 0; i < 9; ++i)
-            if (!lbm__finite_r(g->f_next[i][cell[k]])) return LBM_ERR_NON_FINITE;
-    for (k = 0; k < n; ++k)
-        for (i = 0; i < 9; ++i) g->f[i][cell[k]] = g->f_next[i][cell[k]];
+            if (!lbm__finite_r(f[i])) return LBM_ERR_NON_FINITE;
+    }
+    for (k = 0; k < n; ++k) {
+        for (i = 0; i < 9; ++i) loc[i] = lbm__loc(&v, (size_t)cell[k], i);
+        lbm__source_add(dm[k], loc);
+        for (i = 0; i < 9; ++i) f[i] = *loc[i];
+        lbm__widen(g, f, 9); /* a cell's last source leaves its final values in the range */
+    }
     g->added = added;
     return LBM_OK;
 }
@@ -1619,7 +2326,7 @@ LBM_FN int lbm__add_mass(lbm_grid *g, size_t n, const long *cell, const lbm_real
 /* Adds dm[k] at fluid-like cell cell[k] (k < n) as the rest equilibrium w_i dm (see
    MASS BOOKKEEPING), counted in g->added. Every index and amount is checked and the
    result tested first: on failure (LBM_ERR_INVALID_ARGUMENT, LBM_ERR_NON_FINITE)
-   f and g->added are unchanged. */
+   the populations and g->added are unchanged. */
 LBM_FN int lbm_add_mass(lbm_grid *g, int n, const long *cell, const lbm_real *dm) {
     if (n < 0) return LBM_ERR_INVALID_ARGUMENT;
     return lbm__add_mass(g, (size_t)n, cell, dm);
@@ -1801,12 +2508,14 @@ LBM_FN int lbm_release(lbm_grid *g, const lbm_disks *d, lbm_real reach, const lb
    its digits). Nothing is written on failure (the checks of lbm_release). */
 LBM_FN int lbm_sample(const lbm_grid *g, const lbm_disks *d, lbm_real reach, lbm_real rho0,
                       const unsigned char *active, lbm_real *excess) {
+    lbm__view v;
     size_t c;
     double w;
     lbm__nb it;
     int q, st = lbm__check_coupling(g, d, reach);
     if (st) return st;
     if (d->n > 0 && !excess) return LBM_ERR_INVALID_ARGUMENT;
+    v = lbm__view_of(g);
     if (!lbm__finite_r(rho0)) return LBM_ERR_NON_FINITE;
     for (q = 0; q < d->n; ++q)
         if ((!active || active[q]) && (st = lbm__check_disk(d, q)) != LBM_OK) return st;
@@ -1819,12 +2528,12 @@ LBM_FN int lbm_sample(const lbm_grid *g, const lbm_disks *d, lbm_real reach, lbm
         }
         lbm__nb_start(&it, g, X, Y, (double)d->r[q] + (double)reach);
         while (lbm__nb_next(&it, &c, &w)) {
-            acc += w * (lbm__rho(g, c) - (double)rho0);
+            acc += w * (lbm__rho(&v, c) - (double)rho0);
             ws += w;
             ++count;
         }
         if (count == 0 && lbm__centre_cell(g, X, Y, &c)) {
-            acc += 1.0 * (lbm__rho(g, c) - (double)rho0);
+            acc += 1.0 * (lbm__rho(&v, c) - (double)rho0);
             ws = 1;
             count = 1;
         }
@@ -1841,48 +2550,68 @@ LBM_FN int lbm_sample(const lbm_grid *g, const lbm_disks *d, lbm_real reach, lbm
    Nothing is changed on failure (LBM_ERR_INVALID_ARGUMENT: an index out of range,
    cell == to, either not fluid-like, type not g->type; LBM_ERR_NON_FINITE). */
 LBM_FN int lbm_cover_cell(lbm_grid *g, unsigned char *type, long cell, long to, lbm_real drop) {
+    lbm__view v;
     size_t n;
     double rho, removed;
     lbm_real ex;
-    int i, st = lbm__check_views(g);
+    int st = lbm__check_views(g);
     if (st) return st;
     n = lbm_cells(g->nx, g->ny);
     if (!type || type != g->type || cell < 0 || to < 0 || (size_t)cell >= n || (size_t)to >= n || cell == to ||
         !lbm__fluidlike(type[cell]) || !lbm__fluidlike(type[to]))
         return LBM_ERR_INVALID_ARGUMENT;
     if (!lbm__finite_r(drop)) return LBM_ERR_NON_FINITE;
-    rho = lbm__rho(g, (size_t)cell);
+    v = lbm__view_of(g);
+    rho = lbm__rho(&v, (size_t)cell);
     removed = g->removed + rho;
     ex = (lbm_real)(rho - (double)drop);
     if (!lbm__finite(removed)) return LBM_ERR_NON_FINITE;
     st = lbm__add_mass(g, 1, &to, &ex);
     if (st) return st;
-    for (i = 0; i < 9; ++i) g->f[i][cell] = g->f_next[i][cell] = 0;
+    /* the cell's populations become 0 and the layout takes it as solid from now on */
+    lbm__relayout(&v, (size_t)cell, 0, 1);
     type[cell] = LBM_SOLID;
+    g->store.mask_all = 0;
     g->removed = removed;
     return LBM_OK;
 }
 
 /* ---- read-back ------------------------------------------------------------------------ */
 
+/* The nine populations f[0..8] of cell c after the last step (post-collision, in the
+   order of i of THE LATTICE AND THE COLLISION), wherever the layout keeps them; a step
+   leaves 0 in a cell that is not fluid-like. LBM_ERR_INVALID_ARGUMENT for a cell out of
+   range or a NULL f. */
+LBM_FN int lbm_populations(const lbm_grid *g, long c, lbm_real *f) {
+    lbm__view v;
+    int st = lbm__check_views(g);
+    if (st) return st;
+    if (!f || c < 0 || (size_t)c >= lbm_cells(g->nx, g->ny)) return LBM_ERR_INVALID_ARGUMENT;
+    v = lbm__view_of(g);
+    lbm__pops(&v, (size_t)c, f);
+    return LBM_OK;
+}
+
 /* rho, ux, uy per cell (any may be NULL). Fluid cells: rho = sum f, rho u = sum c f - F/2
    (f post-collision); solid cells: rho = 0 and the wall velocity. */
 LBM_FN int lbm_moments(const lbm_grid *g, lbm_real *rho, lbm_real *ux, lbm_real *uy) {
+    lbm__view v;
     size_t n, c;
     int st = lbm__check_views(g);
     if (st) return st;
     n = lbm_cells(g->nx, g->ny);
+    v = lbm__view_of(g);
     for (c = 0; c < n; ++c) {
         int t = lbm__type(g, c);
         lbm_real r = 0, jx = 0, jy = 0;
         if (lbm__fluidlike(t)) {
             int i;
-            lbm_real den = t == LBM_POROUS ? 1 - (lbm_real)0.5 * lbm__sigma(g, c) : 1;
+            lbm_real den = t == LBM_POROUS ? 1 - (lbm_real)0.5 * lbm__sigma(g, c) : 1, f[9];
+            lbm__pops(&v, c, f);
             for (i = 0; i < 9; ++i) {
-                lbm_real v = g->f[i][c];
-                r += v;
-                jx += (lbm_real)lbm_cx(i) * v;
-                jy += (lbm_real)lbm_cy(i) * v;
+                r += f[i];
+                jx += (lbm_real)lbm_cx(i) * f[i];
+                jy += (lbm_real)lbm_cy(i) * f[i];
             }
             jx = (jx - (lbm_real)0.5 * g->force[0]) / (r * den);
             jy = (jy - (lbm_real)0.5 * g->force[1]) / (r * den);
@@ -1898,17 +2627,17 @@ LBM_FN int lbm_moments(const lbm_grid *g, lbm_real *rho, lbm_real *ux, lbm_real 
 
 /* the force (and its torque about (px, py)) of one link from fluid cell (x, y) along
    c_i into wall cell s of label k: c_i (2 f_i*(x) - 6 w_i rho_w c_i.u_w) */
-LBM_FN void lbm__link_force(const lbm_grid *g, int x, int y, int i, size_t s, int k, lbm_real *fx, lbm_real *fy,
-                            lbm_real *torque, const lbm_real *px, const lbm_real *py) {
+LBM_FN void lbm__link_force(const lbm_grid *g, const lbm__view *v, int x, int y, int i, size_t s, int k, lbm_real *fx,
+                            lbm_real *fy, lbm_real *torque, const lbm_real *px, const lbm_real *py) {
     int cx = lbm_cx(i), cy = lbm_cy(i);
-    double v = 2 * (double)g->f[i][(size_t)x + (size_t)g->nx * (size_t)y], dfx, dfy;
+    double val = 2 * (double)*lbm__loc(v, (size_t)x + (size_t)g->nx * (size_t)y, i), dfx, dfy;
     if (lbm__type(g, s) == LBM_MOVING_WALL) {
         lbm_real wx, wy;
         lbm__wall_u(g, s, &wx, &wy);
-        v -= 6 * (double)lbm_weight(i) * (double)g->rho_wall * (cx * (double)wx + cy * (double)wy);
+        val -= 6 * (double)lbm_weight(i) * (double)g->rho_wall * (cx * (double)wx + cy * (double)wy);
     }
-    dfx = cx * v;
-    dfy = cy * v;
+    dfx = cx * val;
+    dfy = cy * val;
     fx[k] = (lbm_real)((double)fx[k] + dfx);
     fy[k] = (lbm_real)((double)fy[k] + dfy);
     if (torque) {
@@ -1934,9 +2663,11 @@ LBM_FN void lbm__link_force(const lbm_grid *g, int x, int y, int i, size_t s, in
    were; otherwise they are overwritten. */
 LBM_FN int lbm_obstacle_forces(const lbm_grid *g, lbm_real *fx, lbm_real *fy, lbm_real *torque, const lbm_real *px,
                                const lbm_real *py) {
+    lbm__view v;
     size_t n, c;
     int st = lbm__check_views(g), k, x, y, i;
     if (st) return st;
+    v = lbm__view_of(g);
     if (!g->obstacle || g->n_obstacles < 0 || (g->n_obstacles > 0 && (!fx || !fy))) return LBM_ERR_INVALID_ARGUMENT;
     if ((px == NULL) != (py == NULL)) return LBM_ERR_INVALID_ARGUMENT;
     n = lbm_cells(g->nx, g->ny);
@@ -1965,7 +2696,7 @@ LBM_FN int lbm_obstacle_forces(const lbm_grid *g, lbm_real *fx, lbm_real *fy, lb
                 }
                 s = (size_t)xs + (size_t)g->nx * (size_t)ys;
                 if (lbm__fluidlike(lbm__type(g, s)) || (k = g->obstacle[s]) < 0) continue;
-                lbm__link_force(g, x, y, i, s, k, fx, fy, torque, px, py);
+                lbm__link_force(g, &v, x, y, i, s, k, fx, fy, torque, px, py);
             }
         }
     return LBM_OK;
@@ -1984,6 +2715,7 @@ LBM_FN void lbm__sum_add(double *s, double *comp, double v) {
    however many cells are summed; +inf when it overflows), the density range, the
    largest speed and its Mach number, tau and nu. On failure *s is zeroed. */
 LBM_FN int lbm_get_stats(const lbm_grid *g, lbm_stats *s) {
+    lbm__view v;
     size_t n, c;
     int st = lbm__check_views(g);
     double u2max = 0, comp = 0;
@@ -1993,17 +2725,20 @@ LBM_FN int lbm_get_stats(const lbm_grid *g, lbm_stats *s) {
     s->rho_min = HUGE_VAL;
     s->rho_max = -HUGE_VAL;
     n = lbm_cells(g->nx, g->ny);
+    v = lbm__view_of(g);
     for (c = 0; c < n; ++c) {
         double r = 0, jx = 0, jy = 0, u2, den;
+        lbm_real f[9];
         int i, t = lbm__type(g, c);
         if (!lbm__fluidlike(t)) continue;
         den = t == LBM_POROUS ? 1 - 0.5 * (double)lbm__sigma(g, c) : 1;
+        lbm__pops(&v, c, f);
         for (i = 0; i < 9; ++i) {
-            double v = (double)g->f[i][c];
-            r += v;
-            jx += lbm_cx(i) * v;
-            jy += lbm_cy(i) * v;
-            lbm__sum_add(&s->mass, &comp, v);
+            double fi = (double)f[i];
+            r += fi;
+            jx += lbm_cx(i) * fi;
+            jy += lbm_cy(i) * fi;
+            lbm__sum_add(&s->mass, &comp, fi);
         }
         if (r < s->rho_min) s->rho_min = r;
         if (r > s->rho_max) s->rho_max = r;
@@ -2042,9 +2777,14 @@ LBM_FN const char *lbm_status_message(int status) {
 #undef LBM__COLLIDE
 #undef LBM__COLLIDE_NF
 #undef LBM__BLOCK
-#undef LBM__KERNEL_PARAMS
-#undef LBM__KERNEL_BODY
+#undef LBM__KPARAMS
+#undef LBM__MIN
+#undef LBM__MAX
+#undef LBM__COMMIT_BODY
+#undef LBM__TRIAL_BODY
+#undef LBM__LANES
 #undef LBM__FLUIDLIKE_BITS
+#undef LBM__OMP
 
 #endif /* LBM_H */
 

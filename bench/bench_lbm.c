@@ -161,7 +161,6 @@ static double lbm_mlups(int collision, double force, int nx, int ny, int steps, 
             rho[(size_t)x + (size_t)nx * y] = 1;
         }
     lbm_init_equilibrium(&g, rho, ux, NULL);
-    for (x = 0; x < 9; ++x) memcpy(g.f_next[x], g.f[x], n * sizeof(lbm_real)); /* touch both buffers */
     *status = lbm_step(&g);
     for (r = 0; r < reps && *status == LBM_OK; ++r) {
         double t0 = now();

@@ -196,8 +196,10 @@ typedef struct fluid {
 /* density of a fluid-like cell from the stored populations */
 static double cell_rho(const fluid *fl, size_t c) {
     double r = 0;
+    lbm_real f[9];
     int i;
-    for (i = 0; i < 9; ++i) r += (double)fl->g.f[i][c];
+    lbm_populations(&fl->g, (long)c, f);
+    for (i = 0; i < 9; ++i) r += (double)f[i];
     return r;
 }
 

@@ -112,10 +112,11 @@ static void tfs_profile(const lbm_grid *g, double *prof) {
     for (y = 1; y < g->ny - 1; ++y) {
         size_t c = (size_t)g->nx * (size_t)y;
         double rho = 0, jx;
+        lbm_real f[9];
         int i;
-        for (i = 0; i < 9; ++i) rho += (double)g->f[i][c];
-        jx = (double)g->f[1][c] - (double)g->f[3][c] + (double)g->f[5][c] - (double)g->f[6][c] -
-             (double)g->f[7][c] + (double)g->f[8][c];
+        lbm_populations(g, (long)c, f);
+        for (i = 0; i < 9; ++i) rho += (double)f[i];
+        jx = (double)f[1] - (double)f[3] + (double)f[5] - (double)f[6] - (double)f[7] + (double)f[8];
         prof[y] = (jx - 0.5 * (double)g->force[0]) / rho;
     }
 }
@@ -193,15 +194,16 @@ static void tfs_tg_start(const tf_spec *sp, lbm_grid *g, double u0, double k) {
             double rho = 1 - 3 * u0 * u0 / 4 * (cos(2 * k * x) + cos(2 * k * y));
             double sxy = u0 * k * sin(k * x) * sin(k * y); /* d_x u_x = -d_y u_y; d_x u_y + d_y u_x = 0 */
             double usq = 1.5 * (ux * ux + uy * uy);
+            lbm_real fc[9];
             for (i = 0; i < 9; ++i) {
                 double cx = lbm_cx(i), cy = lbm_cy(i), w = (double)lbm_weight(i), cu = cx * ux + cy * uy;
                 double f = w * rho * (1 + 3 * cu + 4.5 * cu * cu - usq);
                 /* post-collision non-equilibrium part (Chapman-Enskog, even, relaxes with tau+):
                    f* - f^eq = -(tau+ - 1) (w / c_s^2) rho Q_i : grad u,  Q_i : grad u = (cx^2 - cy^2) sxy */
                 if (sp->tg_neq) f -= (taup - 1) * 3 * w * rho * (cx * cx - cy * cy) * sxy;
-                g->f[i][c] = (lbm_real)f;
-                g->f_next[i][c] = 0;
+                fc[i] = (lbm_real)f;
             }
+            lbm_set_populations(g, (long)c, fc);
         }
 }
 
@@ -228,9 +230,11 @@ static int tfs_tg_once(const tf_spec *sp, tfs_grid *t, tf_result *r, double *sec
             for (x = 0; x < n; ++x) {
                 size_t c = (size_t)x + (size_t)n * (size_t)y;
                 double rho = 0, jx = 0, jy = 0, ux, uy, ax, ay;
+                lbm_real f[9];
                 int i;
+                lbm_populations(g, (long)c, f);
                 for (i = 0; i < 9; ++i) {
-                    double v = (double)g->f[i][c];
+                    double v = (double)f[i];
                     rho += v; jx += lbm_cx(i) * v; jy += lbm_cy(i) * v;
                 }
                 ux = jx / rho; uy = jy / rho;

@@ -596,24 +596,30 @@ static double tg_error(fluid *fl, double u0, double U, double t) {
 
 static int f_finite(const lbm_grid *g, size_t n) {
     size_t c;
+    lbm_real f[9];
     int i;
-    for (i = 0; i < 9; ++i)
-        for (c = 0; c < n; ++c)
-            if (!is_finite((double)g->f[i][c])) return 0;
+    for (c = 0; c < n; ++c) {
+        lbm_populations(g, (long)c, f);
+        for (i = 0; i < 9; ++i)
+            if (!is_finite((double)f[i])) return 0;
+    }
     return 1;
 }
 
 /* The state (f) as bytes, to check that a failed step left it alone. */
 static unsigned char *f_copy(const lbm_grid *g, size_t n) {
     unsigned char *b = malloc(9 * n * sizeof(lbm_real));
-    int i;
-    for (i = 0; i < 9; ++i) memcpy(b + (size_t)i * n * sizeof(lbm_real), g->f[i], n * sizeof(lbm_real));
+    size_t c;
+    for (c = 0; c < n; ++c) lbm_populations(g, (long)c, (lbm_real *)(void *)(b + 9 * c * sizeof(lbm_real)));
     return b;
 }
 static int f_same(const lbm_grid *g, size_t n, const unsigned char *b) {
-    int i;
-    for (i = 0; i < 9; ++i)
-        if (memcmp(b + (size_t)i * n * sizeof(lbm_real), g->f[i], n * sizeof(lbm_real))) return 0;
+    size_t c;
+    lbm_real f[9];
+    for (c = 0; c < n; ++c) {
+        lbm_populations(g, (long)c, f);
+        if (memcmp(b + 9 * c * sizeof(lbm_real), f, sizeof f)) return 0;
+    }
     return 1;
 }
 

@@ -74,6 +74,18 @@ static void tg_free(tgrid *t) {
     free(t->g.work);
     free(t->type);
 }
+/* population i of cell c (lbm_populations), and the same set (lbm_set_populations) */
+static lbm_real pop(const lbm_grid *g, int i, size_t c) {
+    lbm_real f[9];
+    lbm_populations(g, (long)c, f);
+    return f[i];
+}
+static void set_pop(lbm_grid *g, int i, size_t c, lbm_real v) {
+    lbm_real f[9];
+    lbm_populations(g, (long)c, f);
+    f[i] = v;
+    lbm_set_populations(g, (long)c, f);
+}
 /* the fluid's mass, as the header reads it back (compensated sum) */
 static double grid_mass(const lbm_grid *g) {
     lbm_stats s;
@@ -510,7 +522,7 @@ static void psm_settling(void) {
     p0 = 0;
     p1 = m * vy;
     for (c = 0; c < n; ++c)
-        for (i = 0; i < 9; ++i) p1 += lbm_cy(i) * (double)t.g.f[i][c];
+        for (i = 0; i < 9; ++i) p1 += lbm_cy(i) * (double)pop(&t.g, i, c);
     pd = m * grav * s;
     printf("  psm settling disk R=%g in %dx%d: v = (%.3e, %.3e) after %d steps; momentum fluid + disk %.12e,"
            " m g t = %.12e\n", R, L, L, vx, vy, s, p1, pd);
@@ -914,11 +926,14 @@ static void test_mass_sum(void) {
     double exact, plain = 0, m, v = 0.1;
     lbm_stats s;
     tg_make(&t, nx, ny, 0);
-    for (i = 0; i < 9; ++i)
-        for (c = 0; c < n; ++c) t.g.f[i][c] = (lbm_real)v;
+    for (c = 0; c < n; ++c) {
+        lbm_real f[9];
+        for (i = 0; i < 9; ++i) f[i] = (lbm_real)v;
+        lbm_set_populations(&t.g, (long)c, f);
+    }
     exact = 9.0 * (double)n * (double)(lbm_real)v;
     for (c = 0; c < n; ++c)
-        for (i = 0; i < 9; ++i) plain += (double)t.g.f[i][c];
+        for (i = 0; i < 9; ++i) plain += (double)pop(&t.g, i, c);
     CHECK(lbm_get_stats(&t.g, &s) == LBM_OK, "stats");
     m = s.mass;
     printf("  mass sum over %zu populations of %.1f: lbm_get_stats mass rel. error %.1e, plain sum %.1e\n",
@@ -933,7 +948,7 @@ static int all_finite(const lbm_grid *g) {
     int i;
     for (i = 0; i < 9; ++i)
         for (c = 0; c < n; ++c)
-            if (!(fabs((double)g->f[i][c]) < 1e300)) return 0;
+            if (!(fabs((double)pop(g, i, c)) < 1e300)) return 0;
     return 1;
 }
 
@@ -1010,16 +1025,16 @@ static void test_checks(void) {
     t.type[13] = 7;
     CHECK(lbm_check(&t.g, &where) == LBM_ERR_BAD_CELL_TYPE && where == 13, "bad cell type found at %ld", where);
     t.type[13] = LBM_FLUID;
-    t.g.f[3][5] = (lbm_real)NAN;
+    set_pop(&t.g, 3, 5, (lbm_real)NAN);
     CHECK(lbm_check(&t.g, &where) == LBM_ERR_NON_FINITE && where == 5, "NaN population found at %ld", where);
     CHECK(lbm_step(&t.g) == LBM_ERR_NON_FINITE, "a step on a NaN state reports it");
-    t.g.f[3][5] = (lbm_real)(1.0 / 9.0);
+    set_pop(&t.g, 3, 5, (lbm_real)(1.0 / 9.0));
     t.g.left.kind = LBM_EDGE_OUTFLOW;
     CHECK(lbm_step(&t.g) == LBM_ERR_BAD_EDGE, "one periodic edge only is refused");
     t.g.left.kind = LBM_EDGE_PERIODIC;
-    t.g.f[0][9] = -5;
+    set_pop(&t.g, 0, 9, -5);
     CHECK(lbm_step(&t.g) == LBM_ERR_UNSTABLE, "negative density reported");
-    t.g.f[0][9] = (lbm_real)(4.0 / 9.0);
+    set_pop(&t.g, 0, 9, (lbm_real)(4.0 / 9.0));
     lbm_init_uniform(&t.g, 1, (lbm_real)0.05, 0);
     CHECK(lbm_get_stats(&t.g, &s) == LBM_OK, "stats");
     CHECK_REL(s.u_max, 0.05, 1e-12, "stats max |u|");
@@ -1033,10 +1048,12 @@ static void test_checks(void) {
     CHECK_REL(lbm_to_lattice_velocity(2.0, dx, dt), 0.2, 1e-15, "velocity to lattice");
     CHECK_REL(lbm_to_lattice_accel(9.81, dx, dt), 9.81e-6, 1e-14, "acceleration to lattice");
     CHECK(strncmp(lbm_status_message(LBM_ERR_UNSTABLE), "LBM_ERR_UNSTABLE", 16) == 0, "status text");
-    {   /* the work block, counted by hand: 18 population arrays of n reals rounded up to
-           64 bytes plus a 192-byte pad each, then 3 per-cell arrays rounded up to 64 */
-        size_t n = 12, arr = (n * sizeof(lbm_real) + 63) / 64 * 64;
-        CHECK(lbm_work_bytes(0, 5) == 0 && lbm_work_bytes(3, -4) == 0 && lbm_work_bytes(3, 4) == 18 * (arr + 192) + 3 * arr,
+    {   /* the work block, counted by hand: 9 population arrays of n reals rounded up to
+           64 bytes plus a 448-byte pad each, 3 per-cell arrays of reals, a byte per cell
+           and a byte per row, 6 max(nx, ny) reals, each rounded up to 64 */
+        size_t n = 12, arr = (n * sizeof(lbm_real) + 63) / 64 * 64, edge = (24 * sizeof(lbm_real) + 63) / 64 * 64;
+        CHECK(lbm_work_bytes(0, 5) == 0 && lbm_work_bytes(3, -4) == 0 &&
+                  lbm_work_bytes(3, 4) == 9 * (arr + 448) + 3 * arr + 64 + 64 + edge,
               "work block sizes: %zu", lbm_work_bytes(3, 4));
         CHECK(lbm_work_bytes(2147483647, 2147483647) == 0 && lbm_cells(2147483647, 2147483647) == 0,
               "a grid too large for size_t: 0, not a wrapped size");
@@ -1107,10 +1124,10 @@ typedef struct snap {
     long steps;
 } snap;
 static void snap_take(snap *s, const lbm_grid *g) {
-    int i;
+    size_t c;
     s->n = lbm_cells(g->nx, g->ny);
     s->f = (lbm_real *)malloc(9 * s->n * sizeof(lbm_real));
-    for (i = 0; i < 9; ++i) memcpy(s->f + (size_t)i * s->n, g->f[i], s->n * sizeof(lbm_real));
+    for (c = 0; c < s->n; ++c) lbm_populations(g, (long)c, s->f + 9 * c);
     memcpy(s->outflow, g->outflow, sizeof s->outflow);
     memcpy(s->outflow_y, g->outflow_y, sizeof s->outflow_y);
     s->added = g->added;
@@ -1118,9 +1135,12 @@ static void snap_take(snap *s, const lbm_grid *g) {
     s->steps = g->steps;
 }
 static int snap_same(const snap *s, const lbm_grid *g) {
-    int i;
-    for (i = 0; i < 9; ++i)
-        if (memcmp(s->f + (size_t)i * s->n, g->f[i], s->n * sizeof(lbm_real))) return 0;
+    size_t c;
+    for (c = 0; c < s->n; ++c) {
+        lbm_real f[9];
+        lbm_populations(g, (long)c, f);
+        if (memcmp(s->f + 9 * c, f, sizeof f)) return 0;
+    }
     return memcmp(s->outflow, g->outflow, sizeof s->outflow) == 0 && memcmp(s->outflow_y, g->outflow_y, sizeof s->outflow_y) == 0 &&
            s->added == g->added && s->removed == g->removed && s->steps == g->steps;
 }
@@ -1132,7 +1152,7 @@ static int state_finite(const lbm_grid *g) {
     int i;
     for (i = 0; i < 9; ++i)
         for (c = 0; c < n; ++c)
-            if (!(fabs((double)g->f[i][c]) <= DBL_MAX)) return 0;
+            if (!(fabs((double)pop(g, i, c)) <= DBL_MAX)) return 0;
     return 1;
 }
 
@@ -1226,8 +1246,8 @@ static void refuse_overflow(void) {
         tg_make(&t, 16, 16, k);
         if (k) t.type[x + 16 * (y + 1)] = LBM_SOLID;
         lbm_init_uniform(&t.g, 1, 0, 0);
-        t.g.f[1][(x - 1) + 16 * y] = (lbm_real)1e305;  /* pulled by (x, y) along c_1 */
-        t.g.f[3][(x + 1) + 16 * y] = (lbm_real)(-1e305 + 1e300);
+        set_pop(&t.g, 1, (size_t)((x - 1) + 16 * y), (lbm_real)1e305); /* pulled by (x, y) along c_1 */
+        set_pop(&t.g, 3, (size_t)((x + 1) + 16 * y), (lbm_real)(-1e305 + 1e300));
         snap_take(&s, &t.g);
         st = lbm_step(&t.g);
         CHECK(st == LBM_ERR_NON_FINITE && snap_same(&s, &t.g), "%s: lbm_step %s",
@@ -1334,7 +1354,7 @@ static void refuse_add_mass(void) {
 static void refuse_params(void) {
     tgrid t;
     snap s;
-    lbm_real wx[2] = {0, 0}, wy[2] = {0, 0}, prof[8] = {0, 0, 0, 0, 0, 0, 0, 0}, keep;
+    lbm_real wx[2] = {0, 0}, wy[2] = {0, 0}, prof[8] = {0, 0, 0, 0, 0, 0, 0, 0};
     int lab[12 * 8], x, st[9];
     void *w;
     tg_make(&t, 12, 8, 1);
@@ -1376,10 +1396,9 @@ static void refuse_params(void) {
     t.g.work_bytes -= 1;
     st[7] = lbm_step(&t.g);
     t.g.work_bytes += 1;
-    keep = t.g.f[0][0];
-    t.g.f[0] = &keep;
+    t.g.work = (unsigned char *)w + 4;
     st[8] = lbm_step(&t.g);
-    t.g.f[0] = t.g.f_next[0] - (t.g.f_next[1] - t.g.f_next[0]) * 9; /* back where lbm_attach put it */
+    t.g.work = w;
     CHECK(st[0] == LBM_ERR_INVALID_ARGUMENT, "moving wall label 5 of 2: %s", lbm_status_message(st[0]));
     CHECK(st[1] == LBM_ERR_INVALID_ARGUMENT, "obstacle_ux without obstacle_uy: %s", lbm_status_message(st[1]));
     CHECK(st[2] == LBM_ERR_INVALID_ARGUMENT, "rho_wall 0: %s", lbm_status_message(st[2]));
@@ -1388,11 +1407,11 @@ static void refuse_params(void) {
     CHECK(st[5] == LBM_ERR_CAPACITY, "steps at LONG_MAX: %s", lbm_status_message(st[5]));
     CHECK(st[6] == LBM_ERR_WORK_SIZE && st[7] == LBM_ERR_WORK_SIZE, "work block missing / short: %s / %s",
           lbm_status_message(st[6]), lbm_status_message(st[7]));
-    CHECK(st[8] == LBM_ERR_INVALID_ARGUMENT, "f[0] outside the work block: %s", lbm_status_message(st[8]));
+    CHECK(st[8] == LBM_ERR_INVALID_ARGUMENT, "work block not aligned to a double: %s", lbm_status_message(st[8]));
     CHECK(snap_same(&s, &t.g) && lbm_step(&t.g) == LBM_OK, "nothing written by the refused steps; then a valid step");
     printf("  refusal: lbm_step with a moving wall's label 5 of 2 -> %s, obstacle_ux without _uy -> %s, rho_wall 0 -> %s,\n"
            "           pressure edge uy NaN -> %s, velocity profile entry 1.5 -> %s, steps LONG_MAX -> %s,\n"
-           "           no work block -> %s, one byte short -> %s, f[0] outside it -> %s; nothing written\n",
+           "           no work block -> %s, one byte short -> %s, misaligned -> %s; nothing written\n",
            sname(st[0]), sname(st[1]), sname(st[2]), sname(st[3]), sname(st[4]), sname(st[5]), sname(st[6]),
            sname(st[7]), sname(st[8]));
     snap_free(&s);
@@ -1411,10 +1430,10 @@ static void refuse_params(void) {
         g.work_bytes = lbm_work_bytes(8, 8);
         a2 = lbm_attach(&g, 8, 8, NULL);
         CHECK(a0 == LBM_ERR_WORK_SIZE && a1 == LBM_ERR_WORK_SIZE && a2 == LBM_ERR_INVALID_ARGUMENT && g.nx == 0 &&
-              g.f[0] == NULL, "attach: no block %d, short %d, misaligned %d, grid untouched", a0, a1, a2);
+              g.type == NULL, "attach: no block %d, short %d, misaligned %d, grid untouched", a0, a1, a2);
         g.work = block;
         a3 = lbm_attach(&g, 8, 8, NULL);
-        CHECK(a3 == LBM_OK && (void *)g.f[0] == (void *)block && g.nx == 8, "attach in an exact block");
+        CHECK(a3 == LBM_OK && g.nx == 8 && lbm_init_uniform(&g, 1, 0, 0) == LBM_OK, "attach in an exact block");
         free(block);
     }
 }
@@ -1458,9 +1477,12 @@ static void coupling_release(void) {
     lbm_init_uniform(&t.g, 1, 0, 0);
     lbm_psm_map(&t.g, &d, t.type, frac, owner);
     m0 = grid_mass(&t.g);
-    for (x = 0; x < L * L; ++x) before[x] = (double)t.g.f[0][x] + (double)t.g.f[1][x] + (double)t.g.f[2][x] +
-                                            (double)t.g.f[3][x] + (double)t.g.f[4][x] + (double)t.g.f[5][x] +
-                                            (double)t.g.f[6][x] + (double)t.g.f[7][x] + (double)t.g.f[8][x];
+    for (x = 0; x < L * L; ++x) {
+        lbm_real f[9];
+        lbm_populations(&t.g, x, f);
+        before[x] = (double)f[0] + (double)f[1] + (double)f[2] + (double)f[3] + (double)f[4] + (double)f[5] +
+                    (double)f[6] + (double)f[7] + (double)f[8];
+    }
     for (q = 0; q < 2; ++q)
         for (y = 0; y < L; ++y)
             for (x = 0; x < L; ++x)
@@ -1476,7 +1498,7 @@ static void coupling_release(void) {
             int i;
             for (q = 0; q < 2; ++q)
                 if (within(x, y, X[q], Y[q], R[q] + 1.0, L)) want += (double)amount[q] * (1 - (double)frac[c]) / ws[q];
-            for (i = 0; i < 9; ++i) got += (double)t.g.f[i][c];
+            for (i = 0; i < 9; ++i) got += (double)pop(&t.g, i, c);
             if (fabs(got - want) > err) err = fabs(got - want);
         }
     printf("  release: 2 disks (one across the periodic corner): per-cell mass off by %.1e of 1e-3; budget %.1e\n",
@@ -1521,9 +1543,9 @@ static void coupling_release(void) {
         lbm_init_uniform(&u.g, 1, 0, 0);
         lbm_psm_map(&u.g, &e, u.type, fr, ow);
         rho_before = 0;
-        for (i = 0; i < 9; ++i) rho_before += (double)u.g.f[i][centre];
+        for (i = 0; i < 9; ++i) rho_before += (double)pop(&u.g, i, centre);
         st = lbm_release(&u.g, &e, 0, &a, cell, dm, 400);
-        for (i = 0; i < 9; ++i) rho_after += (double)u.g.f[i][centre];
+        for (i = 0; i < 9; ++i) rho_after += (double)pop(&u.g, i, centre);
         CHECK(st == LBM_OK && fr[centre] == 1 && fabs(rho_after - rho_before - 1e-2) < 1e-15,
               "fallback to the covered centre cell: %s, got %.17g", lbm_status_message(st), rho_after - rho_before);
         tg_free(&u);
@@ -1584,7 +1606,7 @@ static void coupling_cover(void) {
            worst, t.g.removed);
     CHECK(st == LBM_OK, "%s", lbm_status_message(st));
     CHECK(worst < 1e-14, "budget with covered cells: %.3g", worst);
-    CHECK(t.type[NX + 3] == LBM_SOLID && t.g.f[0][NX + 3] == 0 && t.g.removed > 19 && t.g.removed < 21,
+    CHECK(t.type[NX + 3] == LBM_SOLID && pop(&t.g, 0, NX + 3) == 0 && t.g.removed > 19 && t.g.removed < 21,
           "covered cells are solid and empty, their mass removed");
     snap_take(&s, &t.g);
     CHECK(lbm_cover_cell(&t.g, t.type, 2 * NX + 1, 2 * NX + 1, 1) == LBM_ERR_INVALID_ARGUMENT &&
@@ -1612,7 +1634,7 @@ static void test_defaults(void) {
     g = lbm_default_grid();
     e = lbm_default_edge();
     d = lbm_default_disks();
-    CHECK(g.work == NULL && g.work_bytes == 0 && g.nx == 0 && g.f[0] == NULL && g.type == NULL && g.disks == NULL &&
+    CHECK(g.work == NULL && g.work_bytes == 0 && g.nx == 0 && g.type == NULL && g.disks == NULL &&
               g.obstacle == NULL && g.added == 0 && g.removed == 0 && g.steps == 0 && g.tau == 1 && g.magic == 0.25 &&
               g.rho_wall == 1 && g.collision == LBM_BGK && g.left.kind == LBM_EDGE_PERIODIC && g.top.rho == 1,
           "lbm_default_grid");
