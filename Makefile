@@ -12,7 +12,7 @@ BUILD   ?= build
 HEADERS  = coaldiff.h dem.h lbm.h
 SUPPORT  = $(wildcard examples/support/*.h)
 EXAMPLES = sheet cylinder minimal crush crush_fluid dp_cost
-TESTS    = test_coaldiff test_coaldiff_float test_integrators test_extremes test_extremes_mech test_cylinder test_dem test_dem_mechanics test_geometry test_lbm test_cells test_cells_float
+TESTS    = test_coaldiff test_coaldiff_float test_integrators test_extremes test_extremes_mech test_cylinder test_dem test_dem_mechanics test_geometry test_lbm test_lbm_float test_lbm_omp test_cells test_cells_float
 BENCHES  = bench_links
 
 EXAMPLE_BINS = $(addprefix $(BUILD)/,$(EXAMPLES))
@@ -33,8 +33,12 @@ $(BUILD):
 $(BUILD)/%: examples/%.c $(HEADERS) $(SUPPORT) examples/crush_scene.h | $(BUILD)
 	$(CC) $(CFLAGS) -I. $< -o $@ $(LDFLAGS) $(LDLIBS)
 
-$(BUILD)/test_%: tests/test_%.c tests/check.h tests/dem_test_util.h $(HEADERS) $(SUPPORT) | $(BUILD)
+$(BUILD)/test_%: tests/test_%.c tests/check.h tests/dem_test_util.h tests/lbm_ref.h tests/lbm_inplace.h $(HEADERS) $(SUPPORT) | $(BUILD)
 	$(CC) $(CFLAGS) -I. $< -o $@ $(LDFLAGS) $(GSL_LIBS) $(LDLIBS)
+
+# lbm.h's threads: the in-place scenes with 1 and 2 threads, bit for bit.
+$(BUILD)/test_lbm_omp: tests/test_lbm_omp.c tests/check.h tests/lbm_ref.h tests/lbm_inplace.h lbm.h | $(BUILD)
+	$(CC) $(CFLAGS) -fopenmp -I. $< -o $@ $(LDFLAGS) $(LDLIBS)
 
 $(BUILD)/bench_links: bench/bench_links.c bench/bench_links_float.c $(HEADERS) | $(BUILD)
 	$(CC) $(CFLAGS) -I. bench/bench_links.c bench/bench_links_float.c -o $@ $(LDFLAGS) $(LDLIBS)

@@ -46,7 +46,11 @@
                      types, bad partial cells, bad initial values and sources, bad labels,
                      edges, counters and work blocks: each its status, nothing written.
      coupling        lbm_release against an independent count of cells and weights,
-                     lbm_sample on a linear density, lbm_cover_cell's mass budget. */
+                     lbm_sample on a linear density, lbm_cover_cell's mass budget.
+     inplace         the in-place step against the two-grid step it replaced
+                     (tests/lbm_ref.h), bit for bit after every step, on scenes that use
+                     every feature (tests/lbm_inplace.h; also run in float by
+                     test_lbm_float.c and with 1 and 2 threads by test_lbm_omp.c). */
 #include <float.h>
 #include <limits.h>
 #include <stdlib.h>
@@ -54,6 +58,7 @@
 
 #include "lbm.h"
 #include "check.h"
+#include "lbm_inplace.h"
 
 #define PI 3.14159265358979323846
 
@@ -1662,5 +1667,6 @@ int main(void) {
     RUN(test_defaults);
     RUN(test_refusals);
     RUN(test_coupling);
+    RUN(test_inplace);
     return check_summary();
 }
