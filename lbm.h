@@ -397,6 +397,7 @@
 #endif
 /* OpenMP pragmas only when compiled with -fopenmp (no unknown-pragma warnings otherwise) */
 #if defined(_OPENMP)
+#include <omp.h>
 #define LBM__OMP(...) _Pragma(#__VA_ARGS__)
 #else
 #define LBM__OMP(...)
@@ -686,10 +687,16 @@ LBM_FN int lbm__check_views(const lbm_grid *g) {
 
 /* ---- the lattice ----------------------------------------------------------------------- */
 
-/* lattice constants as functions (the header keeps no data objects) */
-LBM_FN int lbm_cx(int i) { return (i == 1 || i == 5 || i == 8) ? 1 : (i == 3 || i == 6 || i == 7) ? -1 : 0; }
-LBM_FN int lbm_cy(int i) { return (i == 2 || i == 5 || i == 6) ? 1 : (i == 4 || i == 7 || i == 8) ? -1 : 0; }
-LBM_FN int lbm_opposite(int i) { return i == 0 ? 0 : (i <= 4 ? 1 + (i + 1) % 4 : 5 + (i - 3) % 4); }
+/* lattice constants as functions (the header keeps no data objects): c_i + 1 in two bits
+   and -i in four bits per direction of a constant, so that a loop over i pays a shift
+   and a mask, not a chain of tests (outside 0..8: cx, cy 0, opposite as i -> -i mod the
+   two rings) */
+LBM_FN int lbm_cx(int i) { return (unsigned)i < 9u ? (int)((0x20919u >> (2 * i)) & 3u) - 1 : 0; }
+LBM_FN int lbm_cy(int i) { return (unsigned)i < 9u ? (int)((0x2865u >> (2 * i)) & 3u) - 1 : 0; }
+LBM_FN int lbm_opposite(int i) {
+    if ((unsigned)i < 9u) return (int)(((uint64_t)0x658721430u >> (4 * i)) & 15u);
+    return i == 0 ? 0 : (i <= 4 ? 1 + (i + 1) % 4 : 5 + (i - 3) % 4);
+}
 LBM_FN lbm_real lbm_weight(int i) {
     return i == 0 ? (lbm_real)(4.0 / 9.0) : i <= 4 ? (lbm_real)(1.0 / 9.0) : (lbm_real)(1.0 / 36.0);
 }
@@ -762,10 +769,50 @@ LBM_FN lbm_real *lbm__loc(const lbm__view *v, size_t c, int i) {
     return d >= 0 && v->mask[d] ? v->s[i] + d : v->s[lbm_opposite(i)] + c;
 }
 
+/* where the nine populations of cell c are kept (lbm__loc for every i, one division) */
+LBM_FN void lbm__locs(const lbm__view *v, size_t c, lbm_real **loc) {
+    int i, x, y;
+    if (!v->odd || !v->mask[c]) {
+        for (i = 0; i < 9; ++i) loc[i] = v->s[i] + c;
+        return;
+    }
+    x = (int)(c % (size_t)v->nx);
+    y = (int)(c / (size_t)v->nx);
+    loc[0] = v->s[0] + c;
+    if (x > 0 && x < v->nx - 1 && y > 0 && y < v->ny - 1) { /* no edge in reach: plain offsets */
+        size_t nx = (size_t)v->nx;
+        const unsigned char *m = v->mask;
+        loc[1] = m[c + 1] ? v->s[1] + (c + 1) : v->s[3] + c;
+        loc[2] = m[c + nx] ? v->s[2] + (c + nx) : v->s[4] + c;
+        loc[3] = m[c - 1] ? v->s[3] + (c - 1) : v->s[1] + c;
+        loc[4] = m[c - nx] ? v->s[4] + (c - nx) : v->s[2] + c;
+        loc[5] = m[c + nx + 1] ? v->s[5] + (c + nx + 1) : v->s[7] + c;
+        loc[6] = m[c + nx - 1] ? v->s[6] + (c + nx - 1) : v->s[8] + c;
+        loc[7] = m[c - nx - 1] ? v->s[7] + (c - nx - 1) : v->s[5] + c;
+        loc[8] = m[c - nx + 1] ? v->s[8] + (c - nx + 1) : v->s[6] + c;
+        return;
+    }
+    for (i = 1; i < 9; ++i) {
+        int xs = x + lbm_cx(i), ys = y + lbm_cy(i), in = 1;
+        if (xs < 0 || xs >= v->nx) {
+            in &= v->xp;
+            xs = xs < 0 ? xs + v->nx : xs - v->nx;
+        }
+        if (ys < 0 || ys >= v->ny) {
+            in &= v->yp;
+            ys = ys < 0 ? ys + v->ny : ys - v->ny;
+        }
+        if (in && v->mask[(size_t)xs + (size_t)v->nx * (size_t)ys]) loc[i] = v->s[i] + ((size_t)xs + (size_t)v->nx * (size_t)ys);
+        else loc[i] = v->s[lbm_opposite(i)] + c;
+    }
+}
+
 /* the nine populations of cell c in natural order */
 LBM_FN void lbm__pops(const lbm__view *v, size_t c, lbm_real *f) {
+    lbm_real *loc[9];
     int i;
-    for (i = 0; i < 9; ++i) f[i] = *lbm__loc(v, c, i);
+    lbm__locs(v, c, loc);
+    for (i = 0; i < 9; ++i) f[i] = *loc[i];
 }
 
 /* density of cell c, summed in double in the order of i */
@@ -1110,11 +1157,16 @@ LBM_FN double lbm__disk_fraction_rows(double cx, double cy, double X, double Y, 
     for (j = 0; j < 8; ++j) {
         double h = hr[j], u, v;
         int lo, hi;
-        if (h < 0) continue;
+        if (h < 0) continue; /* the sub-row misses the disk */
         /* i with -h < a + i/8 < h: the integers strictly inside (u, v) = (8(-h - a), 8(h - a)),
-           clipped to 0..7: lo = floor(u) + 1, hi = ceil(v) - 1 (exact, without floor/ceil calls) */
+           clipped to 0..7: lo = floor(u) + 1, hi = ceil(v) - 1 (exact, without floor/ceil
+           calls); all eight when u < 0 and v > 8, none when v <= 0 or u >= 7 */
         u = 8 * (-h - a);
         v = 8 * (h - a);
+        if (u < 0 && v > 8) {
+            in += 8;
+            continue;
+        }
         if (!(v > 0) || !(u < 7)) continue;
         lo = u < 0 ? 0 : (int)u + 1;
         hi = v > 8 ? 7 : ((double)(int)v == v ? (int)v : (int)v + 1) - 1;
@@ -1139,19 +1191,39 @@ LBM_FN int lbm__cell_range(double x, double r, int n, int periodic, int *lo, int
     return 1;
 }
 
-/* Marks the cells of one disk (centre X, Y already wrapped on periodic axes). */
-LBM_FN void lbm__psm_disk(const lbm_grid *g, int q, double X, double Y, double R, unsigned char *type,
-                          lbm_real *frac, int *owner) {
-    int xp = lbm__xperiodic(g), yp = lbm__yperiodic(g), ia, ib, ja, jb, i, j, xi0, yj;
-    if (!lbm__cell_range(X, R, g->nx, xp, &ia, &ib) || !lbm__cell_range(Y, R, g->ny, yp, &ja, &jb)) return;
-    xi0 = xp ? ((ia % g->nx) + g->nx) % g->nx : ia;
+/* rows ja..jb (wrapped into [0, ny) when periodic) meet the band [y0, y1) */
+LBM_FN int lbm__rows_meet(int ja, int jb, int ny, int periodic, int y0, int y1) {
+    int a;
+    if (!periodic || jb - ja + 1 >= ny) return periodic || (jb >= y0 && ja < y1);
+    a = ((ja % ny) + ny) % ny; /* the rows a .. a + (jb - ja), and those ny lower */
+    return (a + (jb - ja) >= y0 && a < y1) || (a + (jb - ja) - ny >= y0 && a - ny < y1);
+}
+
+/* Marks the cells of one disk (centre X, Y already wrapped on periodic axes) in rows
+   [y0, y1). The cells are those lbm__cell_range gives (the same images of a periodic
+   axis); rows and cells of it that the disk cannot reach (|j - Y|, |i - X| beyond
+   R + 1/2: fraction 0 exactly) are skipped without computing anything. */
+LBM_FN void lbm__psm_disk(const lbm_grid *g, int q, double X, double Y, double R, int y0, int y1,
+                          unsigned char *type, lbm_real *frac, int *owner) {
+    int xp = lbm__xperiodic(g), yp = lbm__yperiodic(g), ia, ib, ja, jb, i, j, xi0, yj, il, ih;
+    double xl = ceil(X - R - 0.5), xh = floor(X + R + 0.5);
+    if (!lbm__cell_range(Y, R, g->ny, yp, &ja, &jb) || !lbm__rows_meet(ja, jb, g->ny, yp, y0, y1) ||
+        !lbm__cell_range(X, R, g->nx, xp, &ia, &ib))
+        return;
+    /* the columns that can be touched: [il, ih] of [ia, ib] (xl, xh are within a few
+       cells of X, so the conversions are in range) */
+    il = xl > ia ? (xl > ib ? ib + 1 : (int)xl) : ia;
+    ih = xh < ib ? (xh < ia ? ia - 1 : (int)xh) : ib;
+    if (il > ih) return;
+    xi0 = xp ? ((il % g->nx) + g->nx) % g->nx : il;
     yj = yp ? ((ja % g->ny) + g->ny) % g->ny : ja;
     /* the wrapped indices advance with i and j (one modulo per disk, not per cell) */
     for (j = ja; j <= jb; ++j, yj = yj + 1 == g->ny && yp ? 0 : yj + 1) {
         int xi = xi0;
-        double hr[8];
+        double hr[8], dy = fabs(j - Y), ny_ = dy > 0.5 ? dy - 0.5 : 0;
+        if (yj < y0 || yj >= y1 || ny_ * ny_ >= R * R) continue;
         lbm__disk_rows(j, Y, R, hr);
-        for (i = ia; i <= ib; ++i, xi = xi + 1 == g->nx && xp ? 0 : xi + 1) {
+        for (i = il; i <= ih; ++i, xi = xi + 1 == g->nx && xp ? 0 : xi + 1) {
             size_t c = (size_t)xi + (size_t)g->nx * (size_t)yj;
             double e;
             if (type[c] != LBM_FLUID && type[c] != LBM_PARTIAL) continue;
@@ -1165,17 +1237,25 @@ LBM_FN void lbm__psm_disk(const lbm_grid *g, int q, double X, double Y, double R
     }
 }
 
+/* the rows of band b of nb: [y0, y1) */
+LBM_FN void lbm__band(int ny, int b, int nb, int *y0, int *y1) {
+    *y0 = (int)((long)ny * b / nb);
+    *y1 = (int)((long)ny * (b + 1) / nb);
+}
+
 /* Marks the cells the disks cover: for every LBM_FLUID or LBM_PARTIAL cell, frac[c] =
-   the covered fraction of the cell (of the disk covering most of it, owner[c]) and
-   type[c] = LBM_PARTIAL where frac > 0, LBM_FLUID elsewhere (cells of other types are
-   left alone). type must be g->type; frac, owner: one per cell. x (y) wraps when the
-   x (y) edges are periodic (a disk far outside a periodic box lands on its image's
-   cells). Then sets g->disks, g->psm_frac = frac, g->psm_owner = owner; call again
-   whenever the disks move. Nothing is changed on failure (a disk count < 0, a NULL
-   array, a non-finite centre or radius, a negative radius). */
+   the covered fraction of the cell (of the disk covering most of it, the first of them
+   on a tie, owner[c]) and type[c] = LBM_PARTIAL where frac > 0, LBM_FLUID elsewhere
+   (cells of other types are left alone; frac 0 and owner -1 there). type must be
+   g->type; frac, owner: one per cell. x (y) wraps when the x (y) edges are periodic (a
+   disk far outside a periodic box lands on its image's cells). Then sets g->disks,
+   g->psm_frac = frac, g->psm_owner = owner; call again whenever the disks move.
+   Nothing is changed on failure (a disk count < 0, a NULL array, a non-finite centre
+   or radius, a negative radius). With OpenMP the rows are cut into bands, each cleared
+   and marked by one thread, every band taking the disks in their order (so a cell sees
+   the same disks in the same order for any number of threads). */
 LBM_FN int lbm_psm_map(lbm_grid *g, const lbm_disks *d, unsigned char *type, lbm_real *frac, int *owner) {
-    size_t n, c;
-    int q;
+    int q, b, nb = 1;
     if (!g || !d || !type || !frac || !owner || lbm_cells(g->nx, g->ny) == 0 || g->type != type || d->n < 0)
         return LBM_ERR_INVALID_ARGUMENT;
     if (d->n > 0 && (!d->x || !d->y || !d->r)) return LBM_ERR_INVALID_ARGUMENT;
@@ -1183,17 +1263,28 @@ LBM_FN int lbm_psm_map(lbm_grid *g, const lbm_disks *d, unsigned char *type, lbm
         if (!lbm__finite_r(d->x[q]) || !lbm__finite_r(d->y[q]) || !lbm__finite_r(d->r[q])) return LBM_ERR_NON_FINITE;
         if (!(d->r[q] >= 0)) return LBM_ERR_INVALID_ARGUMENT;
     }
-    n = lbm_cells(g->nx, g->ny);
-    for (c = 0; c < n; ++c) {
-        if (type[c] == LBM_PARTIAL) type[c] = LBM_FLUID;
-        frac[c] = 0;
-        owner[c] = -1;
-    }
-    for (q = 0; q < d->n; ++q) {
-        double X = (double)d->x[q], Y = (double)d->y[q];
-        if (lbm__xperiodic(g)) X = lbm__wrap(X, g->nx);
-        if (lbm__yperiodic(g)) Y = lbm__wrap(Y, g->ny);
-        lbm__psm_disk(g, q, X, Y, (double)d->r[q], type, frac, owner);
+#if defined(_OPENMP)
+    nb = omp_get_max_threads(); /* a band per thread, each looking at every disk */
+    if (nb > g->ny) nb = g->ny;
+    if (nb < 1) nb = 1;
+#endif
+    LBM__OMP(omp parallel for schedule(static))
+    for (b = 0; b < nb; ++b) {
+        int y0, y1, k;
+        size_t c, c1;
+        lbm__band(g->ny, b, nb, &y0, &y1);
+        c1 = (size_t)g->nx * (size_t)y1;
+        for (c = (size_t)g->nx * (size_t)y0; c < c1; ++c) {
+            if (type[c] == LBM_PARTIAL) type[c] = LBM_FLUID;
+            frac[c] = 0;
+            owner[c] = -1;
+        }
+        for (k = 0; k < d->n; ++k) {
+            double X = (double)d->x[k], Y = (double)d->y[k];
+            if (lbm__xperiodic(g)) X = lbm__wrap(X, g->nx);
+            if (lbm__yperiodic(g)) Y = lbm__wrap(Y, g->ny);
+            lbm__psm_disk(g, k, X, Y, (double)d->r[k], y0, y1, type, frac, owner);
+        }
     }
     g->disks = d;
     g->psm_frac = frac;
@@ -2280,7 +2371,7 @@ LBM_FN int lbm__add_mass(lbm_grid *g, size_t n, const long *cell, const lbm_real
     lbm_real *loc[9], f[9], *pf[9];
     size_t nc, k, j;
     double added, sum = 0, top = 0, big = sizeof(lbm_real) == sizeof(float) ? (double)FLT_MAX : DBL_MAX;
-    int i, st = lbm__check_views(g);
+    int i, known, st = lbm__check_views(g);
     if (st) return st;
     if (n > 0 && (!cell || !dm)) return LBM_ERR_INVALID_ARGUMENT;
     nc = lbm_cells(g->nx, g->ny);
@@ -2291,13 +2382,19 @@ LBM_FN int lbm__add_mass(lbm_grid *g, size_t n, const long *cell, const lbm_real
     }
     v = lbm__view_of(g);
     added = g->added;
+    /* the largest |population| named: from the range when it is known and covers the cell
+       (the cells the layout has as fluid-like), else read */
+    known = g->store.cert && lbm__finite(g->store.lo) && lbm__finite(g->store.hi);
+    if (known) top = fabs(g->store.lo) > fabs(g->store.hi) ? fabs(g->store.lo) : fabs(g->store.hi);
     for (k = 0; k < n; ++k) {
         lbm_real a0, a1, a5;
         lbm__source_parts(dm[k], &a0, &a1, &a5);
         added += (double)a0 + 4.0 * (double)a1 + 4.0 * (double)a5;
         sum += fabs((double)dm[k]);
+        if (known && v.mask[cell[k]]) continue;
+        lbm__locs(&v, (size_t)cell[k], loc);
         for (i = 0; i < 9; ++i) {
-            double x = fabs((double)*lbm__loc(&v, (size_t)cell[k], i));
+            double x = fabs((double)*loc[i]);
             if (!(x < HUGE_VAL)) top = HUGE_VAL; /* NaN too */
             else if (x > top) top = x;
         }
@@ -2314,7 +2411,7 @@ LBM_FN int lbm__add_mass(lbm_grid *g, size_t n, const long *cell, const lbm_real
             if (!lbm__finite_r(f[i])) return LBM_ERR_NON_FINITE;
     }
     for (k = 0; k < n; ++k) {
-        for (i = 0; i < 9; ++i) loc[i] = lbm__loc(&v, (size_t)cell[k], i);
+        lbm__locs(&v, (size_t)cell[k], loc);
         lbm__source_add(dm[k], loc);
         for (i = 0; i < 9; ++i) f[i] = *loc[i];
         lbm__widen(g, f, 9); /* a cell's last source leaves its final values in the range */
@@ -2341,8 +2438,28 @@ LBM_FN int lbm_add_mass(lbm_grid *g, int n, const long *cell, const lbm_real *dm
 typedef struct lbm__nb {
     const lbm_grid *g;
     double X, Y, R;
-    int ia, ib, jb, i, j, empty;
+    int ia, ib, jb, i, ie, j, empty;
 } lbm__nb;
+
+/* the columns of row j of the walk: those of the box [ia, ib] within the chord
+   |i - X| <= sqrt(R^2 - dy^2) + 1 (a cell farther out fails the distance test by a
+   margin far beyond rounding; with R > 1e6 the whole box row); an empty range when the
+   row misses the disk */
+LBM_FN void lbm__nb_row(lbm__nb *it) {
+    double dy = it->j - it->Y, h2 = it->R * it->R - dy * dy, w, a, b;
+    it->i = it->ia;
+    it->ie = it->ib;
+    if (!(it->R <= 1e6)) return;
+    if (h2 < 0) {
+        it->ie = it->i - 1;
+        return;
+    }
+    w = sqrt(h2);
+    a = ceil(it->X - w) - 1;
+    b = floor(it->X + w) + 1;
+    if (a > it->ia) it->i = a > it->ib ? it->ib + 1 : (int)a;
+    if (b < it->ib) it->ie = b < it->ia ? it->ia - 1 : (int)b;
+}
 
 LBM_FN void lbm__nb_start(lbm__nb *it, const lbm_grid *g, double X, double Y, double R) {
     int ja = 0, jb = -1, ia = 0, ib = -1;
@@ -2355,19 +2472,20 @@ LBM_FN void lbm__nb_start(lbm__nb *it, const lbm_grid *g, double X, double Y, do
     it->ia = ia;
     it->ib = ib;
     it->jb = jb;
-    it->i = ia;
     it->j = ja;
+    if (!it->empty) lbm__nb_row(it);
 }
 
 /* an index of a box on an axis of n cells, into [0, n) (boxes span one period at most) */
 LBM_FN int lbm__axis(int i, int n) { return i < 0 ? i + n : i >= n ? i - n : i; }
 
-/* The next cell of the walk and its weight 1 - eps; 0 when there is none. */
+/* The next cell of the walk and its weight 1 - eps; 0 when there is none. The cells come
+   row by row, each row from left to right, as a scan of the whole box would give them. */
 LBM_FN int lbm__nb_next(lbm__nb *it, size_t *cell, double *w) {
     const lbm_grid *g = it->g;
     if (it->empty) return 0;
-    for (; it->j <= it->jb; ++it->j, it->i = it->ia) {
-        for (; it->i <= it->ib; ++it->i) {
+    while (it->j <= it->jb) {
+        for (; it->i <= it->ie; ++it->i) {
             double dx = it->i - it->X, dy = it->j - it->Y, e;
             size_t c;
             int t;
@@ -2382,6 +2500,7 @@ LBM_FN int lbm__nb_next(lbm__nb *it, size_t *cell, double *w) {
             ++it->i;
             return 1;
         }
+        if (++it->j <= it->jb) lbm__nb_row(it);
     }
     return 0;
 }
@@ -2447,11 +2566,13 @@ LBM_FN size_t lbm_release_capacity(const lbm_grid *g, const lbm_disks *d, lbm_re
    cell. Returns a status. */
 LBM_FN int lbm__release_one(const lbm_grid *g, double X, double Y, double R, lbm_real amount, long *cell,
                             lbm_real *dm, size_t cap, size_t *m) {
-    size_t count = 0, c;
+    size_t count = 0, c, k, k0 = *m;
     double w, ws = 0;
     lbm__nb it;
     lbm__nb_start(&it, g, X, Y, R);
     while (lbm__nb_next(&it, &c, &w)) {
+        if (*m >= cap) return LBM_ERR_CAPACITY;
+        cell[(*m)++] = (long)c;
         ws += w;
         ++count;
     }
@@ -2462,11 +2583,11 @@ LBM_FN int lbm__release_one(const lbm_grid *g, double X, double Y, double R, lbm
         dm[(*m)++] = amount;
         return LBM_OK;
     }
-    if (count > cap - *m) return LBM_ERR_CAPACITY;
-    lbm__nb_start(&it, g, X, Y, R);
-    while (lbm__nb_next(&it, &c, &w)) {
-        cell[*m] = (long)c;
-        dm[(*m)++] = (lbm_real)((double)amount * w / ws);
+    /* each cell's share, its weight taken again as the walk took it */
+    for (k = k0; k < *m; ++k) {
+        c = (size_t)cell[k];
+        w = 1 - (lbm__type(g, c) == LBM_PARTIAL ? (double)g->psm_frac[c] : 0);
+        dm[k] = (lbm_real)((double)amount * w / ws);
     }
     return LBM_OK;
 }
@@ -2509,9 +2630,6 @@ LBM_FN int lbm_release(lbm_grid *g, const lbm_disks *d, lbm_real reach, const lb
 LBM_FN int lbm_sample(const lbm_grid *g, const lbm_disks *d, lbm_real reach, lbm_real rho0,
                       const unsigned char *active, lbm_real *excess) {
     lbm__view v;
-    size_t c;
-    double w;
-    lbm__nb it;
     int q, st = lbm__check_coupling(g, d, reach);
     if (st) return st;
     if (d->n > 0 && !excess) return LBM_ERR_INVALID_ARGUMENT;
@@ -2519,9 +2637,12 @@ LBM_FN int lbm_sample(const lbm_grid *g, const lbm_disks *d, lbm_real reach, lbm
     if (!lbm__finite_r(rho0)) return LBM_ERR_NON_FINITE;
     for (q = 0; q < d->n; ++q)
         if ((!active || active[q]) && (st = lbm__check_disk(d, q)) != LBM_OK) return st;
+    /* each disk on its own (threads share the disks; each writes its own excess) */
+    LBM__OMP(omp parallel for schedule(dynamic, 32))
     for (q = 0; q < d->n; ++q) {
-        double X = (double)d->x[q], Y = (double)d->y[q], acc = 0, ws = 0;
-        size_t count = 0;
+        double X = (double)d->x[q], Y = (double)d->y[q], acc = 0, ws = 0, w;
+        size_t count = 0, c;
+        lbm__nb it;
         if (active && !active[q]) {
             excess[q] = 0;
             continue;
