@@ -12,8 +12,9 @@
             tradeoff_fluid_run_float) with everything else static.
 
    Only the public API of lbm.h is used (lbm_attach, lbm_init_*, lbm_step and
-   the public fields of lbm_grid: the Taylor-Green start writes g.f, the
-   Poiseuille convergence check reads it). The analytic answers and the errors
+   the populations of a cell: the Taylor-Green start writes them with
+   lbm_set_populations, the Poiseuille convergence check reads them with
+   lbm_populations). The analytic answers and the errors
    are computed in double in both units.
 
    THE TWO FLOWS (lattice units inside, dx = dt = 1; see tradeoff_fluid.c for
