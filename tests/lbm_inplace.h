@@ -20,7 +20,11 @@
    between periodic and open, 1 and 2 cells wide periodic boxes, and failing steps
    (NaN, a negative density, an overflowing population, an unknown cell type, a bad
    edge profile) in both layouts, and a valid state with a negative population (the
-   step is first tried in full). */
+   step is first tried in full). Then the map and the neighbourhoods (ip_maps): on grids
+   periodic or open on each axis, with solid and porous cells, 96 disks (random, radius
+   0, larger than the grid's height, whole periods away, reaches ending on a cell
+   edge, across the edges), lbm_psm_map (1 and 2 threads), lbm_sample and lbm_release
+   equal to whole-box scans of every disk's box (tests/lbm_ref.h), bit for bit. */
 #ifndef LBM_INPLACE_H
 #define LBM_INPLACE_H
 
@@ -566,6 +570,155 @@ static void ip_fail(void) {
     ip_free(&sc);
 }
 
+/* ---- the map and the neighbourhoods against whole-box scans -------------------------- */
+
+#define IP_MD 96
+
+static double ip_rand(unsigned long *state) { /* uniform in [0, 1) */
+    *state = *state * 6364136223846793005UL + 1442695040888963407UL;
+    return (double)((*state >> 11) & ((1UL << 52) - 1)) / 4503599627370496.0;
+}
+
+/* IP_MD disks on an nx x ny grid: random ones over the grid and a border of 8 cells
+   around it, and the awkward ones: radius 0, a disk larger than the grid, one whole
+   periods away, reaches ending exactly on a cell edge (X +- (R + 1/2) an integer),
+   centres on cell centres and cell edges, disks across the edges; with big, disk 1
+   spans the grid's height (its box one period of a periodic y) and half its width */
+static void ip_disks(int nx, int ny, unsigned long seed, int big, lbm_real *X, lbm_real *Y, lbm_real *R) {
+    int q;
+    for (q = 0; q < IP_MD; ++q) {
+        X[q] = (lbm_real)(-8 + (nx + 16) * ip_rand(&seed));
+        Y[q] = (lbm_real)(-8 + (ny + 16) * ip_rand(&seed));
+        R[q] = (lbm_real)(6.5 * ip_rand(&seed) * ip_rand(&seed));
+    }
+    X[0] = 5; Y[0] = 6; R[0] = 0;
+    if (big) {
+        X[1] = (lbm_real)(0.5 * nx + 0.3); Y[1] = (lbm_real)(0.5 * ny); R[1] = (lbm_real)(0.5 * ny + 0.7);
+    }
+    X[2] = (lbm_real)(-3.0 * nx + 4.25); Y[2] = (lbm_real)(2.0 * ny + 3.5); R[2] = (lbm_real)2.2;
+    X[3] = (lbm_real)10.25; Y[3] = (lbm_real)7.75; R[3] = (lbm_real)2.75;
+    X[4] = 12; Y[4] = (lbm_real)(ny - 1); R[4] = (lbm_real)3.5;
+    X[5] = (lbm_real)0.5; Y[5] = (lbm_real)0.5; R[5] = (lbm_real)4;
+    X[6] = (lbm_real)(nx - 0.5); Y[6] = (lbm_real)(ny * 0.5); R[6] = (lbm_real)1.5;
+    X[7] = 20; Y[7] = 9; R[7] = (lbm_real)0.5;
+    X[8] = (lbm_real)(nx + 1.0); Y[8] = -1; R[8] = (lbm_real)3.25;
+}
+
+/* One grid under test (x and y periodic or not): lbm_psm_map against ref_psm_map
+   (with 1 and 2 threads under OpenMP), twice (the second map undoes the first's
+   partial cells); then lbm_sample against ref_sample and lbm_release against
+   lbm_add_mass of ref_release_list's sources (a source list one entry short refused,
+   the grid untouched), every array and population to the last bit. */
+static void ip_maps_case(int xp, int yp, unsigned long seed) {
+    enum { NX = 47, NY = 31 };
+    size_t n = lbm_cells(NX, NY), c, cap;
+    static lbm_real X[IP_MD], Y[IP_MD], R[IP_MD], amount[IP_MD], ex[2][IP_MD];
+    unsigned char *type = (unsigned char *)malloc(n), *rtype = (unsigned char *)malloc(n);
+    lbm_real *frac = (lbm_real *)malloc(n * sizeof(lbm_real)), *rfrac = (lbm_real *)malloc(n * sizeof(lbm_real));
+    int *owner = (int *)malloc(n * sizeof(int)), *rowner = (int *)malloc(n * sizeof(int));
+    lbm_real *rho = (lbm_real *)malloc(n * sizeof(lbm_real)), *ux = (lbm_real *)malloc(n * sizeof(lbm_real));
+    lbm_real *keep = (lbm_real *)malloc(9 * n * sizeof(lbm_real));
+    lbm_grid g[2];
+    lbm_disks d = lbm_default_disks();
+    long *cell, m;
+    lbm_real *dm;
+    double *w;
+    int k, pass, map_same = 1, st = LBM_OK, sample_same, release_same = 1, refused, untouched = 1, q;
+    for (c = 0; c < n; ++c) {
+        type[c] = c % 13 == 5 ? LBM_SOLID : c % 17 == 3 ? LBM_POROUS : LBM_FLUID;
+        rho[c] = (lbm_real)(1 + 0.01 * sin(0.37 * (double)c));
+        ux[c] = (lbm_real)(0.01 * cos(0.11 * (double)c));
+    }
+    for (k = 0; k < 2; ++k) {
+        g[k] = lbm_default_grid();
+        g[k].work_bytes = lbm_work_bytes(NX, NY);
+        g[k].work = malloc(g[k].work_bytes);
+        st |= lbm_attach(&g[k], NX, NY, type);
+        if (!xp) g[k].left.kind = g[k].right.kind = LBM_EDGE_PRESSURE;
+        if (!yp) g[k].bottom.kind = g[k].top.kind = LBM_EDGE_PRESSURE;
+    }
+    d.n = IP_MD;
+    d.x = X;
+    d.y = Y;
+    d.r = R;
+    for (pass = 0; pass < 2; ++pass) {
+        ip_disks(NX, NY, seed + (unsigned long)pass, pass, X, Y, R);
+        memcpy(rtype, type, n);
+        memset(rfrac, 0x5A, n * sizeof(lbm_real));
+        memset(rowner, 0x5A, n * sizeof(int));
+        memset(frac, 0xA5, n * sizeof(lbm_real));
+        memset(owner, 0xA5, n * sizeof(int));
+        ref_psm_map(&g[0], &d, rtype, rfrac, rowner);
+        for (k = 0; k < 2; ++k) {
+            unsigned char *t0 = (unsigned char *)malloc(n);
+            memcpy(t0, type, n);
+            IP_THREADS(k + 1);
+            st |= lbm_psm_map(&g[k], &d, type, frac, owner);
+            IP_THREADS(1);
+            map_same &= memcmp(type, rtype, n) == 0 && memcmp(frac, rfrac, n * sizeof(lbm_real)) == 0 &&
+                        memcmp(owner, rowner, n * sizeof(int)) == 0;
+            if (k == 0) memcpy(type, t0, n); /* the second thread count maps from the same start */
+            free(t0);
+        }
+    }
+    CHECK(st == LBM_OK && map_same, "maps (x %s, y %s): lbm_psm_map = the whole-box scan, bit for bit",
+          xp ? "periodic" : "open", yp ? "periodic" : "open");
+    /* both grids: the same types and map (lbm_psm_map set each grid's views), populations */
+    for (k = 0; k < 2; ++k) {
+        g[k].psm_frac = frac;
+        g[k].psm_owner = owner;
+        st |= lbm_init_equilibrium(&g[k], rho, ux, NULL);
+    }
+    cap = lbm_release_capacity(&g[0], &d, (lbm_real)1.5);
+    cell = (long *)malloc(cap * sizeof(long));
+    dm = (lbm_real *)malloc(cap * sizeof(lbm_real));
+    w = (double *)malloc(cap * sizeof(double));
+    IP_THREADS(2);
+    st |= lbm_sample(&g[0], &d, (lbm_real)1.5, 1, NULL, ex[0]);
+    IP_THREADS(1);
+    ref_sample(&g[0], &d, (lbm_real)1.5, 1, ex[1], cell, w);
+    sample_same = memcmp(ex[0], ex[1], sizeof ex[0]) == 0;
+    CHECK(st == LBM_OK && sample_same, "maps (x %s, y %s): lbm_sample = the whole-box scan, bit for bit",
+          xp ? "periodic" : "open", yp ? "periodic" : "open");
+    /* releasing disks: those with fluid within reach or at their centre (a disk inside
+       the large disk 1 with its centre on a solid cell finds none) */
+    for (q = 0; q < IP_MD; ++q) {
+        int none = ref__neighbourhood(&g[0], (double)X[q], (double)Y[q], (double)R[q] + 1.5, cell, w) == 0 &&
+                   ref__centre_cell(&g[0], (double)X[q], (double)Y[q]) < 0;
+        amount[q] = (lbm_real)(q % 5 == 2 || none ? 0 : 1e-3 * (1 + q % 7) * (q % 3 == 1 ? -1 : 1));
+    }
+    m = ref_release_list(&g[1], &d, (lbm_real)1.5, amount, cell, dm, w);
+    st |= m > 0 ? lbm_add_mass(&g[1], (int)m, cell, dm) : LBM_ERR_NO_FLUID;
+    for (c = 0; c < n; ++c) lbm_populations(&g[0], (long)c, keep + 9 * c);
+    refused = lbm_release(&g[0], &d, (lbm_real)1.5, amount, cell, dm, (size_t)(m > 0 ? m - 1 : 0)) == LBM_ERR_CAPACITY;
+    for (c = 0; c < n; ++c) {
+        lbm_real f[9];
+        lbm_populations(&g[0], (long)c, f);
+        untouched &= memcmp(f, keep + 9 * c, sizeof f) == 0;
+    }
+    untouched &= g[0].added == 0;
+    st |= lbm_release(&g[0], &d, (lbm_real)1.5, amount, cell, dm, (size_t)m);
+    for (c = 0; c < n; ++c) {
+        lbm_real f[9], e[9];
+        lbm_populations(&g[0], (long)c, f);
+        lbm_populations(&g[1], (long)c, e);
+        release_same &= memcmp(f, e, sizeof f) == 0;
+    }
+    release_same &= memcmp(&g[0].added, &g[1].added, sizeof g[0].added) == 0 && g[1].added != 0;
+    CHECK(st == LBM_OK && refused && untouched && release_same,
+          "maps (x %s, y %s): lbm_release = lbm_add_mass of the whole-box scan's %ld sources, bit for bit "
+          "(%ld entries refused: %d)", xp ? "periodic" : "open", yp ? "periodic" : "open", m, m - 1, refused);
+    for (k = 0; k < 2; ++k) free(g[k].work);
+    free(cell); free(dm); free(w);
+    free(type); free(rtype); free(frac); free(rfrac); free(owner); free(rowner); free(rho); free(ux); free(keep);
+}
+static void ip_maps(void) {
+    ip_maps_case(1, 1, 11);
+    ip_maps_case(1, 0, 23);
+    ip_maps_case(0, 1, 37);
+    ip_maps_case(0, 0, 41);
+}
+
 static void test_inplace(void) {
     ip_box(LBM_BGK, 0, "periodic box, no cell types, BGK");
     ip_box(LBM_TRT, 2e-5, "periodic box, no cell types, TRT, Guo force");
@@ -582,6 +735,7 @@ static void test_inplace(void) {
     ip_narrow(1, 5);
     ip_narrow(2, 6);
     ip_fail();
+    ip_maps();
 }
 
 #endif

@@ -588,6 +588,190 @@ static void ref_cover_cell(ref_grid *r, long cell, long to, lbm_real drop) {
     r->removed += rho;
 }
 
+/* ---- the partially saturated map and the disks' neighbourhoods by whole-box scans ----
+
+   lbm_psm_map, lbm_release's source list and lbm_sample as the two-grid header had
+   them: every cell of each disk's box visited (no row or column skipped), every
+   fraction computed by sub-sampling the rows, one thread. */
+
+static double ref__wrap(double x, int n) {
+    double r;
+    if (x >= 0 && x < n) return x;
+    r = fmod(x, (double)n);
+    if (r < 0) r += n;
+    return r < n ? r : 0;
+}
+static void ref__disk_rows(double cy, double Y, double R, double *h) {
+    int j;
+    for (j = 0; j < 8; ++j) {
+        double py = cy - 0.5 + (j + 0.5) / 8 - Y, h2 = R * R - py * py;
+        h[j] = h2 > 0 ? sqrt(h2) : -1;
+    }
+}
+static double ref__disk_fraction_rows(double cx, double cy, double X, double Y, double R, const double *hr) {
+    double dx = fabs(cx - X), dy = fabs(cy - Y), nx_ = dx > 0.5 ? dx - 0.5 : 0, ny_ = dy > 0.5 ? dy - 0.5 : 0;
+    double a = cx - 0.5 + 0.5 / 8 - X;
+    int j, in = 0;
+    if (nx_ * nx_ + ny_ * ny_ >= R * R) return 0;
+    if ((dx + 0.5) * (dx + 0.5) + (dy + 0.5) * (dy + 0.5) <= R * R) return 1;
+    for (j = 0; j < 8; ++j) {
+        double h = hr[j], u, v;
+        int lo, hi;
+        if (h < 0) continue;
+        u = 8 * (-h - a);
+        v = 8 * (h - a);
+        if (!(v > 0) || !(u < 7)) continue;
+        lo = u < 0 ? 0 : (int)u + 1;
+        hi = v > 8 ? 7 : ((double)(int)v == v ? (int)v : (int)v + 1) - 1;
+        if (hi >= lo) in += hi - lo + 1;
+    }
+    return in / 64.0;
+}
+static int ref__cell_range(double x, double r, int n, int periodic, int *lo, int *hi) {
+    double a = floor(x - r) - 1, b = ceil(x + r) + 1;
+    if (periodic) {
+        if (!(b - a + 1 <= n)) { a = floor(x) - n / 2; b = a + n - 1; }
+    } else {
+        if (a < 0) a = 0;
+        if (b > n - 1) b = n - 1;
+        if (a > b) return 0;
+    }
+    *lo = (int)a; *hi = (int)b;
+    return 1;
+}
+static void ref__psm_disk(const lbm_grid *g, int q, double X, double Y, double R, unsigned char *type,
+                          lbm_real *frac, int *owner) {
+    int xp = g->left.kind == LBM_EDGE_PERIODIC, yp = g->bottom.kind == LBM_EDGE_PERIODIC, ia, ib, ja, jb, i, j, xi0, yj;
+    if (!ref__cell_range(X, R, g->nx, xp, &ia, &ib) || !ref__cell_range(Y, R, g->ny, yp, &ja, &jb)) return;
+    xi0 = xp ? ((ia % g->nx) + g->nx) % g->nx : ia;
+    yj = yp ? ((ja % g->ny) + g->ny) % g->ny : ja;
+    for (j = ja; j <= jb; ++j, yj = yj + 1 == g->ny && yp ? 0 : yj + 1) {
+        int xi = xi0;
+        double hr[8];
+        ref__disk_rows(j, Y, R, hr);
+        for (i = ia; i <= ib; ++i, xi = xi + 1 == g->nx && xp ? 0 : xi + 1) {
+            size_t c = (size_t)xi + (size_t)g->nx * (size_t)yj;
+            double e;
+            if (type[c] != LBM_FLUID && type[c] != LBM_PARTIAL) continue;
+            e = ref__disk_fraction_rows(i, j, X, Y, R, hr);
+            if (e > (double)frac[c]) {
+                frac[c] = (lbm_real)e;
+                owner[c] = q;
+                type[c] = LBM_PARTIAL;
+            }
+        }
+    }
+}
+/* the map of valid disks into type, frac, owner (g gives the size and the edges) */
+static void ref_psm_map(const lbm_grid *g, const lbm_disks *d, unsigned char *type, lbm_real *frac, int *owner) {
+    size_t n = lbm_cells(g->nx, g->ny), c;
+    int q;
+    for (c = 0; c < n; ++c) {
+        if (type[c] == LBM_PARTIAL) type[c] = LBM_FLUID;
+        frac[c] = 0;
+        owner[c] = -1;
+    }
+    for (q = 0; q < d->n; ++q) {
+        double X = (double)d->x[q], Y = (double)d->y[q];
+        if (g->left.kind == LBM_EDGE_PERIODIC) X = ref__wrap(X, g->nx);
+        if (g->bottom.kind == LBM_EDGE_PERIODIC) Y = ref__wrap(Y, g->ny);
+        ref__psm_disk(g, q, X, Y, (double)d->r[q], type, frac, owner);
+    }
+}
+
+/* disk (X, Y, R)'s neighbourhood: its box scanned row by row, the fluid-like cells not
+   wholly covered whose centre is within R; cell[k], w[k] (weight 1 - eps), the count */
+static size_t ref__neighbourhood(const lbm_grid *g, double X, double Y, double R, long *cell, double *w) {
+    int xp = g->left.kind == LBM_EDGE_PERIODIC, yp = g->bottom.kind == LBM_EDGE_PERIODIC, ia, ib, ja, jb, i, j;
+    size_t m = 0;
+    if (xp) X = ref__wrap(X, g->nx);
+    if (yp) Y = ref__wrap(Y, g->ny);
+    if (!ref__cell_range(X, R, g->nx, xp, &ia, &ib) || !ref__cell_range(Y, R, g->ny, yp, &ja, &jb)) return 0;
+    for (j = ja; j <= jb; ++j)
+        for (i = ia; i <= ib; ++i) {
+            double dx = i - X, dy = j - Y, e;
+            int xi = i < 0 ? i + g->nx : i >= g->nx ? i - g->nx : i, yj = j < 0 ? j + g->ny : j >= g->ny ? j - g->ny : j, t;
+            size_t c = (size_t)xi + (size_t)g->nx * (size_t)yj;
+            if (dx * dx + dy * dy > R * R) continue;
+            t = g->type ? g->type[c] : LBM_FLUID;
+            if (!ref__fluidlike(t)) continue;
+            e = t == LBM_PARTIAL ? (double)g->psm_frac[c] : 0;
+            if (!(e < 1)) continue;
+            cell[m] = (long)c;
+            w[m++] = 1 - e;
+        }
+    return m;
+}
+/* the fluid-like cell nearest the point (X, Y), or -1 */
+static long ref__centre_cell(const lbm_grid *g, double X, double Y) {
+    int xp = g->left.kind == LBM_EDGE_PERIODIC, yp = g->bottom.kind == LBM_EDGE_PERIODIC;
+    double fi, fj;
+    size_t c;
+    if (xp) X = ref__wrap(X, g->nx);
+    if (yp) Y = ref__wrap(Y, g->ny);
+    fi = floor(X + 0.5);
+    fj = floor(Y + 0.5);
+    if (xp && fi >= g->nx) fi = 0;
+    if (yp && fj >= g->ny) fj = 0;
+    if (!(fi >= 0 && fi < g->nx && fj >= 0 && fj < g->ny)) return -1;
+    c = (size_t)fi + (size_t)g->nx * (size_t)fj;
+    return ref__fluidlike(g->type ? g->type[c] : LBM_FLUID) ? (long)c : -1;
+}
+/* lbm_release's source list for valid arguments: entries in cell, dm (room for every
+   cell of every box), their count; -1 when a releasing disk finds no fluid */
+static long ref_release_list(const lbm_grid *g, const lbm_disks *d, lbm_real reach, const lbm_real *amount, long *cell,
+                             lbm_real *dm, double *w) {
+    long m = 0;
+    int q;
+    for (q = 0; q < d->n; ++q) {
+        size_t k, count;
+        double ws = 0;
+        if (amount[q] == 0) continue;
+        count = ref__neighbourhood(g, (double)d->x[q], (double)d->y[q], (double)d->r[q] + (double)reach, cell + m, w);
+        if (count == 0) {
+            long c = ref__centre_cell(g, (double)d->x[q], (double)d->y[q]);
+            if (c < 0) return -1;
+            cell[m] = c;
+            dm[m++] = amount[q];
+            continue;
+        }
+        for (k = 0; k < count; ++k) ws += w[k];
+        for (k = 0; k < count; ++k) dm[m + (long)k] = (lbm_real)((double)amount[q] * w[k] / ws);
+        m += (long)count;
+    }
+    return m;
+}
+/* lbm_sample for valid arguments (every disk active); cell, w: scratch for one box */
+static void ref_sample(const lbm_grid *g, const lbm_disks *d, lbm_real reach, lbm_real rho0, lbm_real *excess,
+                       long *cell, double *w) {
+    int q, i;
+    for (q = 0; q < d->n; ++q) {
+        double acc = 0, ws = 0;
+        size_t count = ref__neighbourhood(g, (double)d->x[q], (double)d->y[q], (double)d->r[q] + (double)reach, cell, w), k;
+        for (k = 0; k < count; ++k) {
+            lbm_real f[9];
+            double rho = 0;
+            lbm_populations(g, cell[k], f);
+            for (i = 0; i < 9; ++i) rho += (double)f[i];
+            acc += w[k] * (rho - (double)rho0);
+            ws += w[k];
+        }
+        if (count == 0) {
+            long c = ref__centre_cell(g, (double)d->x[q], (double)d->y[q]);
+            if (c >= 0) {
+                lbm_real f[9];
+                double rho = 0;
+                lbm_populations(g, c, f);
+                for (i = 0; i < 9; ++i) rho += (double)f[i];
+                acc += 1.0 * (rho - (double)rho0);
+                ws = 1;
+                count = 1;
+            }
+        }
+        excess[q] = count > 0 && ws > 0 ? (lbm_real)(acc / ws) : 0;
+    }
+}
+
 #undef REF__PAIR
 #undef REF__PAIR_NF
 #undef REF__COLLIDE
