@@ -45,7 +45,8 @@
      sysconf(_SC_LEVEL3_CACHE_SIZE) or _SC_LEVEL2_CACHE_SIZE (a VM may report its host's
      whole socket there); without either, 32 MiB is assumed. One thread, like the
      kernels. Pages are touched before the timing; then 9 rounds of copy then triad;
-     medians.
+     medians, timed with bu_clock() like the kernels (with bu_set_cpu_clock(1) both are
+     this thread's CPU time, so a loaded machine slows neither side of the ratio alone).
        copy   a[i] = b[i] + z    counted 16 B per element
        triad  a[i] = b[i] + s c[i]  counted 24 B per element
      z is 0.0 read at run time (b + 0.0 is not an identity for b = -0.0, so the compiler
@@ -336,13 +337,13 @@ const bu_bandwidth *bu_yardstick(void) {
     bu__copy(a, b, bu__zero, n);
     bu__triad(a, b, c, s, n);
     for (r = 0; r < BU__YARD_ROUNDS; ++r) {
-        double t0 = bu_now();
+        double t0 = bu_clock();
         bu__copy(a, b, bu__zero, n);
-        tc[r] = bu_now() - t0;
+        tc[r] = bu_clock() - t0;
         for (i = 0; i < n; i += 4099) err += a[i] - b[i];
-        t0 = bu_now();
+        t0 = bu_clock();
         bu__triad(a, b, c, s, n);
-        tt[r] = bu_now() - t0;
+        tt[r] = bu_clock() - t0;
     }
     for (i = 0; i < n; i += 4097) err += a[i] - (b[i] + s * c[i]);
     sc = bu_summary(tc, BU__YARD_ROUNDS);
