@@ -33,7 +33,7 @@ $(BUILD):
 $(BUILD)/%: examples/%.c $(HEADERS) $(SUPPORT) examples/crush_scene.h | $(BUILD)
 	$(CC) $(CFLAGS) -I. $< -o $@ $(LDFLAGS) $(LDLIBS)
 
-$(BUILD)/test_%: tests/test_%.c tests/check.h tests/dem_test_util.h tests/lbm_ref.h tests/lbm_inplace.h $(HEADERS) $(SUPPORT) | $(BUILD)
+$(BUILD)/test_%: tests/test_%.c tests/check.h tests/cd_test_util.h tests/dem_test_util.h tests/lbm_ref.h tests/lbm_inplace.h $(HEADERS) $(SUPPORT) | $(BUILD)
 	$(CC) $(CFLAGS) -I. $< -o $@ $(LDFLAGS) $(GSL_LIBS) $(LDLIBS)
 
 # lbm.h's threads: the in-place scenes with 1 and 2 threads, bit for bit.
