@@ -693,7 +693,7 @@ static size_t ref__neighbourhood(const lbm_grid *g, double X, double Y, double R
             int xi = i < 0 ? i + g->nx : i >= g->nx ? i - g->nx : i, yj = j < 0 ? j + g->ny : j >= g->ny ? j - g->ny : j, t;
             size_t c = (size_t)xi + (size_t)g->nx * (size_t)yj;
             if (dx * dx + dy * dy > R * R) continue;
-            t = g->type ? g->type[c] : LBM_FLUID;
+            t = g->type ? (int)g->type[c] : LBM_FLUID;
             if (!ref__fluidlike(t)) continue;
             e = t == LBM_PARTIAL ? (double)g->psm_frac[c] : 0;
             if (!(e < 1)) continue;
@@ -715,7 +715,7 @@ static long ref__centre_cell(const lbm_grid *g, double X, double Y) {
     if (yp && fj >= g->ny) fj = 0;
     if (!(fi >= 0 && fi < g->nx && fj >= 0 && fj < g->ny)) return -1;
     c = (size_t)fi + (size_t)g->nx * (size_t)fj;
-    return ref__fluidlike(g->type ? g->type[c] : LBM_FLUID) ? (long)c : -1;
+    return ref__fluidlike(g->type ? (int)g->type[c] : LBM_FLUID) ? (long)c : -1;
 }
 /* lbm_release's source list for valid arguments: entries in cell, dm (room for every
    cell of every box), their count; -1 when a releasing disk finds no fluid */
