@@ -6,7 +6,7 @@ CFLAGS  ?= -std=c99 -O2 -Wall -Wextra -Wpedantic
 LDFLAGS ?=
 LDLIBS  ?= -lm
 GSL_LIBS ?= -lgsl -lgslcblas
-# test_coaldiff_threads is built with these (empty: it says so and passes)
+# the thread tests (test_coaldiff_threads, test_lbm_omp) are built with these
 OPENMP_FLAGS ?= -fopenmp
 PREFIX  ?= /usr/local
 BUILD   ?= build
@@ -14,7 +14,7 @@ BUILD   ?= build
 HEADERS  = coaldiff.h dem.h lbm.h
 SUPPORT  = $(wildcard examples/support/*.h)
 EXAMPLES = sheet cylinder minimal crush crush_fluid dp_cost calibrate laguerre
-TESTS    = test_coaldiff test_coaldiff_float test_coaldiff_faults test_coaldiff_threads test_integrators test_extremes test_extremes_mech test_cylinder test_dem test_dem_mechanics test_geometry test_lbm test_cells test_cells_float test_packings
+TESTS    = test_coaldiff test_coaldiff_float test_coaldiff_faults test_coaldiff_threads test_integrators test_extremes test_extremes_mech test_cylinder test_dem test_dem_mechanics test_geometry test_lbm test_lbm_float test_lbm_omp test_cells test_cells_float test_packings
 BENCHES  = bench_links bench_dem bench_scene bench_lbm bench_lbm_float bench_lbm_native bench_lbm_native_float bench_cells
 
 EXAMPLE_BINS = $(addprefix $(BUILD)/,$(EXAMPLES))
@@ -45,8 +45,12 @@ $(BUILD)/laguerre: examples/laguerre.c examples/cells_scene.h $(HEADERS) $(SUPPO
 $(BUILD)/test_packings: tests/test_packings.c tests/check.h examples/cells_scene.h $(HEADERS) $(SUPPORT) | $(BUILD)
 	$(CC) $(CFLAGS) -I. $< -o $@ $(LDFLAGS) $(LDLIBS)
 
-$(BUILD)/test_%: tests/test_%.c tests/check.h tests/cd_test_util.h tests/dem_test_util.h $(HEADERS) $(SUPPORT) | $(BUILD)
+$(BUILD)/test_%: tests/test_%.c tests/check.h tests/cd_test_util.h tests/dem_test_util.h tests/lbm_ref.h tests/lbm_inplace.h $(HEADERS) $(SUPPORT) | $(BUILD)
 	$(CC) $(CFLAGS) -I. $< -o $@ $(LDFLAGS) $(GSL_LIBS) $(LDLIBS)
+
+# lbm.h's threads: the in-place scenes with 1 and 2 threads, bit for bit.
+$(BUILD)/test_lbm_omp: tests/test_lbm_omp.c tests/check.h tests/lbm_ref.h tests/lbm_inplace.h lbm.h | $(BUILD)
+	$(CC) $(CFLAGS) $(OPENMP_FLAGS) -I. $< -o $@ $(LDFLAGS) $(LDLIBS)
 
 # The benchmarks (bench/): every one prints "bench: NAME VALUE UNIT [roofline=PCT%]"
 # lines through bench/bench_util.h, which also appends them to the file named by BENCH_CSV.
