@@ -115,12 +115,22 @@ bench: benches
 	@sh bench/peers/liggghts_sheet.sh
 	@sh bench/peers/voro_cells.sh
 
-# Fuzzes the geometry reader for 60 s with libFuzzer (clang); new inputs go to
-# $(BUILD)/fuzz_corpus, tests/data seeds it and is never changed.
+# Fuzzes for FUZZ_TIME seconds each (default 60) with libFuzzer (clang), one target
+# after the other: the geometry reader (tests/fuzz_geometry.c; new inputs go to
+# $(BUILD)/fuzz_corpus, tests/data seeds it and is never changed), then the public
+# API of the three headers (tests/fuzz_api.c; $(BUILD)/fuzz_api_corpus, seeded by the
+# findings' inputs in tests/fuzz_api_cases). Both halt on the first report of ASan or
+# UBSan (-fno-sanitize-recover=all) and on any broken invariant.
+FUZZ_TIME ?= 60
+FUZZ_CC   ?= clang
+FUZZ_FLAGS = -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all -I.
 fuzz: | $(BUILD)
-	mkdir -p $(BUILD)/fuzz_corpus
-	clang -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all -I. tests/fuzz_geometry.c -o $(BUILD)/fuzz_geometry
-	$(BUILD)/fuzz_geometry -max_total_time=60 -timeout=5 -print_final_stats=1 $(BUILD)/fuzz_corpus tests/data
+	mkdir -p $(BUILD)/fuzz_corpus $(BUILD)/fuzz_api_corpus
+	$(FUZZ_CC) $(FUZZ_FLAGS) tests/fuzz_geometry.c -o $(BUILD)/fuzz_geometry
+	$(FUZZ_CC) $(FUZZ_FLAGS) tests/fuzz_api.c -o $(BUILD)/fuzz_api -lm
+	$(BUILD)/fuzz_geometry -max_total_time=$(FUZZ_TIME) -timeout=5 -print_final_stats=1 $(BUILD)/fuzz_corpus tests/data
+	$(BUILD)/fuzz_api -max_total_time=$(FUZZ_TIME) -timeout=20 -max_len=2048 -len_control=20 -print_final_stats=1 \
+	  $(BUILD)/fuzz_api_corpus tests/fuzz_api_cases
 
 # The .pc file is written for the PREFIX of this very install (never a stale copy).
 install: | $(BUILD)

@@ -1,0 +1,1779 @@
+/* fuzz_api.c - libFuzzer target over the public API of coaldiff.h, dem.h and lbm.h.
+ *
+ *   make fuzz                      (both targets, 60 s each; FUZZ_TIME=600 for longer)
+ *   clang -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all -I. \
+ *         tests/fuzz_api.c -o /tmp/fuzz_api -lm
+ *   /tmp/fuzz_api -max_total_time=600 -timeout=10 CORPUS_DIR
+ *   /tmp/fuzz_api FILE             replays one input (the regression inputs in
+ *                                  tests/fuzz_api_cases/ replay like this)
+ *   FUZZ_API_TRACE=1 /tmp/fuzz_api FILE   prints every call and its status
+ *
+ * The first byte picks a part of the API, the following bytes the sizes, the
+ * arrays (ordinary values most of the time; NaN, infinities, denormals, huge
+ * values, out-of-range indices, roles, flags and cell types some of the time),
+ * the parameters and then a sequence of calls with their arguments:
+ *   0 diffusion   cd_check, cd_prepare, cd_stable_dt, cd_step and cd_advance with
+ *                 every method (and a bad one), cd_get_stats, cd_surface_from_
+ *                 coordination, cd_expose_surface, cd_open_links; the host changing
+ *                 arrays, settings, counts and work blocks between calls
+ *   1 mechanics   dem_check(_unbonded), dem_bonds_init, dem_prepare, dem_step (runs of
+ *                 steps), dem_critical_dt, dem_get_stats, dem_bond_state_of, the
+ *                 builders (hex, disc, random pack); the host changing things between
+ *   2 gas         lbm_attach, lbm_init_uniform / _equilibrium, lbm_check, lbm_psm_map,
+ *                 lbm_step, lbm_add_mass, lbm_release(_capacity), lbm_sample,
+ *                 lbm_cover_cell, lbm_moments, lbm_obstacle_forces, lbm_get_stats,
+ *                 lbm_units_check; the host changing things between
+ *   3 cells       cd_cells_pairs, cd_cells_compute, cd_cells_cell, cd_cells_links,
+ *                 cd_cells_boundary, cd_cells_opening (2D and 3D)
+ *   4 analytic    Crank's and Bessel's functions of coaldiff.h
+ * What is asserted (abort, so libFuzzer records the input):
+ *   - no crash, no sanitizer report (ASan, UBSan with -fno-sanitize-recover=all);
+ *   - a call that returns a status other than OK leaves the caller's arrays and
+ *     the budgets byte-identical (each is copied before the call and compared
+ *     after), with the exceptions the headers document: dem_step's "after moving"
+ *     statuses (the step is taken and kept for inspection), dem_prepare after
+ *     dem_check passed, cd_advance(CD_EULER) after its first sub-step, the
+ *     count-needed outputs of the capacity statuses, lbm_get_stats' zeroed output;
+ *   - an OK step (cd_step, cd_advance, dem_step, lbm_step) leaves a finite state
+ *     and finite budgets, and for coaldiff held + released - rounding unchanged
+ *     to round-off; an OK read-back or builder writes finite values;
+ *   - the checks (cd_check, dem_check, lbm_check) and read-backs write nothing
+ *     of the caller's;
+ *   - Crank's functions return NaN for a NaN argument and only then (the
+ *     sphere's: NaN for tau < 0, rho outside [0, 1]).
+ * Arrays are allocated at their exact length, so that ASan sees a read one past.
+ * Builds with any CD_REAL / DEM_REAL / LBM_REAL (double by default). */
+#include "coaldiff.h"
+#include "dem.h"
+#include "lbm.h"
+
+#include <float.h>
+#include <limits.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* ---- input ------------------------------------------------------------------------ */
+
+typedef struct fz_in {
+    const uint8_t *d;
+    size_t n, k;
+} fz_in;
+
+static unsigned fz_u8(fz_in *in) { return in->k < in->n ? in->d[in->k++] : 0u; }
+static unsigned fz_u16(fz_in *in) {
+    unsigned a = fz_u8(in);
+    return a | (fz_u8(in) << 8);
+}
+static int fz_more(const fz_in *in) { return in->k < in->n; }
+static int fz_pick(fz_in *in, int n) { return n > 0 ? (int)(fz_u8(in) % (unsigned)n) : 0; }
+static int fz_int(fz_in *in, int lo, int hi) { return lo + (int)(fz_u16(in) % (unsigned)(hi - lo + 1)); }
+static int fz_chance(fz_in *in, int in256) { return (int)fz_u8(in) < in256; }
+
+static const double fz_special[] = {
+    0.0, -0.0, 1.0, -1.0, 0.5, 2.0, 1e-3, 1e3, 1e-300, -1e-300, 4.9406564584124654e-324,
+    2.2250738585072014e-308, 1e300, -1e300, DBL_MAX, -DBL_MAX, HUGE_VAL, -HUGE_VAL, (double)NAN, 1.4e-45,
+    1.1754943508222875e-38, 3.4028234663852886e38, 3.5e38, 1e38, 1e-38, 1e6, 1e9, 1e12, 1e-12, 1e15,
+    2147483648.0, 1e154, 1e-154, 1e200, 9.007199254740992e15, -1e9};
+#define FZ_NSPECIAL ((unsigned)(sizeof fz_special / sizeof fz_special[0]))
+
+/* An ordinary value in [lo, hi] three times in four, else a special one or raw bits. */
+static double fz_num(fz_in *in, double lo, double hi) {
+    unsigned b = fz_u8(in);
+    if (b < 192) return lo + (hi - lo) * ((double)fz_u16(in) / 65535.0);
+    if (b < 250) return fz_special[b % FZ_NSPECIAL];
+    {
+        uint64_t u = 0;
+        double v;
+        int k;
+        for (k = 0; k < 8; ++k) u |= (uint64_t)fz_u8(in) << (8 * k);
+        memcpy(&v, &u, sizeof v);
+        return v;
+    }
+}
+
+/* An index, in [0, n) most of the time, else just outside or far outside. */
+static int fz_index(fz_in *in, int n) {
+    static const int far[] = {-1, -2, INT_MIN, INT_MAX, 1 << 20};
+    unsigned b = fz_u8(in);
+    if (b < 232 && n > 0) return (int)(fz_u8(in) % (unsigned)n);
+    if (b < 244) return n + (int)(b % 3);
+    return far[b % 5];
+}
+
+/* A double as a value of a narrower real type: beyond its range, infinite (the cast
+   itself would be undefined). */
+static double fz_fit(double v, size_t size) {
+    if (size < sizeof(double) && v == v) {
+        if (v > FLT_MAX) return HUGE_VAL;
+        if (v < -FLT_MAX) return -HUGE_VAL;
+    }
+    return v;
+}
+#define CDR(v) ((cd_real)fz_fit((v), sizeof(cd_real)))
+#define DMR(v) ((dem_real)fz_fit((v), sizeof(dem_real)))
+#define LBR(v) ((lbm_real)fz_fit((v), sizeof(lbm_real)))
+
+static int fz_finite(double v) { return v == v && v - v == 0; }
+
+/* ---- trace and failure -------------------------------------------------------------- */
+
+static int fz_tracing = -1;
+static char fz_log[8192];
+static size_t fz_log_len;
+
+static void fz_note(const char *fmt, ...) {
+    va_list ap;
+    char line[256];
+    int k;
+    va_start(ap, fmt);
+    k = vsnprintf(line, sizeof line, fmt, ap);
+    va_end(ap);
+    if (k < 0) return;
+    if (fz_tracing) fprintf(stderr, "fuzz_api: %s\n", line);
+    if (fz_log_len + strlen(line) + 2 >= sizeof fz_log) fz_log_len = 0; /* keep the last part */
+    memcpy(fz_log + fz_log_len, line, strlen(line));
+    fz_log_len += strlen(line);
+    fz_log[fz_log_len++] = '\n';
+    fz_log[fz_log_len] = '\0';
+}
+
+static void fz_fail(int line, const char *what) {
+    fprintf(stderr, "fuzz_api.c:%d: invariant failed: %s\ncalls so far:\n%s", line, what, fz_log);
+    abort();
+}
+#define FZ_ASSERT(c)                              \
+    do {                                          \
+        if (!(c)) fz_fail(__LINE__, #c);          \
+    } while (0)
+
+/* A violation already reported (a finding in tests/test_fuzz_findings.c, open in
+   the header): noted and passed over, so that a long run explores past it;
+   FUZZ_API_STRICT=1 makes it abort like any other. */
+static int fz_strict = -1;
+#define FZ_KNOWN(c, id)                                                    \
+    do {                                                                   \
+        if (!(c)) {                                                        \
+            if (fz_strict) fz_fail(__LINE__, #c " (known: " id ")");       \
+            fz_note("known finding %s: %s", id, #c);                       \
+        }                                                                  \
+    } while (0)
+
+/* ---- snapshots: copy regions before a call, compare after ---------------------------- */
+
+#define FZ_REGIONS 64
+typedef struct fz_snap {
+    int k;
+    const void *p[FZ_REGIONS];
+    size_t n[FZ_REGIONS];
+    unsigned char *c[FZ_REGIONS];
+    const char *name[FZ_REGIONS];
+} fz_snap;
+
+static void fz_keep(fz_snap *s, const char *name, const void *p, size_t n) {
+    if (!p || n == 0 || s->k >= FZ_REGIONS) return;
+    s->p[s->k] = p;
+    s->n[s->k] = n;
+    s->name[s->k] = name;
+    s->c[s->k] = (unsigned char *)malloc(n);
+    if (!s->c[s->k]) abort();
+    memcpy(s->c[s->k], p, n);
+    s->k++;
+}
+/* the first region that changed, or NULL */
+static const char *fz_changed(const fz_snap *s) {
+    int i;
+    for (i = 0; i < s->k; ++i)
+        if (memcmp(s->p[i], s->c[i], s->n[i]) != 0) return s->name[i];
+    return NULL;
+}
+static void fz_drop(fz_snap *s) {
+    int i;
+    for (i = 0; i < s->k; ++i) free(s->c[i]);
+    s->k = 0;
+}
+static void fz_same(fz_snap *s, int line, const char *call, int status) {
+    const char *what = fz_changed(s);
+    if (what) {
+        char msg[200];
+        snprintf(msg, sizeof msg, "%s returned %d but changed %s", call, status, what);
+        fz_fail(line, msg);
+    }
+    fz_drop(s);
+}
+#define FZ_SAME(s, call, st) fz_same((s), __LINE__, (call), (st))
+
+/* exact-length allocations (ASan sees one past); count 0 still gives a pointer */
+static void *fz_alloc(size_t count, size_t size) {
+    size_t bytes = count * size > 0 ? count * size : 1;
+    void *p = malloc(bytes);
+    if (!p) abort();
+    memset(p, 0, bytes);
+    return p;
+}
+
+/* A work block of `need` bytes, or a faulty one: short, missing, misaligned, empty.
+   *raw is what to free. */
+static void *fz_work(fz_in *in, size_t need, size_t *bytes, void **raw) {
+    int v = fz_u8(in) < 216 ? 0 : 1 + fz_pick(in, 4);
+    size_t off = 0, len = need;
+    unsigned char *b;
+    if (v == 1) len = need > 0 ? need - 1 - (size_t)fz_pick(in, need > 64 ? 64 : (int)need) : 0;
+    if (v == 3) off = 1 + (size_t)fz_pick(in, 7);
+    if (v == 4) len = 0;
+    b = (unsigned char *)malloc(off + len + 1);
+    if (!b) abort();
+    memset(b, 0, off + len + 1);
+    *raw = b;
+    *bytes = len;
+    if (v == 2) {
+        *bytes = need;
+        return NULL;
+    }
+    return b + off;
+}
+
+/* =====================================================================================
+   0. coaldiff.h: diffusion
+   ===================================================================================== */
+
+#define CZ_N 12
+#define CZ_L 24
+
+typedef struct cdz {
+    int n, nl;
+    cd_real *c, *m, *kenv, *cenv, *ksurf, *g, *oi, *oj;
+    unsigned char *role;
+    int *li, *lj, *open;
+    double *rel;
+    void *raw;
+    cd_system s;
+    cd_exposure e;
+} cdz;
+
+static void cdz_work(cdz *z, fz_in *in) {
+    cd_method m = (cd_method)fz_pick(in, 4);
+    size_t need = cd_work_bytes(&z->s, m);
+    free(z->raw);
+    z->s.work = fz_work(in, need, &z->s.work_bytes, &z->raw);
+}
+
+static void cdz_keep(fz_snap *sn, const cdz *z, int budgets) {
+    size_t n = (size_t)z->n, nl = (size_t)z->nl;
+    fz_keep(sn, "c", z->c, n * sizeof(cd_real));
+    fz_keep(sn, "released_each", z->rel, n * sizeof(double));
+    fz_keep(sn, "k_env", z->kenv, n * sizeof(cd_real));
+    fz_keep(sn, "role", z->role, n);
+    fz_keep(sn, "g", z->g, nl * sizeof(cd_real));
+    fz_keep(sn, "k_surface", z->ksurf, n * sizeof(cd_real));
+    fz_keep(sn, "c_env", z->cenv, n * sizeof(cd_real));
+    fz_keep(sn, "measure", z->m, n * sizeof(cd_real));
+    fz_keep(sn, "links i", z->li, nl * sizeof(int));
+    fz_keep(sn, "links j", z->lj, nl * sizeof(int));
+    if (budgets) {
+        fz_keep(sn, "s.released", &z->s.released, sizeof(double));
+        fz_keep(sn, "s.rounding", &z->s.rounding, sizeof(double));
+        fz_keep(sn, "s.dt_max", &z->s.dt_max, sizeof(double));
+    }
+}
+
+/* held + released - rounding and its scale, from the caller's view (0 when not
+   representable) */
+static int cdz_total(const cdz *z, double *total, double *scale) {
+    cd_stats st;
+    double sc = 0;
+    int i;
+    if (cd_get_stats(&z->s, &st) != CD_OK) return 0;
+    for (i = 0; i < z->s.p.n; ++i) {
+        double m = z->s.p.measure ? (double)z->s.p.measure[i] : (double)z->s.p.measure_all;
+        sc += fabs(m * (double)z->s.p.c[i]);
+    }
+    sc += fabs(z->s.released) + fabs(z->s.rounding);
+    *total = st.total;
+    *scale = sc;
+    return fz_finite(sc);
+}
+
+static void cdz_after_ok_step(const cdz *z, const char *call, int had_total, double total0, double scale0) {
+    int i;
+    double total1, scale1;
+    (void)call;
+    for (i = 0; i < z->s.p.n; ++i) {
+        FZ_ASSERT(fz_finite((double)z->c[i]));
+        if (z->s.p.released_each) FZ_ASSERT(fz_finite(z->rel[i]));
+    }
+    FZ_ASSERT(fz_finite(z->s.released));
+    FZ_ASSERT(fz_finite(z->s.rounding));
+    if (had_total && cdz_total(z, &total1, &scale1)) {
+        /* the budget to round-off of the largest amount involved; float builds keep
+           the amounts in float (rounding tracks what c cannot take up) */
+        double eps = sizeof(cd_real) < sizeof(double) ? 1e-5 : 1e-11;
+        double sc = scale0 > scale1 ? scale0 : scale1;
+        if (!(fabs(total1 - total0) <= eps * sc + 1e-300)) {
+            fz_note("budget: total %.17g -> %.17g, scale %.3g", total0, total1, sc);
+            FZ_ASSERT(fabs(total1 - total0) <= eps * sc + 1e-300);
+        }
+    }
+}
+
+static int cdz_state_finite(const cdz *z) {
+    int i;
+    for (i = 0; i < z->s.p.n; ++i)
+        if (!fz_finite((double)z->c[i]) || (z->s.p.released_each && !fz_finite(z->rel[i]))) return 0;
+    return fz_finite(z->s.released) && fz_finite(z->s.rounding);
+}
+
+static double cdz_dt(fz_in *in, double dt_max) {
+    static const double f[] = {0, 0.25, 0.5, 1, 1.0000001, 2, 10, 100, 1e4, 1e9, -1, 0.999};
+    unsigned b = fz_u8(in);
+    if (b < 200) return f[b % (sizeof f / sizeof f[0])] * dt_max;
+    return fz_num(in, 0, 1);
+}
+
+static void cdz_run(fz_in *in) {
+    cdz z;
+    int i, k, ops, flags;
+    memset(&z, 0, sizeof z);
+    z.n = fz_int(in, 0, CZ_N);
+    z.nl = fz_int(in, 0, CZ_L);
+    z.c = (cd_real *)fz_alloc((size_t)z.n, sizeof(cd_real));
+    z.m = (cd_real *)fz_alloc((size_t)z.n, sizeof(cd_real));
+    z.kenv = (cd_real *)fz_alloc((size_t)z.n, sizeof(cd_real));
+    z.cenv = (cd_real *)fz_alloc((size_t)z.n, sizeof(cd_real));
+    z.ksurf = (cd_real *)fz_alloc((size_t)z.n, sizeof(cd_real));
+    z.role = (unsigned char *)fz_alloc((size_t)z.n, 1);
+    z.rel = (double *)fz_alloc((size_t)z.n, sizeof(double));
+    z.g = (cd_real *)fz_alloc((size_t)z.nl, sizeof(cd_real));
+    z.oi = (cd_real *)fz_alloc((size_t)z.nl, sizeof(cd_real));
+    z.oj = (cd_real *)fz_alloc((size_t)z.nl, sizeof(cd_real));
+    z.li = (int *)fz_alloc((size_t)z.nl, sizeof(int));
+    z.lj = (int *)fz_alloc((size_t)z.nl, sizeof(int));
+    z.open = (int *)fz_alloc(8, sizeof(int));
+    for (i = 0; i < z.n; ++i) {
+        unsigned b;
+        z.c[i] = CDR(fz_num(in, 0, 2));
+        z.m[i] = CDR(fz_num(in, 0.1, 4));
+        b = fz_u8(in);
+        z.role[i] = (unsigned char)(b < 220 ? b % 3 : b);
+        z.kenv[i] = CDR(fz_num(in, 0, 2));
+        z.cenv[i] = CDR(fz_num(in, 0, 1));
+    }
+    {
+        int chain = fz_chance(in, 160);
+        for (k = 0; k < z.nl; ++k) {
+            if (chain && z.n > 0) { /* neighbours, then second neighbours, ... (a pair may repeat) */
+                z.li[k] = k % z.n;
+                z.lj[k] = (k % z.n + 1 + k / z.n) % z.n;
+                if (fz_chance(in, 16)) z.li[k] = fz_index(in, z.n);
+            } else {
+                z.li[k] = fz_index(in, z.n);
+                z.lj[k] = fz_index(in, z.n);
+            }
+            z.g[k] = CDR(fz_num(in, 0, 3));
+            z.oi[k] = CDR(fz_num(in, 0, 2));
+            z.oj[k] = CDR(fz_num(in, 0, 2));
+        }
+    }
+    flags = (int)fz_u8(in);
+    z.s = cd_default_system();
+    z.s.p.n = z.n;
+    z.s.p.c = z.c;
+    z.s.p.measure = flags & 1 ? NULL : z.m;
+    if (flags & 1) z.s.p.measure_all = CDR(fz_num(in, 0.1, 4));
+    z.s.p.role = flags & 2 ? NULL : z.role;
+    z.s.p.k_env = flags & 4 ? NULL : z.kenv;
+    z.s.p.c_env = flags & 8 ? NULL : z.cenv;
+    z.s.p.released_each = flags & 16 ? NULL : z.rel;
+    z.s.l.n = z.nl;
+    z.s.l.i = z.li;
+    z.s.l.j = z.lj;
+    z.s.l.g = flags & 32 ? NULL : z.g;
+    if (flags & 32) z.s.l.g_all = CDR(fz_num(in, 0, 3));
+    z.s.max_substeps = 20000; /* the fuzzer's own bound on one call's work */
+    if (flags & 64) {
+        static const int subs[] = {1, 10, 1000, 20000, 0, -1};
+        z.s.cg_tol = fz_num(in, 1e-14, 1e-6);
+        z.s.cg_max_iter = fz_int(in, -1, 3000);
+        z.s.max_substeps = subs[fz_pick(in, 6)];
+    }
+    z.e = cd_default_exposure();
+    z.e.k_surface = fz_chance(in, 32) ? NULL : z.ksurf;
+    z.e.open_i = fz_chance(in, 128) ? NULL : z.oi;
+    z.e.open_j = fz_chance(in, 128) ? NULL : z.oj;
+    z.e.open_all = CDR(fz_num(in, 0, 2));
+    z.e.k_env = z.kenv;
+    z.e.role = z.role;
+    z.e.g = z.g;
+    cdz_work(&z, in);
+    fz_note("cd: n %d, links %d, flags %d", z.n, z.nl, flags);
+
+    for (ops = 0; ops < 32 && fz_more(in); ++ops) {
+        fz_snap sn;
+        int op = fz_pick(in, 13), st;
+        long where = -7;
+        memset(&sn, 0, sizeof sn);
+        switch (op) {
+        case 0: /* cd_check writes nothing of the caller's */
+            cdz_keep(&sn, &z, 1);
+            st = cd_check(&z.s, &where);
+            fz_note("cd_check -> %d at %ld", st, where);
+            FZ_ASSERT(st == CD_OK ? where == -1 : (where >= -1 && where < (z.n > z.nl ? z.n : z.nl)));
+            FZ_SAME(&sn, "cd_check", st);
+            break;
+        case 1: { /* cd_prepare: a limit > 0, or nothing changed */
+            cdz_keep(&sn, &z, 1);
+            st = cd_prepare(&z.s);
+            fz_note("cd_prepare -> %d, dt_max %.17g", st, z.s.dt_max);
+            if (st == CD_OK) {
+                FZ_ASSERT(z.s.dt_max > 0); /* and not NaN */
+                fz_drop(&sn);
+            } else
+                FZ_SAME(&sn, "cd_prepare", st);
+            break;
+        }
+        case 2: { /* cd_stable_dt */
+            double dt = -5;
+            cdz_keep(&sn, &z, 1);
+            st = cd_stable_dt(&z.s, &dt);
+            fz_note("cd_stable_dt -> %d, %.17g", st, dt);
+            FZ_ASSERT(st == CD_OK ? dt > 0 : dt == -5);
+            FZ_SAME(&sn, "cd_stable_dt", st);
+            break;
+        }
+        case 3:
+        case 4: { /* cd_step / cd_advance with a method (4: an unknown one) */
+            int adv = op == 4, mi = fz_pick(in, 5);
+            cd_method m = mi < 4 ? (cd_method)mi : (cd_method)(fz_chance(in, 128) ? 4 : -1);
+            double dt = cdz_dt(in, z.s.dt_max), total0 = 0, scale0 = 0, dtm = z.s.dt_max;
+            int had = cdz_total(&z, &total0, &scale0), finite0 = cdz_state_finite(&z);
+            cdz_keep(&sn, &z, 1);
+            z.s.last_iterations = -1;
+            st = adv ? cd_advance(&z.s, m, dt) : cd_step(&z.s, m, dt);
+            fz_note("%s(method %d, dt %.17g) -> %d, iterations %d", adv ? "cd_advance" : "cd_step", (int)m, dt, st,
+                    z.s.last_iterations);
+            if (st == CD_OK && !finite0 && (dt == 0 || (adv && m == CD_EULER && z.s.last_iterations == 0))) {
+                /* a step of length 0 leaves a non-finite state as it found it (CD_EULER refuses it) */
+                FZ_KNOWN(0, "F5");
+                fz_drop(&sn);
+            } else if (st == CD_OK) {
+                FZ_ASSERT(memcmp(&dtm, &z.s.dt_max, sizeof dtm) == 0);
+                cdz_after_ok_step(&z, "step", had, total0, scale0);
+                fz_drop(&sn);
+            } else if (adv && m == CD_EULER && z.s.last_iterations > 0) {
+                /* documented: the state after the sub-steps before the failing one */
+                cdz_after_ok_step(&z, "advance", 0, 0, 0);
+                fz_drop(&sn);
+            } else
+                FZ_SAME(&sn, adv ? "cd_advance" : "cd_step", st);
+            break;
+        }
+        case 5: { /* cd_get_stats */
+            cd_stats out;
+            memset(&out, 0x5a, sizeof out);
+            cdz_keep(&sn, &z, 1);
+            st = cd_get_stats(&z.s, &out);
+            fz_note("cd_get_stats -> %d", st);
+            if (st == CD_OK) {
+                FZ_ASSERT(fz_finite(out.held) && fz_finite(out.released) && fz_finite(out.rounding) &&
+                          fz_finite(out.total));
+            } else {
+                unsigned char junk[sizeof out];
+                memset(junk, 0x5a, sizeof junk);
+                FZ_ASSERT(memcmp(junk, &out, sizeof out) == 0);
+            }
+            FZ_SAME(&sn, "cd_get_stats", st);
+            break;
+        }
+        case 6: { /* the host changes something */
+            int what = fz_pick(in, 16), i2 = z.n > 0 ? fz_pick(in, z.n) : 0, k2 = z.nl > 0 ? fz_pick(in, z.nl) : 0;
+            double v = fz_num(in, 0, 2);
+            fz_note("cd host change %d at %d/%d: %.17g", what, i2, k2, v);
+            switch (what) {
+            case 0: if (z.n) z.c[i2] = CDR(v); break;
+            case 1: if (z.n) z.m[i2] = CDR(v); break;
+            case 2: if (z.n) z.role[i2] = (unsigned char)fz_u8(in); break;
+            case 3: if (z.n) z.kenv[i2] = CDR(v); break;
+            case 4: if (z.n) z.cenv[i2] = CDR(v); break;
+            case 5: if (z.nl) z.g[k2] = CDR(v); break;
+            case 6: if (z.nl) z.li[k2] = fz_index(in, z.n); break;
+            case 7: if (z.nl) z.lj[k2] = fz_index(in, z.n); break;
+            case 8: z.s.p.measure_all = CDR(v); break;
+            case 9: z.s.l.g_all = CDR(v); break;
+            case 10: z.s.cg_tol = v; break;
+            case 11: z.s.cg_max_iter = fz_int(in, -2, 3000); break;
+            case 12: z.s.dt_max = fz_chance(in, 128) ? v : v * z.s.dt_max; break;
+            case 13: z.s.p.n = fz_int(in, 0, z.n); break;
+            case 14: z.s.l.n = fz_int(in, 0, z.nl); break;
+            default: /* views on or off */
+                switch (fz_pick(in, 5)) {
+                case 0: z.s.p.measure = z.s.p.measure ? NULL : z.m; break;
+                case 1: z.s.p.role = z.s.p.role ? NULL : z.role; break;
+                case 2: z.s.p.k_env = z.s.p.k_env ? NULL : z.kenv; break;
+                case 3: z.s.p.c_env = z.s.p.c_env ? NULL : z.cenv; break;
+                default: z.s.l.g = z.s.l.g ? NULL : z.g; break;
+                }
+            }
+            break;
+        }
+        case 7: { /* the surface rule, then the exposure */
+            int zc = fz_int(in, -1, 8);
+            double gv = fz_num(in, 0, 3);
+            fz_keep(&sn, "k_surface", z.ksurf, (size_t)z.n * sizeof(cd_real));
+            cdz_keep(&sn, &z, 1);
+            st = cd_surface_from_coordination(&z.s, zc, gv, z.ksurf);
+            fz_note("cd_surface_from_coordination(z %d, g %.17g) -> %d", zc, gv, st);
+            if (st != CD_OK) {
+                FZ_SAME(&sn, "cd_surface_from_coordination", st);
+                break;
+            }
+            for (i = 0; i < z.s.p.n; ++i) FZ_ASSERT(fz_finite((double)z.ksurf[i]) && z.ksurf[i] >= 0);
+            fz_drop(&sn);
+            /* fall through to the exposure */
+        }
+        /* fall through */
+        case 8: {
+            cdz_keep(&sn, &z, 1);
+            st = cd_expose_surface(&z.s, &z.e);
+            fz_note("cd_expose_surface -> %d", st);
+            if (st == CD_OK) {
+                FZ_ASSERT(z.s.dt_max == 0);
+                fz_drop(&sn);
+            } else
+                FZ_SAME(&sn, "cd_expose_surface", st);
+            break;
+        }
+        case 9: { /* open broken links */
+            int count = fz_int(in, 0, 8), opened = -3;
+            for (k = 0; k < count; ++k) z.open[k] = fz_index(in, z.nl);
+            cdz_keep(&sn, &z, 1);
+            st = cd_open_links(&z.s, &z.e, fz_chance(in, 8) ? NULL : z.open, count, &opened);
+            fz_note("cd_open_links(count %d) -> %d, opened %d, dt_max %.17g", count, st, opened, z.s.dt_max);
+            if (st == CD_OK) {
+                FZ_ASSERT(opened >= 0 && opened <= count);
+                FZ_ASSERT(opened == 0 || z.s.dt_max > 0);
+                fz_drop(&sn);
+            } else {
+                FZ_ASSERT(opened == -3);
+                FZ_SAME(&sn, "cd_open_links", st);
+            }
+            break;
+        }
+        case 10: /* a new work block */
+            cdz_work(&z, in);
+            fz_note("cd work %zu bytes at %p", z.s.work_bytes, z.s.work);
+            break;
+        case 11: { /* the exposure's views: the host may point them elsewhere */
+            int what = fz_pick(in, 4);
+            fz_note("cd exposure change %d", what);
+            if (what == 0) z.e.k_env = z.e.k_env ? NULL : z.kenv;
+            if (what == 1) z.e.g = z.e.g ? NULL : z.g;
+            if (what == 2) z.e.open_all = CDR(fz_num(in, 0, 2));
+            if (what == 3 && z.nl) z.oi[fz_pick(in, z.nl)] = CDR(fz_num(in, 0, 2));
+            break;
+        }
+        default: { /* rkl2 stage count */
+            double dt = fz_num(in, 0, 100), dtm = fz_num(in, 0, 1);
+            int stg = cd_rkl2_stages(dt, dtm);
+            fz_note("cd_rkl2_stages(%.17g, %.17g) -> %d", dt, dtm, stg);
+            break;
+        }
+        }
+    }
+    free(z.c); free(z.m); free(z.kenv); free(z.cenv); free(z.ksurf); free(z.role); free(z.rel);
+    free(z.g); free(z.oi); free(z.oj); free(z.li); free(z.lj); free(z.open); free(z.raw);
+}
+
+/* =====================================================================================
+   1. dem.h: mechanics
+   ===================================================================================== */
+
+#define DZ_N 9
+#define DZ_B 24
+
+typedef struct demz {
+    int n, nb, nw, cap, bcap;
+    dem_real *x, *y, *vx, *vy, *th, *om, *fx, *fy, *tq, *rad, *mass, *inert, *fxe, *fye, *tqe;
+    unsigned char *flag;
+    int *bi, *bj, *blist;
+    dem_real *rest, *ai, *aj, *strength;
+    unsigned char *broken;
+    dem_real *px, *py, *nx, *ny, *wvx, *wvy, *wmass, *wfex, *wfey, *wfx, *wfy;
+    unsigned char *wmode;
+    int *ci, *cj, *cb;
+    dem_real *cut;
+    void *raw;
+    dem_system s;
+} demz;
+
+static void demz_work(demz *z, fz_in *in) {
+    size_t need = dem_work_bytes(&z->s);
+    free(z->raw);
+    z->s.work = fz_work(in, need, &z->s.work_bytes, &z->raw);
+}
+
+/* the caller's arrays and the counters a failed call must leave alone */
+static void demz_keep(fz_snap *sn, const demz *z) {
+    size_t n = (size_t)z->n * sizeof(dem_real), nb = (size_t)z->nb, nw = (size_t)z->nw * sizeof(dem_real);
+    size_t cap = (size_t)z->cap;
+    fz_keep(sn, "x", z->x, n); fz_keep(sn, "y", z->y, n);
+    fz_keep(sn, "vx", z->vx, n); fz_keep(sn, "vy", z->vy, n);
+    fz_keep(sn, "theta", z->th, n); fz_keep(sn, "omega", z->om, n);
+    fz_keep(sn, "fx", z->fx, n); fz_keep(sn, "fy", z->fy, n); fz_keep(sn, "torque", z->tq, n);
+    fz_keep(sn, "radius", z->rad, n); fz_keep(sn, "mass", z->mass, n); fz_keep(sn, "inertia", z->inert, n);
+    fz_keep(sn, "bond i", z->bi, nb * sizeof(int)); fz_keep(sn, "bond j", z->bj, nb * sizeof(int));
+    fz_keep(sn, "rest", z->rest, nb * sizeof(dem_real));
+    fz_keep(sn, "ai", z->ai, nb * sizeof(dem_real)); fz_keep(sn, "aj", z->aj, nb * sizeof(dem_real));
+    fz_keep(sn, "broken", z->broken, nb);
+    fz_keep(sn, "wall px", z->px, nw); fz_keep(sn, "wall py", z->py, nw);
+    fz_keep(sn, "wall vx", z->wvx, nw); fz_keep(sn, "wall vy", z->wvy, nw);
+    fz_keep(sn, "wall fx", z->wfx, nw); fz_keep(sn, "wall fy", z->wfy, nw);
+    fz_keep(sn, "contact i", z->ci, cap * sizeof(int)); fz_keep(sn, "contact j", z->cj, cap * sizeof(int));
+    fz_keep(sn, "contact bond", z->cb, cap * sizeof(int)); fz_keep(sn, "contact ut", z->cut, cap * sizeof(dem_real));
+    fz_keep(sn, "c.n", &z->s.c.n, sizeof z->s.c.n);
+    fz_keep(sn, "t", &z->s.t, sizeof z->s.t);
+    fz_keep(sn, "n_broken_total", &z->s.n_broken_total, sizeof z->s.n_broken_total);
+    fz_keep(sn, "rebuilds", &z->s.rebuilds, sizeof z->s.rebuilds);
+}
+
+static void demz_finite(const demz *z) {
+    int i, k;
+    for (i = 0; i < z->s.p.n; ++i) {
+        FZ_ASSERT(fz_finite((double)z->x[i]) && fz_finite((double)z->y[i]));
+        FZ_ASSERT(fz_finite((double)z->vx[i]) && fz_finite((double)z->vy[i]));
+        FZ_ASSERT(fz_finite((double)z->th[i]) && fz_finite((double)z->om[i]));
+        FZ_ASSERT(fz_finite((double)z->fx[i]) && fz_finite((double)z->fy[i]) && fz_finite((double)z->tq[i]));
+    }
+    for (k = 0; k < z->s.w.n; ++k) {
+        FZ_ASSERT(fz_finite((double)z->px[k]) && fz_finite((double)z->py[k]));
+        FZ_ASSERT(fz_finite((double)z->wvx[k]) && fz_finite((double)z->wvy[k]));
+        FZ_ASSERT(fz_finite((double)z->wfx[k]) && fz_finite((double)z->wfy[k]));
+    }
+    FZ_ASSERT(z->s.c.n >= 0 && z->s.c.n <= z->s.c.cap);
+    for (k = 0; k < z->s.c.n; ++k) FZ_ASSERT(fz_finite((double)z->cut[k]));
+}
+
+static double demz_dt(fz_in *in, const demz *z) {
+    static const double f[] = {0.1, 0.15, 0.2, 0.5, 1, 1.001, 2, 10, 0};
+    double dc = 0;
+    unsigned b = fz_u8(in);
+    if (b < 224 && dem_critical_dt(&z->s, &dc) == DEM_OK && fz_finite(dc))
+        return f[b % (sizeof f / sizeof f[0])] * dc;
+    return fz_num(in, 1e-4, 0.1);
+}
+
+/* one dem_step, checked: OK -> finite; a failure before moving -> nothing changed;
+   after moving (documented) -> t advanced by dt */
+static int demz_step(demz *z, double dt) {
+    fz_snap sn;
+    double t0 = z->s.t, t1 = t0 + dt;
+    unsigned char *was = (unsigned char *)fz_alloc((size_t)z->nb, 1);
+    int st, k, taken;
+    const char *what;
+    memset(&sn, 0, sizeof sn);
+    memcpy(was, z->broken, (size_t)z->nb);
+    demz_keep(&sn, z);
+    st = dem_step(&z->s, dt);
+    what = fz_changed(&sn);
+    taken = z->s.t != t0 || (what && (st == DEM_ERR_NON_FINITE || st == DEM_ERR_BLOW_UP || st == DEM_ERR_CAPACITY ||
+                                      st == DEM_ERR_BAD_BOND || st == DEM_ERR_NOT_PREPARED));
+    if (st != DEM_OK || fz_tracing) fz_note("dem_step(%.17g) -> %d%s", dt, st, taken ? " (taken)" : "");
+    if (st == DEM_OK || taken) {
+        FZ_ASSERT(memcmp(&z->s.t, &t1, sizeof t1) == 0);
+        for (k = 0; k < z->nb; ++k) FZ_ASSERT(z->broken[k] >= was[k]); /* never set back */
+        if (st == DEM_OK) demz_finite(z);
+        if (st == DEM_ERR_CAPACITY) FZ_ASSERT(z->s.n_broken > z->s.broken_cap);
+        if (st != DEM_OK)
+            FZ_ASSERT(st == DEM_ERR_NON_FINITE || st == DEM_ERR_BLOW_UP || st == DEM_ERR_CAPACITY ||
+                      st == DEM_ERR_BAD_BOND || st == DEM_ERR_NOT_PREPARED);
+        fz_drop(&sn);
+    } else
+        FZ_SAME(&sn, "dem_step", st);
+    free(was);
+    return st;
+}
+
+static void demz_builders(fz_in *in) {
+    /* dem_random_pack runs thousands of steps (a second at -O2, a minute under the
+       sanitizers): only with FUZZ_API_PACK set; tests/test_fuzz_findings.c sweeps it */
+    static int pack = -1;
+    int which, st, np = -9, nl = -9, k;
+    if (pack < 0) pack = getenv("FUZZ_API_PACK") != NULL;
+    which = pack ? fz_pick(in, 3) : fz_pick(in, 2);
+    fz_snap sn;
+    memset(&sn, 0, sizeof sn);
+    if (which == 0) {
+        static const int big[] = {0, -1, 1, 2, 3, 46341, 65536, INT_MAX};
+        dem_hex h = dem_default_hex();
+        h.rows = fz_chance(in, 200) ? fz_int(in, -1, 12) : big[fz_pick(in, 8)];
+        h.cols = fz_chance(in, 200) ? fz_int(in, -1, 12) : big[fz_pick(in, 8)];
+        h.radius = DMR(fz_num(in, 0.5, 2));
+        h.periodic_x = fz_chance(in, 240) ? fz_pick(in, 2) : fz_int(in, -3, 3);
+        st = dem_hex_counts(&h, &np, &nl);
+        fz_note("dem_hex_counts(%d x %d, r %.17g, periodic %d) -> %d: %d, %d", h.rows, h.cols, (double)h.radius,
+                h.periodic_x, st, np, nl);
+        if (st == DEM_OK) FZ_ASSERT(np >= 0 && nl >= 0);
+        {
+            int capn = st == DEM_OK && np <= 200 && fz_chance(in, 200) ? np : fz_int(in, 0, 16);
+            int capl = st == DEM_OK && nl <= 600 && fz_chance(in, 200) ? nl : fz_int(in, 0, 40);
+            dem_real *x = (dem_real *)fz_alloc((size_t)capn, sizeof(dem_real));
+            dem_real *y = (dem_real *)fz_alloc((size_t)capn, sizeof(dem_real));
+            int *row = (int *)fz_alloc((size_t)capn, sizeof(int));
+            int *li = (int *)fz_alloc((size_t)capl, sizeof(int)), *lj = (int *)fz_alloc((size_t)capl, sizeof(int));
+            fz_keep(&sn, "x", x, (size_t)capn * sizeof(dem_real)); fz_keep(&sn, "y", y, (size_t)capn * sizeof(dem_real));
+            fz_keep(&sn, "row", row, (size_t)capn * sizeof(int));
+            fz_keep(&sn, "li", li, (size_t)capl * sizeof(int)); fz_keep(&sn, "lj", lj, (size_t)capl * sizeof(int));
+            st = dem_hex_build(&h, x, y, fz_chance(in, 64) ? NULL : row, capn, li, lj, capl);
+            fz_note("dem_hex_build(cap %d, %d) -> %d", capn, capl, st);
+            if (st == DEM_OK) {
+                FZ_ASSERT(np <= capn && nl <= capl);
+                for (k = 0; k < np; ++k) FZ_ASSERT(fz_finite((double)x[k]) && fz_finite((double)y[k]));
+                for (k = 0; k < nl; ++k) FZ_ASSERT(li[k] >= 0 && li[k] < np && lj[k] >= 0 && lj[k] < np && li[k] != lj[k]);
+                fz_drop(&sn);
+            } else
+                FZ_SAME(&sn, "dem_hex_build", st);
+            free(x); free(y); free(row); free(li); free(lj);
+        }
+    } else if (which == 1) {
+        dem_disc d = dem_default_disc();
+        d.radius = fz_num(in, 0, 6);
+        d.disk_radius = DMR(fz_num(in, 0.5, 2));
+        /* counting is O(disks): at most ~1e5 of them here, so that a run stays fast */
+        if (d.radius > 0 && d.disk_radius > 0 && d.radius / (double)d.disk_radius > 300 && d.radius < 1e6)
+            d.disk_radius = DMR(d.radius / 300);
+        st = dem_disc_counts(&d, &np, &nl);
+        fz_note("dem_disc_counts(R %.17g, r %.17g) -> %d: %d, %d", d.radius, (double)d.disk_radius, st, np, nl);
+        if (st == DEM_OK) FZ_ASSERT(np >= 0 && nl >= 0);
+        {
+            int capn = st == DEM_OK && np <= 400 && fz_chance(in, 200) ? np : fz_int(in, 0, 16);
+            int capl = st == DEM_OK && nl <= 1200 && fz_chance(in, 200) ? nl : fz_int(in, 0, 40);
+            dem_real *x = (dem_real *)fz_alloc((size_t)capn, sizeof(dem_real));
+            dem_real *y = (dem_real *)fz_alloc((size_t)capn, sizeof(dem_real));
+            unsigned char *lost = (unsigned char *)fz_alloc((size_t)capn, 1);
+            int *li = (int *)fz_alloc((size_t)capl, sizeof(int)), *lj = (int *)fz_alloc((size_t)capl, sizeof(int));
+            fz_keep(&sn, "x", x, (size_t)capn * sizeof(dem_real)); fz_keep(&sn, "y", y, (size_t)capn * sizeof(dem_real));
+            fz_keep(&sn, "lost", lost, (size_t)capn);
+            fz_keep(&sn, "li", li, (size_t)capl * sizeof(int)); fz_keep(&sn, "lj", lj, (size_t)capl * sizeof(int));
+            st = dem_disc_build(&d, x, y, fz_chance(in, 64) ? NULL : lost, capn, li, lj, capl);
+            fz_note("dem_disc_build(cap %d, %d) -> %d", capn, capl, st);
+            if (st == DEM_OK) {
+                FZ_ASSERT(np <= capn && nl <= capl);
+                for (k = 0; k < np; ++k) FZ_ASSERT(fz_finite((double)x[k]) && fz_finite((double)y[k]));
+                for (k = 0; k < nl; ++k) FZ_ASSERT(li[k] >= 0 && li[k] < np && lj[k] >= 0 && lj[k] < np && li[k] != lj[k]);
+                fz_drop(&sn);
+            } else
+                FZ_SAME(&sn, "dem_disc_build", st);
+            free(x); free(y); free(lost); free(li); free(lj);
+        }
+    } else {
+        dem_pack_spec sp = dem_default_pack_spec();
+        size_t bytes;
+        void *raw, *w;
+        double box[4] = {-1, -1, -1, -1};
+        int n;
+        /* n = 1 and some equal-radius sets fail (findings F1 in the report), and a
+           pack takes seconds under the sanitizers: few and small here */
+        static const int ns[] = {-1, 0, 2, 3};
+        sp.n = ns[fz_pick(in, 4)];
+        sp.r_min = fz_num(in, 0.1, 1);
+        sp.r_max = fz_chance(in, 200) ? sp.r_min * fz_num(in, 1, 2) : fz_num(in, 0, 2);
+        sp.aspect = fz_num(in, 0.3, 3);
+        sp.seed = fz_u16(in);
+        n = sp.n > 0 ? sp.n : 0;
+        w = fz_work(in, dem_pack_work_bytes(sp.n), &bytes, &raw);
+        {
+            dem_real *x = (dem_real *)fz_alloc((size_t)n, sizeof(dem_real));
+            dem_real *y = (dem_real *)fz_alloc((size_t)n, sizeof(dem_real));
+            dem_real *r = (dem_real *)fz_alloc((size_t)n, sizeof(dem_real));
+            st = dem_random_pack(&sp, x, y, r, w, bytes, box);
+            fz_note("dem_random_pack(n %d, r %.17g..%.17g, aspect %.17g) -> %d", sp.n, sp.r_min, sp.r_max, sp.aspect, st);
+            if (st == DEM_OK) {
+                for (k = 0; k < n; ++k)
+                    FZ_ASSERT(fz_finite((double)x[k]) && fz_finite((double)y[k]) && fz_finite((double)r[k]) && r[k] > 0);
+                for (k = 0; k < 4; ++k) FZ_ASSERT(fz_finite(box[k]));
+            }
+            FZ_KNOWN(st != DEM_ERR_BLOW_UP && st != DEM_ERR_NON_FINITE, "F1"); /* "never expected" */
+            free(x); free(y); free(r);
+        }
+        free(raw);
+    }
+}
+
+static void demz_run(fz_in *in) {
+    demz z;
+    int i, k, ops, flags, per_row;
+    double r0, speed;
+    memset(&z, 0, sizeof z);
+    if (fz_chance(in, 24)) {
+        demz_builders(in);
+        return;
+    }
+    z.n = fz_int(in, 0, DZ_N);
+    z.nw = fz_int(in, 0, 3);
+#define DZ_ALLOC(p, cnt, T) (p) = (T *)fz_alloc((size_t)(cnt), sizeof(T))
+    DZ_ALLOC(z.x, z.n, dem_real); DZ_ALLOC(z.y, z.n, dem_real); DZ_ALLOC(z.vx, z.n, dem_real);
+    DZ_ALLOC(z.vy, z.n, dem_real); DZ_ALLOC(z.th, z.n, dem_real); DZ_ALLOC(z.om, z.n, dem_real);
+    DZ_ALLOC(z.fx, z.n, dem_real); DZ_ALLOC(z.fy, z.n, dem_real); DZ_ALLOC(z.tq, z.n, dem_real);
+    DZ_ALLOC(z.rad, z.n, dem_real); DZ_ALLOC(z.mass, z.n, dem_real); DZ_ALLOC(z.inert, z.n, dem_real);
+    DZ_ALLOC(z.fxe, z.n, dem_real); DZ_ALLOC(z.fye, z.n, dem_real); DZ_ALLOC(z.tqe, z.n, dem_real);
+    DZ_ALLOC(z.flag, z.n, unsigned char);
+    r0 = fz_num(in, 0.5, 1.5);
+    per_row = fz_int(in, 1, 4);
+    for (i = 0; i < z.n; ++i) {
+        int row = i / per_row, col = i % per_row;
+        double gap = fz_chance(in, 200) ? 0 : fz_num(in, -0.2, 0.2);
+        z.x[i] = DMR(r0 * (1 + 2 * col + (row % 2)) + gap * r0);
+        z.y[i] = DMR(r0 * (1 + 1.7320508075688772 * row));
+        if (fz_chance(in, 12)) z.x[i] = DMR(fz_num(in, 0, 10));
+        if (fz_chance(in, 12)) z.y[i] = DMR(fz_num(in, 0, 10));
+        z.rad[i] = DMR(fz_chance(in, 240) ? r0 : fz_num(in, 0.1, 2));
+        z.mass[i] = DMR(fz_chance(in, 240) ? 3.14159265358979 * r0 * r0 : fz_num(in, 0.1, 5));
+        z.inert[i] = DMR(fz_chance(in, 240) ? 0.5 * (double)z.mass[i] * (double)z.rad[i] * (double)z.rad[i]
+                                            : fz_num(in, 0.1, 5));
+        if (fz_chance(in, 40)) { z.vx[i] = DMR(fz_num(in, -1, 1)); z.vy[i] = DMR(fz_num(in, -1, 1)); }
+        if (fz_chance(in, 24)) z.om[i] = DMR(fz_num(in, -1, 1));
+        if (fz_chance(in, 16)) z.th[i] = DMR(fz_num(in, -4, 4));
+        z.flag[i] = (unsigned char)(fz_chance(in, 230) ? 0 : fz_chance(in, 200) ? 1 : fz_u8(in));
+        z.fxe[i] = DMR(fz_num(in, -0.1, 0.1)); z.fye[i] = DMR(fz_num(in, -0.1, 0.1)); z.tqe[i] = DMR(fz_num(in, -0.1, 0.1));
+    }
+    /* bonds: every touching pair, or indices from the input */
+    z.bi = (int *)fz_alloc(DZ_B, sizeof(int));
+    z.bj = (int *)fz_alloc(DZ_B, sizeof(int));
+    if (fz_chance(in, 180)) {
+        for (i = 0; i < z.n && z.nb < DZ_B; ++i)
+            for (k = i + 1; k < z.n && z.nb < DZ_B; ++k) {
+                double dx = (double)z.x[k] - (double)z.x[i], dy = (double)z.y[k] - (double)z.y[i];
+                if (dx * dx + dy * dy < 4.4 * r0 * r0) { z.bi[z.nb] = i; z.bj[z.nb] = k; z.nb++; }
+            }
+    } else {
+        z.nb = fz_int(in, 0, 12);
+        for (k = 0; k < z.nb; ++k) { z.bi[k] = fz_index(in, z.n); z.bj[k] = fz_index(in, z.n); }
+    }
+    DZ_ALLOC(z.rest, z.nb, dem_real); DZ_ALLOC(z.ai, z.nb, dem_real); DZ_ALLOC(z.aj, z.nb, dem_real);
+    DZ_ALLOC(z.strength, z.nb, dem_real); DZ_ALLOC(z.broken, z.nb, unsigned char);
+    for (k = 0; k < z.nb; ++k) z.strength[k] = DMR(fz_chance(in, 240) ? fz_num(in, 0.7, 1.3) : fz_num(in, -1, 1));
+    /* walls: a floor, a roof and a side; moving towards the disks at `speed` */
+    DZ_ALLOC(z.px, z.nw, dem_real); DZ_ALLOC(z.py, z.nw, dem_real); DZ_ALLOC(z.nx, z.nw, dem_real);
+    DZ_ALLOC(z.ny, z.nw, dem_real); DZ_ALLOC(z.wvx, z.nw, dem_real); DZ_ALLOC(z.wvy, z.nw, dem_real);
+    DZ_ALLOC(z.wmass, z.nw, dem_real); DZ_ALLOC(z.wfex, z.nw, dem_real); DZ_ALLOC(z.wfey, z.nw, dem_real);
+    DZ_ALLOC(z.wfx, z.nw, dem_real); DZ_ALLOC(z.wfy, z.nw, dem_real); DZ_ALLOC(z.wmode, z.nw, unsigned char);
+    speed = fz_num(in, 0, 0.5);
+    for (k = 0; k < z.nw; ++k) {
+        double top = 0;
+        for (i = 0; i < z.n; ++i) if ((double)z.y[i] + (double)z.rad[i] > top) top = (double)z.y[i] + (double)z.rad[i];
+        if (k == 0) { z.ny[k] = 1; z.wvy[k] = DMR(speed); }
+        if (k == 1) { z.ny[k] = -1; z.py[k] = DMR(top); z.wvy[k] = DMR(-speed); }
+        if (k == 2) { z.nx[k] = 1; }
+        if (fz_chance(in, 12)) { z.nx[k] = DMR(fz_num(in, -1, 1)); z.ny[k] = DMR(fz_num(in, -1, 1)); }
+        z.wmode[k] = (unsigned char)(fz_chance(in, 220) ? 0 : fz_chance(in, 200) ? 1 : fz_u8(in));
+        z.wmass[k] = DMR(fz_num(in, 0.5, 10));
+        z.wfex[k] = DMR(fz_num(in, -1, 1)); z.wfey[k] = DMR(fz_num(in, -1, 1));
+    }
+    {
+        static const int caps[] = {0, 1, 3, -1, -2};
+        int c = fz_pick(in, 8);
+        z.cap = c < 5 ? caps[c] : 4 * z.n + 16;
+        if (z.cap == -1) z.cap = 8 * z.n + 64;
+        if (z.cap == -2) z.cap = z.n + 1;
+        c = fz_pick(in, 4);
+        z.bcap = c == 0 ? 0 : c == 1 ? 1 : z.nb;
+    }
+    DZ_ALLOC(z.ci, z.cap, int); DZ_ALLOC(z.cj, z.cap, int); DZ_ALLOC(z.cb, z.cap, int); DZ_ALLOC(z.cut, z.cap, dem_real);
+    DZ_ALLOC(z.blist, z.bcap, int);
+#undef DZ_ALLOC
+    flags = (int)fz_u8(in);
+    z.s = dem_default_system();
+    z.s.p.n = z.n; z.s.p.x = z.x; z.s.p.y = z.y; z.s.p.vx = z.vx; z.s.p.vy = z.vy;
+    z.s.p.theta = z.th; z.s.p.omega = z.om; z.s.p.fx = z.fx; z.s.p.fy = z.fy; z.s.p.torque = z.tq;
+    z.s.p.radius = z.rad; z.s.p.mass = z.mass; z.s.p.inertia = z.inert;
+    z.s.p.flag = flags & 1 ? z.flag : NULL;
+    if (flags & 2) { z.s.p.fx_ext = z.fxe; z.s.p.fy_ext = z.fye; z.s.p.torque_ext = z.tqe; }
+    z.s.b.n = z.nb; z.s.b.i = z.bi; z.s.b.j = z.bj; z.s.b.rest = z.rest; z.s.b.ai = z.ai; z.s.b.aj = z.aj;
+    z.s.b.broken = z.broken; z.s.b.strength = flags & 4 ? z.strength : NULL;
+    z.s.w.n = z.nw; z.s.w.px = z.px; z.s.w.py = z.py; z.s.w.nx = z.nx; z.s.w.ny = z.ny;
+    z.s.w.vx = z.wvx; z.s.w.vy = z.wvy; z.s.w.fx = z.wfx; z.s.w.fy = z.wfy;
+    if (flags & 8) { z.s.w.mode = z.wmode; z.s.w.mass = z.wmass; z.s.w.fext_x = z.wfex; z.s.w.fext_y = z.wfey; }
+    z.s.c.cap = z.cap; z.s.c.i = z.ci; z.s.c.j = z.cj; z.s.c.bond = z.cb; z.s.c.ut = z.cut;
+    z.s.broken_list = z.blist; z.s.broken_cap = z.bcap;
+    {
+        dem_params *q = &z.s.prm;
+        double kn = fz_num(in, 10, 1e4);
+        q->contact_kn = kn; q->contact_kt = 0.25 * kn;
+        q->bond_kn = kn; q->bond_ks = 0.2 * kn; q->bond_kb = 0.2 * kn * r0 * r0;
+        q->bond_tensile_strength = fz_chance(in, 200) ? fz_num(in, 0.01, 10) * kn * 1e-3 : HUGE_VAL;
+        q->bond_shear_strength = fz_chance(in, 200) ? fz_num(in, 0.01, 10) * kn * 1e-3 : HUGE_VAL;
+        q->restitution = fz_num(in, 0.1, 1);
+        q->friction = fz_num(in, 0, 1); q->wall_friction = fz_num(in, 0, 1);
+        q->local_damping = fz_num(in, 0, 0.9);
+        q->skin = fz_num(in, 0.05, 0.5) * r0;
+        if (flags & 16) {
+            int what = fz_pick(in, 12);
+            double v = fz_num(in, 0, 1);
+            switch (what) {
+            case 0: q->contact_kn = v; break;
+            case 1: q->contact_kt = v; break;
+            case 2: q->bond_ks = v; break;
+            case 3: q->bond_kb = v; break;
+            case 4: q->bond_lambda = v; break;
+            case 5: q->viscous_damping = v; break;
+            case 6: q->gravity_y = -v; break;
+            case 7: q->rotation = fz_int(in, -1, 2); break;
+            case 8: q->allow_large_dt = fz_int(in, -1, 2); break;
+            case 9: q->restitution = v; break;
+            case 10: q->skin = v; break;
+            default: q->local_damping = v; break;
+            }
+        }
+    }
+    demz_work(&z, in);
+    fz_note("dem: n %d, bonds %d, walls %d, cap %d, broken cap %d, flags %d", z.n, z.nb, z.nw, z.cap, z.bcap, flags);
+
+    for (ops = 0; ops < 24 && fz_more(in); ++ops) {
+        fz_snap sn;
+        int op = fz_pick(in, 12), st;
+        long where = -7;
+        memset(&sn, 0, sizeof sn);
+        switch (op) {
+        case 0:
+        case 1: /* the checks write nothing of the caller's */
+            demz_keep(&sn, &z);
+            st = op == 0 ? dem_check(&z.s, &where) : dem_check_unbonded(&z.s, &where);
+            fz_note("%s -> %d at %ld", op == 0 ? "dem_check" : "dem_check_unbonded", st, where);
+            FZ_ASSERT(st == DEM_OK ? where == -1 : where >= -1 && where < (z.n > z.nb ? (z.n > z.nw ? z.n : z.nw) : (z.nb > z.nw ? z.nb : z.nw)));
+            FZ_SAME(&sn, "dem_check", st);
+            break;
+        case 2: /* bond at the present positions */
+            demz_keep(&sn, &z);
+            st = dem_bonds_init(&z.s);
+            fz_note("dem_bonds_init -> %d", st);
+            if (st == DEM_OK) {
+                for (k = 0; k < z.s.b.n; ++k) FZ_ASSERT(z.rest[k] > 0 && fz_finite((double)z.rest[k]) && !z.broken[k]);
+                fz_drop(&sn);
+            } else
+                FZ_SAME(&sn, "dem_bonds_init", st);
+            break;
+        case 3: { /* dem_prepare: dem_check's statuses change nothing */
+            int chk = dem_check(&z.s, NULL);
+            demz_keep(&sn, &z);
+            st = dem_prepare(&z.s);
+            fz_note("dem_prepare -> %d (dem_check %d)", st, chk);
+            if (chk != DEM_OK) {
+                FZ_ASSERT(st == chk);
+                FZ_SAME(&sn, "dem_prepare", st);
+            } else {
+                if (st == DEM_OK) demz_finite(&z);
+                fz_drop(&sn);
+            }
+            break;
+        }
+        case 4:
+        case 5: { /* steps */
+            int steps = op == 4 ? 1 : fz_int(in, 1, 300);
+            double dt = demz_dt(in, &z);
+            for (k = 0; k < steps; ++k)
+                if (demz_step(&z, dt) != DEM_OK) break;
+            fz_note("dem: %d of %d steps, t %.17g, %ld broken", k, steps, z.s.t, z.s.n_broken_total);
+            break;
+        }
+        case 6: { /* read-backs */
+            dem_stats es;
+            dem_bond_state bs;
+            double dc = -3;
+            int kb = fz_index(in, z.nb);
+            demz_keep(&sn, &z);
+            st = dem_get_stats(&z.s, &es);
+            fz_note("dem_get_stats -> %d", st);
+            st = dem_critical_dt(&z.s, &dc);
+            fz_note("dem_critical_dt -> %d, %.17g", st, dc);
+            if (st == DEM_OK && dc == 0) FZ_KNOWN(0, "F4"); /* m / k or I / (k r^2 + kb) underflows */
+            else FZ_ASSERT(st == DEM_OK ? dc > 0 : dc == -3);
+            st = dem_bond_state_of(&z.s, kb, &bs);
+            fz_note("dem_bond_state_of(%d) -> %d", kb, st);
+            FZ_SAME(&sn, "a read-back", st);
+            break;
+        }
+        case 7: { /* the host changes something */
+            int what = fz_pick(in, 20), i2 = z.n ? fz_pick(in, z.n) : 0, k2 = z.nb ? fz_pick(in, z.nb) : 0;
+            double v = fz_num(in, -1, 1);
+            fz_note("dem host change %d at %d/%d: %.17g", what, i2, k2, v);
+            switch (what) {
+            case 0: if (z.n) z.x[i2] = DMR(v * 3); break;
+            case 1: if (z.n) z.vy[i2] = DMR(v); break;
+            case 2: if (z.n) z.rad[i2] = DMR(v); break;
+            case 3: if (z.n) z.mass[i2] = DMR(v); break;
+            case 4: if (z.n) z.inert[i2] = DMR(v); break;
+            case 5: if (z.n) z.flag[i2] = (unsigned char)fz_u8(in); break;
+            case 6: if (z.nb) z.bi[k2] = fz_index(in, z.n); break;
+            case 7: if (z.nb) z.bj[k2] = fz_index(in, z.n); break;
+            case 8: if (z.nb) z.broken[k2] = (unsigned char)fz_u8(in); break;
+            case 9: if (z.nb) z.rest[k2] = DMR(v); break;
+            case 10: if (z.cap) { int e = fz_pick(in, z.cap); z.ci[e] = fz_index(in, z.n); z.cj[e] = fz_chance(in, 128) ? fz_index(in, z.n) : -1 - fz_pick(in, z.nw + 2); z.cb[e] = fz_index(in, z.nb); } break;
+            case 11: z.s.c.n = fz_int(in, -1, z.cap + 1); break;
+            case 12: if (z.nw) z.ny[fz_pick(in, z.nw)] = DMR(v); break;
+            case 13: if (z.nw) z.wvy[fz_pick(in, z.nw)] = DMR(v * 10); break;
+            case 14: z.s.prm.contact_kn = fz_num(in, 0, 1e4); break;
+            case 15: z.s.prm.skin = v; break;
+            case 16: z.s.prm.allow_large_dt = fz_int(in, 0, 1); break;
+            case 17: z.s.p.n = fz_int(in, 0, z.n); break;
+            case 18: z.s.b.n = fz_int(in, 0, z.nb); break;
+            default: if (z.n) z.fxe[i2] = DMR(v * 100); break;
+            }
+            break;
+        }
+        case 8: /* a new work block */
+            demz_work(&z, in);
+            fz_note("dem work %zu bytes at %p", z.s.work_bytes, z.s.work);
+            break;
+        case 9:
+            demz_builders(in);
+            break;
+        case 10: { /* broken-bond list and contact capacity views */
+            int what = fz_pick(in, 3);
+            fz_note("dem list change %d", what);
+            if (what == 0) z.s.broken_cap = fz_int(in, -1, z.bcap);
+            if (what == 1) z.s.broken_list = z.s.broken_list ? NULL : z.blist;
+            if (what == 2) z.s.c.cap = fz_int(in, 0, z.cap);
+            break;
+        }
+        default: { /* bonds, check, prepare, a run: the normal path */
+            st = dem_bonds_init(&z.s);
+            if (st == DEM_OK) st = dem_prepare(&z.s);
+            fz_note("dem set-up -> %d", st);
+            if (st == DEM_OK) {
+                double dt = demz_dt(in, &z);
+                int steps = fz_int(in, 1, 300);
+                for (k = 0; k < steps; ++k)
+                    if (demz_step(&z, dt) != DEM_OK) break;
+                fz_note("dem: %d of %d steps, t %.17g, %ld broken", k, steps, z.s.t, z.s.n_broken_total);
+            }
+            break;
+        }
+        }
+    }
+    free(z.x); free(z.y); free(z.vx); free(z.vy); free(z.th); free(z.om); free(z.fx); free(z.fy); free(z.tq);
+    free(z.rad); free(z.mass); free(z.inert); free(z.fxe); free(z.fye); free(z.tqe); free(z.flag);
+    free(z.bi); free(z.bj); free(z.blist); free(z.rest); free(z.ai); free(z.aj); free(z.strength); free(z.broken);
+    free(z.px); free(z.py); free(z.nx); free(z.ny); free(z.wvx); free(z.wvy); free(z.wmass); free(z.wfex);
+    free(z.wfey); free(z.wfx); free(z.wfy); free(z.wmode); free(z.ci); free(z.cj); free(z.cb); free(z.cut);
+    free(z.raw);
+}
+
+/* =====================================================================================
+   2. lbm.h: gas
+   ===================================================================================== */
+
+#define LZ_D 5
+
+typedef struct lbmz {
+    int nx, ny, nd, nobs;
+    size_t n;
+    unsigned char *type, *active;
+    lbm_real *frac, *sigma, *oux, *ouy, *prof_x, *prof_y, *rho, *ux, *uy;
+    int *owner, *obstacle;
+    lbm_real *dx, *dy, *dr, *dvx, *dvy, *dom, *dfx, *dfy, *dtq, *amount, *excess;
+    long *cell;
+    lbm_real *dm;
+    size_t cap;
+    void *raw;
+    lbm_grid g;
+    lbm_disks d;
+} lbmz;
+
+static void lbmz_keep(fz_snap *sn, const lbmz *z) {
+    int i;
+    size_t bytes = z->n * sizeof(lbm_real);
+    if (z->g.work && lbm_cells(z->g.nx, z->g.ny) == z->n && z->g.work_bytes >= lbm_work_bytes(z->g.nx, z->g.ny))
+        for (i = 0; i < 9; ++i) fz_keep(sn, "f", z->g.f[i], bytes);
+    fz_keep(sn, "f pointers", z->g.f, sizeof z->g.f);
+    fz_keep(sn, "outflow", z->g.outflow, sizeof z->g.outflow);
+    fz_keep(sn, "outflow_y", z->g.outflow_y, sizeof z->g.outflow_y);
+    fz_keep(sn, "added", &z->g.added, sizeof z->g.added);
+    fz_keep(sn, "removed", &z->g.removed, sizeof z->g.removed);
+    fz_keep(sn, "wall_force", z->g.wall_force, sizeof z->g.wall_force);
+    fz_keep(sn, "steps", &z->g.steps, sizeof z->g.steps);
+    fz_keep(sn, "type", z->type, z->n);
+    fz_keep(sn, "frac", z->frac, bytes);
+    fz_keep(sn, "owner", z->owner, z->n * sizeof(int));
+    fz_keep(sn, "disk fx", z->dfx, (size_t)z->nd * sizeof(lbm_real));
+    fz_keep(sn, "disk fy", z->dfy, (size_t)z->nd * sizeof(lbm_real));
+    fz_keep(sn, "disk torque", z->dtq, (size_t)z->nd * sizeof(lbm_real));
+    fz_keep(sn, "excess", z->excess, (size_t)z->nd * sizeof(lbm_real));
+}
+
+static int lbmz_attached(const lbmz *z) {
+    return z->g.work && (size_t)z->g.nx * (size_t)z->g.ny == z->n && z->g.work_bytes >= lbm_work_bytes(z->nx, z->ny) &&
+           z->g.f[0] != NULL;
+}
+
+static int lbmz_fluidlike(const lbmz *z, size_t c) {
+    int t = z->g.type ? z->g.type[c] : LBM_FLUID;
+    return t == LBM_FLUID || t == LBM_POROUS || t == LBM_PARTIAL;
+}
+
+/* every population of the fluid-like cells finite (what lbm_check asks; the host
+   may have written anything into a solid cell's) */
+static int lbmz_state_finite(const lbmz *z) {
+    size_t c;
+    int i;
+    if (!lbmz_attached(z)) return 1;
+    for (i = 0; i < 9; ++i)
+        for (c = 0; c < z->n; ++c)
+            if (lbmz_fluidlike(z, c) && !fz_finite((double)z->g.f[i][c])) return 0;
+    return 1;
+}
+
+/* after an OK call that writes populations: every population of a fluid-like cell
+   and every budget finite */
+static void lbmz_finite(const lbmz *z, int forces) {
+    size_t c;
+    int i;
+    if (!lbmz_attached(z)) return;
+    for (i = 0; i < 9; ++i)
+        for (c = 0; c < z->n; ++c)
+            if (lbmz_fluidlike(z, c) && !fz_finite((double)z->g.f[i][c])) {
+                fz_note("population %d of cell %zu is %g", i, c, (double)z->g.f[i][c]);
+                FZ_ASSERT(fz_finite((double)z->g.f[i][c]));
+            }
+    FZ_ASSERT(fz_finite(z->g.outflow[0]) && fz_finite(z->g.outflow[1]));
+    FZ_ASSERT(fz_finite(z->g.outflow_y[0]) && fz_finite(z->g.outflow_y[1]));
+    FZ_ASSERT(fz_finite(z->g.added) && fz_finite(z->g.removed));
+    FZ_ASSERT(fz_finite(z->g.wall_force[0]) && fz_finite(z->g.wall_force[1]));
+    if (forces && z->g.disks)
+        for (i = 0; i < z->g.disks->n; ++i)
+            FZ_ASSERT(fz_finite((double)z->g.disks->fx[i]) && fz_finite((double)z->g.disks->fy[i]) &&
+                      fz_finite((double)z->g.disks->torque[i]));
+}
+
+/* the largest |f| (the fast kernel's documented limit: densities within a factor
+   ~2 of the largest lbm_real may overflow without a status) */
+static double lbmz_fmax(const lbmz *z) {
+    double m = 0;
+    size_t c;
+    int i;
+    if (!lbmz_attached(z)) return 0;
+    for (i = 0; i < 9; ++i)
+        for (c = 0; c < z->n; ++c) {
+            double v = fabs((double)z->g.f[i][c]);
+            if (!(v <= m)) m = v;
+        }
+    return m;
+}
+
+static void lbmz_edge(fz_in *in, lbm_edge *e, const lbm_real *prof) {
+    static const int kinds[] = {LBM_EDGE_PERIODIC, LBM_EDGE_VELOCITY, LBM_EDGE_PRESSURE, LBM_EDGE_OUTFLOW};
+    *e = lbm_default_edge();
+    e->kind = fz_chance(in, 248) ? kinds[fz_pick(in, 4)] : fz_int(in, -1, 5);
+    e->rho = LBR(fz_num(in, 0.9, 1.1));
+    e->ux = LBR(fz_num(in, -0.05, 0.05));
+    e->uy = LBR(fz_num(in, -0.05, 0.05));
+    if (fz_chance(in, 32)) { e->ux_profile = prof; e->uy_profile = prof; }
+}
+
+static void lbmz_run(fz_in *in) {
+    lbmz z;
+    int i, ops, flags;
+    size_t c;
+    memset(&z, 0, sizeof z);
+    z.nx = fz_int(in, 1, 10);
+    z.ny = fz_int(in, 1, 10);
+    z.n = (size_t)z.nx * (size_t)z.ny;
+    z.nd = fz_int(in, 0, LZ_D);
+    z.nobs = fz_int(in, 0, 3);
+#define LZ_ALLOC(p, cnt, T) (p) = (T *)fz_alloc((size_t)(cnt), sizeof(T))
+    LZ_ALLOC(z.type, z.n, unsigned char); LZ_ALLOC(z.frac, z.n, lbm_real); LZ_ALLOC(z.owner, z.n, int);
+    LZ_ALLOC(z.sigma, z.n, lbm_real); LZ_ALLOC(z.obstacle, z.n, int);
+    LZ_ALLOC(z.rho, z.n, lbm_real); LZ_ALLOC(z.ux, z.n, lbm_real); LZ_ALLOC(z.uy, z.n, lbm_real);
+    LZ_ALLOC(z.oux, z.nobs, lbm_real); LZ_ALLOC(z.ouy, z.nobs, lbm_real);
+    LZ_ALLOC(z.prof_x, (z.nx > z.ny ? z.nx : z.ny), lbm_real);
+    LZ_ALLOC(z.dx, z.nd, lbm_real); LZ_ALLOC(z.dy, z.nd, lbm_real); LZ_ALLOC(z.dr, z.nd, lbm_real);
+    LZ_ALLOC(z.dvx, z.nd, lbm_real); LZ_ALLOC(z.dvy, z.nd, lbm_real); LZ_ALLOC(z.dom, z.nd, lbm_real);
+    LZ_ALLOC(z.dfx, z.nd, lbm_real); LZ_ALLOC(z.dfy, z.nd, lbm_real); LZ_ALLOC(z.dtq, z.nd, lbm_real);
+    LZ_ALLOC(z.amount, z.nd, lbm_real); LZ_ALLOC(z.excess, z.nd, lbm_real); LZ_ALLOC(z.active, z.nd, unsigned char);
+    {
+        int mixed = fz_chance(in, 128);
+        for (c = 0; c < z.n; ++c) {
+            unsigned b = mixed ? fz_u8(in) : 0;
+            static const unsigned char other[] = {LBM_SOLID, LBM_MOVING_WALL, LBM_POROUS, LBM_PARTIAL, 5, 255, LBM_SOLID};
+            z.type[c] = (unsigned char)(b < 192 ? LBM_FLUID : other[b % 7]);
+            z.sigma[c] = LBR(fz_chance(in, 240) ? 0.1 : fz_num(in, 0, 2));
+            z.obstacle[c] = fz_chance(in, 200) ? -1 : fz_index(in, z.nobs);
+        }
+    }
+    for (i = 0; i < z.nobs; ++i) { z.oux[i] = LBR(fz_num(in, -0.05, 0.05)); z.ouy[i] = LBR(fz_num(in, -0.05, 0.05)); }
+    for (i = 0; i < (z.nx > z.ny ? z.nx : z.ny); ++i) z.prof_x[i] = LBR(fz_num(in, -0.05, 0.05));
+    for (i = 0; i < z.nd; ++i) {
+        z.dx[i] = LBR(fz_num(in, -1, z.nx + 1)); z.dy[i] = LBR(fz_num(in, -1, z.ny + 1));
+        z.dr[i] = LBR(fz_num(in, 0, 3));
+        z.dvx[i] = LBR(fz_num(in, -0.01, 0.01)); z.dvy[i] = LBR(fz_num(in, -0.01, 0.01));
+        z.dom[i] = LBR(fz_num(in, -0.01, 0.01));
+        z.amount[i] = LBR(fz_num(in, -0.01, 0.01));
+        z.active[i] = (unsigned char)fz_pick(in, 2);
+    }
+#undef LZ_ALLOC
+    flags = (int)fz_u8(in);
+    z.g = lbm_default_grid();
+    z.g.work = fz_work(in, lbm_work_bytes(z.nx, z.ny), &z.g.work_bytes, &z.raw);
+    {
+        int st = lbm_attach(&z.g, z.nx, z.ny, flags & 1 ? NULL : z.type);
+        fz_note("lbm: %d x %d, %d disks, %d labels, flags %d; lbm_attach -> %d", z.nx, z.ny, z.nd, z.nobs, flags, st);
+    }
+    z.g.collision = fz_chance(in, 240) ? fz_pick(in, 2) : fz_int(in, -1, 3);
+    z.g.tau = LBR(fz_num(in, 0.51, 2));
+    z.g.magic = LBR(fz_chance(in, 200) ? 0.25 : fz_num(in, 0, 1));
+    if (flags & 2) { z.g.force[0] = LBR(fz_num(in, -1e-3, 1e-3)); z.g.force[1] = LBR(fz_num(in, -1e-3, 1e-3)); }
+    if (flags & 4) { z.g.u_wall[0] = LBR(fz_num(in, -0.05, 0.05)); z.g.rho_wall = LBR(fz_num(in, 0.5, 1.5)); }
+    if (flags & 8) {
+        lbmz_edge(in, &z.g.left, z.prof_x);
+        lbmz_edge(in, &z.g.right, z.prof_x);
+    } else if (flags & 16) {
+        lbmz_edge(in, &z.g.bottom, z.prof_x);
+        lbmz_edge(in, &z.g.top, z.prof_x);
+    }
+    if (flags & 32) z.g.sigma = z.sigma; else z.g.sigma_all = LBR(fz_num(in, 0, 2));
+    if (flags & 64) {
+        z.g.obstacle = z.obstacle;
+        z.g.n_obstacles = z.nobs;
+        if (fz_chance(in, 128)) { z.g.obstacle_ux = z.oux; z.g.obstacle_uy = z.ouy; }
+    }
+    z.d = lbm_default_disks();
+    z.d.n = z.nd;
+    z.d.x = z.dx; z.d.y = z.dy; z.d.r = z.dr;
+    if (flags & 128) { z.d.vx = z.dvx; z.d.vy = z.dvy; z.d.omega = z.dom; }
+    z.d.fx = z.dfx; z.d.fy = z.dfy; z.d.torque = z.dtq;
+    z.cap = lbm_release_capacity(&z.g, &z.d, 1);
+    z.cell = (long *)fz_alloc(z.cap + 4, sizeof(long));
+    z.dm = (lbm_real *)fz_alloc(z.cap + 4, sizeof(lbm_real));
+    {
+        int st = lbm_init_uniform(&z.g, 1, 0, 0);
+        fz_note("lbm_init_uniform(1, 0, 0) -> %d", st);
+    }
+
+    for (ops = 0; ops < 32 && fz_more(in); ++ops) {
+        fz_snap sn;
+        int op = fz_pick(in, 14), st, fin0 = 1;
+        long where = -7;
+        memset(&sn, 0, sizeof sn);
+        switch (op) {
+        case 0:
+            lbmz_keep(&sn, &z);
+            st = lbm_check(&z.g, &where);
+            fz_note("lbm_check -> %d at %ld", st, where);
+            /* where: a cell, a profile entry or a label */
+            FZ_ASSERT(st == LBM_OK ? where == -1 : where >= -1 && (where < (long)z.n || where < z.g.n_obstacles));
+            FZ_SAME(&sn, "lbm_check", st);
+            break;
+        case 1: {
+            double rho = fz_num(in, 0.5, 1.5), ux = fz_num(in, -0.1, 0.1), uy = fz_num(in, -0.1, 0.1);
+            lbmz_keep(&sn, &z);
+            st = lbm_init_uniform(&z.g, LBR(rho), LBR(ux), LBR(uy));
+            fz_note("lbm_init_uniform(%.17g, %.17g, %.17g) -> %d", rho, ux, uy, st);
+            if (st == LBM_OK) { lbmz_finite(&z, 0); fz_drop(&sn); }
+            else FZ_SAME(&sn, "lbm_init_uniform", st);
+            break;
+        }
+        case 2: {
+            int nul = fz_pick(in, 4);
+            for (c = 0; c < z.n; ++c) {
+                z.rho[c] = LBR(fz_chance(in, 248) ? fz_num(in, 0.9, 1.1) : fz_num(in, -1, 1));
+                z.ux[c] = LBR(fz_num(in, -0.05, 0.05));
+                z.uy[c] = LBR(fz_num(in, -0.05, 0.05));
+            }
+            lbmz_keep(&sn, &z);
+            st = lbm_init_equilibrium(&z.g, nul == 3 ? NULL : z.rho, nul == 1 ? NULL : z.ux, nul == 2 ? NULL : z.uy);
+            fz_note("lbm_init_equilibrium -> %d", st);
+            if (st == LBM_OK) { lbmz_finite(&z, 0); fz_drop(&sn); }
+            else FZ_SAME(&sn, "lbm_init_equilibrium", st);
+            break;
+        }
+        case 3: {
+            unsigned char *ty = fz_chance(in, 8) ? NULL : z.type;
+            lbmz_keep(&sn, &z);
+            fz_keep(&sn, "g.disks", &z.g.disks, sizeof z.g.disks);
+            fz_keep(&sn, "g.psm_frac", &z.g.psm_frac, sizeof z.g.psm_frac);
+            st = lbm_psm_map(&z.g, &z.d, ty, z.frac, z.owner);
+            fz_note("lbm_psm_map -> %d", st);
+            if (st == LBM_OK) {
+                for (c = 0; c < z.n; ++c) {
+                    FZ_ASSERT(z.frac[c] >= 0 && z.frac[c] <= 1);
+                    if (z.type[c] == LBM_PARTIAL) FZ_ASSERT(z.owner[c] >= 0 && z.owner[c] < z.d.n && z.frac[c] > 0);
+                }
+                fz_drop(&sn);
+            } else
+                FZ_SAME(&sn, "lbm_psm_map", st);
+            break;
+        }
+        case 4:
+        case 5: {
+            int steps = op == 4 ? 1 : fz_int(in, 1, 50), k;
+            for (k = 0; k < steps; ++k) {
+                double fmax = lbmz_fmax(&z);
+                int fin1 = lbmz_state_finite(&z);
+                memset(&sn, 0, sizeof sn);
+                lbmz_keep(&sn, &z);
+                st = lbm_step(&z.g);
+                if (st != LBM_OK || fz_tracing) fz_note("lbm_step -> %d", st);
+                if (st == LBM_OK) {
+                    FZ_ASSERT(fin1); /* a non-finite population of a fluid-like cell is refused */
+                    if (fmax < 0.01 * (sizeof(lbm_real) < sizeof(double) ? FLT_MAX : DBL_MAX)) lbmz_finite(&z, 1);
+                    fz_drop(&sn);
+                } else {
+                    FZ_SAME(&sn, "lbm_step", st);
+                    break;
+                }
+            }
+            fz_note("lbm: %d of %d steps", k, steps);
+            break;
+        }
+        case 6: {
+            int k, m = fz_int(in, 0, 4);
+            long cells[4];
+            lbm_real dm[4];
+            for (k = 0; k < m; ++k) {
+                cells[k] = (long)fz_index(in, (int)z.n);
+                dm[k] = LBR(fz_num(in, -0.1, 0.1));
+            }
+            fin0 = lbmz_state_finite(&z);
+            lbmz_keep(&sn, &z);
+            st = lbm_add_mass(&z.g, fz_chance(in, 8) ? -1 : m, cells, dm);
+            fz_note("lbm_add_mass(%d) -> %d", m, st);
+            if (st == LBM_OK) { if (fin0) lbmz_finite(&z, 0); fz_drop(&sn); }
+            else FZ_SAME(&sn, "lbm_add_mass", st);
+            break;
+        }
+        case 7: {
+            double reach = fz_chance(in, 200) ? 1 : fz_num(in, 0, 3);
+            size_t need = lbm_release_capacity(&z.g, &z.d, LBR(reach)), cap = z.cap + 4;
+            if (need < cap && fz_chance(in, 224)) cap = need;
+            else if (fz_chance(in, 128)) cap = need > 0 ? need - 1 : 0;
+            if (cap > z.cap + 4) cap = z.cap + 4;
+            fin0 = lbmz_state_finite(&z);
+            lbmz_keep(&sn, &z);
+            st = lbm_release(&z.g, &z.d, LBR(reach), z.amount, z.cell, z.dm, cap);
+            fz_note("lbm_release(reach %.17g, cap %zu of %zu) -> %d", reach, cap, need, st);
+            if (st == LBM_OK) { if (fin0) lbmz_finite(&z, 0); fz_drop(&sn); }
+            else FZ_SAME(&sn, "lbm_release", st);
+            break;
+        }
+        case 8: {
+            double reach = fz_chance(in, 200) ? 1 : fz_num(in, 0, 3), rho0 = fz_num(in, 0.9, 1.1);
+            lbmz_keep(&sn, &z);
+            st = lbm_sample(&z.g, &z.d, LBR(reach), LBR(rho0), fz_chance(in, 64) ? NULL : z.active, z.excess);
+            fz_note("lbm_sample(reach %.17g, rho0 %.17g) -> %d", reach, rho0, st);
+            if (st == LBM_OK) {
+                fz_snap keep = sn;
+                /* excess is the output: the rest must be as it was */
+                int r;
+                for (r = 0; r < keep.k; ++r)
+                    if (keep.p[r] == (const void *)z.excess) keep.n[r] = 0;
+                FZ_SAME(&keep, "lbm_sample (OK: only excess written)", st);
+            } else
+                FZ_SAME(&sn, "lbm_sample", st);
+            break;
+        }
+        case 9: {
+            long cell = fz_index(in, (int)z.n), to = fz_index(in, (int)z.n);
+            double drop = fz_num(in, 0, 1.2);
+            fin0 = lbmz_state_finite(&z);
+            lbmz_keep(&sn, &z);
+            st = lbm_cover_cell(&z.g, fz_chance(in, 8) ? NULL : z.type, cell, to, LBR(drop));
+            fz_note("lbm_cover_cell(%ld, %ld, %.17g) -> %d", cell, to, drop, st);
+            if (st == LBM_OK) { if (fin0) lbmz_finite(&z, 0); fz_drop(&sn); }
+            else FZ_SAME(&sn, "lbm_cover_cell", st);
+            break;
+        }
+        case 10: { /* read-backs: nothing of the grid changes */
+            lbm_stats ls;
+            lbm_real ofx[3], ofy[3], otq[3], opx[3] = {1, 2, 3}, opy[3] = {1, 2, 3};
+            lbm_real *rho = (lbm_real *)fz_alloc(z.n, sizeof(lbm_real));
+            lbm_units u;
+            double a[5];
+            lbmz_keep(&sn, &z);
+            st = lbm_get_stats(&z.g, &ls);
+            fz_note("lbm_get_stats -> %d", st);
+            st = lbm_moments(&z.g, rho, z.ux, fz_chance(in, 64) ? NULL : z.uy);
+            fz_note("lbm_moments -> %d", st);
+            if (z.nobs > 0 && fz_chance(in, 128)) opx[fz_pick(in, z.nobs)] = LBR(fz_num(in, 0, 1));
+            st = lbm_obstacle_forces(&z.g, ofx, ofy, fz_chance(in, 128) ? otq : NULL, fz_chance(in, 64) ? NULL : opx,
+                                     fz_chance(in, 64) ? NULL : opy);
+            fz_note("lbm_obstacle_forces -> %d", st);
+            FZ_SAME(&sn, "an lbm read-back", st);
+            for (i = 0; i < 5; ++i) a[i] = fz_num(in, 0, 2);
+            memset(&u, 0x33, sizeof u);
+            st = lbm_units_check(a[0], a[1], a[2], a[3], a[4], &u);
+            fz_note("lbm_units_check -> %d", st);
+            if (st == LBM_ERR_INVALID_ARGUMENT) {
+                unsigned char junk[sizeof u];
+                memset(junk, 0x33, sizeof junk);
+                FZ_ASSERT(memcmp(junk, &u, sizeof u) == 0);
+            }
+            free(rho);
+            break;
+        }
+        case 11: { /* the host changes something */
+            int what = fz_pick(in, 22), k = z.nd ? fz_pick(in, z.nd) : 0;
+            size_t cc = z.n ? (size_t)fz_pick(in, (int)(z.n < 256 ? z.n : 256)) : 0;
+            double v = fz_num(in, -0.1, 0.1);
+            fz_note("lbm host change %d at %d/%zu: %.17g", what, k, cc, v);
+            switch (what) {
+            case 0: z.g.tau = LBR(0.5 + v); break;
+            case 1: z.g.collision = fz_int(in, -1, 2); break;
+            case 2: z.g.magic = LBR(v); break;
+            case 3: z.g.force[fz_pick(in, 2)] = LBR(v); break;
+            case 4: z.g.u_wall[fz_pick(in, 2)] = LBR(v); break;
+            case 5: z.g.rho_wall = LBR(v + 1); break;
+            case 6: z.type[cc] = (unsigned char)fz_u8(in); break;
+            case 7: if (lbmz_attached(&z)) z.g.f[fz_pick(in, 9)][cc] = LBR(fz_num(in, 0, 1)); break;
+            case 8: if (z.nd) z.dx[k] = LBR(fz_num(in, 0, (double)z.nx)); break;
+            case 9: if (z.nd) z.dr[k] = LBR(fz_num(in, 0, 3)); break;
+            case 10: if (z.nd) z.dvx[k] = LBR(v); break;
+            case 11: z.d.n = fz_int(in, -1, z.nd); break;
+            case 12: z.g.disks = fz_chance(in, 128) ? &z.d : NULL; break;
+            case 13: z.g.left.kind = fz_int(in, -1, 4); break;
+            case 14: z.g.right.rho = LBR(fz_num(in, 0.9, 1.1)); break;
+            case 15: z.g.top.kind = fz_int(in, -1, 4); break;
+            case 16: z.g.left.ux = LBR(fz_num(in, -1, 1)); break;
+            case 17: z.sigma[cc] = LBR(fz_num(in, 0, 2)); z.g.sigma_all = LBR(fz_num(in, 0, 2)); break;
+            case 18: z.obstacle[cc] = fz_index(in, z.nobs); break;
+            case 19: if (z.nd) z.amount[k] = LBR(fz_num(in, -1, 1)); break;
+            case 20: z.g.n_obstacles = fz_int(in, -1, z.nobs); break;
+            default: z.frac[cc] = LBR(fz_num(in, 0, 1)); z.owner[cc] = fz_index(in, z.nd); break;
+            }
+            break;
+        }
+        case 12: { /* attach again, with another work block (or a faulty one) */
+            lbm_grid before = z.g;
+            void *raw = NULL, *w;
+            size_t bytes;
+            w = fz_work(in, lbm_work_bytes(z.nx, z.ny), &bytes, &raw);
+            z.g.work = w;
+            z.g.work_bytes = bytes;
+            st = lbm_attach(&z.g, z.nx, z.ny, z.g.type);
+            fz_note("lbm_attach(%zu bytes at %p) -> %d", bytes, w, st);
+            if (st != LBM_OK) {
+                z.g.work = before.work;
+                z.g.work_bytes = before.work_bytes;
+                FZ_ASSERT(memcmp(&before, &z.g, sizeof before) == 0);
+                free(raw);
+            } else {
+                free(z.raw);
+                z.raw = raw;
+                st = lbm_init_uniform(&z.g, 1, 0, 0);
+                fz_note("lbm_init_uniform(1, 0, 0) -> %d", st);
+            }
+            break;
+        }
+        default: { /* the normal path: map, release, step, sample */
+            int steps = fz_int(in, 1, 30), k;
+            st = lbm_psm_map(&z.g, &z.d, z.type, z.frac, z.owner);
+            for (k = 0; st == LBM_OK && k < steps; ++k) {
+                double fmax = lbmz_fmax(&z);
+                memset(&sn, 0, sizeof sn);
+                lbmz_keep(&sn, &z);
+                st = lbm_release(&z.g, &z.d, 1, z.amount, z.cell, z.dm, z.cap);
+                if (st != LBM_OK) { FZ_SAME(&sn, "lbm_release", st); break; }
+                fz_drop(&sn);
+                lbmz_keep(&sn, &z);
+                fin0 = lbmz_state_finite(&z);
+                st = lbm_step(&z.g);
+                if (st != LBM_OK) { FZ_SAME(&sn, "lbm_step", st); break; }
+                FZ_ASSERT(fin0);
+                if (fmax < 0.01 * (sizeof(lbm_real) < sizeof(double) ? FLT_MAX : DBL_MAX)) lbmz_finite(&z, 1);
+                fz_drop(&sn);
+            }
+            fz_note("lbm run: %d of %d steps -> %d", k, steps, st);
+            break;
+        }
+        }
+    }
+    free(z.type); free(z.frac); free(z.owner); free(z.sigma); free(z.obstacle); free(z.rho); free(z.ux); free(z.uy);
+    free(z.oux); free(z.ouy); free(z.prof_x); free(z.dx); free(z.dy); free(z.dr); free(z.dvx); free(z.dvy);
+    free(z.dom); free(z.dfx); free(z.dfy); free(z.dtq); free(z.amount); free(z.excess); free(z.active);
+    free(z.cell); free(z.dm); free(z.raw);
+}
+
+/* =====================================================================================
+   3. coaldiff.h: Laguerre cells
+   ===================================================================================== */
+
+#define KZ_N 10
+#define KZ_P 48
+
+static void cells_run(fz_in *in) {
+    int dim = fz_chance(in, 160) ? 2 : fz_chance(in, 240) ? 3 : fz_int(in, -1, 5);
+    int n = fz_int(in, 0, KZ_N), np = 0, i, k, st, nplanes = fz_int(in, 0, 2), ops;
+    int dd = dim == 3 ? 3 : 2;
+    cd_real *x = (cd_real *)fz_alloc((size_t)n, sizeof(cd_real)), *y = (cd_real *)fz_alloc((size_t)n, sizeof(cd_real));
+    cd_real *zz = (cd_real *)fz_alloc((size_t)n, sizeof(cd_real)), *r = (cd_real *)fz_alloc((size_t)n, sizeof(cd_real));
+    int *pi = (int *)fz_alloc(KZ_P, sizeof(int)), *pj = (int *)fz_alloc(KZ_P, sizeof(int));
+    double planes[2 * 4], rc, plane_c[6 + 2];
+    cd_cells_spec s = cd_default_cells_spec();
+    cd_cells_out o = cd_default_cells_out();
+    int bf_cap;
+    cd_real *measure, *face, *h_i, *h_j, *fcen, *bf_face, *bf_h, *bf_cen, *g, *kenv, *cenv;
+    int *bf_particle, *bf_plane;
+    double L = fz_num(in, 1, 10);
+    for (i = 0; i < n; ++i) {
+        x[i] = CDR(fz_num(in, 0, L));
+        y[i] = CDR(fz_num(in, 0, L));
+        zz[i] = CDR(fz_num(in, 0, L));
+        r[i] = CDR(fz_chance(in, 200) ? fz_num(in, 0, 0.3 * L) : fz_num(in, -1, 1));
+    }
+    for (k = 0; k < 8; ++k) planes[k] = fz_num(in, -1, 1) * (k % (dd + 1) == dd ? L : 1);
+    for (k = 0; k < 8; ++k) plane_c[k] = fz_chance(in, 64) ? (double)NAN : fz_num(in, 0, 1);
+    rc = fz_chance(in, 128) ? HUGE_VAL : fz_num(in, 0.1, 2) * L;
+    /* candidate pairs: from cd_cells_pairs, or the input's own (duplicates, self pairs, out of range) */
+    if (fz_chance(in, 200)) {
+        size_t pb = cd_cells_pairs_work_bytes(n), bytes;
+        void *raw, *w = fz_work(in, pb, &bytes, &raw);
+        int cap = fz_chance(in, 224) ? KZ_P : fz_int(in, 0, 4), got = -5;
+        double prc = rc < HUGE_VAL || fz_chance(in, 128) ? rc : fz_num(in, 0, 1);
+        fz_snap sn;
+        memset(&sn, 0, sizeof sn);
+        if (prc > 0 && prc < 1e-320) { /* finding F10: cell *= 1.25 never grows from a denormal this small */
+            FZ_KNOWN(0, "F10");
+            prc = 1e-300;
+        }
+        fz_keep(&sn, "pi", pi, KZ_P * sizeof(int));
+        fz_keep(&sn, "pj", pj, KZ_P * sizeof(int));
+        st = cd_cells_pairs(dim, n, x, y, dim == 3 ? zz : (fz_chance(in, 16) ? NULL : zz), prc, cap, pi, pj, &got, w, bytes);
+        fz_note("cd_cells_pairs(dim %d, n %d, rc %.17g, cap %d) -> %d, %d", dim, n, prc, cap, st, got);
+        if (st == CD_OK) {
+            FZ_ASSERT(got >= 0 && got <= cap);
+            for (k = 0; k < got; ++k) FZ_ASSERT(pi[k] >= 0 && pi[k] < pj[k] && pj[k] < n);
+            np = got;
+            fz_drop(&sn);
+        } else {
+            if (st == CD_ERR_OUTPUT_CAPACITY) FZ_ASSERT(got > cap);
+            else FZ_ASSERT(got == -5);
+            FZ_SAME(&sn, "cd_cells_pairs", st);
+        }
+        free(raw);
+    } else {
+        np = fz_int(in, 0, 20);
+        for (k = 0; k < np; ++k) { pi[k] = fz_index(in, n); pj[k] = fz_index(in, n); }
+    }
+    s.dim = dim; s.n = n; s.x = x; s.y = y; s.z = dim == 3 ? zz : NULL; s.r = fz_chance(in, 32) ? NULL : r;
+    s.npairs = np; s.pi = pi; s.pj = pj; s.rc = rc;
+    for (k = 0; k < 3; ++k) { s.lo[k] = fz_chance(in, 240) ? 0 : fz_num(in, -1, 1); s.hi[k] = fz_chance(in, 240) ? L : fz_num(in, 0, L); }
+    s.nplanes = nplanes; s.planes = nplanes ? planes : NULL;
+    if (fz_chance(in, 32)) s.max_vertices = fz_int(in, -1, 40);
+    if (fz_chance(in, 32)) s.tol = fz_num(in, 0, 1e-6);
+    bf_cap = fz_chance(in, 224) ? n * (2 * dd + nplanes) : fz_int(in, 0, 4);
+    measure = (cd_real *)fz_alloc((size_t)n, sizeof(cd_real));
+    face = (cd_real *)fz_alloc((size_t)np, sizeof(cd_real));
+    h_i = (cd_real *)fz_alloc((size_t)np, sizeof(cd_real));
+    h_j = (cd_real *)fz_alloc((size_t)np, sizeof(cd_real));
+    fcen = (cd_real *)fz_alloc((size_t)(dd * np), sizeof(cd_real));
+    bf_particle = (int *)fz_alloc((size_t)bf_cap, sizeof(int));
+    bf_plane = (int *)fz_alloc((size_t)bf_cap, sizeof(int));
+    bf_face = (cd_real *)fz_alloc((size_t)bf_cap, sizeof(cd_real));
+    bf_h = (cd_real *)fz_alloc((size_t)bf_cap, sizeof(cd_real));
+    bf_cen = (cd_real *)fz_alloc((size_t)(dd * bf_cap), sizeof(cd_real));
+    g = (cd_real *)fz_alloc((size_t)np, sizeof(cd_real));
+    kenv = (cd_real *)fz_alloc((size_t)n, sizeof(cd_real));
+    cenv = (cd_real *)fz_alloc((size_t)n, sizeof(cd_real));
+    o.measure = measure; o.face = face;
+    if (fz_chance(in, 128)) { o.h_i = h_i; o.h_j = h_j; }
+    if (fz_chance(in, 128) && dim == dd) o.face_centroid = fcen;
+    o.bf_cap = bf_cap; o.bf_particle = bf_particle; o.bf_plane = bf_plane; o.bf_face = bf_face; o.bf_h = bf_h;
+    if (fz_chance(in, 128) && dim == dd) o.bf_centroid = bf_cen;
+    fz_note("cells: dim %d, n %d, pairs %d, planes %d, bf_cap %d, max_vertices %d, tol %g, rc %g, box %g %g %g .. %g %g %g",
+            dim, n, np, nplanes, bf_cap, s.max_vertices, s.tol, s.rc, s.lo[0], s.lo[1], s.lo[2], s.hi[0], s.hi[1], s.hi[2]);
+    for (i = 0; i < n && fz_tracing; ++i)
+        fz_note("  particle %d: %.17g %.17g %.17g r %.17g", i, (double)x[i], (double)y[i], (double)zz[i], (double)r[i]);
+
+    for (ops = 0; ops < 8 && fz_more(in); ++ops) {
+        int op = fz_pick(in, 5);
+        long where = -7;
+        fz_snap sn;
+        memset(&sn, 0, sizeof sn);
+        if (op == 0) {
+            size_t bytes;
+            void *raw, *w = fz_work(in, cd_cells_work_bytes(&s, &o), &bytes, &raw);
+            cd_cells_out before = o;
+            fz_keep(&sn, "measure", measure, (size_t)n * sizeof(cd_real));
+            fz_keep(&sn, "face", face, (size_t)np * sizeof(cd_real));
+            fz_keep(&sn, "h_i", h_i, (size_t)np * sizeof(cd_real)); fz_keep(&sn, "h_j", h_j, (size_t)np * sizeof(cd_real));
+            fz_keep(&sn, "face_centroid", fcen, (size_t)(dd * np) * sizeof(cd_real));
+            fz_keep(&sn, "bf_particle", bf_particle, (size_t)bf_cap * sizeof(int));
+            fz_keep(&sn, "bf_plane", bf_plane, (size_t)bf_cap * sizeof(int));
+            fz_keep(&sn, "bf_face", bf_face, (size_t)bf_cap * sizeof(cd_real));
+            fz_keep(&sn, "bf_h", bf_h, (size_t)bf_cap * sizeof(cd_real));
+            fz_keep(&sn, "bf_centroid", bf_cen, (size_t)(dd * bf_cap) * sizeof(cd_real));
+            {   /* a box whose volume underflows to 0 loops for ever in the visit order
+                   (finding F6): not called, so that a run goes on */
+                double vol = 1;
+                int c2, valid = 1;
+                for (c2 = 0; c2 < (dim == 3 ? 3 : 2); ++c2) {
+                    vol *= s.hi[c2] - s.lo[c2];
+                    valid = valid && s.hi[c2] > s.lo[c2];
+                }
+                if (valid && vol == 0 && (dim == 2 || dim == 3)) {
+                    FZ_KNOWN(0, "F6");
+                    fz_drop(&sn);
+                    free(raw);
+                    continue;
+                }
+            }
+            st = cd_cells_compute(&s, &o, w, bytes, &where);
+            fz_note("cd_cells_compute -> %d at %ld, %d boundary faces", st, where, o.n_bfaces);
+            if (st == CD_OK) {
+                FZ_ASSERT(o.n_bfaces >= 0 && o.n_bfaces <= bf_cap);
+                for (i = 0; i < n; ++i) FZ_ASSERT(fz_finite((double)measure[i]) && measure[i] >= 0);
+                for (k = 0; k < np; ++k) FZ_ASSERT(fz_finite((double)face[k]) && face[k] >= 0);
+                for (k = 0; k < o.n_bfaces && fz_tracing; ++k)
+                    fz_note("  boundary face %d: particle %d plane %d face %.17g h %.17g", k, bf_particle[k],
+                            bf_plane[k], (double)bf_face[k], (double)bf_h[k]);
+                for (k = 0; k < o.n_bfaces; ++k) {
+                    FZ_ASSERT(bf_particle[k] >= 0 && bf_particle[k] < n && bf_plane[k] >= 0 &&
+                              bf_plane[k] < 2 * dim + nplanes && bf_face[k] >= 0);
+                    /* an infinite boundary face of a finite box (found in 3D: cross products overflow) */
+                    FZ_KNOWN(fz_finite((double)bf_face[k]) && fz_finite((double)bf_h[k]), "F8");
+                }
+                FZ_ASSERT(fz_finite(o.stats.total_measure));
+                fz_drop(&sn);
+            } else {
+                if (st == CD_ERR_OUTPUT_CAPACITY) before.n_bfaces = o.n_bfaces;
+                FZ_ASSERT(memcmp(&before, &o, sizeof o) == 0);
+                FZ_SAME(&sn, "cd_cells_compute", st);
+            }
+            free(raw);
+        } else if (op == 1) {
+            size_t bytes;
+            void *raw, *w = fz_work(in, cd_cells_work_bytes(&s, NULL), &bytes, &raw);
+            int cap = fz_int(in, 0, 12), nf = -4, ci = fz_index(in, n);
+            double meas = -4;
+            cd_cells_face *faces = (cd_cells_face *)fz_alloc((size_t)cap, sizeof(cd_cells_face));
+            fz_keep(&sn, "faces", faces, (size_t)cap * sizeof(cd_cells_face));
+            st = cd_cells_cell(&s, ci, faces, cap, &nf, &meas, w, bytes, &where);
+            fz_note("cd_cells_cell(%d, cap %d) -> %d, %d faces, measure %g", ci, cap, st, nf, meas);
+            if (st == CD_OK) {
+                int fin = fz_finite(meas);
+                for (k = 0; k < nf; ++k) fin = fin && fz_finite(faces[k].measure);
+                FZ_ASSERT(nf >= 0 && nf <= cap && meas >= 0);
+                for (k = 0; k < nf; ++k) FZ_ASSERT(faces[k].measure >= 0);
+                FZ_KNOWN(fin, "F7"); /* cd_cells_compute refuses the same cell (CD_ERR_NON_FINITE) */
+                fz_drop(&sn);
+            } else {
+                FZ_ASSERT(meas == -4);
+                FZ_ASSERT(st == CD_ERR_OUTPUT_CAPACITY ? nf > cap : nf == -4);
+                FZ_SAME(&sn, "cd_cells_cell", st);
+            }
+            free(faces);
+            free(raw);
+        } else if (op == 2) {
+            double dm = fz_num(in, 0, 2);
+            fz_keep(&sn, "g", g, (size_t)np * sizeof(cd_real));
+            st = cd_cells_links(&s, &o, dm, g);
+            fz_note("cd_cells_links(D_m %.17g) -> %d", dm, st);
+            if (st == CD_OK) {
+                for (k = 0; k < np; ++k) FZ_ASSERT(fz_finite((double)g[k]) && g[k] >= 0);
+                fz_drop(&sn);
+            } else
+                FZ_SAME(&sn, "cd_cells_links", st);
+        } else if (op == 3) {
+            double dm = fz_num(in, 0, 2);
+            if (fz_chance(in, 64)) o.n_bfaces = fz_int(in, -1, bf_cap + 1);
+            if (fz_chance(in, 32) && bf_cap) bf_plane[fz_pick(in, bf_cap)] = fz_int(in, -1, 9);
+            fz_keep(&sn, "k_env", kenv, (size_t)n * sizeof(cd_real));
+            fz_keep(&sn, "c_env", cenv, (size_t)n * sizeof(cd_real));
+            st = cd_cells_boundary(&s, &o, dm, plane_c, kenv, cenv, &where);
+            fz_note("cd_cells_boundary(D_m %.17g) -> %d at %ld", dm, st, where);
+            for (k = 0; k < 2 * dd + nplanes && fz_tracing; ++k) fz_note("  plane_c[%d] = %.17g", k, plane_c[k]);
+            for (i = 0; i < n && fz_tracing; ++i) fz_note("  k_env %.17g c_env %.17g", (double)kenv[i], (double)cenv[i]);
+            if (st == CD_OK) {
+                for (i = 0; i < n; ++i) {
+                    FZ_ASSERT(fz_finite((double)kenv[i]) && kenv[i] >= 0);
+                    FZ_KNOWN(fz_finite((double)cenv[i]), "F9"); /* k_b plane_c overflows for plane_c near DBL_MAX */
+                }
+                fz_drop(&sn);
+            } else
+                FZ_SAME(&sn, "cd_cells_boundary", st);
+        } else {
+            double ki = -2, kj = -2, dm = fz_num(in, 0, 2);
+            int kk = fz_index(in, np);
+            st = cd_cells_opening(&s, &o, kk, dm, &ki, &kj);
+            fz_note("cd_cells_opening(%d, D_m %.17g) -> %d: %.17g, %.17g", kk, dm, st, ki, kj);
+            if (st == CD_OK) FZ_ASSERT(ki >= 0 && kj >= 0 && ki == ki && kj == kj);
+            else FZ_ASSERT(ki == -2 && kj == -2);
+        }
+    }
+    free(x); free(y); free(zz); free(r); free(pi); free(pj); free(measure); free(face); free(h_i); free(h_j);
+    free(fcen); free(bf_particle); free(bf_plane); free(bf_face); free(bf_h); free(bf_cen); free(g); free(kenv);
+    free(cenv);
+}
+
+/* =====================================================================================
+   4. coaldiff.h: Crank's and Bessel's functions
+   ===================================================================================== */
+
+static void analytic_run(fz_in *in) {
+    int ops;
+    for (ops = 0; ops < 16 && fz_more(in); ++ops) {
+        double a = fz_num(in, 0, 0.3), b = fz_num(in, 0, 1), c0 = fz_num(in, 0, 1), c1 = fz_num(in, 0, 1),
+               c2 = fz_num(in, 0, 1), v;
+        int nt = fz_chance(in, 224) ? fz_int(in, 0, 60) : fz_int(in, -5, 5) * 100000, op = fz_pick(in, 19);
+        int nan_arg, any_nan = a != a || b != b;
+        int fin_c = fz_finite(c0) && fz_finite(c1) && fz_finite(c2);
+        switch (op) {
+        case 0: v = cd_sheet_loss(a, b); nan_arg = a != a; break; /* tol NaN means 1e-16 */
+        case 1: v = cd_sheet_loss_terms(a, nt); nan_arg = a != a; break;
+        case 2: v = cd_sheet_loss_tail(a, nt); nan_arg = a != a; break;
+        case 3: v = cd_sheet_loss_short(a, nt); nan_arg = a != a; break;
+        case 4: v = cd_ierfc(a); nan_arg = a != a; break;
+        case 5:
+            if (!fin_c) return;
+            v = cd_sheet_profile(b, a, c0, c1, c2, nt); nan_arg = any_nan; break;
+        case 6: v = cd_cylinder_loss(a, b); nan_arg = a != a; break;
+        case 7: v = cd_cylinder_loss_terms(a, nt); nan_arg = a != a; break;
+        case 8: v = cd_cylinder_loss_tail(a, nt); nan_arg = a != a; break;
+        case 9: v = cd_cylinder_loss_short(a, nt); nan_arg = a != a; break;
+        case 10:
+            if (!fin_c) return;
+            v = cd_cylinder_profile(b, a, c0, c1, nt); nan_arg = any_nan; break;
+        case 11: v = cd_bessel_j0(a * 100); nan_arg = a != a; break;
+        case 12: v = cd_bessel_j1(a * 100); nan_arg = a != a; break;
+        case 13: v = cd_bessel_j0_zero(nt); nan_arg = -1; break; /* any n: no NaN rule stated */
+        /* the sphere: NaN for tau < 0 (and rho outside [0, 1]), else a number */
+        case 14: v = cd_sphere_loss(a, b); nan_arg = a != a || a < 0; break;
+        case 15: v = cd_sphere_loss_terms(a, nt); nan_arg = a != a || a < 0; break;
+        case 16: v = cd_sphere_loss_short(a, nt); nan_arg = a != a || a < 0; break;
+        case 17: v = cd_sphere_loss_short_tail(a, nt); nan_arg = a != a || a < 0; break;
+        default:
+            if (!fin_c) return;
+            v = cd_sphere_profile(b, a, c0, c1, nt); nan_arg = a != a || a < 0 || b != b || b < 0 || b > 1; break;
+        }
+        fz_note("analytic %d(%.17g, %.17g, n %d; %g %g %g) = %.17g", op, a, b, nt, c0, c1, c2, v);
+        if (nan_arg >= 0 && (v != v) != nan_arg && (op == 5 || op == 10 || op >= 18) && !nan_arg &&
+            (fabs(c0) > DBL_MAX / 4 || fabs(c1) > DBL_MAX / 4 || fabs(c2) > DBL_MAX / 4))
+            FZ_KNOWN(0, "F2"); /* a profile of concentrations near DBL_MAX: NaN from an overflow inside */
+        else if (op == 16 && a == HUGE_VAL && v != v)
+            FZ_KNOWN(0, "F3"); /* cd_sphere_loss_short(inf, n): 6 inf (...) - 3 inf */
+        else if (nan_arg >= 0)
+            FZ_ASSERT((v != v) == nan_arg);
+    }
+}
+
+/* ---- entry ------------------------------------------------------------------------- */
+
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
+    fz_in in;
+    if (fz_tracing < 0) fz_tracing = getenv("FUZZ_API_TRACE") != NULL;
+    if (fz_strict < 0) fz_strict = getenv("FUZZ_API_STRICT") != NULL;
+    in.d = data;
+    in.n = size;
+    in.k = 0;
+    fz_log_len = 0;
+    fz_log[0] = '\0';
+    switch (fz_pick(&in, 5)) {
+    case 0: cdz_run(&in); break;
+    case 1: demz_run(&in); break;
+    case 2: lbmz_run(&in); break;
+    case 3: cells_run(&in); break;
+    default: analytic_run(&in); break;
+    }
+    return 0;
+}
