@@ -12,7 +12,7 @@ BUILD   ?= build
 HEADERS  = coaldiff.h dem.h lbm.h
 SUPPORT  = $(wildcard examples/support/*.h)
 EXAMPLES = sheet cylinder minimal crush crush_fluid dp_cost
-TESTS    = test_coaldiff test_coaldiff_float test_coaldiff_faults test_integrators test_extremes test_extremes_mech test_cylinder test_dem test_dem_mechanics test_geometry test_lbm test_cells test_cells_float
+TESTS    = test_coaldiff test_coaldiff_float test_coaldiff_faults test_integrators test_extremes test_extremes_mech test_cylinder test_dem test_dem_mechanics test_geometry test_lbm test_cells test_cells_float test_determinism
 BENCHES  = bench_links
 
 EXAMPLE_BINS = $(addprefix $(BUILD)/,$(EXAMPLES))
