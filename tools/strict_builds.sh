@@ -1,0 +1,384 @@
+#!/bin/sh
+# tools/strict_builds.sh - the headers in a host with strict warnings (PATTERN section 8,
+# issue 10 "Install and host builds"), in the manner of sokol's tests/compile and
+# HandmadeMath's multi-standard builds. Run from anywhere: sh tools/strict_builds.sh
+#
+# Translation units:
+#   coaldiff.h, dem.h, lbm.h   each header alone
+#   all three                  one unit including the three headers
+#   every call                 one unit calling every public function of the three
+#                              (written below; the script first checks that each
+#                              function the headers declare at line start as
+#                              CD_FN / DEM_FN / LBM_FN is called in it), so that the
+#                              warnings that need a function's body to be used
+#                              (inlining at -O2: -Wmaybe-uninitialized, array and
+#                              string bounds, conversions in the inlined paths) are
+#                              seen too; it is also linked and run
+# each compiled at -O2 with the real types double and float (CD_REAL, DEM_REAL,
+# LBM_REAL all set) as
+#   C99    gcc, clang:        -std=c99 $W -Wstrict-prototypes
+#   C++    g++, clang++:      -std=c++11, c++17, c++20 $W
+#   W = -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wdouble-promotion -Wcast-qual -Werror
+# A compiler that is not installed is reported as missing and counts as a failure
+# (STRICT_ALLOW_MISSING=1 skips it instead). Prints one line per failing build with
+# its diagnostics, the matrix, and as the last line "N passed, N failed"; exits
+# non-zero when any build failed.
+set -u
+cd "$(dirname "$0")/.." || exit 1
+W="-Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wdouble-promotion -Wcast-qual -Werror"
+tmp=$(mktemp -d) || exit 1
+trap 'rm -rf "$tmp"' EXIT INT TERM
+
+for h in coaldiff.h dem.h lbm.h; do
+  printf '#include "%s"\nint main(void) { return 0; }\n' "$h" > "$tmp/alone_${h%.h}.c"
+done
+printf '#include "coaldiff.h"\n#include "dem.h"\n#include "lbm.h"\nint main(void) { return 0; }\n' > "$tmp/all_three.c"
+
+cat > "$tmp/every_call.c" <<'EOF'
+/* Calls every public function of coaldiff.h, dem.h and lbm.h on small valid inputs
+   (and a few invalid ones); written by tools/strict_builds.sh. C99 and C++. */
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "coaldiff.h"
+#include "dem.h"
+#include "lbm.h"
+
+static double sink;
+static long isink;
+static void use(double v) { sink += v == v ? v : 0; }
+static void usei(long v) { isink += v; }
+
+static void diffusion(void) {
+    cd_real c[3] = {1, 0, 0}, m[3] = {1, 1, 1}, kenv[3] = {0, 0, 0}, cenv[3] = {0, 0, 0}, ks[3] = {0, 0, 0};
+    cd_real g[2] = {1, 1};
+    unsigned char role[3] = {CD_FREE, CD_FREE, CD_FREE};
+    int li[2] = {0, 1}, lj[2] = {1, 2}, open_links[1] = {1}, opened = 0, k;
+    long where = -1;
+    double dt = 0, rel[3] = {0, 0, 0};
+    size_t bytes = 0;
+    cd_system s = cd_default_system();
+    cd_exposure e = cd_default_exposure();
+    cd_stats st;
+    s.p.n = 3; s.p.c = c; s.p.measure = m; s.p.role = role; s.p.k_env = kenv; s.p.c_env = cenv;
+    s.p.released_each = rel;
+    s.l.n = 2; s.l.i = li; s.l.j = lj; s.l.g = g;
+    for (k = 0; k < 4; ++k) {
+        size_t b = cd_work_bytes(&s, (cd_method)k);
+        if (b > bytes) bytes = b;
+    }
+    s.work = malloc(bytes);
+    s.work_bytes = bytes;
+    if (!s.work) return;
+    usei(cd_check(&s, &where));
+    usei(cd_prepare(&s));
+    usei(cd_stable_dt(&s, &dt));
+    e.k_surface = ks; e.open_all = 1; e.k_env = kenv; e.role = role; e.g = g;
+    usei(cd_surface_from_coordination(&s, 2, 1.0, ks));
+    usei(cd_expose_surface(&s, &e));
+    usei(cd_prepare(&s));
+    usei(cd_step_euler(&s, 0.5 * s.dt_max));
+    usei(cd_step_rkl2(&s, 2 * s.dt_max));
+    usei(cd_step_backward_euler(&s, 10 * s.dt_max));
+    usei(cd_step_crank_nicolson(&s, s.dt_max));
+    for (k = 0; k < 4; ++k) {
+        usei(cd_step(&s, (cd_method)k, 0.5 * s.dt_max));
+        usei(cd_advance(&s, (cd_method)k, 3 * s.dt_max));
+    }
+    usei(cd_rkl2_stages(10.0, 1.0));
+    usei(cd_open_links(&s, &e, open_links, 1, &opened));
+    if (cd_get_stats(&s, &st) == CD_OK) use(st.total);
+    use((double)strlen(cd_status_message(CD_ERR_WORK_SIZE)));
+    free(s.work);
+}
+
+static void cells(void) {
+    cd_real x[4] = {1, 3, 1, 3}, y[4] = {1, 1, 3, 3}, r[4] = {1, 1, 1, 1}, meas[4], face[8], g[8];
+    cd_real bff[16], bfh[16], ke[4], ce[4];
+    int pi[8], pj[8], np = 0, bfp[16], bfl[16], nf = 0;
+    double plane_c[4] = {1, 0, 0.5, 0.5}, measure = 0, ki = 0, kj = 0;
+    long where = -1;
+    size_t pb = cd_cells_pairs_work_bytes(4), wb;
+    void *pw = malloc(pb), *w;
+    cd_cells_spec s = cd_default_cells_spec();
+    cd_cells_out o = cd_default_cells_out();
+    cd_cells_face faces[16];
+    if (!pw) return;
+    usei(cd_cells_pairs(2, 4, x, y, NULL, 6.0, 8, pi, pj, &np, pw, pb));
+    free(pw);
+    s.dim = 2; s.n = 4; s.x = x; s.y = y; s.r = r;
+    s.npairs = np; s.pi = pi; s.pj = pj; s.rc = 6.0;
+    s.hi[0] = 4; s.hi[1] = 4;
+    o.measure = meas; o.face = face;
+    o.bf_cap = 16; o.bf_particle = bfp; o.bf_plane = bfl; o.bf_face = bff; o.bf_h = bfh;
+    wb = cd_cells_work_bytes(&s, &o);
+    w = malloc(wb);
+    if (!w) return;
+    usei(cd_cells_compute(&s, &o, w, wb, &where));
+    usei(cd_cells_cell(&s, 0, faces, 16, &nf, &measure, w, wb, &where));
+    usei(cd_cells_links(&s, &o, 1.0, g));
+    usei(cd_cells_boundary(&s, &o, 1.0, plane_c, ke, ce, &where));
+    usei(cd_cells_opening(&s, &o, 0, 1.0, &ki, &kj));
+    use(measure + ki + kj);
+    free(w);
+}
+
+static void analytic(void) {
+    double alpha[5];
+    use(cd_sheet_loss(0.05, 1e-12));
+    use(cd_sheet_loss_terms(0.05, 10));
+    use(cd_sheet_loss_tail(0.05, 10));
+    use(cd_sheet_loss_short(0.005, 3));
+    use(cd_ierfc(0.5));
+    use(cd_sheet_profile(0.3, 0.05, 1, 0, 0, 20));
+    use(cd_sheet_half_tau());
+    use(cd_sheet_half_tau_closed());
+    use(cd_cylinder_loss(0.05, 1e-12));
+    use(cd_cylinder_loss_terms(0.05, 10));
+    use(cd_cylinder_loss_tail(0.05, 10));
+    use(cd_cylinder_loss_short(0.005, 3));
+    use(cd_cylinder_profile(0.3, 0.05, 1, 0, 20));
+    use(cd_cylinder_half_tau());
+    use(cd_bessel_j0(2.5));
+    use(cd_bessel_j1(2.5));
+    use(cd_bessel_j0_zero(3));
+    usei(cd_bessel_j0_zeros(5, alpha));
+    use(alpha[4]);
+    use(cd_sphere_loss(0.05, 1e-12));
+    use(cd_sphere_loss_terms(0.05, 10));
+    use(cd_sphere_loss_tail(0.05, 10));
+    use(cd_sphere_loss_short(0.005, 3));
+    use(cd_sphere_loss_short_tail(0.005, 3));
+    use(cd_sphere_profile(0.3, 0.05, 1, 0, 20));
+    use(cd_sphere_half_tau());
+}
+
+#define NEW(n, type) ((type *)calloc((size_t)(n), sizeof(type)))
+
+static void mechanics(void) {
+    dem_hex h = dem_default_hex();
+    dem_disc dd = dem_default_disc();
+    dem_pack_spec sp = dem_default_pack_spec();
+    dem_system s = dem_default_system();
+    dem_stats st;
+    dem_bond_state bs;
+    dem_real wpx[2] = {0, 0}, wpy[2] = {0, 0}, wnx[2] = {0, 0}, wny[2] = {1, -1};
+    dem_real wvx[2] = {0, 0}, wvy[2] = {(dem_real)0.05, (dem_real)-0.05}, wfx[2], wfy[2];
+    dem_real *px, *py, *pr, *r, *m, *in;
+    unsigned char *lost;
+    double dt = 0, box[4];
+    long where = -1;
+    int n = 0, nl = 0, i, k, *li, *lj, *dli, *dlj;
+    void *pw;
+    h.rows = 3; h.cols = 3;
+    usei(dem_hex_counts(&h, &n, &nl));
+    use((double)dem_hex_cell_area(1) + (double)dem_hex_row_spacing(1) + (double)dem_hex_width(&h));
+    s.p.n = n; s.b.n = nl; s.w.n = 2; s.c.cap = 4 * n + 64;
+    s.p.x = NEW(n, dem_real); s.p.y = NEW(n, dem_real); s.p.vx = NEW(n, dem_real); s.p.vy = NEW(n, dem_real);
+    s.p.theta = NEW(n, dem_real); s.p.omega = NEW(n, dem_real); s.p.fx = NEW(n, dem_real);
+    s.p.fy = NEW(n, dem_real); s.p.torque = NEW(n, dem_real);
+    r = NEW(n, dem_real); m = NEW(n, dem_real); in = NEW(n, dem_real);
+    if (!r || !m || !in) return;
+    for (i = 0; i < n; ++i) {
+        r[i] = 1;
+        m[i] = (dem_real)3.14159265358979;
+        in[i] = dem_disk_inertia(m[i], r[i]);
+    }
+    s.p.radius = r; s.p.mass = m; s.p.inertia = in;
+    s.b.i = li = NEW(nl, int); s.b.j = lj = NEW(nl, int); s.b.rest = NEW(nl, dem_real);
+    s.b.ai = NEW(nl, dem_real); s.b.aj = NEW(nl, dem_real); s.b.broken = NEW(nl, unsigned char);
+    s.w.px = wpx; s.w.py = wpy; s.w.nx = wnx; s.w.ny = wny; s.w.vx = wvx; s.w.vy = wvy; s.w.fx = wfx; s.w.fy = wfy;
+    s.c.i = NEW(s.c.cap, int); s.c.j = NEW(s.c.cap, int); s.c.bond = NEW(s.c.cap, int); s.c.ut = NEW(s.c.cap, dem_real);
+    s.work_bytes = dem_work_bytes(&s);
+    s.work = malloc(s.work_bytes);
+    if (!s.p.x || !li || !lj || !s.work) return;
+    usei(dem_hex_build(&h, s.p.x, s.p.y, NULL, n, li, lj, nl));
+    for (i = 0; i < n; ++i)
+        if (s.p.y[i] + 1 > wpy[1]) wpy[1] = s.p.y[i] + 1;
+    s.prm = dem_default_params();
+    s.prm.bond_kn = 1e4; s.prm.bond_ks = 2e3; s.prm.bond_kb = 2e3;
+    s.prm.bond_tensile_strength = 60; s.prm.bond_shear_strength = 70;
+    s.prm.contact_kn = 1e4; s.prm.contact_kt = 2.5e3; s.prm.restitution = 0.5;
+    s.prm.local_damping = 0.7; s.prm.skin = 0.2;
+    usei(dem_check_unbonded(&s, &where));
+    usei(dem_bonds_init(&s));
+    usei(dem_check(&s, &where));
+    usei(dem_critical_dt(&s, &dt));
+    usei(dem_prepare(&s));
+    for (k = 0; k < 10; ++k) usei(dem_step(&s, 0.15 * dt));
+    if (dem_get_stats(&s, &st) == DEM_OK) use(st.total);
+    if (dem_bond_state_of(&s, 0, &bs) == DEM_OK) use(bs.sigma);
+    use((double)strlen(dem_status_message(DEM_ERR_UNSTABLE)));
+    free(s.p.x); free(s.p.y); free(s.p.vx); free(s.p.vy); free(s.p.theta); free(s.p.omega); free(s.p.fx);
+    free(s.p.fy); free(s.p.torque); free(li); free(lj); free(s.b.rest); free(s.b.ai); free(s.b.aj);
+    free(s.b.broken); free(s.c.i); free(s.c.j); free(s.c.bond); free(s.c.ut); free(s.work);
+    free(r); free(m); free(in);
+    dd.radius = 3;
+    usei(dem_disc_counts(&dd, &n, &nl));
+    px = NEW(n, dem_real); py = NEW(n, dem_real); lost = NEW(n, unsigned char);
+    dli = NEW(nl, int); dlj = NEW(nl, int);
+    if (px && py && lost && dli && dlj) usei(dem_disc_build(&dd, px, py, lost, n, dli, dlj, nl));
+    free(px); free(py); free(lost); free(dli); free(dlj);
+    sp.n = 6;
+    px = NEW(sp.n, dem_real); py = NEW(sp.n, dem_real); pr = NEW(sp.n, dem_real);
+    pw = malloc(dem_pack_work_bytes(sp.n));
+    if (px && py && pr && pw) usei(dem_random_pack(&sp, px, py, pr, pw, dem_pack_work_bytes(sp.n), box));
+    free(px); free(py); free(pr); free(pw);
+}
+
+static void gas(void) {
+    enum { NX = 8, NY = 6, NC = NX * NY };
+    static unsigned char type[NC];
+    static lbm_real frac[NC], rho[NC], ux[NC], uy[NC];
+    static int owner[NC], obstacle[NC];
+    lbm_real dx[1] = {4}, dy[1] = {3}, dr[1] = {(lbm_real)1.5}, fx[1], fy[1], tq[1], amount[1] = {(lbm_real)0.01};
+    lbm_real excess[1], feq[9], dm[1] = {(lbm_real)0.001}, ofx[1], ofy[1], otq[1], opx[1] = {0}, opy[1] = {0};
+    unsigned char active[1] = {1};
+    long cell[64], add_at[1] = {NX + 1};
+    lbm_grid g = lbm_default_grid();
+    lbm_edge e = lbm_default_edge();
+    lbm_disks d = lbm_default_disks();
+    lbm_units u;
+    lbm_stats st;
+    size_t cap;
+    int x, i;
+    usei(lbm_units_check(1e-5, 1e-3, 1e-4, 0.1, 0.1, &u));
+    use(lbm_tau_from_nu(1e-5, 1e-3, 1e-4) + lbm_nu_from_tau(0.8, 1e-3, 1e-4) + lbm_dt_from_tau(1e-5, 1e-3, 0.8) +
+        lbm_to_lattice_velocity(0.1, 1e-3, 1e-4) + lbm_to_lattice_accel(9.81, 1e-3, 1e-4));
+    for (i = 0; i < 9; ++i) usei(lbm_cx(i) + lbm_cy(i) + lbm_opposite(i));
+    use((double)lbm_weight(5));
+    lbm_equilibrium(1, (lbm_real)0.01, 0, feq);
+    use((double)feq[0]);
+    use((double)e.rho);
+    for (x = 0; x < NX; ++x) {
+        type[x] = type[x + NX * (NY - 1)] = LBM_SOLID;
+        obstacle[x] = 0;
+        obstacle[x + NX * (NY - 1)] = 0;
+    }
+    for (i = NX; i < NC - NX; ++i) obstacle[i] = -1;
+    for (i = 0; i < NC; ++i) { rho[i] = 1; ux[i] = 0; uy[i] = 0; }
+    use((double)lbm_cells(NX, NY));
+    g.work_bytes = lbm_work_bytes(NX, NY);
+    g.work = malloc(g.work_bytes);
+    if (!g.work) return;
+    usei(lbm_attach(&g, NX, NY, type));
+    g.collision = LBM_TRT;
+    g.tau = (lbm_real)0.8;
+    g.force[0] = (lbm_real)1e-6;
+    g.obstacle = obstacle;
+    g.n_obstacles = 1;
+    usei(lbm_init_uniform(&g, 1, 0, 0));
+    usei(lbm_init_equilibrium(&g, rho, ux, uy));
+    d.n = 1; d.x = dx; d.y = dy; d.r = dr; d.fx = fx; d.fy = fy; d.torque = tq;
+    usei(lbm_psm_map(&g, &d, type, frac, owner));
+    usei(lbm_check(&g, NULL));
+    usei(lbm_step(&g));
+    usei(lbm_add_mass(&g, 1, add_at, dm));
+    cap = lbm_release_capacity(&g, &d, 1);
+    if (cap <= 64) usei(lbm_release(&g, &d, 1, amount, cell, dm, cap));
+    usei(lbm_sample(&g, &d, 1, 1, active, excess));
+    usei(lbm_cover_cell(&g, type, NX + 1, NX + 2, 1));
+    usei(lbm_moments(&g, rho, ux, uy));
+    usei(lbm_obstacle_forces(&g, ofx, ofy, otq, opx, opy));
+    if (lbm_get_stats(&g, &st) == LBM_OK) use(st.mass);
+    use((double)strlen(lbm_status_message(LBM_ERR_NO_FLUID)));
+    free(g.work);
+}
+
+int main(void) {
+    diffusion();
+    cells();
+    analytic();
+    mechanics();
+    gas();
+    printf("every_call: done (%g, %ld)\n", sink, isink);
+    return 0;
+}
+EOF
+
+# every public function is called
+missing=""
+for h in coaldiff.h dem.h lbm.h; do
+  for f in $(grep -oE "^(CD|DEM|LBM)_FN [^(]*[^a-z0-9_](cd|dem|lbm)_[a-z0-9_]+\(" "$h" |
+             sed -E 's/.*[^a-z0-9_]((cd|dem|lbm)_[a-z0-9_]+)\($/\1/' | grep -vE '^(cd|dem|lbm)__'); do
+    grep -qE "(^|[^a-z0-9_])$f\(" "$tmp/every_call.c" || missing="$missing $f"
+  done
+done
+
+pass=0; fail=0; rows=""
+record() { # unit real lang compiler ok
+  if [ "$5" = 1 ]; then pass=$((pass + 1)); else fail=$((fail + 1)); fi
+  rows="$rows
+$1|$2|$3 $4|$5"
+}
+have() { command -v "$1" >/dev/null 2>&1; }
+
+if [ -n "$missing" ]; then
+  echo "strict: tools/strict_builds.sh's every-call unit does not call:$missing" >&2
+  fail=$((fail + 1))
+fi
+
+for real in double float; do
+  def="-DCD_REAL=$real -DDEM_REAL=$real -DLBM_REAL=$real"
+  for unit in alone_coaldiff alone_dem alone_lbm all_three every_call; do
+    case $unit in alone_*) name="${unit#alone_}.h" ;; all_three) name="all three" ;; *) name="every call" ;; esac
+    for cc in gcc clang; do
+      if ! have $cc; then
+        echo "strict: $cc is not installed"
+        [ "${STRICT_ALLOW_MISSING:-0}" = 1 ] || record "$name" $real c99 $cc 0
+        continue
+      fi
+      out="$tmp/$unit-$real-$cc"
+      if [ $unit = every_call ]; then
+        $cc -std=c99 $W -Wstrict-prototypes $def -O2 -I. "$tmp/$unit.c" -o "$out" -lm >"$out.log" 2>&1 &&
+          "$out" >>"$out.log" 2>&1
+      else
+        $cc -std=c99 $W -Wstrict-prototypes $def -O2 -I. -c "$tmp/$unit.c" -o "$out.o" >"$out.log" 2>&1
+      fi
+      if [ $? = 0 ]; then record "$name" $real c99 $cc 1; else
+        record "$name" $real c99 $cc 0
+        echo "strict: FAIL $name, $real, $cc -std=c99:"; sed 's/^/  /' "$out.log" | head -n 40
+      fi
+    done
+    for cxx in g++ clang++; do
+      for std in c++11 c++17 c++20; do
+        if ! have $cxx; then
+          [ "${STRICT_ALLOW_MISSING:-0}" = 1 ] || record "$name" $real $std $cxx 0
+          continue
+        fi
+        out="$tmp/$unit-$real-$cxx-$std"
+        if [ $unit = every_call ]; then
+          $cxx -std=$std $W $def -O2 -I. -x c++ "$tmp/$unit.c" -o "$out" -lm >"$out.log" 2>&1 &&
+            "$out" >>"$out.log" 2>&1
+        else
+          $cxx -std=$std $W $def -O2 -I. -x c++ -c "$tmp/$unit.c" -o "$out.o" >"$out.log" 2>&1
+        fi
+        if [ $? = 0 ]; then record "$name" $real $std $cxx 1; else
+          record "$name" $real $std $cxx 0
+          echo "strict: FAIL $name, $real, $cxx -std=$std:"; sed 's/^/  /' "$out.log" | head -n 40
+        fi
+      done
+    done
+  done
+done
+
+# the matrix: one line per unit and real type, one column per language and compiler
+echo "strict: W = $W (C adds -Wstrict-prototypes), -O2"
+printf '%-12s %-6s' unit real
+for col in "c99 gcc" "c99 clang" "c++11 g++" "c++17 g++" "c++20 g++" "c++11 clang++" "c++17 clang++" "c++20 clang++"; do
+  printf ' %-13s' "$col"
+done
+printf '\n'
+for real in double float; do
+  for name in coaldiff.h dem.h lbm.h "all three" "every call"; do
+    printf '%-12s %-6s' "$name" $real
+    for col in "c99 gcc" "c99 clang" "c++11 g++" "c++17 g++" "c++20 g++" "c++11 clang++" "c++17 clang++" "c++20 clang++"; do
+      cell=$(printf '%s\n' "$rows" | awk -F'|' -v u="$name" -v r=$real -v c="$col" '$1 == u && $2 == r && $3 == c { print ($4 == 1 ? "ok" : "FAIL") }')
+      printf ' %-13s' "${cell:--}"
+    done
+    printf '\n'
+  done
+done
+echo "$pass passed, $fail failed"
+[ $fail = 0 ]
