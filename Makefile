@@ -19,7 +19,7 @@ EXAMPLE_BINS = $(addprefix $(BUILD)/,$(EXAMPLES))
 TEST_BINS    = $(addprefix $(BUILD)/,$(TESTS))
 BENCH_BINS   = $(addprefix $(BUILD)/,$(BENCHES))
 
-.PHONY: all examples tests benches run test bench install uninstall clean deps tradeoff fuzz crush crush-fluid dp-cost
+.PHONY: all examples tests benches run test bench install uninstall clean deps tradeoff fuzz fuzz-findings crush crush-fluid dp-cost
 
 all: examples tests benches
 
@@ -131,6 +131,12 @@ fuzz: | $(BUILD)
 	$(BUILD)/fuzz_geometry -max_total_time=$(FUZZ_TIME) -timeout=5 -print_final_stats=1 $(BUILD)/fuzz_corpus tests/data
 	$(BUILD)/fuzz_api -max_total_time=$(FUZZ_TIME) -timeout=20 -max_len=2048 -len_control=20 -print_final_stats=1 \
 	  $(BUILD)/fuzz_api_corpus tests/fuzz_api_cases
+
+# The open findings of the fuzzers, one reproducer each (tests/test_fuzz_findings.c):
+# faults in the headers, kept out of `make test` until they are fixed; fails while
+# any is open.
+fuzz-findings: $(BUILD)/test_fuzz_findings
+	$(BUILD)/test_fuzz_findings
 
 # The .pc file is written for the PREFIX of this very install (never a stale copy).
 install: | $(BUILD)
