@@ -19,7 +19,7 @@ EXAMPLE_BINS = $(addprefix $(BUILD)/,$(EXAMPLES))
 TEST_BINS    = $(addprefix $(BUILD)/,$(TESTS))
 BENCH_BINS   = $(addprefix $(BUILD)/,$(BENCHES))
 
-.PHONY: all examples tests benches run test bench install uninstall clean deps tradeoff fuzz fuzz-findings crush crush-fluid dp-cost
+.PHONY: all examples tests benches run test bench install uninstall clean deps tradeoff fuzz crush crush-fluid dp-cost
 
 all: examples tests benches
 
@@ -134,7 +134,8 @@ bench: benches
 # after the other: the geometry reader (tests/fuzz_geometry.c; new inputs go to
 # $(BUILD)/fuzz_corpus, tests/data seeds it and is never changed), then the public
 # API of the three headers (tests/fuzz_api.c; $(BUILD)/fuzz_api_corpus, seeded by the
-# findings' inputs in tests/fuzz_api_cases). Both halt on the first report of ASan or
+# inputs in tests/fuzz_api_cases: one per part of the API and the inputs of faults
+# found and fixed). Both halt on the first report of ASan or
 # UBSan (-fno-sanitize-recover=all) and on any broken invariant.
 FUZZ_TIME ?= 60
 FUZZ_CC   ?= clang
@@ -146,12 +147,6 @@ fuzz: | $(BUILD)
 	$(BUILD)/fuzz_geometry -max_total_time=$(FUZZ_TIME) -timeout=5 -print_final_stats=1 $(BUILD)/fuzz_corpus tests/data
 	$(BUILD)/fuzz_api -max_total_time=$(FUZZ_TIME) -timeout=20 -max_len=2048 -len_control=20 -print_final_stats=1 \
 	  $(BUILD)/fuzz_api_corpus tests/fuzz_api_cases
-
-# The open findings of the fuzzers, one reproducer each (tests/test_fuzz_findings.c):
-# faults in the headers, kept out of `make test` until they are fixed; fails while
-# any is open.
-fuzz-findings: $(BUILD)/test_fuzz_findings
-	$(BUILD)/test_fuzz_findings
 
 # The .pc file is written for the PREFIX of this very install (never a stale copy).
 install: | $(BUILD)

@@ -1084,11 +1084,12 @@ CD_FN int cd__rkl2_commit(cd_system *s, const cd__rkl2 *k) {
 }
 
 /* One RKL2 step of any dt (the stages cd_rkl2_stages(dt, s->dt_max), at most
-   s->max_substeps: else CD_ERR_TOO_MUCH_WORK). */
+   s->max_substeps: else CD_ERR_TOO_MUCH_WORK). A step of 0 is Euler's. */
 CD_FN int cd_step_rkl2(cd_system *s, double dt) {
     cd__rkl2 k;
     int st = cd__heavy_guard(s, dt, CD_RKL2), stages;
-    if (st || s->p.n == 0 || dt == 0) return st;
+    if (st || s->p.n == 0) return st;
+    if (dt == 0) return cd_step_euler(s, 0); /* see cd__step_theta */
     stages = cd_rkl2_stages(dt, s->dt_max);
     if (stages < 0 || stages > s->max_substeps) return CD_ERR_TOO_MUCH_WORK;
     k.y0 = cd__reals(s, 0); k.y1 = cd__reals(s, 1); k.y2 = cd__reals(s, 2);
@@ -1313,7 +1314,10 @@ CD_FN int cd__theta_commit(cd_system *s, const cd__theta *t) {
 CD_FN int cd__step_theta(cd_system *s, double dt, double theta, cd_method method) {
     cd__theta t;
     int st = cd__heavy_guard(s, dt, method);
-    if (st || s->p.n == 0 || dt == 0) return st;
+    if (st || s->p.n == 0) return st;
+    /* a step of 0 changes nothing: Euler's pass (in every method's work block)
+       takes it, so that every method refuses the same non-finite state */
+    if (dt == 0) return cd_step_euler(s, 0);
     t.x = cd__reals(s, 0); t.r = cd__reals(s, 1); t.z = cd__reals(s, 2);
     t.d = cd__reals(s, 3); t.q = cd__reals(s, 4); t.diag = cd__reals(s, 5);
     t.dt = dt; t.theta = theta; t.tdt = theta * dt;
@@ -1346,7 +1350,9 @@ CD_FN int cd_step(cd_system *s, cd_method method, double dt) {
    implicit methods one step. This is how a host runs diffusion inside a
    mechanical step (dt_mech > dt_max) or every k mechanical steps (dt = k
    dt_mech). Euler sets s->last_iterations to the sub-steps taken; when one
-   after the first fails, the state is that after the ones before it. */
+   after the first fails, the state is that after the ones before it. A dt
+   of 0, or any dt when nothing exchanges, takes no sub-step but checks the
+   state as a step of 0 does. */
 CD_FN int cd_advance(cd_system *s, cd_method method, double dt) {
     double n_sub, h_exact;
     cd_real h;
@@ -1360,7 +1366,12 @@ CD_FN int cd_advance(cd_system *s, cd_method method, double dt) {
     n_sub = ceil(dt / s->dt_max);
     if (!(n_sub <= (double)s->max_substeps)) return CD_ERR_TOO_MUCH_WORK;
     n = (int)n_sub;
-    h_exact = n > 0 ? dt / n : 0;
+    if (n == 0) { /* dt = 0, or nothing exchanges (dt_max = HUGE_VAL): one step of 0 */
+        st = cd_step_euler(s, 0);
+        s->last_iterations = 0;
+        return st;
+    }
+    h_exact = dt / n;
     if (h_exact > CD__REAL_MAX) h_exact = CD__REAL_MAX;
     h = cd__not_above((cd_real)h_exact, s->dt_max);
     for (k = 0; k < n; ++k)
@@ -1679,21 +1690,38 @@ CD_FN double cd_sheet_half_tau(void) {
     return tau;
 }
 
+/* The profiles and cd_cells_boundary's mean sum in c / 2^e, 2^e the power of
+   two just above the largest finite |c| when that is above 1e300 (else e = 0:
+   the sums are those of c itself). Their terms reach 8 |c|, which overflows
+   for |c| near DBL_MAX where the answer, between the values it weighs, does
+   not. Scaling by 2^e loses only what lies far below the answer's last digit. */
+CD_FN int cd__profile_exp(double a, double b, double c) {
+    double m = fabs(a);
+    int e = 0;
+    if (fabs(b) > m) m = fabs(b);
+    if (fabs(c) > m) m = fabs(c);
+    if (m > 1e300 && m - m == 0) (void)frexp(m, &e);
+    return e;
+}
+
 /* eq. 5 (corrected) at xi = x/l in [0,1], tau = D t / l^2, harmonics n = 1..nterms.
    Outside the sheet the boundary values (C1 for xi < 0, C2 for xi > 1); for
    tau < 0 the initial profile (C0 inside, C1 and C2 at the faces). */
 CD_FN double cd_sheet_profile(double xi, double tau, double c0, double c1, double c2, int nterms) {
-    double c = c1 + (c2 - c1) * xi;
-    int n;
+    double c;
+    int n, e;
     if (xi != xi || tau != tau || c0 != c0 || c1 != c1 || c2 != c2) return (double)NAN;
     if (xi <= 0 || xi >= 1) return xi <= 0 ? c1 : c2;
     if (tau < 0) return c0;
+    e = cd__profile_exp(c0, c1, c2);
+    c0 = ldexp(c0, -e); c1 = ldexp(c1, -e); c2 = ldexp(c2, -e);
+    c = c1 + (c2 - c1) * xi;
     for (n = cd__terms_nonzero(tau, nterms, 1); n >= 1; --n) {
         double odd = n % 2 ? 1.0 : 0.0, sign = n % 2 ? -1.0 : 1.0;
         double coef = 2 * (c2 * sign - c1) / (n * CD__PI) + odd * 4 * c0 / (n * CD__PI);
         c += coef * sin(n * CD__PI * xi) * exp(-(double)n * n * CD__PI * CD__PI * tau);
     }
-    return c;
+    return ldexp(c, e);
 }
 
 /* ---- Crank: the cylinder, and the Bessel functions it needs ------------------
@@ -1998,7 +2026,7 @@ CD_FN double cd_cylinder_loss(double tau, double tol) {
    the initial profile (C0 inside, C1 at rho = 1). */
 CD_FN double cd_cylinder_profile(double rho, double tau, double c0, double c1, int nterms) {
     double sum = 0;
-    int n;
+    int n, e;
     if (rho != rho || tau != tau || c0 != c0 || c1 != c1) return (double)NAN;
     rho = fabs(rho);
     if (rho > 1) return c1;
@@ -2009,7 +2037,9 @@ CD_FN double cd_cylinder_profile(double rho, double tau, double c0, double c1, i
         cd__bessel_j01(a * rho, &jr, &unused);
         sum += exp(-a * a * tau) * jr / (a * j1);
     }
-    return c1 - 2 * (c1 - c0) * sum;
+    e = cd__profile_exp(c0, c1, 0); /* scaled: see cd__profile_exp */
+    c0 = ldexp(c0, -e); c1 = ldexp(c1, -e);
+    return ldexp(c1 - 2 * (c1 - c0) * sum, e);
 }
 
 /* The half time tau_1/2 = D t_1/2 / a^2: the root of 5.52 = 1/2, by Newton on
@@ -3169,6 +3199,19 @@ CD_FN double cd__cells_pair_geom(const cd_cells_spec *s, int k, double *hi, doub
 
 CD_FN int cd__cells_real_ok(double v) { return cd__cells_finite((double)(cd_real)v); }
 
+/* Coordinate c of pair k's face centroid: the area-weighted mean of both sides'
+   pieces (their moments sclo, schi, their total tot), or the plane's foot on the
+   line of centres for a face of measure 0. */
+CD_FN double cd__cells_face_centroid(const cd_cells_spec *s, int k, double tot, const double *sclo,
+                                     const double *schi, int c) {
+    size_t e = (size_t)s->dim * (size_t)k + (size_t)c;
+    double xi[3], nrm[3], h;
+    if (tot > 0) return (sclo[e] + schi[e]) / tot;
+    (void)cd__cells_pair_geom(s, k, &h, nrm);
+    cd__cells_pos(s, s->pi[k], xi);
+    return xi[c] + h * nrm[c];
+}
+
 /* ---- cells of every particle --------------------------------------------------- */
 
 /* The order cd_cells_compute visits the particles in: bucketed on a grid of at most n
@@ -3179,6 +3222,9 @@ CD_FN void cd__cells_visit_order(const cd_cells_spec *s, int *ord, int *cnt) {
     double w, vol = 1;
     for (c = 0; c < s->dim; ++c) vol *= s->hi[c] - s->lo[c];
     w = pow(vol / (n > 0 ? n : 1), 1.0 / s->dim);
+    if (!(w > 0)) /* the volume underflowed: one cell, w as wide as the box */
+        for (c = 0; c < s->dim; ++c)
+            if (s->hi[c] - s->lo[c] > w) w = s->hi[c] - s->lo[c];
     for (;;) {
         double total = 1;
         for (c = 0; c < s->dim; ++c) {
@@ -3338,6 +3384,23 @@ CD_FN int cd_cells_compute(const cd_cells_spec *s, cd_cells_out *o, void *work, 
         }
         shi[k] = slo[k] + shi[k]; /* the total, for the centroids */
         slo[k] = a;
+        if (o->face_centroid)
+            for (c = 0; c < dim; ++c)
+                if (!cd__cells_real_ok(cd__cells_face_centroid(s, k, shi[k], sclo, schi, c))) {
+                    if (where) *where = k;
+                    return CD_ERR_NON_FINITE;
+                }
+    }
+    for (t = 0; t < nbf; ++t) { /* boundary faces: measure, distance, centroid */
+        double x[3], nrm[3];
+        int bad = !cd__cells_real_ok(sba[t]);
+        cd__cells_pos(s, sbp[t], x);
+        bad = bad || !cd__cells_real_ok(cd__cells_plane_h(s, sbq[t], x, nrm));
+        for (c = 0; sbc && c < dim; ++c) bad = bad || !cd__cells_real_ok(sbc[(size_t)dim * (size_t)t + (size_t)c]);
+        if (bad) {
+            if (where) *where = sbp[t];
+            return CD_ERR_NON_FINITE;
+        }
     }
     /* success: write everything */
     for (i = 0; i < s->n; ++i) o->measure[i] = (cd_real)sm[i];
@@ -3347,14 +3410,10 @@ CD_FN int cd_cells_compute(const cd_cells_spec *s, cd_cells_out *o, void *work, 
             double nrm[3], h, d = cd__cells_pair_geom(s, k, &h, nrm);
             if (o->h_i) o->h_i[k] = (cd_real)h;
             if (o->h_j) o->h_j[k] = (cd_real)(d - h);
-            if (o->face_centroid) {
-                double xi[3], tot = shi[k];
-                cd__cells_pos(s, s->pi[k], xi);
-                for (c = 0; c < dim; ++c) {
-                    size_t e = (size_t)dim * (size_t)k + (size_t)c;
-                    o->face_centroid[e] = (cd_real)(tot > 0 ? (sclo[e] + schi[e]) / tot : xi[c] + h * nrm[c]);
-                }
-            }
+            if (o->face_centroid)
+                for (c = 0; c < dim; ++c)
+                    o->face_centroid[(size_t)dim * (size_t)k + (size_t)c] =
+                        (cd_real)cd__cells_face_centroid(s, k, shi[k], sclo, schi, c);
         }
     }
     /* the boundary faces by particle (a counting sort of the staged list) */
@@ -3379,16 +3438,37 @@ CD_FN int cd_cells_compute(const cd_cells_spec *s, cd_cells_out *o, void *work, 
     return CD_OK;
 }
 
+/* Face t of the cell of particle i (centre xi, radius ri) just built in C. */
+CD_FN void cd__cells_face_of(const cd_cells_spec *s, const cd__cells_ctx *C, int t, int i, const double xi[3],
+                             double ri, cd_cells_face *f) {
+    int ow = C->cfo[t], c;
+    f->owner = ow;
+    f->measure = C->cfm[t];
+    for (c = 0; c < 3; ++c) f->centroid[c] = (c < s->dim ? xi[c] : 0.0) + C->cfc[3 * t + c];
+    if (ow >= 0) {
+        double a[3], b, d;
+        cd__cells_pair_plane(s, ow, i, xi, ri, a, &b);
+        d = sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]);
+        for (c = 0; c < 3; ++c) f->normal[c] = a[c] / d;
+        f->h = b / d;
+    } else if (ow == CD__CELLS_ART) {
+        f->normal[0] = f->normal[1] = f->normal[2] = 0;
+        f->h = 0;
+    } else
+        f->h = cd__cells_plane_h(s, -1 - ow, xi, f->normal);
+}
+
 /* One cell with its faces: for tests, output and inspection. faces[0..cap-1] gets each
    face (owner, measure, h, unit normal, centroid), *nfaces their count (also when it
    exceeds cap: CD_ERR_OUTPUT_CAPACITY, nothing else written), *measure the cell's
-   measure. Same validation and statuses as cd_cells_compute (work from
+   measure. Same validation and statuses as cd_cells_compute (CD_ERR_NON_FINITE, *where
+   = i, when a value would not be finite in cd_real; work from
    cd_cells_work_bytes(s, NULL) or with any o). Costs O(n + npairs) for the grouping. */
 CD_FN int cd_cells_cell(const cd_cells_spec *s, int i, cd_cells_face *faces, int cap, int *nfaces,
                         double *measure, void *work, size_t work_bytes, long *where) {
     cd__cells_lay L;
     cd__cells_ctx C;
-    int *start, *adj, *adjn, st, t, c, ncand;
+    int *start, *adj, *adjn, st, t, c, ncand, bad;
     double xi[3], ri;
     long w = -1;
     if (where) *where = -1;
@@ -3410,28 +3490,23 @@ CD_FN int cd_cells_cell(const cd_cells_spec *s, int i, cd_cells_face *faces, int
         if (where) *where = st == CD_ERR_COINCIDENT ? C.bad_pair : i;
         return st;
     }
-    *nfaces = C.ncf;
-    if (C.ncf > cap) return CD_ERR_OUTPUT_CAPACITY;
     cd__cells_pos(s, i, xi);
     ri = cd__cells_rad(s, i);
-    for (t = 0; t < C.ncf; ++t) {
-        cd_cells_face *f = faces + t;
-        int ow = C.cfo[t];
-        f->owner = ow;
-        f->measure = C.cfm[t];
-        for (c = 0; c < 3; ++c) f->centroid[c] = (c < s->dim ? xi[c] : 0.0) + C.cfc[3 * t + c];
-        if (ow >= 0) {
-            double a[3], b, d;
-            cd__cells_pair_plane(s, ow, i, xi, ri, a, &b);
-            d = sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]);
-            for (c = 0; c < 3; ++c) f->normal[c] = a[c] / d;
-            f->h = b / d;
-        } else if (ow == CD__CELLS_ART) {
-            f->normal[0] = f->normal[1] = f->normal[2] = 0;
-            f->h = 0;
-        } else
-            f->h = cd__cells_plane_h(s, -1 - ow, xi, f->normal);
+    /* what cd_cells_compute refuses (a value not finite in cd_real), before anything is written */
+    bad = !cd__cells_real_ok(C.measure);
+    for (t = 0; t < C.ncf && !bad; ++t) {
+        cd_cells_face f;
+        cd__cells_face_of(s, &C, t, i, xi, ri, &f);
+        bad = !cd__cells_real_ok(f.measure) || !cd__cells_real_ok(f.h);
+        for (c = 0; c < 3; ++c) bad = bad || !cd__cells_real_ok(f.centroid[c]) || !cd__cells_finite(f.normal[c]);
     }
+    if (bad) {
+        if (where) *where = i;
+        return CD_ERR_NON_FINITE;
+    }
+    *nfaces = C.ncf;
+    if (C.ncf > cap) return CD_ERR_OUTPUT_CAPACITY;
+    for (t = 0; t < C.ncf; ++t) cd__cells_face_of(s, &C, t, i, xi, ri, faces + t);
     *measure = C.measure;
     return CD_OK;
 }
@@ -3519,7 +3594,7 @@ CD_FN int cd_cells_pairs(int dim, int n, const cd_real *x, const cd_real *y, con
             total *= k;
         }
         if (total <= (n > 1 ? n : 1)) break;
-        cell *= 1.25;
+        cell = cell * 1.25 > cell ? cell * 1.25 : 2 * cell; /* a denormal rc grows too */
     }
     for (c = 0; c < 3; ++c) {
         g.lo[c] = c < dim ? mn[c] : 0;
@@ -3625,8 +3700,9 @@ CD_FN int cd_cells_links(const cd_cells_spec *s, const cd_cells_out *o, double D
    the plane) is CD_ERR_FACE_BEHIND, *where = the face. Nothing written on failure. */
 CD_FN int cd_cells_boundary(const cd_cells_spec *s, const cd_cells_out *o, double D_m, const double *plane_c,
                             cd_real *k_env, cd_real *c_env, long *where) {
-    int t, i, np;
+    int t, i, np, e;
     long w;
+    double ktot = 0, cmax = 0;
     if (where) *where = -1;
     if (!o || cd__cells_check_spec(s, &w) != CD_OK || !(D_m >= 0) || !cd__cells_finite(D_m) || !plane_c ||
         (s->n > 0 && (!k_env || !c_env)) || o->n_bfaces < 0 || o->n_bfaces > o->bf_cap ||
@@ -3640,11 +3716,14 @@ CD_FN int cd_cells_boundary(const cd_cells_spec *s, const cd_cells_out *o, doubl
         if (o->bf_particle[t] < 0 || o->bf_particle[t] >= s->n || p < 0 || p >= np) return CD_ERR_INDEX_RANGE;
         if (!cd__cells_finite(a) || !cd__cells_finite(h) || a < 0) return CD_ERR_NON_FINITE;
         if (plane_c[p] != plane_c[p] || a == 0) continue;
-        if (!cd__cells_finite(plane_c[p])) return CD_ERR_NON_FINITE;
+        if (!cd__cells_real_ok(plane_c[p])) return CD_ERR_NON_FINITE;
         if (!(h > 0)) return CD_ERR_FACE_BEHIND;
-        if (!cd__cells_real_ok(D_m * a / h)) return CD_ERR_NON_FINITE;
+        ktot += D_m * a / h; /* bounds every particle's k_env */
+        if (!cd__cells_real_ok(ktot)) return CD_ERR_NON_FINITE;
+        if (fabs(plane_c[p]) > cmax) cmax = fabs(plane_c[p]);
     }
     if (where) *where = -1;
+    e = cd__profile_exp(cmax, 0, 0); /* sum k_b c_b in c / 2^e: it may overflow, c_env does not */
     for (i = 0; i < s->n; ++i) k_env[i] = c_env[i] = 0;
     for (t = 0; t < o->n_bfaces;) { /* each particle's run of faces summed in double */
         double K = 0, KC = 0;
@@ -3655,15 +3734,15 @@ CD_FN int cd_cells_boundary(const cd_cells_spec *s, const cd_cells_out *o, doubl
             if (plane_c[p] != plane_c[p] || a == 0) continue;
             kb = D_m * a / (double)o->bf_h[t];
             K += kb;
-            KC += kb * plane_c[p];
+            KC += kb * ldexp(plane_c[p], -e);
         }
         if (K > 0) {
             if (k_env[i] > 0) { /* a second run of the same particle (an unsorted list) */
-                KC += (double)k_env[i] * (double)c_env[i];
+                KC += (double)k_env[i] * ldexp((double)c_env[i], -e);
                 K += (double)k_env[i];
             }
             k_env[i] = (cd_real)K;
-            c_env[i] = (cd_real)(KC / K);
+            c_env[i] = (cd_real)ldexp(KC / K, e);
         }
     }
     return CD_OK;
@@ -3747,12 +3826,14 @@ CD_FN double cd_sphere_loss_tail(double tau, int nterms) {
 /* ierfc(x) = integral of erfc from x to infinity = e^{-x^2}/sqrt(pi) - x erfc(x). */
 CD_FN double cd__cells_ierfc(double x) { return exp(-x * x) / sqrt(CD__CELLS_PI) - x * erfc(x); }
 
-/* Crank 6.21 with nterms image terms (nterms < 0 counts as 0). NaN for tau < 0. */
+/* Crank 6.21 with nterms image terms (nterms < 0 counts as 0). NaN for tau < 0,
+   1 for tau = inf. */
 CD_FN double cd_sphere_loss_short(double tau, int nterms) {
     double s = 0, r;
     int n;
     if (!(tau >= 0)) return (double)NAN;
     if (tau == 0) return 0;
+    if (tau == HUGE_VAL) return 1;
     r = sqrt(tau);
     for (n = nterms; n >= 1; --n) s += cd__cells_ierfc(n / r);
     return 6 * r * (1 / sqrt(CD__CELLS_PI) + 2 * s) - 3 * tau;
@@ -3808,7 +3889,7 @@ CD_FN double cd_sphere_half_tau(void) {
    the series converges slowly). NaN for tau < 0 or rho outside [0, 1]. */
 CD_FN double cd_sphere_profile(double rho, double tau, double c0, double c1, int nterms) {
     double sum = 0;
-    int n;
+    int n, ex;
     if (!(tau >= 0) || !(rho >= 0 && rho <= 1)) return (double)NAN;
     for (n = nterms; n >= 1; --n) {
         double e = (double)n * n * CD__CELLS_PI * CD__CELLS_PI * tau, sign = n % 2 ? -1.0 : 1.0;
@@ -3816,7 +3897,9 @@ CD_FN double cd_sphere_profile(double rho, double tau, double c0, double c1, int
         if (rho > 0) sum += sign / n * sin(n * CD__CELLS_PI * rho) * exp(-e) * 2 / (CD__CELLS_PI * rho);
         else sum += sign * 2 * exp(-e);
     }
-    return c0 + (c1 - c0) * (1 + sum);
+    ex = cd__profile_exp(c0, c1, 0); /* scaled: see cd__profile_exp */
+    c0 = ldexp(c0, -ex); c1 = ldexp(c1, -ex);
+    return ldexp(c0 + (c1 - c0) * (1 + sum), ex);
 }
 
 #undef CD__CELLS_PI

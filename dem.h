@@ -201,6 +201,9 @@
    (0.58 dt_crit for Z = 6): above dt_crit no bonded sample is stable, so
    dem_step refuses such a dt with DEM_ERR_UNSTABLE (nothing changed) unless
    prm.allow_large_dt = 1 (stability studies; the blow-up checks still run).
+   A limit that underflows to 0 (a mass far below the stiffness, 5e-324
+   against k = 1e4) is DEM_ERR_NO_STABLE_STEP from dem_critical_dt and from
+   dem_step.
    Take dt = 0.1 .. 0.2 dt_crit. A step that would move a disk or wall more
    than skin / 2 is refused (DEM_ERR_BLOW_UP, nothing changed); after a step,
    a non-finite position, velocity or force gives DEM_ERR_NON_FINITE and an
@@ -258,7 +261,8 @@
    frictionless walls then close in, servo-controlled: at 0.01 r_mean per
    time unit sqrt(m_mean / kn) while the mean wall pressure P is low, at
    (1 - P / P*) of that speed as it nears the target P* = 1e-3 kn (overlaps
-   ~1e-3 r), backing off above it; local damping 0.3. It stops when P is
+   ~1e-3 r), backing off above it, the speed following that law with a lag
+   of ten steps; local damping 0.3. It stops when P is
    within 5% of P* and the kinetic energy is below 1e-10 n kn r_mean^2. The
    result is a jammed, frictionless, isotropic packing (area fraction near
    0.84, the 2D random close packing), overlapping by about 1e-3 r_mean.
@@ -307,7 +311,8 @@ typedef DEM_REAL dem_real;
     X(DEM_ERR_BAD_STEP, -11, "the time step is not positive and finite") \
     X(DEM_ERR_WORK_SIZE, -12, "work block missing or shorter than dem_work_bytes() says") \
     X(DEM_ERR_NOT_PREPARED, -13, "dem_prepare has not succeeded since a count (p.n, b.n, w.n, c.cap) changed, or the contact list was changed by hand: call dem_prepare") \
-    X(DEM_ERR_UNSTABLE, -14, "the time step is above dem_critical_dt(), where velocity Verlet is unstable; nothing was changed (prm.allow_large_dt = 1 takes it anyway)")
+    X(DEM_ERR_UNSTABLE, -14, "the time step is above dem_critical_dt(), where velocity Verlet is unstable; nothing was changed (prm.allow_large_dt = 1 takes it anyway)") \
+    X(DEM_ERR_NO_STABLE_STEP, -15, "the critical time step underflows to 0 in double: a mass or moment of inertia is too small for the stiffness (m / k or I / (k r^2 + kb) underflows); nothing was changed (prm.allow_large_dt = 1 steps anyway)")
 
 enum {
 #define DEM__ENUM(name, value, text) name = value,
@@ -1214,7 +1219,8 @@ DEM_FN double dem__stiffest(const dem_params *q) {
 }
 
 /* The pass of dem_critical_dt for stiffnesses k and kb (refusing the sizes
-   it divides by when they are not positive and finite). */
+   it divides by when they are not positive and finite, and a limit that
+   underflows to 0); *out is written only on DEM_OK. */
 DEM_FN int dem__critical_dt(const dem_system *s, double k, double kb, double *out) {
     const dem_particles *p = &s->p;
     double dt = HUGE_VAL;
@@ -1229,13 +1235,15 @@ DEM_FN int dem__critical_dt(const dem_system *s, double k, double kb, double *ou
         if (a < dt) dt = a;
         if (b < dt) dt = b;
     }
+    if (!(dt > 0)) return DEM_ERR_NO_STABLE_STEP;
     *out = dt;
     return DEM_OK;
 }
 
 /* Critical time step estimate, s (see THE CRITICAL STEP): HUGE_VAL with no
    disks or no stiffness (no spring, no limit). Statuses: the views', the
-   parameters' and DEM_ERR_BAD_PARTICLE; *dt is written only on DEM_OK. */
+   parameters', DEM_ERR_BAD_PARTICLE and DEM_ERR_NO_STABLE_STEP (the limit
+   underflows to 0); *dt is written only on DEM_OK. */
 DEM_FN int dem_critical_dt(const dem_system *s, double *dt) {
     int st = dem__check_views(s);
     if (st) return st;
@@ -1668,7 +1676,8 @@ DEM_FN int dem_prepare(dem_system *s) {
     dem__bond_track_init(s, &wk);
     s->prep.n = s->p.n; s->prep.nb = s->b.n; s->prep.nw = s->w.n; s->prep.cap = s->c.cap;
     s->prep.k = dem__stiffest(&s->prm); s->prep.kb = s->prm.bond_kb;
-    dem__critical_dt(s, s->prep.k, s->prep.kb, &s->prep.dt_crit);
+    /* a limit that underflows is 0 here: dem_step then says so */
+    if (dem__critical_dt(s, s->prep.k, s->prep.kb, &s->prep.dt_crit) != DEM_OK) s->prep.dt_crit = 0;
     s->prep.done = 1;
     st = dem__forces(s, 0);
     if (!dem__forces_finite(s)) { s->prep.done = 0; return DEM_ERR_NON_FINITE; }
@@ -1685,6 +1694,7 @@ DEM_FN int dem__dt_allowed(dem_system *s, double dt) {
         if ((st = dem__critical_dt(s, k, kb, &s->prep.dt_crit)) != DEM_OK) return st;
         s->prep.k = k; s->prep.kb = kb;
     }
+    if (!(s->prep.dt_crit > 0)) return DEM_ERR_NO_STABLE_STEP;
     return dt > s->prep.dt_crit ? DEM_ERR_UNSTABLE : DEM_OK;
 }
 
@@ -1818,7 +1828,8 @@ DEM_FN int dem__kick_watch(dem_system *s, double dt) {
    rebuild. Statuses, before anything moves (nothing changed):
      the views', DEM_ERR_BAD_PARAMS (s.prm changed to a bad value since
      dem_prepare), DEM_ERR_BAD_STEP, DEM_ERR_WORK_SIZE, DEM_ERR_NOT_PREPARED,
-     DEM_ERR_UNSTABLE (dt above dem_critical_dt), DEM_ERR_NON_FINITE and
+     DEM_ERR_UNSTABLE (dt above dem_critical_dt), DEM_ERR_NO_STABLE_STEP
+     (dem_critical_dt underflows to 0), DEM_ERR_NON_FINITE and
      DEM_ERR_BLOW_UP (a disk or wall would move more than skin/2), and the
      rebuild's DEM_ERR_CAPACITY (contact list full), DEM_ERR_BAD_STATE,
      DEM_ERR_BAD_BOND;
@@ -1996,7 +2007,7 @@ DEM_FN int dem_random_pack(const dem_pack_spec *spec, dem_real *x, dem_real *y, 
     dem__pack_layout L;
     unsigned long long seed;
     int n, i, k, st = DEM_OK, relax = 0;
-    double rm, area = 0, W, H, dt, dt_crit, mmean = 0, v, target, perim;
+    double us = 0, rm, area = 0, W, H, dt, dt_crit, mmean = 0, v, target, perim;
     if (!spec || !x || !y || !r || !box) return DEM_ERR_INVALID_ARGUMENT;
     n = spec->n;
     if (n < 1 || !(spec->r_min > 0) || !(spec->r_max >= spec->r_min) || !dem__finite(spec->r_max) ||
@@ -2052,8 +2063,11 @@ DEM_FN int dem_random_pack(const dem_pack_spec *spec, dem_real *x, dem_real *y, 
         u = 1 - pr / target;
         if (u > 1) u = 1;
         if (u < -1) u = -1;
-        s.w.vy[0] = (dem_real)(u * v * hgap / (wgap + hgap)); s.w.vy[1] = -s.w.vy[0];
-        s.w.vx[2] = (dem_real)(u * v * wgap / (wgap + hgap)); s.w.vx[3] = -s.w.vx[2];
+        /* the walls follow u with a lag of ten steps: a few stiff disks answer a
+           wall's reversal within one step, and an instant servo then chatters */
+        us += 0.1 * (u - us);
+        s.w.vy[0] = (dem_real)(us * v * hgap / (wgap + hgap)); s.w.vy[1] = -s.w.vy[0];
+        s.w.vx[2] = (dem_real)(us * v * wgap / (wgap + hgap)); s.w.vx[3] = -s.w.vx[2];
         if (k % 1000 == 0 && fabs(u) < 0.05) { /* at the target pressure and at rest: done */
             double ke = 0;
             for (i = 0; i < n; ++i)

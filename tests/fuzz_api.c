@@ -150,18 +150,6 @@ static void fz_fail(int line, const char *what) {
         if (!(c)) fz_fail(__LINE__, #c);          \
     } while (0)
 
-/* A violation already reported (a finding in tests/test_fuzz_findings.c, open in
-   the header): noted and passed over, so that a long run explores past it;
-   FUZZ_API_STRICT=1 makes it abort like any other. */
-static int fz_strict = -1;
-#define FZ_KNOWN(c, id)                                                    \
-    do {                                                                   \
-        if (!(c)) {                                                        \
-            if (fz_strict) fz_fail(__LINE__, #c " (known: " id ")");       \
-            fz_note("known finding %s: %s", id, #c);                       \
-        }                                                                  \
-    } while (0)
-
 /* ---- snapshots: copy regions before a call, compare after ---------------------------- */
 
 #define FZ_REGIONS 64
@@ -454,11 +442,9 @@ static void cdz_run(fz_in *in) {
             st = adv ? cd_advance(&z.s, m, dt) : cd_step(&z.s, m, dt);
             fz_note("%s(method %d, dt %.17g) -> %d, iterations %d", adv ? "cd_advance" : "cd_step", (int)m, dt, st,
                     z.s.last_iterations);
-            if (st == CD_OK && !finite0 && (dt == 0 || (adv && m == CD_EULER && z.s.last_iterations == 0))) {
-                /* a step of length 0 leaves a non-finite state as it found it (CD_EULER refuses it) */
-                FZ_KNOWN(0, "F5");
-                fz_drop(&sn);
-            } else if (st == CD_OK) {
+            if (st == CD_OK) {
+                /* a step of length 0 too: every method refuses a non-finite state */
+                FZ_ASSERT(finite0);
                 FZ_ASSERT(memcmp(&dtm, &z.s.dt_max, sizeof dtm) == 0);
                 cdz_after_ok_step(&z, "step", had, total0, scale0);
                 fz_drop(&sn);
@@ -697,7 +683,8 @@ static int demz_step(demz *z, double dt) {
 
 static void demz_builders(fz_in *in) {
     /* dem_random_pack runs thousands of steps (a second at -O2, a minute under the
-       sanitizers): only with FUZZ_API_PACK set; tests/test_fuzz_findings.c sweeps it */
+       sanitizers): only with FUZZ_API_PACK set; tests/test_dem_mechanics.c packs
+       the small and stiff cases */
     static int pack = -1;
     int which, st, np = -9, nl = -9, k;
     if (pack < 0) pack = getenv("FUZZ_API_PACK") != NULL;
@@ -773,10 +760,9 @@ static void demz_builders(fz_in *in) {
         void *raw, *w;
         double box[4] = {-1, -1, -1, -1};
         int n;
-        /* n = 1 and some equal-radius sets fail (findings F1 in the report), and a
-           pack takes seconds under the sanitizers: few and small here */
-        static const int ns[] = {-1, 0, 2, 3};
-        sp.n = ns[fz_pick(in, 4)];
+        /* a pack takes seconds under the sanitizers: few and small here */
+        static const int ns[] = {-1, 0, 1, 2, 3};
+        sp.n = ns[fz_pick(in, 5)];
         sp.r_min = fz_num(in, 0.1, 1);
         sp.r_max = fz_chance(in, 200) ? sp.r_min * fz_num(in, 1, 2) : fz_num(in, 0, 2);
         sp.aspect = fz_num(in, 0.3, 3);
@@ -794,7 +780,7 @@ static void demz_builders(fz_in *in) {
                     FZ_ASSERT(fz_finite((double)x[k]) && fz_finite((double)y[k]) && fz_finite((double)r[k]) && r[k] > 0);
                 for (k = 0; k < 4; ++k) FZ_ASSERT(fz_finite(box[k]));
             }
-            FZ_KNOWN(st != DEM_ERR_BLOW_UP && st != DEM_ERR_NON_FINITE, "F1"); /* "never expected" */
+            FZ_ASSERT(st != DEM_ERR_BLOW_UP && st != DEM_ERR_NON_FINITE); /* "never expected" */
             free(x); free(y); free(r);
         }
         free(raw);
@@ -987,8 +973,7 @@ static void demz_run(fz_in *in) {
             fz_note("dem_get_stats -> %d", st);
             st = dem_critical_dt(&z.s, &dc);
             fz_note("dem_critical_dt -> %d, %.17g", st, dc);
-            if (st == DEM_OK && dc == 0) FZ_KNOWN(0, "F4"); /* m / k or I / (k r^2 + kb) underflows */
-            else FZ_ASSERT(st == DEM_OK ? dc > 0 : dc == -3);
+            FZ_ASSERT(st == DEM_OK ? dc > 0 : dc == -3);
             st = dem_bond_state_of(&z.s, kb, &bs);
             fz_note("dem_bond_state_of(%d) -> %d", kb, st);
             FZ_SAME(&sn, "a read-back", st);
@@ -1531,10 +1516,6 @@ static void cells_run(fz_in *in) {
         double prc = rc < HUGE_VAL || fz_chance(in, 128) ? rc : fz_num(in, 0, 1);
         fz_snap sn;
         memset(&sn, 0, sizeof sn);
-        if (prc > 0 && prc < 1e-320) { /* finding F10: cell *= 1.25 never grows from a denormal this small */
-            FZ_KNOWN(0, "F10");
-            prc = 1e-300;
-        }
         fz_keep(&sn, "pi", pi, KZ_P * sizeof(int));
         fz_keep(&sn, "pj", pj, KZ_P * sizeof(int));
         st = cd_cells_pairs(dim, n, x, y, dim == 3 ? zz : (fz_chance(in, 16) ? NULL : zz), prc, cap, pi, pj, &got, w, bytes);
@@ -1602,21 +1583,6 @@ static void cells_run(fz_in *in) {
             fz_keep(&sn, "bf_face", bf_face, (size_t)bf_cap * sizeof(cd_real));
             fz_keep(&sn, "bf_h", bf_h, (size_t)bf_cap * sizeof(cd_real));
             fz_keep(&sn, "bf_centroid", bf_cen, (size_t)(dd * bf_cap) * sizeof(cd_real));
-            {   /* a box whose volume underflows to 0 loops for ever in the visit order
-                   (finding F6): not called, so that a run goes on */
-                double vol = 1;
-                int c2, valid = 1;
-                for (c2 = 0; c2 < (dim == 3 ? 3 : 2); ++c2) {
-                    vol *= s.hi[c2] - s.lo[c2];
-                    valid = valid && s.hi[c2] > s.lo[c2];
-                }
-                if (valid && vol == 0 && (dim == 2 || dim == 3)) {
-                    FZ_KNOWN(0, "F6");
-                    fz_drop(&sn);
-                    free(raw);
-                    continue;
-                }
-            }
             st = cd_cells_compute(&s, &o, w, bytes, &where);
             fz_note("cd_cells_compute -> %d at %ld, %d boundary faces", st, where, o.n_bfaces);
             if (st == CD_OK) {
@@ -1630,7 +1596,7 @@ static void cells_run(fz_in *in) {
                     FZ_ASSERT(bf_particle[k] >= 0 && bf_particle[k] < n && bf_plane[k] >= 0 &&
                               bf_plane[k] < 2 * dim + nplanes && bf_face[k] >= 0);
                     /* an infinite boundary face of a finite box (found in 3D: cross products overflow) */
-                    FZ_KNOWN(fz_finite((double)bf_face[k]) && fz_finite((double)bf_h[k]), "F8");
+                    FZ_ASSERT(fz_finite((double)bf_face[k]) && fz_finite((double)bf_h[k]));
                 }
                 FZ_ASSERT(fz_finite(o.stats.total_measure));
                 fz_drop(&sn);
@@ -1654,7 +1620,7 @@ static void cells_run(fz_in *in) {
                 for (k = 0; k < nf; ++k) fin = fin && fz_finite(faces[k].measure);
                 FZ_ASSERT(nf >= 0 && nf <= cap && meas >= 0);
                 for (k = 0; k < nf; ++k) FZ_ASSERT(faces[k].measure >= 0);
-                FZ_KNOWN(fin, "F7"); /* cd_cells_compute refuses the same cell (CD_ERR_NON_FINITE) */
+                FZ_ASSERT(fin); /* as cd_cells_compute, which refuses a cell that is not finite */
                 fz_drop(&sn);
             } else {
                 FZ_ASSERT(meas == -4);
@@ -1686,7 +1652,7 @@ static void cells_run(fz_in *in) {
             if (st == CD_OK) {
                 for (i = 0; i < n; ++i) {
                     FZ_ASSERT(fz_finite((double)kenv[i]) && kenv[i] >= 0);
-                    FZ_KNOWN(fz_finite((double)cenv[i]), "F9"); /* k_b plane_c overflows for plane_c near DBL_MAX */
+                    FZ_ASSERT(fz_finite((double)cenv[i]));
                 }
                 fz_drop(&sn);
             } else
@@ -1746,13 +1712,8 @@ static void analytic_run(fz_in *in) {
             v = cd_sphere_profile(b, a, c0, c1, nt); nan_arg = a != a || a < 0 || b != b || b < 0 || b > 1; break;
         }
         fz_note("analytic %d(%.17g, %.17g, n %d; %g %g %g) = %.17g", op, a, b, nt, c0, c1, c2, v);
-        if (nan_arg >= 0 && (v != v) != nan_arg && (op == 5 || op == 10 || op >= 18) && !nan_arg &&
-            (fabs(c0) > DBL_MAX / 4 || fabs(c1) > DBL_MAX / 4 || fabs(c2) > DBL_MAX / 4))
-            FZ_KNOWN(0, "F2"); /* a profile of concentrations near DBL_MAX: NaN from an overflow inside */
-        else if (op == 16 && a == HUGE_VAL && v != v)
-            FZ_KNOWN(0, "F3"); /* cd_sphere_loss_short(inf, n): 6 inf (...) - 3 inf */
-        else if (nan_arg >= 0)
-            FZ_ASSERT((v != v) == nan_arg);
+        /* also for concentrations near DBL_MAX (the profiles sum scaled) and tau = inf */
+        if (nan_arg >= 0) FZ_ASSERT((v != v) == nan_arg);
     }
 }
 
@@ -1762,7 +1723,6 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
     fz_in in;
     if (fz_tracing < 0) fz_tracing = getenv("FUZZ_API_TRACE") != NULL;
-    if (fz_strict < 0) fz_strict = getenv("FUZZ_API_STRICT") != NULL;
     in.d = data;
     in.n = size;
     in.k = 0;

@@ -12,10 +12,14 @@
      - the sphere: a method-of-lines solution of u_t = u_rr (u = r c) with GSL's msbdf,
        Richardson-extrapolated; GSL's Brent root for the half time; each series against
        the other and against long-double sums. */
+#define _POSIX_C_SOURCE 200809L /* fork, alarm: the calls that must return are run in a child */
 #include <float.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/types.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <gsl/gsl_errno.h>
 #include <gsl/gsl_odeiv2.h>
@@ -1050,6 +1054,134 @@ static void test_statuses(void) {
 #undef UNTOUCHED
 }
 
+/* Runs f in a child with an alarm of the given seconds: 1 when it returned. */
+static int returns_within(void (*f)(void), unsigned seconds) {
+    int status = 0;
+    pid_t pid;
+    fflush(stdout);
+    pid = fork();
+    if (pid < 0) return 0;
+    if (pid == 0) {
+        alarm(seconds);
+        f();
+        _exit(0);
+    }
+    if (waitpid(pid, &status, 0) != pid) return 0;
+    return WIFEXITED(status) && WEXITSTATUS(status) == 0;
+}
+
+/* The box [0, 1e-200]^2: its volume underflows to 0, and the grid of the visit
+   order, w = sqrt(0 / n) = 0 growing by w *= 1.25, never ended. */
+static void tiny_box_run(void) {
+    double x[1] = {0}, y[1] = {0}, meas[1];
+    cd_cells_spec s = cd_default_cells_spec();
+    cd_cells_out o = cd_default_cells_out();
+    size_t wb;
+    void *w;
+    long where;
+    s.dim = 2; s.n = 1; s.x = x; s.y = y; s.hi[0] = 1e-200; s.hi[1] = 1e-200;
+    o.measure = meas;
+    wb = cd_cells_work_bytes(&s, &o);
+    w = xmalloc(wb);
+    (void)cd_cells_compute(&s, &o, w, wb, &where);
+    free(w);
+}
+
+/* cd_cells_pairs with rc = 1e-323: the cell width, a denormal, did not grow by
+   cell *= 1.25, and the widening never ended. */
+static void tiny_rc_run(void) {
+    double x[2] = {0, 1}, y[2] = {0, 1};
+    int pi[1], pj[1], np = -1, st;
+    size_t wb = cd_cells_pairs_work_bytes(2);
+    void *w = xmalloc(wb);
+    st = cd_cells_pairs(2, 2, x, y, NULL, 1e-323, 1, pi, pj, &np, w, wb);
+    free(w);
+    if (st != CD_OK || np != 0) _exit(3);
+}
+
+/* Boxes and values at the ends of double: the calls return, and return CD_OK only
+   with finite outputs (else CD_ERR_NON_FINITE with nothing written). Each case
+   failed before: a hang (the tiny box, the tiny rc), cd_cells_cell's CD_OK with an
+   infinite measure where cd_cells_compute refused the same cell, cd_cells_compute's
+   CD_OK with infinite boundary faces of a finite box (|S|^2 of a face of 2.4e292
+   overflows), cd_cells_boundary's c_env = -inf from k_b plane_c = 2 (-DBL_MAX). */
+static void test_extreme_boxes(void) {
+    long where;
+    CHECK(returns_within(tiny_box_run, 10), "cd_cells_compute on the box [0, 1e-200]^2 returns");
+    CHECK(returns_within(tiny_rc_run, 10), "cd_cells_pairs with rc = 1e-323 returns, CD_OK, no pair");
+    { /* the box [0, 1e200]^2: the cell's measure is 1e400 */
+        double x[1] = {1}, y[1] = {1}, meas[1] = {-1}, measure = -1, bff[4], bfh[4];
+        int bfp[4], bfl[4], nf = -1, st1, st2;
+        cd_cells_spec s = cd_default_cells_spec();
+        cd_cells_out o = cd_default_cells_out();
+        cd_cells_face faces[8];
+        size_t wb;
+        void *w;
+        s.dim = 2; s.n = 1; s.x = x; s.y = y; s.hi[0] = 1e200; s.hi[1] = 1e200;
+        o.measure = meas;
+        o.bf_cap = 4; o.bf_particle = bfp; o.bf_plane = bfl; o.bf_face = bff; o.bf_h = bfh;
+        wb = cd_cells_work_bytes(&s, &o);
+        w = xmalloc(wb);
+        st1 = cd_cells_compute(&s, &o, w, wb, &where);
+        CHECK(st1 == CD_ERR_NON_FINITE && meas[0] == -1, "box 1e200^2: cd_cells_compute %s", cd_status_message(st1));
+        st2 = cd_cells_cell(&s, 0, faces, 8, &nf, &measure, w, wb, &where);
+        CHECK(st2 == CD_ERR_NON_FINITE && where == 0 && nf == -1 && measure == -1,
+              "box 1e200^2: cd_cells_cell as cd_cells_compute: %s, where %ld, measure %g", cd_status_message(st2), where,
+              measure);
+        s.hi[0] = s.hi[1] = 1e150; /* 1e300: finite */
+        st2 = cd_cells_cell(&s, 0, faces, 8, &nf, &measure, w, wb, &where);
+        CHECK(st2 == CD_OK && measure == 1e150 * 1e150 && nf == 4, "box 1e150^2: %s, measure %g",
+              cd_status_message(st2), measure);
+        free(w);
+    }
+    { /* 3D: 5.4 x 4.4e291 x 5.4, one sphere: the two large faces are 2.4e292 */
+        double x[1] = {2.6144405997693192}, y[1] = {2.6144405997693192}, z[1] = {4.6936543113468776};
+        double r[1] = {1.4105328719723182}, meas[1] = {-1}, bff[6], bfh[6];
+        int bfp[6], bfl[6], st, k, finite = 1;
+        cd_cells_spec s = cd_default_cells_spec();
+        cd_cells_out o = cd_default_cells_out();
+        size_t wb;
+        void *w;
+        s.dim = 3; s.n = 1; s.x = x; s.y = y; s.z = z; s.r = r;
+        s.hi[0] = 5.37647; s.hi[1] = 4.44172e291; s.hi[2] = 5.37647;
+        o.measure = meas;
+        o.bf_cap = 6; o.bf_particle = bfp; o.bf_plane = bfl; o.bf_face = bff; o.bf_h = bfh;
+        for (k = 0; k < 6; ++k) bff[k] = -1;
+        wb = cd_cells_work_bytes(&s, &o);
+        w = xmalloc(wb);
+        st = cd_cells_compute(&s, &o, w, wb, &where);
+        for (k = 0; st == CD_OK && k < o.n_bfaces; ++k) finite = finite && isfinite(bff[k]) && isfinite(bfh[k]);
+        CHECK((st == CD_OK && finite) || (st == CD_ERR_NON_FINITE && meas[0] == -1 && bff[0] == -1),
+              "box 5.4 x 4.4e291 x 5.4: %s, boundary face 0: %g (exact %g)", cd_status_message(st), bff[0],
+              4.44172e291 * 5.37647);
+        free(w);
+    }
+    { /* held values near DBL_MAX: c_env is their conductance-weighted mean */
+        double x[1] = {0.5}, y[1] = {0.5}, meas[1], bff[4], bfh[4], ke[1] = {-1}, ce[1] = {-1};
+        double plane_c[4] = {-DBL_MAX, -DBL_MAX, 0, 0};
+        int bfp[4], bfl[4], st;
+        cd_cells_spec s = cd_default_cells_spec();
+        cd_cells_out o = cd_default_cells_out();
+        size_t wb;
+        void *w;
+        s.dim = 2; s.n = 1; s.x = x; s.y = y;
+        o.measure = meas;
+        o.bf_cap = 4; o.bf_particle = bfp; o.bf_plane = bfl; o.bf_face = bff; o.bf_h = bfh;
+        wb = cd_cells_work_bytes(&s, &o);
+        w = xmalloc(wb);
+        st = cd_cells_compute(&s, &o, w, wb, &where);
+        /* four faces of 1 at h = 1/2: k_b = 2 each, c_env = (2 + 2) (-DBL_MAX) / 8 */
+        if (st == CD_OK) st = cd_cells_boundary(&s, &o, 1.0, plane_c, ke, ce, &where);
+        CHECK(st == CD_OK && ke[0] == 8 && ce[0] == -DBL_MAX / 2, "plane_c = -DBL_MAX on two faces: %s, k_env %g, c_env %g",
+              cd_status_message(st), ke[0], ce[0]);
+        ke[0] = ce[0] = -1;
+        st = cd_cells_boundary(&s, &o, 0.6e308, plane_c, ke, ce, &where); /* k_b = 1.2e308, their sum overflows */
+        CHECK(st == CD_ERR_NON_FINITE && ke[0] == -1 && ce[0] == -1, "D_m = 6e307: the sum of k_b: %s, nothing written",
+              cd_status_message(st));
+        free(w);
+    }
+}
+
 static void test_degenerate(void) {
     scene sc;
     int i, st;
@@ -1406,6 +1538,7 @@ int main(void) {
     RUN(test_steady);
     RUN(test_pairs);
     RUN(test_statuses);
+    RUN(test_extreme_boxes);
     RUN(test_degenerate);
     RUN(test_conductances);
     RUN(test_sphere);

@@ -177,6 +177,61 @@ static void test_nan_after_prepare(void) {
         }
 }
 
+/* The same NaNs with a step of length 0: cd_step(CD_EULER, 0) refused them, cd_step
+   with CD_RKL2 and cd_advance(CD_EULER or CD_RKL2, 0) returned CD_OK, and so did
+   cd_advance(CD_EULER, 0.5) when nothing exchanges (dt_max = HUGE_VAL: no sub-step).
+   Every method and both calls now refuse them; a finite state's step of 0 is CD_OK
+   with everything as it was. */
+static void test_zero_step(void) {
+    int m, where, adv;
+    for (m = 0; m < 4; ++m)
+        for (adv = 0; adv < 2; ++adv)
+            for (where = 0; where < 4; ++where) {
+                tiny t;
+                copy k;
+                int st;
+                tiny_chain(&t, 5);
+                t.role[4] = CD_EXPOSED; t.k_env[4] = 0.5; t.c_env[4] = 0.2;
+                t.role[0] = CD_FIXED;
+                t.s.l.n = 3;
+                CHECK(cd_prepare(&t.s) == CD_OK, "prepare");
+                if (where == 0) t.c[2] = NAN;
+                else if (where == 1) t.c_env[4] = NAN;
+                else if (where == 2) t.c[0] = NAN;
+                take(&k, &t);
+                st = adv ? cd_advance(&t.s, METHODS[m], 0) : cd_step(&t.s, METHODS[m], 0);
+                if (where < 3)
+                    CHECK(st == CD_ERR_NON_FINITE && same(&k, &t), "%s(%s, 0), NaN in %s: %s",
+                          adv ? "cd_advance" : "cd_step", NAMES[m],
+                          where == 0 ? "c" : where == 1 ? "c_env" : "a fixed c", cd_status_message(st));
+                else
+                    CHECK(st == CD_OK && same(&k, &t), "%s(%s, 0) of a finite state: %s, nothing changed",
+                          adv ? "cd_advance" : "cd_step", NAMES[m], cd_status_message(st));
+            }
+    /* nothing exchanges: two free particles, no link */
+    for (m = 0; m < 4; ++m) {
+        tiny t;
+        copy k;
+        int st;
+        tiny_chain(&t, 2);
+        t.s.l.n = 0;
+        CHECK(cd_prepare(&t.s) == CD_OK && t.s.dt_max == HUGE_VAL, "prepare, no link: dt_max = inf");
+        t.c[0] = NAN;
+        take(&k, &t);
+        st = cd_advance(&t.s, METHODS[m], 0.5);
+        CHECK(st == CD_ERR_NON_FINITE && same(&k, &t), "no link, cd_advance(%s, 0.5) on c = NaN: %s", NAMES[m],
+              cd_status_message(st));
+        st = cd_step(&t.s, METHODS[m], 0);
+        CHECK(st == CD_ERR_NON_FINITE && same(&k, &t), "no link, cd_step(%s, 0) on c = NaN: %s", NAMES[m],
+              cd_status_message(st));
+        t.c[0] = 0.25;
+        st = cd_advance(&t.s, METHODS[m], 0.5);
+        CHECK(st == CD_OK && fabs(t.c[0] - 0.25) < 1e-16 && fabs(t.c[1] - 0.2) < 1e-16,
+              "no link, cd_advance(%s, 0.5): %s, c as it was (to RKL2's stage rounding)", NAMES[m],
+              cd_status_message(st));
+    }
+}
+
 /* ---- the implicit budget at any dt ---------------------------------------------------- */
 
 typedef struct sheet {
@@ -546,6 +601,40 @@ static void test_crank_ranges(void) {
           "n <= 0: no terms");
 }
 
+/* Concentrations near DBL_MAX whose profile is finite: the series' coefficients
+   (4 C0 / (n pi), 2 (C2 - C1) / (n pi), C1 - C0) overflowed, giving NaN (sheet) or
+   +-inf (cylinder, sphere). Each profile is linear in the concentrations: C = C1 +
+   (C0 - C1) P with P the profile of C0 = 1, C1 = 0 (the sheet's C2 likewise), which
+   gives the reference from a unit profile. cd_sphere_loss_short(inf) was NaN; the
+   sheet's and the cylinder's are 1 at tau = inf, and so is 6.21's limit. */
+static void test_profiles_huge(void) {
+    const double M = DBL_MAX / 2;
+    double v, ref;
+    v = cd_sheet_profile(0.5, 0.01, 1e308, 0, 0, 20);
+    ref = 1e308 * cd_sheet_profile(0.5, 0.01, 1, 0, 0, 20);
+    CHECK(v >= 0 && v <= 1e308 && fabs(v - ref) <= 1e-15 * 1e308, "sheet, C0 = 1e308: %.17g (ref %.17g)", v, ref);
+    v = cd_sheet_profile(0.5, 0.01, 0, 0, 1e308, 20);
+    ref = 1e308 * cd_sheet_profile(0.5, 0.01, 0, 0, 1, 20);
+    CHECK(v >= 0 && v <= 1e308 && fabs(v - ref) <= 1e-15 * 1e308, "sheet, C2 = 1e308: %.17g (ref %.17g)", v, ref);
+    v = cd_sheet_profile(0.3, 0.02, DBL_MAX, -DBL_MAX, DBL_MAX, 30);
+    ref = DBL_MAX * (2 * cd_sheet_profile(0.3, 0.02, 1, 0, 1, 30) - 1);
+    CHECK(fabs(v) <= DBL_MAX && fabs(v - ref) <= 1e-15 * DBL_MAX, "sheet, +-DBL_MAX: %.17g (ref %.17g)", v, ref);
+    v = cd_cylinder_profile(0.5, 0.01, M, -M, 20);
+    ref = M * (2 * cd_cylinder_profile(0.5, 0.01, 1, 0, 20) - 1);
+    CHECK(fabs(v) <= M && fabs(v - ref) <= 1e-15 * M, "cylinder, +-DBL_MAX/2: %.17g (ref %.17g)", v, ref);
+    v = cd_sphere_profile(0.5, 0.01, 1e308, -1e308, 20);
+    ref = 1e308 * (1 - 2 * cd_sphere_profile(0.5, 0.01, 0, 1, 20));
+    CHECK(fabs(v) <= 1e308 && fabs(v - ref) <= 1e-15 * 1e308, "sphere, +-1e308: %.17g (ref %.17g)", v, ref);
+    /* ordinary values are summed as they are: scaling is exact, and not applied */
+    CHECK(cd_sheet_profile(0.3, 0.02, 0.6, 0.5, 0.2, 30) * 0x1p-900 ==
+              cd_sheet_profile(0.3, 0.02, 0.6 * 0x1p-900, 0.5 * 0x1p-900, 0.2 * 0x1p-900, 30),
+          "a profile scales exactly by a power of two");
+    v = cd_sphere_loss_short(HUGE_VAL, 3);
+    CHECK(v == 1 && cd_sheet_loss_short(HUGE_VAL, 3) == 1 && cd_cylinder_loss_short(HUGE_VAL, 3) == 1,
+          "the short-time losses at tau = inf: sphere %g", v);
+    CHECK(cd_sphere_loss(HUGE_VAL, 1e-12) == 1 && isnan(cd_sphere_loss_short(NAN, 3)), "sphere at inf and NaN");
+}
+
 /* With an argument, only the group of that name runs. */
 static const char *only;
 #define RUN_GROUP(g) do { if (!only || !strcmp(only, #g)) RUN(g); } while (0)
@@ -557,6 +646,7 @@ int main(int argc, char **argv) {
     RUN_GROUP(test_overflow_exposed);
     RUN_GROUP(test_overflow_unscale);
     RUN_GROUP(test_nan_after_prepare);
+    RUN_GROUP(test_zero_step);
     RUN_GROUP(test_implicit_budget_any_dt);
     RUN_GROUP(test_rkl2_long);
     RUN_GROUP(test_work_block);
@@ -566,5 +656,6 @@ int main(int argc, char **argv) {
     RUN_GROUP(test_tiny_measures);
     RUN_GROUP(test_stats_overflow);
     RUN_GROUP(test_crank_ranges);
+    RUN_GROUP(test_profiles_huge);
     return check_summary();
 }

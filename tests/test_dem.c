@@ -465,7 +465,7 @@ static void test_status_messages(void) {
     int codes[] = {DEM_OK, DEM_ERR_INVALID_ARGUMENT, DEM_ERR_CAPACITY, DEM_ERR_TOO_LARGE, DEM_ERR_NON_FINITE,
                    DEM_ERR_BLOW_UP, DEM_ERR_BAD_PARTICLE, DEM_ERR_BAD_STATE, DEM_ERR_BAD_BOND, DEM_ERR_BAD_WALL,
                    DEM_ERR_BAD_PARAMS, DEM_ERR_BAD_STEP, DEM_ERR_WORK_SIZE, DEM_ERR_NOT_PREPARED,
-                   DEM_ERR_UNSTABLE};
+                   DEM_ERR_UNSTABLE, DEM_ERR_NO_STABLE_STEP};
     int unknown[] = {1, -99, 99, -1000};
     int i, j, n = (int)(sizeof codes / sizeof codes[0]);
     for (i = 0; i < n; ++i) {

@@ -658,6 +658,44 @@ static void test_random_pack(void) {
     CHECK_NEAR(rmean, 0.75, 4 * 0.5 / sqrt(12.0 * N), "radii uniform in [0.5, 1]");
 }
 
+/* A few disks of one size, the stiffest packings: the wall servo met its target
+   within a step and chattered (the walls reversing every step, the pressure
+   never within 5%) until the step limit, DEM_ERR_BLOW_UP for one disk and for
+   4 or 20 of radius 1. One disk ends touching all four walls: the box is
+   2 r less an overlap of about 1e-3 r at each wall. */
+static void test_random_pack_few(void) {
+    static const struct { int n; double r_min, r_max; unsigned long long seed; } cases[] = {
+        {1, 1, 1, 0}, {1, 0.5, 1, 1}, {4, 1, 1, 0}, {20, 1, 1, 1}, {2, 1, 1, 3}, {7, 1, 1, 1}};
+    int c;
+    for (c = 0; c < (int)(sizeof cases / sizeof cases[0]); ++c) {
+        enum { NMAX = 20 };
+        dem_real x[NMAX], y[NMAX], r[NMAX];
+        double box[4] = {0, 0, 0, 0}, maxov = 0;
+        dem_pack_spec sp = dem_default_pack_spec();
+        int n = cases[c].n, st, i, j, out = 0;
+        size_t bytes = dem_pack_work_bytes(n);
+        void *work = malloc(bytes);
+        sp.n = n; sp.r_min = cases[c].r_min; sp.r_max = cases[c].r_max; sp.seed = cases[c].seed;
+        st = dem_random_pack(&sp, x, y, r, work, bytes, box);
+        free(work);
+        CHECK(st == DEM_OK, "n = %d, r in [%g, %g], seed %llu: %s", n, sp.r_min, sp.r_max, sp.seed,
+              dem_status_message(st));
+        if (st != DEM_OK) continue;
+        for (i = 0; i < n; ++i) {
+            out += x[i] - r[i] < box[0] - 0.01 * r[i] || x[i] + r[i] > box[2] + 0.01 * r[i] ||
+                   y[i] - r[i] < box[1] - 0.01 * r[i] || y[i] + r[i] > box[3] + 0.01 * r[i];
+            for (j = 0; j < i; ++j) {
+                double dx = x[j] - x[i], dy = y[j] - y[i], ov = r[i] + r[j] - sqrt(dx * dx + dy * dy);
+                if (ov > maxov) maxov = ov;
+            }
+        }
+        CHECK(out == 0 && maxov < 0.02 * sp.r_min, "n = %d: inside the box, overlaps %.2e", n, maxov);
+        if (n == 1)
+            CHECK(fabs(box[2] - box[0] - 2 * r[0]) < 1e-2 * r[0] && fabs(box[3] - box[1] - 2 * r[0]) < 1e-2 * r[0],
+                  "one disk of radius %g: box %.6g x %.6g", (double)r[0], box[2] - box[0], box[3] - box[1]);
+    }
+}
+
 /* ---- external forces ------------------------------------------------------------ */
 
 /* A free disk under a constant external force and torque (no contacts):
@@ -1064,6 +1102,43 @@ static void test_dt_limit(void) {
     world_free(&w);
 }
 
+/* A critical step that underflows: a disk of mass 5e-324 on springs of 1e4
+   (m / k is 0 in double). dem_critical_dt said DEM_OK with dt = 0, and
+   dem_step then refused every dt as "above dem_critical_dt". Now both say
+   that the limit underflows, nothing written; allow_large_dt still steps. */
+static void test_dt_underflow(void) {
+    world w;
+    dem_system *s = &w.s;
+    double dtc = -3;
+    unsigned long long d0;
+    int st;
+    world_alloc(&w, 1, 0, 0, 4);
+    set_disk(&w, 0, 0, 0, 1, 4.9406564584124654e-324);
+    w.inertia[0] = 0.5;
+    s->prm.contact_kn = 1e4;
+    st = dem_critical_dt(s, &dtc);
+    CHECK(st == DEM_ERR_NO_STABLE_STEP && dtc == -3, "dem_critical_dt: %s, dt %g", dem_status_message(st), dtc);
+    CHECK(dem_prepare(s) == DEM_OK, "prepare");
+    d0 = world_digest(&w);
+    st = dem_step(s, 1e-300);
+    CHECK(st == DEM_ERR_NO_STABLE_STEP && world_digest(&w) == d0, "dem_step(1e-300): %s, nothing changed",
+          dem_status_message(st));
+    s->prm.allow_large_dt = 1;
+    st = dem_step(s, 1e-3);
+    CHECK(st == DEM_OK, "allow_large_dt = 1: %s", dem_status_message(st));
+    /* the inertia alone: I / (k r^2) underflows, m / k does not */
+    s->prm.allow_large_dt = 0;
+    w.mass[0] = 1; w.inertia[0] = (dem_real)4.9406564584124654e-324;
+    dtc = -3;
+    st = dem_critical_dt(s, &dtc);
+    CHECK(st == DEM_ERR_NO_STABLE_STEP && dtc == -3, "an inertia of 5e-324: %s", dem_status_message(st));
+    w.inertia[0] = 0.5;
+    st = dem_critical_dt(s, &dtc);
+    CHECK(st == DEM_OK && fabs(dtc - sqrt(0.5 / 1e4)) < 1e-17, "m = 1, I = 1/2, r = 1, k = 1e4: dt_crit = sqrt(I / (k r^2)) (%s, %.17g)",
+          dem_status_message(st), dtc);
+    world_free(&w);
+}
+
 /* Forces that overflow on finite inputs: a status, never DEM_OK with an
    infinite force (a fixed disk pressed into a velocity-driven wall with
    kn = 1e308 gave DEM_OK with fy = inf on both). */
@@ -1164,6 +1239,7 @@ int main(void) {
     RUN(test_invalid_input);
     RUN(test_blow_up);
     RUN(test_random_pack);
+    RUN(test_random_pack_few);
     RUN(test_external_force);
     RUN(test_feature_switches);
     RUN(test_tracked_bond_angle);
@@ -1172,6 +1248,7 @@ int main(void) {
     RUN(test_far_positions);
     RUN(test_duplicate_bonds);
     RUN(test_dt_limit);
+    RUN(test_dt_underflow);
     RUN(test_nonfinite_forces);
     RUN(test_check_between_steps);
     RUN(test_unbonded_check_and_stats);
