@@ -3553,6 +3553,20 @@ CD_FN int cd__cells_grid_index(const cd__cells_grid *g, const double x[3], int i
     return id;
 }
 
+/* |(ex, ey, ez)| < rc without squares that overflow or underflow (the test of
+   cd_cells_pairs when rc^2 is not a normal double): every pair for rc = HUGE_VAL. */
+CD_FN int cd__cells_closer(double ex, double ey, double ez, double rc) {
+    double m = fabs(ex), t;
+    if (rc == HUGE_VAL) return 1;
+    if (fabs(ey) > m) m = fabs(ey);
+    if (fabs(ez) > m) m = fabs(ez);
+    if (!(m > 0)) return m == 0;
+    t = rc / m; /* the distance / m is in [1, sqrt 3] */
+    if (t > 2) return 1;
+    ex /= m; ey /= m; ez /= m;
+    return ex * ex + ey * ey + ez * ez < t * t;
+}
+
 /* Every pair (i < j) of the n centres closer than rc (rc = HUGE_VAL: every pair), in
    O(n) for a bounded density: the centres are bucketed into a grid of cells at least rc
    wide (a counting sort, so each cell's coordinates are contiguous) and each cell is
@@ -3565,7 +3579,7 @@ CD_FN int cd_cells_pairs(int dim, int n, const cd_real *x, const cd_real *y, con
     cd__cells_grid g;
     cd__cells_play L;
     double mn[3] = {0, 0, 0}, mx[3] = {0, 0, 0}, cell, rc2 = rc * rc, *sx;
-    int *cid, *start, *order, i, c, pass, ncell = 1, st;
+    int *cid, *start, *order, i, c, pass, ncell = 1, st, extreme = !(rc2 >= DBL_MIN && rc2 < HUGE_VAL);
     long count = 0;
     if ((dim != 2 && dim != 3) || n < 0 || !npairs || !(rc > 0) || cap < 0 || (cap > 0 && (!pi || !pj)) ||
         (n > 0 && (!x || !y || (dim == 3 && !z))) || !cd__cells_pairs_layout(n, &L))
@@ -3651,7 +3665,8 @@ CD_FN int cd_cells_pairs(int dim, int n, const cd_real *x, const cd_real *y, con
                     for (u = off == 0 ? t + 1 : start[other]; u < start[other + 1]; ++u) {
                         const double *q = sx + 3 * u;
                         double ex = q[0] - p[0], ey = q[1] - p[1], ez = q[2] - p[2];
-                        if (!(ex * ex + ey * ey + ez * ez < rc2)) continue;
+                        if (!(ex * ex + ey * ey + ez * ez < rc2) && !(extreme && cd__cells_closer(ex, ey, ez, rc)))
+                            continue;
                         if (pass == 1) {
                             int a = order[t], b = order[u];
                             pi[count] = a < b ? a : b;

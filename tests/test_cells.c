@@ -1109,6 +1109,24 @@ static void test_extreme_boxes(void) {
     long where;
     CHECK(returns_within(tiny_box_run, 10), "cd_cells_compute on the box [0, 1e-200]^2 returns");
     CHECK(returns_within(tiny_rc_run, 10), "cd_cells_pairs with rc = 1e-323 returns, CD_OK, no pair");
+    { /* distances whose square overflows or underflows: d^2 < rc^2 missed them */
+        static const struct { double d, rc; int pairs; } cases[] = {
+            {1e160, HUGE_VAL, 1}, {1e160, 1e200, 1}, {1e160, 1e159, 0}, {1e-200, 1e-190, 1},
+            {1e-200, 1e-210, 0}, {1e-170, 2e-170, 1}, {1.7e308, HUGE_VAL, 1}};
+        int k;
+        for (k = 0; k < (int)(sizeof cases / sizeof cases[0]); ++k) {
+            double x[2] = {0, 0}, y[2] = {0, 0};
+            int pi[1], pj[1], np = -1, st;
+            size_t wb = cd_cells_pairs_work_bytes(2);
+            void *w = xmalloc(wb);
+            x[1] = cases[k].d * 0.6; y[1] = cases[k].d * 0.8;
+            if (cases[k].d > 1e308) { x[0] = -0.85e308; x[1] = 0.85e308; y[1] = 0; }
+            st = cd_cells_pairs(2, 2, x, y, NULL, cases[k].rc, 1, pi, pj, &np, w, wb);
+            CHECK(st == CD_OK && np == cases[k].pairs, "cd_cells_pairs: centres %g apart, rc %g: %s, %d pairs",
+                  cases[k].d, cases[k].rc, cd_status_message(st), np);
+            free(w);
+        }
+    }
     { /* the box [0, 1e200]^2: the cell's measure is 1e400 */
         double x[1] = {1}, y[1] = {1}, meas[1] = {-1}, measure = -1, bff[4], bfh[4];
         int bfp[4], bfl[4], nf = -1, st1, st2;
