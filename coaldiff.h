@@ -1690,7 +1690,7 @@ CD_FN double cd_sheet_half_tau(void) {
     return tau;
 }
 
-/* The profiles and cd_cells_boundary's mean sum in c / 2^e, 2^e the power of
+/* The profiles sum in c / 2^e, 2^e the power of
    two just above the largest finite |c| when that is above 1e300 (else e = 0:
    the sums are those of c itself). Their terms reach 8 |c|, which overflows
    for |c| near DBL_MAX where the answer, between the values it weighs, does
@@ -3715,7 +3715,7 @@ CD_FN int cd_cells_links(const cd_cells_spec *s, const cd_cells_out *o, double D
    the plane) is CD_ERR_FACE_BEHIND, *where = the face. Nothing written on failure. */
 CD_FN int cd_cells_boundary(const cd_cells_spec *s, const cd_cells_out *o, double D_m, const double *plane_c,
                             cd_real *k_env, cd_real *c_env, long *where) {
-    int t, i, np, e;
+    int t, i, np, ek = 0, ec = 0;
     long w;
     double ktot = 0, cmax = 0;
     if (where) *where = -1;
@@ -3738,7 +3738,13 @@ CD_FN int cd_cells_boundary(const cd_cells_spec *s, const cd_cells_out *o, doubl
         if (fabs(plane_c[p]) > cmax) cmax = fabs(plane_c[p]);
     }
     if (where) *where = -1;
-    e = cd__profile_exp(cmax, 0, 0); /* sum k_b c_b in c / 2^e: it may overflow, c_env does not */
+    /* sum k_b c_b may overflow where c_env, their weighted mean, does not: where
+       it could, the weights are summed in k_b / 2^ek and the values in c / 2^ec
+       (powers of two just above the total k and the largest |c|) */
+    if (!(ktot * cmax <= 1e300)) {
+        (void)frexp(ktot, &ek);
+        (void)frexp(cmax, &ec);
+    }
     for (i = 0; i < s->n; ++i) k_env[i] = c_env[i] = 0;
     for (t = 0; t < o->n_bfaces;) { /* each particle's run of faces summed in double */
         double K = 0, KC = 0;
@@ -3749,15 +3755,15 @@ CD_FN int cd_cells_boundary(const cd_cells_spec *s, const cd_cells_out *o, doubl
             if (plane_c[p] != plane_c[p] || a == 0) continue;
             kb = D_m * a / (double)o->bf_h[t];
             K += kb;
-            KC += kb * ldexp(plane_c[p], -e);
+            KC += ldexp(kb, -ek) * ldexp(plane_c[p], -ec);
         }
         if (K > 0) {
             if (k_env[i] > 0) { /* a second run of the same particle (an unsorted list) */
-                KC += (double)k_env[i] * ldexp((double)c_env[i], -e);
+                KC += ldexp((double)k_env[i], -ek) * ldexp((double)c_env[i], -ec);
                 K += (double)k_env[i];
             }
             k_env[i] = (cd_real)K;
-            c_env[i] = (cd_real)ldexp(KC / K, e);
+            c_env[i] = (cd_real)ldexp(KC / ldexp(K, -ek), ec);
         }
     }
     return CD_OK;

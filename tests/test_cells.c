@@ -1192,6 +1192,13 @@ static void test_extreme_boxes(void) {
         if (st == CD_OK) st = cd_cells_boundary(&s, &o, 1.0, plane_c, ke, ce, &where);
         CHECK(st == CD_OK && ke[0] == 8 && ce[0] == -DBL_MAX / 2, "plane_c = -DBL_MAX on two faces: %s, k_env %g, c_env %g",
               cd_status_message(st), ke[0], ce[0]);
+        { /* a large conductance times an ordinary value: k_b = 2e300, k_b 1e12 overflows */
+            double pc[4] = {1e12, 0.75, 0.49, 0.79}, ref = (1e12 + 0.75 + 0.49 + 0.79) / 4;
+            st = cd_cells_boundary(&s, &o, 1e300, pc, ke, ce, &where);
+            CHECK(st == CD_OK && fabs(ke[0] - 8e300) <= 1e-15 * 8e300 && fabs(ce[0] - ref) <= 1e-15 * ref,
+                  "D_m = 1e300, plane_c up to 1e12: %s, k_env %g, c_env %.17g (mean %.17g)", cd_status_message(st), ke[0],
+                  ce[0], ref);
+        }
         ke[0] = ce[0] = -1;
         st = cd_cells_boundary(&s, &o, 0.6e308, plane_c, ke, ce, &where); /* k_b = 1.2e308, their sum overflows */
         CHECK(st == CD_ERR_NON_FINITE && ke[0] == -1 && ce[0] == -1, "D_m = 6e307: the sum of k_b: %s, nothing written",
