@@ -14,7 +14,7 @@ BUILD   ?= build
 HEADERS  = coaldiff.h dem.h lbm.h
 SUPPORT  = $(wildcard examples/support/*.h)
 EXAMPLES = sheet cylinder minimal crush crush_fluid dp_cost calibrate laguerre
-TESTS    = test_coaldiff test_coaldiff_float test_coaldiff_faults test_coaldiff_threads test_integrators test_extremes test_extremes_mech test_cylinder test_dem test_dem_mechanics test_geometry test_lbm test_lbm_float test_lbm_omp test_cells test_cells_float test_packings
+TESTS    = test_coaldiff test_coaldiff_float test_coaldiff_faults test_coaldiff_threads test_integrators test_extremes test_extremes_mech test_cylinder test_dem test_dem_mechanics test_geometry test_lbm test_lbm_float test_lbm_omp test_cells test_cells_float test_packings test_determinism
 BENCHES  = bench_links bench_dem bench_scene bench_lbm bench_lbm_float bench_lbm_native bench_lbm_native_float bench_cells
 
 EXAMPLE_BINS = $(addprefix $(BUILD)/,$(EXAMPLES))
@@ -163,12 +163,23 @@ bench: benches
 	@sh bench/peers/voro_cells.sh
 	@echo "# make bench: $$(($$(date +%s) - $$(cat $(BUILD)/bench_t0))) s, load average at the end $$(cut -d' ' -f1-3 /proc/loadavg 2>/dev/null || echo unknown); $$(($$(wc -l <out/bench.csv) - 1)) figures in out/bench.csv"
 
-# Fuzzes the geometry reader for 60 s with libFuzzer (clang); new inputs go to
-# $(BUILD)/fuzz_corpus, tests/data seeds it and is never changed.
+# Fuzzes for FUZZ_TIME seconds each (default 60) with libFuzzer (clang), one target
+# after the other: the geometry reader (tests/fuzz_geometry.c; new inputs go to
+# $(BUILD)/fuzz_corpus, tests/data seeds it and is never changed), then the public
+# API of the three headers (tests/fuzz_api.c; $(BUILD)/fuzz_api_corpus, seeded by the
+# inputs in tests/fuzz_api_cases: one per part of the API and the inputs of faults
+# found and fixed). Both halt on the first report of ASan or
+# UBSan (-fno-sanitize-recover=all) and on any broken invariant.
+FUZZ_TIME ?= 60
+FUZZ_CC   ?= clang
+FUZZ_FLAGS = -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all -I.
 fuzz: | $(BUILD)
-	mkdir -p $(BUILD)/fuzz_corpus
-	clang -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all -I. tests/fuzz_geometry.c -o $(BUILD)/fuzz_geometry
-	$(BUILD)/fuzz_geometry -max_total_time=60 -timeout=5 -print_final_stats=1 $(BUILD)/fuzz_corpus tests/data
+	mkdir -p $(BUILD)/fuzz_corpus $(BUILD)/fuzz_api_corpus
+	$(FUZZ_CC) $(FUZZ_FLAGS) tests/fuzz_geometry.c -o $(BUILD)/fuzz_geometry
+	$(FUZZ_CC) $(FUZZ_FLAGS) tests/fuzz_api.c -o $(BUILD)/fuzz_api -lm
+	$(BUILD)/fuzz_geometry -max_total_time=$(FUZZ_TIME) -timeout=5 -print_final_stats=1 $(BUILD)/fuzz_corpus tests/data
+	$(BUILD)/fuzz_api -max_total_time=$(FUZZ_TIME) -timeout=20 -max_len=2048 -len_control=20 -print_final_stats=1 \
+	  $(BUILD)/fuzz_api_corpus tests/fuzz_api_cases
 
 # The .pc file is written for the PREFIX of this very install (never a stale copy).
 install: | $(BUILD)
