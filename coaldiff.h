@@ -679,6 +679,7 @@ CD_FN char *cd__scratch(const cd_system *s) {
     int ok = 1;
     size_t at = cd__rows_bytes(s, &ok);
     cd__rows *r = (cd__rows *)s->work;
+    if (!s->work) return NULL; /* a block of 0 bytes (nothing to hold): no scratch */
     if (at >= sizeof(cd__rows)) {
         if (!(s->dt_max > 0)) r->magic = 0;
         else if (r->magic == CD__ROWS_MAGIC && r->end > at) r->magic = 0;
@@ -689,7 +690,8 @@ CD_FN cd__part *cd__parts(const cd_system *s) { return (cd__part *)(void *)cd__s
 /* Sub-array k of n reals of a step, after the block sums. */
 CD_FN cd_real *cd__reals(const cd_system *s, int k) {
     int ok = 1;
-    return (cd_real *)(void *)(cd__scratch(s) + cd__parts_span(s, &ok) + (size_t)k * cd__reals_span(s, &ok));
+    char *b = cd__scratch(s);
+    return b ? (cd_real *)(void *)(b + cd__parts_span(s, &ok) + (size_t)k * cd__reals_span(s, &ok)) : NULL;
 }
 
 CD_FN int cd__check_views(const cd_system *s) {

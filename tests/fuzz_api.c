@@ -1066,12 +1066,22 @@ typedef struct lbmz {
     lbm_disks d;
 } lbmz;
 
+/* the nine populations of cell c into f (NULL: only whether they can be read); 1 when read */
+static int lbmz_pops(const lbmz *z, size_t c, lbm_real *f) {
+    lbm_real tmp[9];
+    return lbm_populations(&z->g, (long)c, f ? f : tmp) == LBM_OK;
+}
+
 static void lbmz_keep(fz_snap *sn, const lbmz *z) {
     int i;
     size_t bytes = z->n * sizeof(lbm_real);
-    if (z->g.work && lbm_cells(z->g.nx, z->g.ny) == z->n && z->g.work_bytes >= lbm_work_bytes(z->g.nx, z->g.ny))
-        for (i = 0; i < 9; ++i) fz_keep(sn, "f", z->g.f[i], bytes);
-    fz_keep(sn, "f pointers", z->g.f, sizeof z->g.f);
+    (void)i;
+    if (z->g.work && lbm_cells(z->g.nx, z->g.ny) == z->n && z->g.work_bytes >= lbm_work_bytes(z->g.nx, z->g.ny)) {
+        /* the populations and the layout's byte per cell, where THE WORK BLOCK keeps them */
+        fz_keep(sn, "populations", z->g.work, lbm__part(z->g.nx, z->g.ny, LBM__P_PSM));
+        fz_keep(sn, "layout mask", (const unsigned char *)z->g.work + lbm__part(z->g.nx, z->g.ny, LBM__P_MASK), z->n);
+    }
+    fz_keep(sn, "store", &z->g.store, sizeof z->g.store);
     fz_keep(sn, "outflow", z->g.outflow, sizeof z->g.outflow);
     fz_keep(sn, "outflow_y", z->g.outflow_y, sizeof z->g.outflow_y);
     fz_keep(sn, "added", &z->g.added, sizeof z->g.added);
@@ -1089,7 +1099,7 @@ static void lbmz_keep(fz_snap *sn, const lbmz *z) {
 
 static int lbmz_attached(const lbmz *z) {
     return z->g.work && (size_t)z->g.nx * (size_t)z->g.ny == z->n && z->g.work_bytes >= lbm_work_bytes(z->nx, z->ny) &&
-           z->g.f[0] != NULL;
+           lbmz_pops(z, 0, NULL);
 }
 
 static int lbmz_fluidlike(const lbmz *z, size_t c) {
@@ -1103,9 +1113,12 @@ static int lbmz_state_finite(const lbmz *z) {
     size_t c;
     int i;
     if (!lbmz_attached(z)) return 1;
-    for (i = 0; i < 9; ++i)
-        for (c = 0; c < z->n; ++c)
-            if (lbmz_fluidlike(z, c) && !fz_finite((double)z->g.f[i][c])) return 0;
+    for (c = 0; c < z->n; ++c) {
+        lbm_real f[9];
+        if (!lbmz_fluidlike(z, c) || !lbmz_pops(z, c, f)) continue;
+        for (i = 0; i < 9; ++i)
+            if (!fz_finite((double)f[i])) return 0;
+    }
     return 1;
 }
 
@@ -1115,12 +1128,15 @@ static void lbmz_finite(const lbmz *z, int forces) {
     size_t c;
     int i;
     if (!lbmz_attached(z)) return;
-    for (i = 0; i < 9; ++i)
-        for (c = 0; c < z->n; ++c)
-            if (lbmz_fluidlike(z, c) && !fz_finite((double)z->g.f[i][c])) {
-                fz_note("population %d of cell %zu is %g", i, c, (double)z->g.f[i][c]);
-                FZ_ASSERT(fz_finite((double)z->g.f[i][c]));
+    for (c = 0; c < z->n; ++c) {
+        lbm_real f[9];
+        if (!lbmz_fluidlike(z, c) || !lbmz_pops(z, c, f)) continue;
+        for (i = 0; i < 9; ++i)
+            if (!fz_finite((double)f[i])) {
+                fz_note("population %d of cell %zu is %g", i, c, (double)f[i]);
+                FZ_ASSERT(fz_finite((double)f[i]));
             }
+    }
     FZ_ASSERT(fz_finite(z->g.outflow[0]) && fz_finite(z->g.outflow[1]));
     FZ_ASSERT(fz_finite(z->g.outflow_y[0]) && fz_finite(z->g.outflow_y[1]));
     FZ_ASSERT(fz_finite(z->g.added) && fz_finite(z->g.removed));
@@ -1138,11 +1154,14 @@ static double lbmz_fmax(const lbmz *z) {
     size_t c;
     int i;
     if (!lbmz_attached(z)) return 0;
-    for (i = 0; i < 9; ++i)
-        for (c = 0; c < z->n; ++c) {
-            double v = fabs((double)z->g.f[i][c]);
+    for (c = 0; c < z->n; ++c) {
+        lbm_real f[9];
+        if (!lbmz_pops(z, c, f)) continue;
+        for (i = 0; i < 9; ++i) {
+            double v = fabs((double)f[i]);
             if (!(v <= m)) m = v;
         }
+    }
     return m;
 }
 
@@ -1409,7 +1428,13 @@ static void lbmz_run(fz_in *in) {
             case 4: z.g.u_wall[fz_pick(in, 2)] = LBR(v); break;
             case 5: z.g.rho_wall = LBR(v + 1); break;
             case 6: z.type[cc] = (unsigned char)fz_u8(in); break;
-            case 7: if (lbmz_attached(&z)) z.g.f[fz_pick(in, 9)][cc] = LBR(fz_num(in, 0, 1)); break;
+            case 7:
+                if (lbmz_attached(&z)) { /* the host writes one population */
+                    lbm_real f[9];
+                    int i = fz_pick(in, 9);
+                    if (lbmz_pops(&z, cc, f)) { f[i] = LBR(fz_num(in, 0, 1)); lbm_set_populations(&z.g, (long)cc, f); }
+                }
+                break;
             case 8: if (z.nd) z.dx[k] = LBR(fz_num(in, 0, (double)z.nx)); break;
             case 9: if (z.nd) z.dr[k] = LBR(fz_num(in, 0, 3)); break;
             case 10: if (z.nd) z.dvx[k] = LBR(v); break;

@@ -641,6 +641,21 @@ static void test_profiles_huge(void) {
 static const char *only;
 #define RUN_GROUP(g) do { if (!only || !strcmp(only, #g)) RUN(g); } while (0)
 
+/* An empty system needs no work block: every call that takes one accepts NULL and 0
+   bytes (the sanitizers see no arithmetic on the NULL block). */
+static void test_empty_null_work(void) {
+    cd_system s = cd_default_system();
+    double dt = 0;
+    int m;
+    CHECK(cd_work_bytes(&s, CD_EULER) == 0, "empty system: %zu work bytes", cd_work_bytes(&s, CD_EULER));
+    CHECK(cd_stable_dt(&s, &dt) == CD_OK && dt == HUGE_VAL, "empty system: cd_stable_dt %g", dt);
+    CHECK(cd_prepare(&s) == CD_OK, "empty system: cd_prepare");
+    for (m = 0; m < 4; ++m) {
+        CHECK(cd_step(&s, METHODS[m], 1.0) == CD_OK, "empty system: cd_step(%s)", NAMES[m]);
+        CHECK(cd_advance(&s, METHODS[m], 1.0) == CD_OK, "empty system: cd_advance(%s)", NAMES[m]);
+    }
+}
+
 int main(int argc, char **argv) {
     only = argc > 1 ? argv[1] : NULL;
     RUN_GROUP(test_null_system);
@@ -660,5 +675,6 @@ int main(int argc, char **argv) {
     RUN_GROUP(test_stats_overflow);
     RUN_GROUP(test_crank_ranges);
     RUN_GROUP(test_profiles_huge);
+    RUN_GROUP(test_empty_null_work);
     return check_summary();
 }

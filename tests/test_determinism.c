@@ -288,9 +288,11 @@ typedef struct fluid {
 } fluid;
 
 static double fluid_cell_rho(const fluid *fl, size_t c) {
+    lbm_real f[9];
     double r = 0;
     int i;
-    for (i = 0; i < 9; ++i) r += fl->g.f[i][c];
+    if (lbm_populations(&fl->g, (long)c, f) != LBM_OK) return NAN;
+    for (i = 0; i < 9; ++i) r += f[i];
     return r;
 }
 
@@ -428,7 +430,14 @@ static int fluid_step(fluid *fl, const crush *sc) {
 static void fluid_hash(const fluid *fl, const crush *sc, det_hash *d) {
     size_t np = (size_t)sc->np;
     int i;
-    for (i = 0; i < 9; ++i) det_doubles(d, fl->g.f[i], fl->ncell);
+    for (i = 0; i < 9; ++i) { /* population i of every cell, then the next i */
+        size_t c;
+        for (c = 0; c < fl->ncell; ++c) {
+            lbm_real f[9] = {0};
+            lbm_populations(&fl->g, (long)c, f);
+            det_doubles(d, &f[i], 1);
+        }
+    }
     det_bytes(d, fl->type, fl->ncell);
     det_doubles(d, fl->frac, fl->ncell);
     det_ints(d, fl->owner, fl->ncell);
