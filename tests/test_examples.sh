@@ -9,78 +9,7 @@
 # fails instead of stalling. Last line: "N passed, N failed"; exits non-zero
 # on any failure.
 b=${1:?usage: sh tests/test_examples.sh BUILD_DIR}
-limit=${EXAMPLE_TIMEOUT:-60}
-passed=0; failed=0
-tmp=$(mktemp -d) || exit 1
-trap 'rm -rf "$tmp"' EXIT INT TERM
-if command -v timeout >/dev/null 2>&1; then run_limited() { timeout "$limit" "$@"; }
-else run_limited() { "$@"; }; fi
-
-ok() { passed=$((passed + 1)); echo "  ok   $1"; }
-bad() { failed=$((failed + 1)); echo "  FAIL $1: $2"; sed 's/^/       | /' "$tmp/err" | head -n 5; }
-
-# run NAME PROGRAM ARGS...: runs $b/PROGRAM with a fresh --out; rc in $rc, stderr in $tmp/err
-run() {
-  name=$1; prog=$2; shift 2
-  rm -rf "$tmp/out"; mkdir -p "$tmp/out"
-  run_limited "$b/$prog" --out "$tmp/out" "$@" >"$tmp/stdout" 2>"$tmp/err"; rc=$?
-}
-
-# stderr_has TEXT...: every TEXT occurs in stderr (fixed strings)
-stderr_has() {
-  for t in "$@"; do grep -F -e "$t" "$tmp/err" >/dev/null || { missing=$t; return 1; }; done
-  return 0
-}
-
-# refuse NAME PROGRAM 'TEXT ...' ARGS...: exit 2 and stderr names each TEXT (the option and its value)
-refuse() {
-  n=$1; p=$2; texts=$3; shift 3
-  run "$n" "$p" "$@"
-  if [ "$rc" = 124 ]; then bad "$n" "still running after ${limit} s"; return; fi
-  if [ "$rc" != 2 ]; then bad "$n" "exit code $rc, expected 2"; return; fi
-  # shellcheck disable=SC2086
-  set -- $texts
-  if stderr_has "$@"; then ok "$n"; else bad "$n" "stderr does not name '$missing'"; fi
-}
-
-# exits NAME CODE PROGRAM ARGS...: exit code CODE
-exits() {
-  n=$1; code=$2; p=$3; shift 3
-  run "$n" "$p" "$@"
-  if [ "$rc" = "$code" ]; then ok "$n"; else bad "$n" "exit code $rc, expected $code"; fi
-}
-
-# full_file NAME PROGRAM FILE ARGS...: FILE in --out is /dev/full: non-zero exit, stderr names FILE
-full_file() {
-  n=$1; p=$2; f=$3; shift 3
-  if [ ! -w /dev/full ]; then echo "  skip $n: no /dev/full"; return; fi
-  rm -rf "$tmp/out"; mkdir -p "$tmp/out"; ln -s /dev/full "$tmp/out/$f"
-  run_limited "$b/$p" --out "$tmp/out" "$@" >"$tmp/stdout" 2>"$tmp/err"; rc=$?
-  if [ "$rc" = 0 ] || [ "$rc" = 124 ]; then bad "$n" "exit code $rc on a full $f"; return; fi
-  if stderr_has "$f"; then ok "$n"; else bad "$n" "stderr does not name $f"; fi
-}
-
-# full_stdout NAME PROGRAM ARGS...: stdout is /dev/full: non-zero exit, stderr says so
-full_stdout() {
-  n=$1; p=$2; shift 2
-  if [ ! -w /dev/full ]; then echo "  skip $n: no /dev/full"; return; fi
-  rm -rf "$tmp/out"; mkdir -p "$tmp/out"
-  if [ "$p" = minimal ]; then run_limited "$b/$p" >/dev/full 2>"$tmp/err"; rc=$?
-  else run_limited "$b/$p" --out "$tmp/out" "$@" >/dev/full 2>"$tmp/err"; rc=$?; fi
-  if [ "$rc" = 0 ] || [ "$rc" = 124 ]; then bad "$n" "exit code $rc with stdout full"; return; fi
-  if stderr_has "standard output"; then ok "$n"; else bad "$n" "stderr does not name standard output"; fi
-}
-
-# help_ranges NAME PROGRAM: every numeric option of --help states its range
-help_ranges() {
-  n=$1; p=$2
-  run_limited "$b/$p" --help >"$tmp/stdout" 2>"$tmp/err"; rc=$?
-  if [ "$rc" != 0 ]; then bad "$n" "--help exit code $rc"; return; fi
-  missing=$(awk '/^  --/ { if (num && !rng) print opt; opt = $1; num = /<int|<real/; rng = 0 }
-                 /value/ { rng = 1 }
-                 END { if (num && !rng) print opt }' "$tmp/stdout" | tr '\n' ' ')
-  if [ -z "$missing" ]; then ok "$n"; else echo "$missing" >"$tmp/err"; bad "$n" "no range for: $missing"; fi
-}
+. "$(dirname "$0")/examples_lib.sh"
 
 small_sheet="--study 0 --rows 17 --cols 8 --dp 6"
 small_cyl="--study 0 --radius 10 --tau-end 0.1"
