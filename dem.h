@@ -30,6 +30,8 @@
      dem_default_pack_spec()                300 disks, radii in [0.5, 1] m, a square box
      dem_pack_work_bytes(n)                 scratch of the random packer
      dem_random_pack(&spec, x, y, r, work, work_bytes, box)   a jammed random packing
+     dem_pack3d_work_bytes(n)               scratch of the 3D packer
+     dem_random_pack3d(&spec, x, y, z, r, work, work_bytes, box)   a jammed packing of spheres
    The mechanics:
      dem_default_system()                   empty views, prm = dem_default_params()
      dem_default_params()                   the parameters' defaults (listed at its definition)
