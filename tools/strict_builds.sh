@@ -225,6 +225,15 @@ static void mechanics(void) {
     pw = malloc(dem_pack_work_bytes(sp.n));
     if (px && py && pr && pw) usei(dem_random_pack(&sp, px, py, pr, pw, dem_pack_work_bytes(sp.n), box));
     free(px); free(py); free(pr); free(pw);
+    {
+        dem_real *pz = NEW(sp.n, dem_real);
+        double box3[6];
+        px = NEW(sp.n, dem_real); py = NEW(sp.n, dem_real); pr = NEW(sp.n, dem_real);
+        pw = malloc(dem_pack3d_work_bytes(sp.n));
+        if (px && py && pz && pr && pw)
+            usei(dem_random_pack3d(&sp, px, py, pz, pr, pw, dem_pack3d_work_bytes(sp.n), box3));
+        free(px); free(py); free(pz); free(pr); free(pw);
+    }
 }
 
 static void gas(void) {
@@ -274,6 +283,7 @@ static void gas(void) {
     usei(lbm_psm_map(&g, &d, type, frac, owner));
     usei(lbm_check(&g, NULL));
     usei(lbm_step(&g));
+    if (lbm_populations(&g, NX + 1, feq) == LBM_OK) usei(lbm_set_populations(&g, NX + 1, feq));
     usei(lbm_add_mass(&g, 1, add_at, dm));
     cap = lbm_release_capacity(&g, &d, 1);
     if (cap <= 64) usei(lbm_release(&g, &d, 1, amount, cell, dm, cap));
