@@ -155,6 +155,22 @@ static void test_overflow_unscale(void) {
           cd_status_message(st), t.c[0]);
 }
 
+static const char *const NAN_PLACE[4] = {"c", "c_env", "a fixed c", "nowhere"};
+
+/* A chain of 5, particle 0 fixed, particle 4 exposed without links, prepared; then a NaN
+   in a linked free particle's c (where 0), the exposed one's c_env (1), the fixed one's
+   c (2), or nowhere (3). */
+static void nan_chain(tiny *t, int where) {
+    tiny_chain(t, 5);
+    t->role[4] = CD_EXPOSED; t->k_env[4] = 0.5; t->c_env[4] = 0.2;
+    t->role[0] = CD_FIXED;
+    t->s.l.n = 3;
+    CHECK(cd_prepare(&t->s) == CD_OK, "prepare");
+    if (where == 0) t->c[2] = NAN;
+    else if (where == 1) t->c_env[4] = NAN;
+    else if (where == 2) t->c[0] = NAN;
+}
+
 /* NaN put into c or c_env after cd_prepare: every method refuses. */
 static void test_nan_after_prepare(void) {
     int m, where;
@@ -163,26 +179,17 @@ static void test_nan_after_prepare(void) {
             tiny t;
             copy k;
             int st;
-            tiny_chain(&t, 5);
-            t.role[4] = CD_EXPOSED; t.k_env[4] = 0.5; t.c_env[4] = 0.2;
-            t.role[0] = CD_FIXED;
-            t.s.l.n = 3; /* particle 4: exposed, no links */
-            CHECK(cd_prepare(&t.s) == CD_OK, "prepare");
-            if (where == 0) t.c[2] = NAN;       /* a linked free particle */
-            else if (where == 1) t.c_env[4] = NAN; /* an exposed one's environment */
-            else t.c[0] = NAN;                  /* a fixed particle */
+            nan_chain(&t, where);
             take(&k, &t);
             st = cd_step(&t.s, METHODS[m], 0.5 * t.s.dt_max);
-            CHECK(st == CD_ERR_NON_FINITE && same(&k, &t), "%s, NaN in %s: %s", NAMES[m],
-                  where == 0 ? "c" : where == 1 ? "c_env" : "a fixed c", cd_status_message(st));
+            CHECK(st == CD_ERR_NON_FINITE && same(&k, &t), "%s, NaN in %s: %s", NAMES[m], NAN_PLACE[where],
+                  cd_status_message(st));
         }
 }
 
-/* The same NaNs with a step of length 0: cd_step(CD_EULER, 0) refused them, cd_step
-   with CD_RKL2 and cd_advance(CD_EULER or CD_RKL2, 0) returned CD_OK, and so did
-   cd_advance(CD_EULER, 0.5) when nothing exchanges (dt_max = HUGE_VAL: no sub-step).
-   Every method and both calls now refuse them; a finite state's step of 0 is CD_OK
-   with everything as it was. */
+/* The same NaNs with a step of length 0, and cd_advance when nothing exchanges
+   (dt_max = HUGE_VAL: no sub-step): every method and both calls refuse them; a finite
+   state's step of 0 is CD_OK with everything as it was. */
 static void test_zero_step(void) {
     int m, where, adv;
     for (m = 0; m < 4; ++m)
@@ -191,20 +198,12 @@ static void test_zero_step(void) {
                 tiny t;
                 copy k;
                 int st;
-                tiny_chain(&t, 5);
-                t.role[4] = CD_EXPOSED; t.k_env[4] = 0.5; t.c_env[4] = 0.2;
-                t.role[0] = CD_FIXED;
-                t.s.l.n = 3;
-                CHECK(cd_prepare(&t.s) == CD_OK, "prepare");
-                if (where == 0) t.c[2] = NAN;
-                else if (where == 1) t.c_env[4] = NAN;
-                else if (where == 2) t.c[0] = NAN;
+                nan_chain(&t, where);
                 take(&k, &t);
                 st = adv ? cd_advance(&t.s, METHODS[m], 0) : cd_step(&t.s, METHODS[m], 0);
                 if (where < 3)
                     CHECK(st == CD_ERR_NON_FINITE && same(&k, &t), "%s(%s, 0), NaN in %s: %s",
-                          adv ? "cd_advance" : "cd_step", NAMES[m],
-                          where == 0 ? "c" : where == 1 ? "c_env" : "a fixed c", cd_status_message(st));
+                          adv ? "cd_advance" : "cd_step", NAMES[m], NAN_PLACE[where], cd_status_message(st));
                 else
                     CHECK(st == CD_OK && same(&k, &t), "%s(%s, 0) of a finite state: %s, nothing changed",
                           adv ? "cd_advance" : "cd_step", NAMES[m], cd_status_message(st));
