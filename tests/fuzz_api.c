@@ -681,6 +681,16 @@ static int demz_step(demz *z, double dt) {
     return st;
 }
 
+/* a packing builder's OK result: the counts fit the capacities, positions finite, every
+   link joins two different disks of the packing */
+static void fz_built_ok(const dem_real *x, const dem_real *y, int np, int capn, const int *li, const int *lj, int nl,
+                        int capl) {
+    int k;
+    FZ_ASSERT(np <= capn && nl <= capl);
+    for (k = 0; k < np; ++k) FZ_ASSERT(fz_finite((double)x[k]) && fz_finite((double)y[k]));
+    for (k = 0; k < nl; ++k) FZ_ASSERT(li[k] >= 0 && li[k] < np && lj[k] >= 0 && lj[k] < np && li[k] != lj[k]);
+}
+
 static void demz_builders(fz_in *in) {
     /* dem_random_pack runs thousands of steps (a second at -O2, a minute under the
        sanitizers): only with FUZZ_API_PACK set; tests/test_dem_mechanics.c packs
@@ -715,9 +725,7 @@ static void demz_builders(fz_in *in) {
             st = dem_hex_build(&h, x, y, fz_chance(in, 64) ? NULL : row, capn, li, lj, capl);
             fz_note("dem_hex_build(cap %d, %d) -> %d", capn, capl, st);
             if (st == DEM_OK) {
-                FZ_ASSERT(np <= capn && nl <= capl);
-                for (k = 0; k < np; ++k) FZ_ASSERT(fz_finite((double)x[k]) && fz_finite((double)y[k]));
-                for (k = 0; k < nl; ++k) FZ_ASSERT(li[k] >= 0 && li[k] < np && lj[k] >= 0 && lj[k] < np && li[k] != lj[k]);
+                fz_built_ok(x, y, np, capn, li, lj, nl, capl);
                 fz_drop(&sn);
             } else
                 FZ_SAME(&sn, "dem_hex_build", st);
@@ -746,9 +754,7 @@ static void demz_builders(fz_in *in) {
             st = dem_disc_build(&d, x, y, fz_chance(in, 64) ? NULL : lost, capn, li, lj, capl);
             fz_note("dem_disc_build(cap %d, %d) -> %d", capn, capl, st);
             if (st == DEM_OK) {
-                FZ_ASSERT(np <= capn && nl <= capl);
-                for (k = 0; k < np; ++k) FZ_ASSERT(fz_finite((double)x[k]) && fz_finite((double)y[k]));
-                for (k = 0; k < nl; ++k) FZ_ASSERT(li[k] >= 0 && li[k] < np && lj[k] >= 0 && lj[k] < np && li[k] != lj[k]);
+                fz_built_ok(x, y, np, capn, li, lj, nl, capl);
                 fz_drop(&sn);
             } else
                 FZ_SAME(&sn, "dem_disc_build", st);
