@@ -113,7 +113,7 @@ if(COALDIFF_BUILD_TESTS)
   endforeach()
   # The scripts of make test, on this build directory's programs.
   set(coaldiff_scripts test_examples test_examples_crush test_examples_cells test_config test_geometry_examples
-      test_restart test_vtk_readback test_crush3d)
+      test_restart test_vtk_readback test_crush3d test_crush3d_io)
   if(GSL_FOUND)
     list(APPEND coaldiff_scripts test_threads)
   endif()

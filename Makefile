@@ -43,7 +43,7 @@ $(BUILD)/laguerre: examples/laguerre.c examples/cells_scene.h $(HEADERS) $(SUPPO
 	$(CC) $(CFLAGS) -I. $< -o $@ $(LDFLAGS) $(LDLIBS)
 
 # The crushed core in 3D (examples/crush3d_scene.h; its cells through cells_scene.h).
-$(BUILD)/crush3d: examples/crush3d.c examples/crush3d_scene.h examples/cells_scene.h $(HEADERS) $(SUPPORT) | $(BUILD)
+$(BUILD)/crush3d: examples/crush3d.c examples/crush3d_scene.h examples/crush3d_restart.h examples/crush_restart.h examples/cells_scene.h $(HEADERS) $(SUPPORT) | $(BUILD)
 	$(CC) $(CFLAGS) -I. $< -o $@ $(LDFLAGS) $(LDLIBS)
 
 $(BUILD)/test_packings: tests/test_packings.c tests/check.h examples/cells_scene.h $(HEADERS) $(SUPPORT) | $(BUILD)
@@ -189,7 +189,7 @@ deps:
 test: tests
 test: $(BUILD)/sheet $(BUILD)/cylinder $(BUILD)/minimal $(BUILD)/tradeoff $(BUILD)/dp_cost
 test: $(BUILD)/crush $(BUILD)/crush_fluid $(BUILD)/tradeoff_fluid $(BUILD)/calibrate $(BUILD)/laguerre $(BUILD)/crush3d mpi
-	@sh tests/run.sh $(TEST_BINS) tests/test_examples.sh:$(BUILD) tests/test_examples_crush.sh:$(BUILD) tests/test_examples_cells.sh:$(BUILD) tests/test_threads.sh:$(BUILD) tests/test_config.sh:$(BUILD) tests/test_geometry_examples.sh:$(BUILD) tests/test_cmake.sh:$(BUILD) tests/test_restart.sh:$(BUILD) tests/test_vtk_readback.sh:$(BUILD) tests/test_crush3d.sh:$(BUILD) tests/test_mpi.sh:$(BUILD)
+	@sh tests/run.sh $(TEST_BINS) tests/test_examples.sh:$(BUILD) tests/test_examples_crush.sh:$(BUILD) tests/test_examples_cells.sh:$(BUILD) tests/test_threads.sh:$(BUILD) tests/test_config.sh:$(BUILD) tests/test_geometry_examples.sh:$(BUILD) tests/test_cmake.sh:$(BUILD) tests/test_restart.sh:$(BUILD) tests/test_vtk_readback.sh:$(BUILD) tests/test_crush3d.sh:$(BUILD) tests/test_crush3d_io.sh:$(BUILD) tests/test_mpi.sh:$(BUILD)
 
 # Every benchmark and peer comparison (a few minutes): each figure a "bench:" line, and
 # all of them in out/bench.csv (name,value,unit,roofline_pct; the file is started

@@ -129,7 +129,9 @@
 
 #include "../coaldiff.h"
 #include "../dem.h"
+#include "support/checkpoint.h"
 #include "support/cli.h"
+#include "support/dem_state3d.h"
 #include "support/fs.h"
 #include "support/geometry.h"
 #include "support/png.h"
@@ -143,6 +145,8 @@
 #define C3_WORK_LIMIT 2e9
 
 #include "crush3d_scene.h"
+#include "crush_restart.h"
+#include "crush3d_restart.h"
 
 typedef struct run3d {
     c3_params p;
@@ -159,7 +163,7 @@ typedef struct run3d {
 /* One slice snapshot: the spheres near the plane y = axis. */
 typedef struct snap3d {
     double t, gap_lo, gap_hi;
-    int n, nb;
+    int n, nb, taken;
     double *x, *z, *rc, *c;   /* centre, radius of the cut circle, concentration */
     double *bx0, *bz0, *bx1, *bz1; /* broken bonds' crack marks */
 } snap3d;
@@ -167,7 +171,7 @@ typedef struct snap3d {
 typedef struct record3d {
     FILE *csv;
     char csv_path[1024];
-    int rows, cap, frame, nsnap;
+    int rows, cap, frame;
     double *t, *rel, *rel_ref, *brk, *stress, *strain, *gauge;
     /* the interior gauge: two bands of spheres about h0/4 and 3 h0/4 */
     int *band[2], nband[2];
@@ -186,13 +190,14 @@ static int check_run(const run3d *r) {
         fprintf(stderr, "%s: --r-min %g is above --r-max %g\n", n, r->p.r_min, r->p.r_max);
         return 2;
     }
-    if (r->p.n > 100000 && !r->force) {
+    if (r->p.n > 100000 && !r->force && !(r->p.geometry && *r->p.geometry)) {
         fprintf(stderr, "%s: --n %d: packing more than 1e5 spheres takes more than ten minutes (the packing's cost "
                 "grows slightly faster than n; --force runs it anyway)\n", n, r->p.n);
         return 2;
     }
-    /* before the packing, from the packer's box (the height within a few %) */
-    if (!(2 * r->p.speed * r->t_end <= 0.25 * h_est)) {
+    /* before the packing, from the packer's box (the height within a few %; a
+       file's core is checked once it is read, in plan_run) */
+    if (!(r->p.geometry && *r->p.geometry) && !(2 * r->p.speed * r->t_end <= 0.25 * h_est)) {
         fprintf(stderr, "%s: --speed %g with --t-end %g closes the platens by %.4g m, more than a quarter of the "
                 "core's height (about %.4g m)\n", n, r->p.speed, r->t_end, 2 * r->p.speed * r->t_end, h_est);
         return 2;
@@ -273,7 +278,7 @@ static int plan_run(run3d *r, const c3_scene *sc) {
 /* The record, sized after plan_run's rounding: a row every r->csv_steps
    steps and the last state. The gauge bands: the spheres whose centres lie
    within r_mean of z_lo + h0/4 and z_lo + 3 h0/4. */
-static int record_open(record3d *rec, const run3d *r, const c3_scene *sc) {
+static int record_open(record3d *rec, const run3d *r, const c3_scene *sc, int resumed) {
     int n = (int)(r->n_steps / r->csv_steps) + 2, i, k;
     double rm = 0;
     memset(rec, 0, sizeof *rec);
@@ -297,7 +302,20 @@ static int record_open(record3d *rec, const run3d *r, const c3_scene *sc) {
         fprintf(stderr, "%s: out of memory\n", r->p.name);
         return 1;
     }
+    for (k = 0; k < N_SNAP; ++k) {
+        snap3d *s = &rec->snap[k];
+        size_t np = (size_t)sc->np, nb = (size_t)sc->nb + 1;
+        s->x = calloc(np, sizeof(double)); s->z = calloc(np, sizeof(double));
+        s->rc = calloc(np, sizeof(double)); s->c = calloc(np, sizeof(double));
+        s->bx0 = calloc(nb, sizeof(double)); s->bz0 = calloc(nb, sizeof(double));
+        s->bx1 = calloc(nb, sizeof(double)); s->bz1 = calloc(nb, sizeof(double));
+        if (!s->x || !s->z || !s->rc || !s->c || !s->bx0 || !s->bz0 || !s->bx1 || !s->bz1) {
+            fprintf(stderr, "%s: out of memory\n", r->p.name);
+            return 1;
+        }
+    }
     snprintf(rec->csv_path, sizeof rec->csv_path, "%s/crush3d_gas.csv", r->out);
+    if (resumed) return 0; /* c3_ckpt_load opens the CSV */
     if (!(rec->csv = fopen(rec->csv_path, "w"))) {
         fprintf(stderr, "%s: cannot write %s\n", r->p.name, rec->csv_path);
         return 1;
@@ -327,11 +345,7 @@ static int take_snap(snap3d *s, const c3_scene *sc, double t) {
     double rm = 0;
     for (i = 0; i < sc->np; ++i) rm += sc->rad[i] / sc->np;
     s->t = t; s->gap_lo = sc->wpz[0]; s->gap_hi = sc->wpz[1];
-    s->x = malloc(sizeof(double) * (size_t)sc->np); s->z = malloc(sizeof(double) * (size_t)sc->np);
-    s->rc = malloc(sizeof(double) * (size_t)sc->np); s->c = malloc(sizeof(double) * (size_t)sc->np);
-    s->bx0 = malloc(sizeof(double) * (size_t)(sc->nb + 1)); s->bz0 = malloc(sizeof(double) * (size_t)(sc->nb + 1));
-    s->bx1 = malloc(sizeof(double) * (size_t)(sc->nb + 1)); s->bz1 = malloc(sizeof(double) * (size_t)(sc->nb + 1));
-    if (!s->x || !s->z || !s->rc || !s->c || !s->bx0 || !s->bz0 || !s->bx1 || !s->bz1) return 1;
+    s->taken = 1;
     for (i = 0; i < sc->np; ++i) {
         double dy = sc->y[i] - sc->cy;
         if (fabs(dy) >= sc->rad[i]) continue;
@@ -439,22 +453,139 @@ static int record_state(record3d *rec, const run3d *r, c3_scene *sc, long step, 
     }
     for (k = 0; k < N_SNAP; ++k) {
         long at = (long)floor((k + 1) * r->n_steps / (double)N_SNAP + 0.5);
-        if (step == at && !rec->snap[k].x) failures += take_snap(&rec->snap[k], sc, t);
+        if (step == at && !rec->snap[k].taken) failures += take_snap(&rec->snap[k], sc, t);
     }
     return failures;
 }
 
-static int run(c3_scene *sc, run3d *r, record3d *rec, long *steps_done) {
+/* ---- checkpoints (crush_restart.h, crush3d_restart.h) ------------------------------ */
+
+/* Everything a checkpoint holds: the scene's parts and the record's. */
+typedef struct ckpt3d {
+    crush_ckpt_part part[CRUSH_CKPT_MAX_PARTS];
+    int n;
+    long ints[3];                 /* rows, frame, broken_total */
+    double reals[2];              /* worst, worst_ref */
+    double snap_reals[N_SNAP][3]; /* t, gap_lo, gap_hi */
+    int snap_ints[N_SNAP][3];     /* n, nb, taken */
+    double scal[C3_CKPT_SCALARS];
+    char opts[4096];
+} ckpt3d;
+
+/* The options a run's state depends on, one "name = value" line each: a
+   checkpoint holds them and a resumed run must have the same. */
+static void ckpt_options(char *buf, size_t cap, const run3d *r, const c3_scene *sc) {
+    char geo[1200];
+    if (r->p.geometry && *r->p.geometry)
+        snprintf(geo, sizeof geo, "%s (%ld bytes, CRC-32 %08lx)", r->p.geometry, sc->file_bytes, sc->file_crc);
+    else
+        snprintf(geo, sizeof geo, "(packed)");
+    snprintf(buf, cap,
+             "geometry = %s\nn = %d\nr_min = %.17g\nr_max = %.17g\nseed = %d\nspeed = %.17g\nkn = %.17g\n"
+             "tensile = %.17g\nshear = %.17g\nspread = %.17g\ndamping = %.17g\ndm = %.17g\nfacet = %.17g\n"
+             "t_end = %.17g\ndt_frac = %.17g\ncsv_every = %.17g\nvtk_every = %.17g\nspheres = %d\nbonds = %d\n"
+             "n_steps = %ld\ndt = %.17g\n",
+             geo, r->p.n, r->p.r_min, r->p.r_max, r->p.seed, r->p.speed, r->p.kn, r->p.tensile, r->p.shear,
+             r->p.spread, r->p.damping, r->p.dm, r->p.facet, r->t_end, r->dt_frac, r->csv_every, r->vtk_every, sc->np,
+             sc->nb, r->n_steps, r->dt);
+}
+
+static void ckpt_parts(ckpt3d *cs, const run3d *r, c3_scene *sc, record3d *rec) {
+    static const char *const names[N_SNAP][10] = {
+        {"rec.snap0.reals", "rec.snap0.ints", "rec.snap0.x", "rec.snap0.z", "rec.snap0.rc", "rec.snap0.c",
+         "rec.snap0.bx0", "rec.snap0.bz0", "rec.snap0.bx1", "rec.snap0.bz1"},
+        {"rec.snap1.reals", "rec.snap1.ints", "rec.snap1.x", "rec.snap1.z", "rec.snap1.rc", "rec.snap1.c",
+         "rec.snap1.bx0", "rec.snap1.bz0", "rec.snap1.bx1", "rec.snap1.bz1"},
+        {"rec.snap2.reals", "rec.snap2.ints", "rec.snap2.x", "rec.snap2.z", "rec.snap2.rc", "rec.snap2.c",
+         "rec.snap2.bx0", "rec.snap2.bz0", "rec.snap2.bx1", "rec.snap2.bz1"}};
+    size_t np = (size_t)sc->np, nb = (size_t)sc->nb + 1, cap = (size_t)rec->cap, D = sizeof(double);
+    int k;
+    cs->n = 0;
+    ckpt_options(cs->opts, sizeof cs->opts, r, sc);
+    c3_ckpt_scene_parts(sc, cs->part, &cs->n, cs->scal);
+    crush_ckpt_part_add(cs->part, &cs->n, "rec.ints", cs->ints, sizeof cs->ints);
+    crush_ckpt_part_add(cs->part, &cs->n, "rec.reals", cs->reals, sizeof cs->reals);
+    crush_ckpt_part_add(cs->part, &cs->n, "rec.vtk_t", rec->vtk_t, sizeof rec->vtk_t);
+    crush_ckpt_part_add(cs->part, &cs->n, "rec.t", rec->t, D * cap);
+    crush_ckpt_part_add(cs->part, &cs->n, "rec.rel", rec->rel, D * cap);
+    crush_ckpt_part_add(cs->part, &cs->n, "rec.rel_ref", rec->rel_ref, D * cap);
+    crush_ckpt_part_add(cs->part, &cs->n, "rec.brk", rec->brk, D * cap);
+    crush_ckpt_part_add(cs->part, &cs->n, "rec.stress", rec->stress, D * cap);
+    crush_ckpt_part_add(cs->part, &cs->n, "rec.strain", rec->strain, D * cap);
+    crush_ckpt_part_add(cs->part, &cs->n, "rec.gauge", rec->gauge, D * cap);
+    for (k = 0; k < N_SNAP; ++k) {
+        snap3d *sn = &rec->snap[k];
+        crush_ckpt_part_add(cs->part, &cs->n, names[k][0], cs->snap_reals[k], sizeof cs->snap_reals[k]);
+        crush_ckpt_part_add(cs->part, &cs->n, names[k][1], cs->snap_ints[k], sizeof cs->snap_ints[k]);
+        crush_ckpt_part_add(cs->part, &cs->n, names[k][2], sn->x, D * np);
+        crush_ckpt_part_add(cs->part, &cs->n, names[k][3], sn->z, D * np);
+        crush_ckpt_part_add(cs->part, &cs->n, names[k][4], sn->rc, D * np);
+        crush_ckpt_part_add(cs->part, &cs->n, names[k][5], sn->c, D * np);
+        crush_ckpt_part_add(cs->part, &cs->n, names[k][6], sn->bx0, D * nb);
+        crush_ckpt_part_add(cs->part, &cs->n, names[k][7], sn->bz0, D * nb);
+        crush_ckpt_part_add(cs->part, &cs->n, names[k][8], sn->bx1, D * nb);
+        crush_ckpt_part_add(cs->part, &cs->n, names[k][9], sn->bz1, D * nb);
+    }
+}
+
+/* The record's scalars into (save = 1) or out of (save = 0) the checkpoint's
+   copies. 0, or 1 when a restored count is out of range. */
+static int ckpt_record(ckpt3d *cs, record3d *rec, const c3_scene *sc, int save) {
+    int k;
+    if (save) {
+        cs->ints[0] = rec->rows; cs->ints[1] = rec->frame; cs->ints[2] = rec->broken_total;
+        cs->reals[0] = rec->worst; cs->reals[1] = rec->worst_ref;
+    } else {
+        if (cs->ints[0] < 0 || cs->ints[0] > rec->cap || cs->ints[1] < 0 || cs->ints[1] > MAX_FRAMES ||
+            cs->ints[2] < 0 || cs->ints[2] > sc->nb)
+            return 1;
+        rec->rows = (int)cs->ints[0]; rec->frame = (int)cs->ints[1]; rec->broken_total = cs->ints[2];
+        rec->worst = cs->reals[0]; rec->worst_ref = cs->reals[1];
+    }
+    for (k = 0; k < N_SNAP; ++k) {
+        snap3d *sn = &rec->snap[k];
+        if (save) {
+            cs->snap_reals[k][0] = sn->t; cs->snap_reals[k][1] = sn->gap_lo; cs->snap_reals[k][2] = sn->gap_hi;
+            cs->snap_ints[k][0] = sn->n; cs->snap_ints[k][1] = sn->nb; cs->snap_ints[k][2] = sn->taken;
+        } else {
+            if (cs->snap_ints[k][0] < 0 || cs->snap_ints[k][0] > sc->np || cs->snap_ints[k][1] < 0 ||
+                cs->snap_ints[k][1] > sc->nb)
+                return 1;
+            sn->t = cs->snap_reals[k][0]; sn->gap_lo = cs->snap_reals[k][1]; sn->gap_hi = cs->snap_reals[k][2];
+            sn->n = cs->snap_ints[k][0]; sn->nb = cs->snap_ints[k][1]; sn->taken = cs->snap_ints[k][2] != 0;
+        }
+    }
+    return 0;
+}
+
+/* The run from step *steps_done (0, or a resumed run's step, whose outputs
+   are written already): outputs, a checkpoint where one is due, one
+   mechanical step, the breaks, one diffusion step of each system. *stopped:
+   1 when the run stopped at a checkpoint (-1: the stopping checkpoint
+   failed). Returns failures. */
+static int run(c3_scene *sc, run3d *r, record3d *rec, long *steps_done, crush_ckpt *ck, ckpt3d *cs, int *stopped) {
     sup_progress prog;
-    long step;
-    int st = DEM_OK, k, failures = 0;
+    long step, start = *steps_done;
+    int st = DEM_OK, k, failures = 0, stop = 0;
     double t0, t1;
     clock_t c0;
     sup_progress_start(&prog, "crush3d", (double)r->n_steps);
-    for (step = 0;; ++step) {
+    for (step = start;; ++step) {
         int last = step >= r->n_steps;
-        failures += record_state(rec, r, sc, step, last);
+        if (step > start || start == 0) failures += record_state(rec, r, sc, step, last);
         if (last) break;
+        if (step > start && crush_ckpt_due(ck, step * r->dt, r->dt, &stop)) {
+            c3_ckpt_scene_scalars(sc, cs->scal);
+            ckpt_record(cs, rec, sc, 1);
+            if (c3_ckpt_save(ck, "crush3d", cs->opts, cs->part, cs->n, rec->csv, rec->csv_path, step, step * r->dt,
+                             &sc->s)) {
+                failures++; /* a periodic one: the run goes on, and fails at the end */
+                if (stop) { *stopped = -1; break; }
+            } else if (stop) {
+                *stopped = 1;
+                break;
+            }
+        }
         t0 = sup_now();
         c0 = clock();
         if ((st = dem_step3d(&sc->s, r->dt)) != DEM_OK) {
@@ -528,7 +659,7 @@ static int write_slices(const record3d *rec, const c3_scene *sc, const char *dir
     for (k = 0; k < N_SNAP; ++k) {
         const snap3d *s = &rec->snap[k];
         double ox = margin + k * (panel_w + margin), oy = 40;
-        if (!s->x) continue;
+        if (!s->taken) continue;
 #define PX(xx) (ox + ((xx) - x_lo) * scale)
 #define PY(zz) (oy + (z_hi - (zz)) * scale)
         snprintf(label, sizeof label, "t = %.3g s (%d broken near)", s->t, s->nb);
@@ -575,6 +706,7 @@ static int write_geometry(const c3_scene *sc, const char *path) {
     fprintf(f, "# crush3d's core: %d spheres (x y z radius, m) and %d bonds (one per Laguerre face)\n", sc->np, sc->nb);
     fprintf(f, "# platens at z = %.17g and z = %.17g; outline radius %.17g about (%.17g, %.17g)\n", sc->z_lo, sc->z_hi,
             sc->radius, sc->cx, sc->cy);
+    fprintf(f, "# axis %.17g %.17g\n", sc->cx, sc->cy); /* read back by --geometry */
     fprintf(f, "coaldiff-geometry 1\ndimension 3\nparticles %d\n", sc->np);
     for (i = 0; i < sc->np; ++i) fprintf(f, "%.17g %.17g %.17g %.17g\n", sc->x[i], sc->y[i], sc->z[i], sc->rad[i]);
     fprintf(f, "bonds %d\n", sc->nb);
@@ -593,7 +725,9 @@ int main(int argc, char **argv) {
     record3d rec;
     long steps = 0;
     double t0, dt_crit = 0, peak = 0, t_peak = 0;
-    int st, failures, k, bad = 0, k_peak = 0;
+    int st, failures, k, bad = 0, k_peak = 0, stopped = 0;
+    crush_ckpt ck = crush_ckpt_default();
+    static ckpt3d cs;
     sup_option opts[] = {
         {"--n", SUP_OPT_INT, &r.p.n, NULL, 0, "spheres wanted in the core (about)", SUP_MIN | SUP_MAX, 50, 2e6},
         {"--r-min", SUP_OPT_DOUBLE, &r.p.r_min, NULL, 0, "smallest sphere radius (m)", SUP_MIN_OPEN | SUP_MAX, 0, 1e3},
@@ -624,17 +758,21 @@ int main(int argc, char **argv) {
         {"--vtk-every", SUP_OPT_DOUBLE, &r.vtk_every, NULL, 0, "time between VTK frames (s)", SUP_MIN_OPEN | SUP_MAX, 0,
          1e5},
         {"--out", SUP_OPT_STRING, &r.out, NULL, 0, "output folder", SUP_RANGE_NONE, 0, 0},
+        {"--geometry", SUP_OPT_STRING, &r.p.geometry, NULL, 0,
+         "the core from this file (coaldiff geometry or GenGeo LSMGeometry, 3D): its spheres, its bonds (none "
+         "listed: one per Laguerre face); --n, --r-min, --r-max unused", SUP_RANGE_NONE, 0, 0},
         {"--write-geometry", SUP_OPT_STRING, &r.write_geometry, NULL, 0,
          "write the core (coaldiff geometry format, 3D: spheres and bonds) to this file and exit", SUP_RANGE_NONE, 0,
          0},
         {"--force", SUP_OPT_FLAG, &r.force, NULL, 0, "run even when the work is above 2e9 sphere steps or --n above 1e5",
          SUP_RANGE_NONE, 0, 0},
+        CRUSH_CKPT_OPTIONS(ck),
     };
     memset(&r, 0, sizeof r);
     r.p.n = 10000; r.p.r_min = 0.5; r.p.r_max = 1; r.p.seed = 1; r.p.speed = 0.05; r.p.kn = 1e4;
     r.p.tensile = 20; r.p.shear = 12; r.p.spread = 0.3; r.p.damping = 0.7; r.p.dm = 2; r.p.facet = 0.5;
     r.p.name = "crush3d";
-    r.t_end = 10; r.dt_frac = 0.15; r.csv_every = 0.05; r.vtk_every = 1; r.out = "out"; r.write_geometry = "";
+    r.t_end = 10; r.dt_frac = 0.15; r.csv_every = 0.05; r.vtk_every = 1; r.out = "out"; r.write_geometry = ""; r.p.geometry = "";
     memset(&rec, 0, sizeof rec);
 
     st = sup_parse(argc, argv, "crush3d",
@@ -643,7 +781,7 @@ int main(int argc, char **argv) {
                    opts, (int)(sizeof opts / sizeof opts[0]));
     if (st) return st > 0 ? sup_check_stdout("crush3d") : 2;
     if ((st = check_run(&r)) != 0) return st;
-    if (c3_build(&sc, &r.p)) { c3_free(&sc); return 1; }
+    if ((st = c3_build(&sc, &r.p)) != 0) { c3_free(&sc); return st; }
     if (*r.write_geometry) {
         st = write_geometry(&sc, r.write_geometry);
         c3_free(&sc);
@@ -656,21 +794,56 @@ int main(int argc, char **argv) {
         return 1;
     }
     dem_critical_dt3d(&sc.s, &dt_crit);
-    printf("crush3d: %d spheres (of %d packed in %.1f s), %d bonds (one per Laguerre face, %.2f per sphere), "
-           "radius %.4g m, height %.4g m (1 : %.3f); within 0.01 r_mean of the platens at t = 0: %d and %d spheres\n", sc.np, sc.n_packed,
-           sc.pack_seconds, sc.nb, 2.0 * sc.nb / sc.np, sc.radius, sc.h0, sc.h0 / (2 * sc.radius), seated(&sc, 0),
-           seated(&sc, 1));
+    if (*r.p.geometry)
+        printf("crush3d: %d spheres from %s (%s format, read in %.1f s), %d bonds (%s, %.2f per sphere; %d "
+               "Laguerre faces without a bond, open from the start, %.6g m^3/s), axis (%.17g, %.17g) from %s, "
+               "radius %.4g m, height %.4g m (1 : %.3f); within 0.01 r_mean of the platens at t = 0: %d and %d "
+               "spheres\n", sc.np, r.p.geometry, sc.file_format == SUP_GEOMETRY_GENGEO ? "GenGeo" : "coaldiff",
+               sc.pack_seconds, sc.nb, sc.nfb ? "the file's" : "one per Laguerre face", 2.0 * sc.nb / sc.np,
+               sc.n_open_faces, sc.k_open_faces, sc.cx, sc.cy, sc.axis_from_file ? "its '# axis' line" :
+               "the middle of its extents", sc.radius, sc.h0, sc.h0 / (2 * sc.radius), seated(&sc, 0), seated(&sc, 1));
+    else
+        printf("crush3d: %d spheres (of %d packed in %.1f s), %d bonds (one per Laguerre face, %.2f per sphere), "
+               "radius %.4g m, height %.4g m (1 : %.3f); within 0.01 r_mean of the platens at t = 0: %d and %d "
+               "spheres\n", sc.np, sc.n_packed, sc.pack_seconds, sc.nb, 2.0 * sc.nb / sc.np, sc.radius, sc.h0,
+               sc.h0 / (2 * sc.radius), seated(&sc, 0), seated(&sc, 1));
     printf("crush3d: cells in %.1f s (outline %d planes); surface conductance %.6g m^3/s; wave speed %.4g m/s, "
            "platens %g m/s each (v/c %.2g, rho c v %.3g Pa); affine modulus %.4g Pa, density %.4g kg/m^3\n",
            sc.cells_seconds, sc.nplanes, sc.k_surface, r.wave, r.p.speed, r.p.speed / r.wave,
            r.rho * r.wave * r.p.speed, r.modulus, r.rho);
     printf("crush3d: dt %.5g (<= %g dt_crit %.5g), %ld steps; D_m %g, dt_max %.5g\n", r.dt, r.dt_frac, dt_crit,
            r.n_steps, r.p.dm, (double)sc.d.dt_max);
-    if (sup_mkdir_p(r.out) || record_open(&rec, &r, &sc)) { record_free(&rec); c3_free(&sc); return 1; }
+    if ((st = crush_ckpt_setup(&ck, "crush3d", r.out)) != 0) { c3_free(&sc); return st; }
+    if (sup_mkdir_p(r.out) || record_open(&rec, &r, &sc, ck.restart != NULL)) {
+        record_free(&rec); c3_free(&sc);
+        return 1;
+    }
+    ckpt_parts(&cs, &r, &sc, &rec);
+    if (ck.restart) {
+        if (c3_ckpt_load(&ck, "crush3d", cs.opts, cs.part, cs.n, &rec.csv, rec.csv_path, &steps, &sc, cs.scal) ||
+            ckpt_record(&cs, &rec, &sc, 0)) {
+            if (rec.csv) fprintf(stderr, "crush3d: option --restart: %s: the record's counts are out of range\n",
+                                 ck.restart);
+            record_free(&rec); c3_free(&sc);
+            return 1;
+        }
+    }
     t0 = sup_now();
-    failures = run(&sc, &r, &rec, &steps);
+    failures = run(&sc, &r, &rec, &steps, &ck, &cs, &stopped);
     if (fclose(rec.csv) != 0) { failures++; fprintf(stderr, "crush3d: cannot write %s\n", rec.csv_path); }
     rec.csv = NULL;
+    if (stopped) { /* no figures for a run that stopped part way */
+        record_free(&rec); c3_free(&sc);
+        if (stopped < 0) {
+            fprintf(stderr, "crush3d: stopped at t = %.6g, but the checkpoint %s could not be written: the outputs "
+                    "end there and cannot be resumed\n", steps * r.dt, ck.path);
+            sup_check_stdout("crush3d");
+            return 1;
+        }
+        if (sup_check_stdout("crush3d")) return 1;
+        st = crush_ckpt_stopped(&ck, "crush3d", steps * r.dt);
+        return failures ? 1 : st;
+    }
     for (k = 0; k < rec.rows; ++k)
         if (rec.stress[k] > peak) { peak = rec.stress[k]; t_peak = rec.t[k]; k_peak = k; }
     printf("crush3d: %ld steps in %.1f s (%.3g sphere-steps/s); %ld of %d bonds broken (%.1f%%), %ld rebuilds\n",

@@ -9,7 +9,8 @@
    c = 0; both sides of a bond that breaks, D_m A / h_i and D_m A / h_j).
    crush3d.c documents the parameters and why; this file holds the code that
    builds and steps the scene. The includer includes coaldiff.h, dem.h and
-   support/{progress.h, geometry.h} first (cells_scene.h needs them). */
+   support/{progress.h, geometry.h, checkpoint.h} first (cells_scene.h needs
+   the first four; c3_load takes the file's CRC-32 from checkpoint.h). */
 #ifndef CRUSH3D_SCENE_H
 #define CRUSH3D_SCENE_H
 
@@ -36,6 +37,7 @@ typedef struct c3_params {
     double damping;            /* local damping */
     double dm;                 /* D_m, m^2/s */
     double facet;              /* the outline polygon's side, in mean radii */
+    const char *geometry;      /* the core from this geometry file ("" or NULL: packed) */
     const char *name;          /* program name for messages */
 } c3_params;
 
@@ -65,6 +67,13 @@ typedef struct c3_scene {
     double cx, cy, radius, z_lo, z_hi, h0, box[6];
     int n_packed, nplanes;
     double held0, k_surface, pack_seconds, cells_seconds;
+    /* a core from a file (c3_load): its bonds (nfb; 0: one per Laguerre face),
+       the faces they leave open from the start, the file's length and CRC-32,
+       whether it gave the axis */
+    int nfb, *fbi, *fbj, n_open_faces, axis_from_file, file_format;
+    double k_open_faces;
+    long file_bytes;
+    unsigned long file_crc;
 } c3_scene;
 
 /* splitmix64: a small, seeded, portable generator */
@@ -167,6 +176,197 @@ static int c3_pack(c3_scene *sc, const c3_params *o) {
     return st;
 }
 
+/* The file's bonds on the cells' faces (c3_cells' second half for a core
+   whose file lists bonds): each bond takes the face its two cells share
+   (g = D_m A / d, the two opening conductances; a bond whose cells share no
+   face is refused: the two spheres are not neighbours), and every face with
+   no bond across it is open from the start, D_m A / h on each side added to
+   the outer surface's conductances (ksurf). Frees what c3_cells allocated. */
+static int c3_cells_file_bonds(c3_scene *sc, const c3_params *o, cs_cells *cl, double *gp, double *kb, double *planes,
+                               double *plane_c, double *cb, double t0) {
+    int n = sc->np, nf = cl->np, m = sc->nfb, fail = 0, st = CD_OK, i, k, b, *start, *list;
+    unsigned char *used;
+    size_t um = (size_t)m;
+    start = (int *)c3_alloc((size_t)n + 1, sizeof(int), &fail);
+    list = (int *)c3_alloc((size_t)nf, sizeof(int), &fail);
+    used = (unsigned char *)c3_alloc((size_t)nf, 1, &fail);
+    sc->nb = m;
+    sc->li = (int *)c3_alloc(um, sizeof(int), &fail); sc->lj = (int *)c3_alloc(um, sizeof(int), &fail);
+    sc->g = (double *)c3_alloc(um, sizeof(double), &fail); sc->face = (double *)c3_alloc(um, sizeof(double), &fail);
+    sc->open_i = (double *)c3_alloc(um, sizeof(double), &fail);
+    sc->open_j = (double *)c3_alloc(um, sizeof(double), &fail);
+    sc->measure = (double *)c3_alloc((size_t)n, sizeof(double), &fail);
+    sc->ksurf = (double *)c3_alloc((size_t)n, sizeof(double), &fail);
+    if (fail) st = CD_ERR_WORK_SIZE;
+    /* the faces of area > 0 by their lower sphere (a counting sort) */
+    for (k = 0; st == CD_OK && k < nf; ++k)
+        if (cl->o.face[k] > 0) start[(cl->pi[k] < cl->pj[k] ? cl->pi[k] : cl->pj[k]) + 1]++;
+    for (i = 0; st == CD_OK && i < n; ++i) start[i + 1] += start[i];
+    for (k = 0; st == CD_OK && k < nf; ++k)
+        if (cl->o.face[k] > 0) list[start[cl->pi[k] < cl->pj[k] ? cl->pi[k] : cl->pj[k]]++] = k;
+    for (i = n; st == CD_OK && i > 0; --i) start[i] = start[i - 1];
+    if (st == CD_OK) start[0] = 0;
+    for (i = 0; st == CD_OK && i < n; ++i) { sc->measure[i] = cl->o.measure[i]; sc->ksurf[i] = kb[i]; sc->k_surface += kb[i]; }
+    for (b = 0; st == CD_OK && b < m; ++b) {
+        int a = sc->fbi[b], c = sc->fbj[b], lo = a < c ? a : c, hi = a < c ? c : a, e, f = -1;
+        double ki = 0, kj = 0;
+        for (e = start[lo]; e < start[lo + 1]; ++e)
+            if ((cl->pi[list[e]] == hi || cl->pj[list[e]] == hi)) { f = list[e]; break; }
+        if (f < 0) {
+            double dx = sc->x[c] - sc->x[a], dy = sc->y[c] - sc->y[a], dz = sc->z[c] - sc->z[a];
+            fprintf(stderr, "%s: --geometry %s: bond %d joins spheres %d and %d, %.4g m apart (r_i + r_j = %.4g m), "
+                    "whose Laguerre cells share no face: the file's bonds must join neighbours\n", o->name,
+                    o->geometry, b, a, c, sqrt(dx * dx + dy * dy + dz * dz), sc->rad[a] + sc->rad[c]);
+            st = CD_ERR_INVALID_ARGUMENT;
+            break;
+        }
+        used[f] = 1;
+        st = cd_cells_opening(&cl->s, &cl->o, f, o->dm, &ki, &kj);
+        sc->li[b] = a; sc->lj[b] = c; sc->g[b] = gp[f]; sc->face[b] = cl->o.face[f];
+        sc->open_i[b] = cl->pi[f] == a ? ki : kj; sc->open_j[b] = cl->pi[f] == a ? kj : ki;
+    }
+    for (k = 0; st == CD_OK && k < nf; ++k) { /* the faces no bond crosses: open from the start */
+        double ki = 0, kj = 0;
+        if (!(cl->o.face[k] > 0) || used[k]) continue;
+        if ((st = cd_cells_opening(&cl->s, &cl->o, k, o->dm, &ki, &kj)) != CD_OK) break;
+        sc->ksurf[cl->pi[k]] += ki; sc->ksurf[cl->pj[k]] += kj;
+        sc->k_open_faces += ki + kj;
+        sc->n_open_faces++;
+    }
+    if (st && st != CD_ERR_INVALID_ARGUMENT) fprintf(stderr, "%s: Laguerre cells: %s\n", o->name, cd_status_message(st));
+    sc->cells_seconds = sup_now() - t0;
+    cs_cells_free(cl);
+    free(planes); free(plane_c); free(gp); free(kb); free(cb); free(start); free(list); free(used);
+    return st;
+}
+
+/* The spheres within 1% of r_mean of the lowest bottom (end 0) or the
+   highest top (end 1): those a platen there touches. */
+static int c3_end_count(const c3_scene *sc, int end) {
+    double lo = HUGE_VAL, hi = -HUGE_VAL, rm = 0, tol;
+    int i, n = 0;
+    for (i = 0; i < sc->np; ++i) {
+        if (sc->z[i] - sc->rad[i] < lo) lo = sc->z[i] - sc->rad[i];
+        if (sc->z[i] + sc->rad[i] > hi) hi = sc->z[i] + sc->rad[i];
+        rm += sc->rad[i] / sc->np;
+    }
+    tol = 0.01 * rm;
+    for (i = 0; i < sc->np; ++i) n += end == 0 ? sc->z[i] - sc->rad[i] < lo + tol : sc->z[i] + sc->rad[i] > hi - tol;
+    return n;
+}
+
+/* The core's axis from a comment line "# axis X Y" of the file (crush3d's
+   --write-geometry writes one): 1 found (X, Y finite), 0 none, -1 malformed. */
+static int c3_axis_comment(const char *buf, long len, double *ax, double *ay) {
+    long k = 0;
+    while (k < len) {
+        long e = k, w;
+        char line[256];
+        while (e < len && buf[e] != '\n') e++;
+        w = e - k < (long)sizeof line - 1 ? e - k : (long)sizeof line - 1;
+        memcpy(line, buf + k, (size_t)w);
+        line[w] = '\0';
+        k = e + 1;
+        {
+            char *p = line, *q;
+            while (*p == ' ' || *p == '\t') p++;
+            if (*p != '#') continue;
+            p++;
+            while (*p == ' ' || *p == '\t') p++;
+            if (strncmp(p, "axis", 4) != 0 || (p[4] != ' ' && p[4] != '\t')) continue;
+            *ax = strtod(p + 4, &q);
+            if (q == p + 4) return -1;
+            p = q;
+            *ay = strtod(p, &q);
+            if (q == p || !(*ax - *ax == 0) || !(*ay - *ay == 0)) return -1;
+            return 1;
+        }
+    }
+    return 0;
+}
+
+/* The core from o->geometry (support/geometry.h: coaldiff's format or GenGeo's
+   LSMGeometry, 3D): the spheres in file order, the file's bonds (when it lists
+   any) in sc->fbi, fbj, the axis from its "# axis X Y" line or else the
+   midpoint of the spheres' extents in x and y. Refused, with one sentence: a
+   file that cannot be read or parsed (geometry.h's message: a NaN or
+   non-positive radius among them), a 2D file, fewer than 50 spheres, fewer
+   than 3 spheres at either end (the platens rest on the lowest and highest
+   sphere: a core's ends are flat). 0, or 2 after a message. */
+static int c3_load(c3_scene *sc, const c3_params *o) {
+    sup_geometry g;
+    sup_geometry_error err;
+    FILE *f;
+    char *buf = NULL;
+    long len = -1;
+    double t0 = sup_now(), xl = HUGE_VAL, xh = -HUGE_VAL, yl = HUGE_VAL, yh = -HUGE_VAL;
+    int st, i, ends[2], axis;
+    memset(&g, 0, sizeof g);
+    if ((f = fopen(o->geometry, "rb")) != NULL && fseek(f, 0, SEEK_END) == 0 && (len = ftell(f)) >= 0 &&
+        fseek(f, 0, SEEK_SET) == 0 && (buf = (char *)malloc((size_t)len + 1)) != NULL &&
+        fread(buf, 1, (size_t)len, f) != (size_t)len)
+        len = -1;
+    if (f) fclose(f);
+    if (!buf || len < 0) {
+        fprintf(stderr, "%s: --geometry %s: cannot read it: %s\n", o->name, o->geometry, strerror(errno ? errno : EIO));
+        free(buf);
+        return 2;
+    }
+    sc->file_bytes = len;
+    sc->file_crc = sup_crc32(0, buf, (size_t)len);
+    st = sup_geometry_load_any(o->geometry, &g, &err);
+    if (st != SUP_GEOMETRY_OK) {
+        fprintf(stderr, "%s: --geometry %s: %s\n", o->name, o->geometry, err.msg);
+        sup_geometry_free(&g); free(buf);
+        return 2;
+    }
+    if (g.dim != 3) {
+        fprintf(stderr, "%s: --geometry %s: a 2D geometry (%d disks); %s builds a 3D core: give a 3D file (spheres: "
+                "GenGeo's MNTable3D.write, or coaldiff's format with 'dimension 3')\n", o->name, o->geometry, g.np,
+                o->name);
+        sup_geometry_free(&g); free(buf);
+        return 2;
+    }
+    if (g.np < 50) {
+        fprintf(stderr, "%s: --geometry %s: %d spheres; a core needs at least 50\n", o->name, o->geometry, g.np);
+        sup_geometry_free(&g); free(buf);
+        return 2;
+    }
+    axis = c3_axis_comment(buf, len, &sc->cx, &sc->cy);
+    free(buf);
+    if (axis < 0) {
+        fprintf(stderr, "%s: --geometry %s: its '# axis' line does not give two finite numbers X Y\n", o->name,
+                o->geometry);
+        sup_geometry_free(&g);
+        return 2;
+    }
+    sc->np = sc->n_packed = g.np;
+    sc->x = g.x; sc->y = g.y; sc->z = g.z; sc->rad = g.radius;
+    g.x = g.y = g.z = g.radius = NULL;
+    if (g.nb > 0) { sc->nfb = g.nb; sc->fbi = g.bi; sc->fbj = g.bj; g.bi = g.bj = NULL; }
+    sc->file_format = g.format;
+    sup_geometry_free(&g);
+    for (i = 0; i < sc->np; ++i) {
+        double r = sc->rad[i];
+        if (sc->x[i] - r < xl) xl = sc->x[i] - r;
+        if (sc->x[i] + r > xh) xh = sc->x[i] + r;
+        if (sc->y[i] - r < yl) yl = sc->y[i] - r;
+        if (sc->y[i] + r > yh) yh = sc->y[i] + r;
+    }
+    sc->axis_from_file = axis == 1;
+    if (!sc->axis_from_file) { sc->cx = 0.5 * (xl + xh); sc->cy = 0.5 * (yl + yh); }
+    for (i = 0; i < 2; ++i)
+        if ((ends[i] = c3_end_count(sc, i)) < 3) {
+            fprintf(stderr, "%s: --geometry %s: not a core with flat ends: %d sphere%s within 0.01 r_mean of the %s "
+                    "(the %s platen starts there and needs at least 3 to rest on; a core's ends are flat, cut or "
+                    "packed against a plane)\n", o->name, o->geometry, ends[i], ends[i] == 1 ? " lies" : "s lie",
+                    i ? "highest top" : "lowest bottom", i ? "upper" : "lower");
+            return 2;
+        }
+    sc->pack_seconds = sup_now() - t0;
+    return 0;
+}
+
 /* The Laguerre cells of the core, clipped by its outline: the cylinder one
    radius outside the outermost centres (radius max (rho_i + r_i) about the
    axis, a polygon of sides o->facet mean radii) between the planes one radius
@@ -212,6 +412,7 @@ static int c3_cells(c3_scene *sc, const c3_params *o) {
     for (i = 0; st == CD_OK && i < sc->np; ++i)
         if (!(cl.o.measure[i] > 0)) { st = CD_ERR_INVALID_ARGUMENT; cl.where = i; } /* a swallowed cell */
     for (k = 0; st == CD_OK && k < cl.np; ++k) nb += cl.o.face[k] > 0;
+    if (st == CD_OK && sc->nfb > 0) return c3_cells_file_bonds(sc, o, &cl, gp, kb, planes, plane_c, cb, t0);
     if (st == CD_OK) {
         size_t m = (size_t)nb;
         sc->nb = nb;
@@ -378,21 +579,24 @@ static void c3_free(c3_scene *sc) {
                  sc->rest, sc->frame, sc->strength, sc->utx, sc->uty, sc->utz, sc->broken, sc->li, sc->lj,
                  sc->ci, sc->cj, sc->cb, sc->blist, sc->dem_work, sc->c, sc->measure, sc->kenv, sc->cenv,
                  sc->ksurf, sc->g, sc->face, sc->open_i, sc->open_j, sc->role, sc->nbonds, sc->cd_work,
-                 sc->c_ref, sc->kenv_ref, sc->g_ref, sc->role_ref};
+                 sc->c_ref, sc->kenv_ref, sc->g_ref, sc->role_ref, sc->fbi, sc->fbj};
     size_t k;
     for (k = 0; k < sizeof v / sizeof v[0]; ++k) free(v[k]);
     memset(sc, 0, sizeof *sc);
 }
 
-/* The whole scene. 0, or 1 after a message. */
+/* The whole scene: packed, or from o->geometry (c3_load). 0, or 1 or 2 (a
+   refused file) after a message. */
 static int c3_build(c3_scene *sc, const c3_params *o) {
     int st;
     memset(sc, 0, sizeof *sc);
-    if ((st = c3_pack(sc, o)) != DEM_OK) {
+    if (o->geometry && *o->geometry) {
+        if ((st = c3_load(sc, o)) != 0) return st;
+    } else if ((st = c3_pack(sc, o)) != DEM_OK) {
         fprintf(stderr, "%s: packing: %s\n", o->name, dem_status_message(st));
         return 1;
     }
-    if (c3_cells(sc, o) != CD_OK) return 1;
+    if (c3_cells(sc, o) != CD_OK) return o->geometry && *o->geometry ? 2 : 1; /* a file's cells: refused */
     if ((st = c3_mechanics(sc, o)) != DEM_OK) {
         fprintf(stderr, "%s: mechanics: %s\n", o->name, dem_status_message(st));
         return 1;

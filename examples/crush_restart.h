@@ -1,7 +1,11 @@
 /* crush_restart.h - stopping and resuming examples/crush.c and
    examples/crush_fluid.c: the options, the checkpoint of the crushing scene
    (crush_scene.h) and the continuation of the outputs. Include after
-   crush_scene.h and support/checkpoint.h.
+   crush_scene.h and support/checkpoint.h. Without crush_scene.h it gives
+   only what does not depend on the 2D scene (the options, crush_ckpt_due,
+   crush_ckpt_write, crush_ckpt_read, crush_ckpt_resume_csv,
+   crush_ckpt_stopped): examples/crush3d.c's checkpoints use those, with
+   the 3D scene's parts in crush3d_restart.h.
 
    OPTIONS (CRUSH_CKPT_OPTIONS; none is set by default, and then a run writes
    no checkpoint unless it gets SIGINT or SIGTERM)
@@ -93,6 +97,7 @@ static inline int crush_ckpt_setup(crush_ckpt *k, const char *prog, const char *
     return 0;
 }
 
+#ifdef CRUSH_SCENE_H /* the 2D crushing scene's parts (crush.c, crush_fluid.c) */
 /* The options a run's state depends on, one "name = value" line each (a
    checkpoint holds them; a resumed run must have the same). */
 static inline int crush_ckpt_run_text(char *buf, size_t cap, const crush_run *r) {
@@ -182,6 +187,8 @@ static inline int crush_ckpt_scene_finish(scene *sc, const double *scal, const v
     return 0;
 }
 
+#endif /* CRUSH_SCENE_H */
+
 /* CRC-32 of the first len bytes of the file at path; -1 when it has fewer. */
 static inline int crush_ckpt_file_crc(const char *path, long len, unsigned long *crc) {
     unsigned char b[65536];
@@ -213,28 +220,20 @@ static inline int crush_ckpt_due(crush_ckpt *k, double t, double dt, int *stop) 
 }
 
 /* Writes the checkpoint of the state at (step, t): the options, the run's
-   position, the CSV's length and CRC, the parts and the DEM's state. 0, or 1
-   after a message. */
-static inline int crush_ckpt_save(crush_ckpt *k, const char *prog, const char *opts, const crush_ckpt_part *p, int n,
-                                  FILE *csv, const char *csv_path, long step, double t, const dem_system *s) {
+   position, the CSV's length and CRC, the DEM's state (db bytes at dem, the
+   section dem.state) and the parts. 0, or 1 after a message. */
+static inline int crush_ckpt_write(crush_ckpt *k, const char *prog, const char *opts, const crush_ckpt_part *p, int n,
+                                   FILE *csv, const char *csv_path, long step, double t, const void *dem, size_t db) {
     sup_ckpt_writer w;
     char err[4608];
     long long pos[2];
     unsigned long long csvinfo[2];
     unsigned long crc;
-    size_t db = dem_state_bytes(s);
-    void *dem = malloc(db ? db : 1);
     double t0 = sup_now();
     long len;
     int i, st;
-    if (!dem || fflush(csv) != 0 || (len = ftell(csv)) < 0 || crush_ckpt_file_crc(csv_path, len, &crc)) {
+    if (fflush(csv) != 0 || (len = ftell(csv)) < 0 || crush_ckpt_file_crc(csv_path, len, &crc)) {
         fprintf(stderr, "%s: checkpoint at t = %g: cannot read back %s\n", prog, t, csv_path);
-        free(dem);
-        return 1;
-    }
-    if ((st = dem_state_save(s, dem, db)) != DEM_OK) {
-        fprintf(stderr, "%s: checkpoint at t = %g: %s\n", prog, t, dem_status_message(st));
-        free(dem);
         return 1;
     }
     pos[0] = step; pos[1] = 0;
@@ -246,7 +245,6 @@ static inline int crush_ckpt_save(crush_ckpt *k, const char *prog, const char *o
     sup_ckpt_add(&w, "csv", csvinfo, sizeof csvinfo);
     sup_ckpt_add(&w, "dem.state", dem, db);
     for (i = 0; i < n; ++i) sup_ckpt_add(&w, p[i].name, p[i].data, p[i].bytes);
-    free(dem);
     st = sup_ckpt_write(&w, k->path, err, sizeof err);
     if (st) fprintf(stderr, "%s: %s\n", prog, err);
     else
@@ -255,6 +253,28 @@ static inline int crush_ckpt_save(crush_ckpt *k, const char *prog, const char *o
     sup_ckpt_writer_free(&w);
     return st ? 1 : 0;
 }
+
+#ifdef CRUSH_SCENE_H
+/* crush_ckpt_write with the 2D system's state (dem_state_save). */
+static inline int crush_ckpt_save(crush_ckpt *k, const char *prog, const char *opts, const crush_ckpt_part *p, int n,
+                                  FILE *csv, const char *csv_path, long step, double t, const dem_system *s) {
+    size_t db = dem_state_bytes(s);
+    void *dem = malloc(db ? db : 1);
+    int st;
+    if (!dem) {
+        fprintf(stderr, "%s: checkpoint at t = %g: out of memory\n", prog, t);
+        return 1;
+    }
+    if ((st = dem_state_save(s, dem, db)) != DEM_OK) {
+        fprintf(stderr, "%s: checkpoint at t = %g: %s\n", prog, t, dem_status_message(st));
+        free(dem);
+        return 1;
+    }
+    st = crush_ckpt_write(k, prog, opts, p, n, csv, csv_path, step, t, dem, db);
+    free(dem);
+    return st;
+}
+#endif
 
 /* The first line that differs between two option texts, for the message. */
 static inline void crush_ckpt_first_diff(const char *a, const char *b, char *la, char *lb, size_t cap) {
@@ -271,28 +291,21 @@ static inline void crush_ckpt_first_diff(const char *a, const char *b, char *la,
     la[0] = lb[0] = '\0';
 }
 
-/* Resumes from --restart: the file checked (sup_ckpt_read), the options compared,
-   the parts and the DEM's state loaded (crush_ckpt_scene_finish does the rest
-   through scal), the CSV at csv_path checked against the saved length and CRC,
-   cut back to it and opened for appending into *csv. *step: the step to go on
-   from. 0, or 1 after a message. */
-static inline int crush_ckpt_load(crush_ckpt *k, const char *prog, const char *opts, const crush_ckpt_part *p, int n,
-                                  FILE **csv, const char *csv_path, long *step, scene *sc, const double *scal) {
-    sup_ckpt_reader r;
+/* The first half of resuming from --restart: the file checked
+   (sup_ckpt_read), the options compared, the run's position, the CSV's
+   length and CRC and the parts loaded; *r stays open for the section
+   dem.state (the caller frees it). 0, or 1 after a message (*r freed). */
+static inline int crush_ckpt_read(crush_ckpt *k, const char *prog, const char *opts, const crush_ckpt_part *p, int n,
+                                  sup_ckpt_reader *r, long long *pos, double *t, unsigned long long *csvinfo) {
     char err[4608], la[256], lb[256];
-    long long pos[2];
-    unsigned long long csvinfo[2];
-    unsigned long crc;
     const char *saved;
-    const void *dem;
-    size_t len = 0, db = 0;
-    double t;
+    size_t len = 0;
     int i;
-    if (sup_ckpt_read(&r, k->restart, prog, err, sizeof err)) {
+    if (sup_ckpt_read(r, k->restart, prog, err, sizeof err)) {
         fprintf(stderr, "%s: option --restart: %s\n", prog, err);
         return 1;
     }
-    saved = (const char *)sup_ckpt_find(&r, "options", &len);
+    saved = (const char *)sup_ckpt_find(r, "options", &len);
     if (!saved || len != strlen(opts) || memcmp(saved, opts, len) != 0) {
         char *copy = (char *)calloc(len + 1, 1);
         if (copy && saved) memcpy(copy, saved, len);
@@ -300,29 +313,31 @@ static inline int crush_ckpt_load(crush_ckpt *k, const char *prog, const char *o
         fprintf(stderr, "%s: option --restart: %s was written with '%s', this run has '%s': resume with the "
                 "options of the stopped run\n", prog, k->restart, la, lb);
         free(copy);
-        sup_ckpt_reader_free(&r);
+        sup_ckpt_reader_free(r);
         return 1;
     }
-    if (sup_ckpt_get(&r, "run.step", pos, sizeof pos, err, sizeof err) ||
-        sup_ckpt_get(&r, "run.t", &t, sizeof t, err, sizeof err) ||
-        sup_ckpt_get(&r, "csv", csvinfo, sizeof csvinfo, err, sizeof err)) {
+    if (sup_ckpt_get(r, "run.step", pos, 2 * sizeof *pos, err, sizeof err) ||
+        sup_ckpt_get(r, "run.t", t, sizeof *t, err, sizeof err) ||
+        sup_ckpt_get(r, "csv", csvinfo, 2 * sizeof *csvinfo, err, sizeof err)) {
         fprintf(stderr, "%s: option --restart: %s\n", prog, err);
-        sup_ckpt_reader_free(&r);
+        sup_ckpt_reader_free(r);
         return 1;
     }
     for (i = 0; i < n; ++i)
-        if (sup_ckpt_get(&r, p[i].name, p[i].data, p[i].bytes, err, sizeof err)) {
+        if (sup_ckpt_get(r, p[i].name, p[i].data, p[i].bytes, err, sizeof err)) {
             fprintf(stderr, "%s: option --restart: %s\n", prog, err);
-            sup_ckpt_reader_free(&r);
+            sup_ckpt_reader_free(r);
             return 1;
         }
-    dem = sup_ckpt_find(&r, "dem.state", &db);
-    if (!dem || crush_ckpt_scene_finish(sc, scal, dem, db, prog, k->restart)) {
-        if (!dem) fprintf(stderr, "%s: option --restart: %s: section dem.state is missing\n", prog, k->restart);
-        sup_ckpt_reader_free(&r);
-        return 1;
-    }
-    sup_ckpt_reader_free(&r);
+    return 0;
+}
+
+/* The second half: the CSV at csv_path checked against the saved length and
+   CRC, cut back to it and opened for appending into *csv; the next periodic
+   checkpoint after t. 0, or 1 after a message. */
+static inline int crush_ckpt_resume_csv(crush_ckpt *k, const char *prog, FILE **csv, const char *csv_path,
+                                        const unsigned long long *csvinfo, double t, long step) {
+    unsigned long crc;
     if (crush_ckpt_file_crc(csv_path, (long)csvinfo[0], &crc) || crc != csvinfo[1]) {
         fprintf(stderr, "%s: option --restart: %s does not begin with the %llu bytes the stopped run had written "
                 "(resume in the stopped run's --out)\n", prog, csv_path, csvinfo[0]);
@@ -332,12 +347,37 @@ static inline int crush_ckpt_load(crush_ckpt *k, const char *prog, const char *o
         fprintf(stderr, "%s: cannot continue %s: %s\n", prog, csv_path, strerror(errno));
         return 1;
     }
-    *step = (long)pos[0];
     while (k->every > 0 && k->next <= t + 1e-9 * t) k->next += k->every;
     if (k->stop_at > 0 && k->stop_at <= t + 1e-9 * t) k->stop_at = 0; /* the stop it was written for */
-    fprintf(stderr, "%s: resumed from %s at t = %.6g (step %ld)\n", prog, k->restart, t, *step);
+    fprintf(stderr, "%s: resumed from %s at t = %.6g (step %ld)\n", prog, k->restart, t, step);
     return 0;
 }
+
+#ifdef CRUSH_SCENE_H
+/* Resumes from --restart: crush_ckpt_read, the DEM's state loaded
+   (crush_ckpt_scene_finish does the rest through scal), crush_ckpt_resume_csv.
+   *step: the step to go on from. 0, or 1 after a message. */
+static inline int crush_ckpt_load(crush_ckpt *k, const char *prog, const char *opts, const crush_ckpt_part *p, int n,
+                                  FILE **csv, const char *csv_path, long *step, scene *sc, const double *scal) {
+    sup_ckpt_reader r;
+    long long pos[2];
+    unsigned long long csvinfo[2];
+    const void *dem;
+    size_t db = 0;
+    double t;
+    if (crush_ckpt_read(k, prog, opts, p, n, &r, pos, &t, csvinfo)) return 1;
+    dem = sup_ckpt_find(&r, "dem.state", &db);
+    if (!dem || crush_ckpt_scene_finish(sc, scal, dem, db, prog, k->restart)) {
+        if (!dem) fprintf(stderr, "%s: option --restart: %s: section dem.state is missing\n", prog, k->restart);
+        sup_ckpt_reader_free(&r);
+        return 1;
+    }
+    sup_ckpt_reader_free(&r);
+    if (crush_ckpt_resume_csv(k, prog, csv, csv_path, csvinfo, t, (long)pos[0])) return 1;
+    *step = (long)pos[0];
+    return 0;
+}
+#endif
 
 /* The message and exit status of a run that stopped at a checkpoint. */
 static inline int crush_ckpt_stopped(const crush_ckpt *k, const char *prog, double t) {
