@@ -32,6 +32,52 @@
    ~14 faces: bonding the touching pairs only would leave more than half the
    faces open from the start, a core that is crushed before it is loaded.)
 
+   THE CORE FROM A FILE (--geometry FILE, support/geometry.h): coaldiff's
+   geometry format with "dimension 3" (what --write-geometry writes) or a
+   GenGeo / Esys-Particle "LSMGeometry" file with "Dimension 3D"
+   (MNTable3D.write(name, 1)): its spheres, in file order, in place of the
+   packing (--n, --r-min, --r-max unused; --seed still draws the bond
+   strengths). The core's axis is parallel to z, through the point of the
+   file's comment line "# axis X Y" (--write-geometry writes one) or else
+   through the middle of the spheres' extents in x and y. Its section is a
+   rectangle when the extents' area is below 0.9 pi R^2 (R: the outermost
+   sphere's rho + r; a circle's extents give 4 / pi of it, a rectangle's at
+   most 2 / pi), GenGeo's boxes: the outline is then the box of the extents
+   and the stress the platen force over its area; else a circle, and the
+   outline the packed core's, the polygon about the axis through the
+   outermost sphere. In each of 16 sectors about the axis some sphere must
+   reach 0.6 of the way to that outline. The platens start on the lowest and
+   the highest sphere, as for the packed core. Bonds: the file's when it lists
+   any (GenGeo's generateBonds: the touching pairs), each on the face its
+   two cells share, and every face with no bond across it is open to the
+   outside from the start (D_m A / h on each side: the cells rule above);
+   a file with no bonds gets one per Laguerre face, as the packed core.
+   So --write-geometry, then --geometry of that file, runs the packed core
+   again, every output file byte for byte (tests/test_crush3d_io.sh).
+   Refused (exit 2, one sentence naming the file): a file geometry.h
+   refuses (its line and reason: a NaN, infinite or non-positive radius, a
+   bad count, a duplicate bond, ...), a 2D file, fewer than 50 spheres,
+   fewer than 3 spheres within 0.01 r_mean of the lowest bottom or of the
+   highest top (not a core: a platen needs three to rest on, and a core's
+   ends are flat), a sector of the section reached below 0.6, a bond whose spheres' cells share no face (not
+   neighbours), a malformed "# axis" line, cells the outline cannot build
+   (a sphere inside another's cell, ...).
+
+   STOP AND RESUME (crush_restart.h, crush3d_restart.h): --checkpoint-every
+   T writes the whole state to OUT/crush3d.ckpt (--checkpoint-file) every T
+   of simulated time, --stop-at T writes it and stops (status 0), SIGINT or
+   SIGTERM write it at the next step and stop (status 130 or 143); --restart
+   FILE with the same options (compared line by line, the geometry file's
+   length and CRC-32 among them) and the same --out resumes, and every
+   output file ends byte for byte as the uninterrupted run's
+   (tests/test_crush3d_io.sh). The checkpoint holds every array of the DEM
+   and of both diffusion systems, support/dem_state3d.h's block of the 3D
+   system (the Verlet list's reference positions and the counters), the
+   record (the series, the snapshots, the VTK frame count and times, the
+   worst budget errors) and the CSV's length and CRC-32; a damaged,
+   truncated or foreign checkpoint, other options or a changed CSV are
+   refused (exit 1) with the reason, the outputs left as they were.
+
    UNITS AND MECHANICS: SI, spheres of density 1 kg/m^3 (m = 4/3 pi r^3,
    I = 2/5 m r^2). Bonds kn = --kn (1e4 N/m), ks = 0.2 kn, kt = kb = 0.2 kn
    r_mean^2, lambda = 1, strengths (Potyondy-Cundall with moments, dem.h)
@@ -94,7 +140,8 @@
    1000 VTK frames and 1e6 CSV rows asked, and at most 1001 frames (the
    first and the last included) and 1e6 + 2 rows once the intervals are
    rounded to whole steps; the work (steps x
-   spheres) at most 2e9 and --n at most 1e5 unless --force. A refusal is one sentence on
+   spheres) at most 2e9 and --n at most 1e5 unless --force; a --geometry
+   file as above. A refusal is one sentence on
    stderr, exit 2. held + released = initial is checked at every CSV row
    (relative 1e-12), and exceeding it fails the run (exit 1).
 
@@ -119,6 +166,7 @@
                           concentration, cell_volume, intact_bonds, exposed, velocity,
                           angular_velocity, force), bonds as VTK_LINE cells
                           (intact, strength, face_area)
+     crush3d.ckpt         the checkpoint, with --checkpoint-every or --stop-at
    Run with --help for the options. */
 #define _POSIX_C_SOURCE 200809L
 #include <math.h>
@@ -442,7 +490,7 @@ static int record_state(record3d *rec, const run3d *r, c3_scene *sc, long step, 
             int m = rec->rows++;
             rec->t[m] = t; rec->rel[m] = rel / sc->held0; rec->rel_ref[m] = b.released / sc->held0;
             rec->brk[m] = (double)rec->broken_total / sc->nb;
-            rec->stress[m] = f / (PI * sc->radius * sc->radius); rec->strain[m] = (sc->h0 - gap) / sc->h0;
+            rec->stress[m] = f / sc->area; rec->strain[m] = (sc->h0 - gap) / sc->h0;
             rec->gauge[m] = gauge_strain(rec, sc);
         }
     }
@@ -621,11 +669,12 @@ static int write_plot(sup_plot *p, const char *dir, const char *name) {
     return st ? 1 : 0;
 }
 
-static int write_plots(const record3d *rec, const run3d *r) {
+static int write_plots(const record3d *rec, const run3d *r, const c3_scene *sc) {
     sup_plot p;
     int s, failures = 0;
     sup_plot_init(&p, "Crushed core (3D): platen stress against strain",
-                  "strain: platen displacement / initial height, or interior gauge (-)", "stress = platen force / (pi R^2) (Pa)");
+                  "strain: platen displacement / initial height, or interior gauge (-)",
+                  sc->box_core ? "stress = platen force / section area (Pa)" : "stress = platen force / (pi R^2) (Pa)");
     sup_plot_line(&p, rec->rows, rec->strain, rec->stress, sup_palette(0), "against the platens' strain");
     s = sup_plot_line(&p, rec->rows, rec->gauge, rec->stress, sup_palette(3),
                       "against the interior gauge strain (bands at h/4, 3h/4)");
@@ -797,11 +846,14 @@ int main(int argc, char **argv) {
     if (*r.p.geometry)
         printf("crush3d: %d spheres from %s (%s format, read in %.1f s), %d bonds (%s, %.2f per sphere; %d "
                "Laguerre faces without a bond, open from the start, %.6g m^3/s), axis (%.17g, %.17g) from %s, "
-               "radius %.4g m, height %.4g m (1 : %.3f); within 0.01 r_mean of the platens at t = 0: %d and %d "
+               "%s section %.4g x %.4g m (%s), height %.4g m; within 0.01 r_mean of the platens at t = 0: %d and %d "
                "spheres\n", sc.np, r.p.geometry, sc.file_format == SUP_GEOMETRY_GENGEO ? "GenGeo" : "coaldiff",
                sc.pack_seconds, sc.nb, sc.nfb ? "the file's" : "one per Laguerre face", 2.0 * sc.nb / sc.np,
                sc.n_open_faces, sc.k_open_faces, sc.cx, sc.cy, sc.axis_from_file ? "its '# axis' line" :
-               "the middle of its extents", sc.radius, sc.h0, sc.h0 / (2 * sc.radius), seated(&sc, 0), seated(&sc, 1));
+               "the middle of its extents", sc.box_core ? "rectangular" : "circular",
+               sc.box_core ? sc.sect[1] - sc.sect[0] : 2 * sc.radius, sc.box_core ? sc.sect[3] - sc.sect[2] : 2 * sc.radius,
+               sc.box_core ? "the box of its extents" : "radius of its outermost sphere", sc.h0, seated(&sc, 0),
+               seated(&sc, 1));
     else
         printf("crush3d: %d spheres (of %d packed in %.1f s), %d bonds (one per Laguerre face, %.2f per sphere), "
                "radius %.4g m, height %.4g m (1 : %.3f); within 0.01 r_mean of the platens at t = 0: %d and %d "
@@ -873,7 +925,7 @@ int main(int argc, char **argv) {
         fprintf(stderr, "crush3d: the amount budget is off by more than 1e-12\n");
         bad = 1;
     }
-    failures += write_plots(&rec, &r);
+    failures += write_plots(&rec, &r, &sc);
     failures += write_slices(&rec, &sc, r.out);
     failures += write_pvd(r.out, rec.frame, rec.vtk_t);
     printf("crush3d: wrote %s/{crush3d_gas.csv, crush3d_stress_strain.svg, crush3d_desorption.svg, crush3d_slices.png, "

@@ -7,6 +7,9 @@
    the cells (D_m A / d per face) and desorbing through every face with no
    intact bond behind it (the outer surface from the start, D_m A_b / h_b to
    c = 0; both sides of a bond that breaks, D_m A / h_i and D_m A / h_j).
+   Or the spheres of a geometry file (c3_load: coaldiff's format or GenGeo's,
+   3D), with the file's bonds when it lists any (c3_cells_file_bonds: the
+   faces no bond crosses open from the start).
    crush3d.c documents the parameters and why; this file holds the code that
    builds and steps the scene. The includer includes coaldiff.h, dem.h and
    support/{progress.h, geometry.h, checkpoint.h} first (cells_scene.h needs
@@ -71,6 +74,8 @@ typedef struct c3_scene {
        the faces they leave open from the start, the file's length and CRC-32,
        whether it gave the axis */
     int nfb, *fbi, *fbj, n_open_faces, axis_from_file, file_format;
+    int box_core;              /* 1: a file's core whose section is a rectangle (sect: x0 x1 y0 y1) */
+    double sect[4], area;      /* area: the section's, pi R^2 for a cylinder */
     double k_open_faces;
     long file_bytes;
     unsigned long file_crc;
@@ -255,6 +260,44 @@ static int c3_end_count(const c3_scene *sc, int end) {
     return n;
 }
 
+/* The shape of a file's section about the axis (cx, cy): a rectangle
+   (sc->box_core; the extents sc->sect) when the extents' area W D is below
+   0.9 pi R^2 (R = max (rho + r) about the axis: a circle's extents give
+   4 / pi = 1.27 of it, a rectangle's at most 2 / pi = 0.64), else a circle;
+   then, in each of C3_SECTORS equal sectors of angle about the axis, some
+   sphere must reach 0.6 of the way out to the shape's outline (rho + r
+   against R; max(|dx| + r) / half width, (|dy| + r) / half depth for the
+   rectangle), or the file is refused as not a core (an L-shaped section, a
+   core with a groove along it). 0, or 2 after a message. */
+#define C3_SECTORS 16
+static int c3_section(c3_scene *sc, const c3_params *o) {
+    double reach[C3_SECTORS], R = 0, hw = 0.5 * (sc->sect[1] - sc->sect[0]), hd = 0.5 * (sc->sect[3] - sc->sect[2]),
+           worst = 1;
+    int i, k, kw = 0;
+    for (k = 0; k < C3_SECTORS; ++k) reach[k] = 0;
+    for (i = 0; i < sc->np; ++i) {
+        double rho = hypot(sc->x[i] - sc->cx, sc->y[i] - sc->cy) + sc->rad[i];
+        if (rho > R) R = rho;
+    }
+    sc->box_core = 4 * hw * hd < 0.9 * PI * R * R;
+    for (i = 0; i < sc->np; ++i) {
+        double dx = sc->x[i] - sc->cx, dy = sc->y[i] - sc->cy, r = sc->rad[i], u = (fabs(dx) + r) / hw,
+               v = (fabs(dy) + r) / hd, e = sc->box_core ? (u > v ? u : v) : (hypot(dx, dy) + r) / R;
+        k = (int)floor((atan2(dy, dx) + PI) / (2 * PI) * C3_SECTORS);
+        if (k < 0) k = 0;
+        if (k >= C3_SECTORS) k = C3_SECTORS - 1;
+        if (e > reach[k]) reach[k] = e;
+    }
+    for (k = 0; k < C3_SECTORS; ++k)
+        if (reach[k] < worst) { worst = reach[k]; kw = k; }
+    if (worst >= 0.6) return 0;
+    fprintf(stderr, "%s: --geometry %s: not a core: between %.1f and %.1f degrees about the axis (%.6g, %.6g) its "
+            "outermost sphere reaches %.2f of the way to the %s, where 0.6 are needed\n", o->name, o->geometry,
+            -180 + 360.0 * kw / C3_SECTORS, -180 + 360.0 * (kw + 1) / C3_SECTORS, sc->cx, sc->cy, worst,
+            sc->box_core ? "rectangle of its extents" : "circle through its outermost sphere");
+    return 2;
+}
+
 /* The core's axis from a comment line "# axis X Y" of the file (crush3d's
    --write-geometry writes one): 1 found (X, Y finite), 0 none, -1 malformed. */
 static int c3_axis_comment(const char *buf, long len, double *ax, double *ay) {
@@ -355,6 +398,8 @@ static int c3_load(c3_scene *sc, const c3_params *o) {
     }
     sc->axis_from_file = axis == 1;
     if (!sc->axis_from_file) { sc->cx = 0.5 * (xl + xh); sc->cy = 0.5 * (yl + yh); }
+    sc->sect[0] = xl; sc->sect[1] = xh; sc->sect[2] = yl; sc->sect[3] = yh;
+    if ((st = c3_section(sc, o)) != 0) return st;
     for (i = 0; i < 2; ++i)
         if ((ends[i] = c3_end_count(sc, i)) < 3) {
             fprintf(stderr, "%s: --geometry %s: not a core with flat ends: %d sphere%s within 0.01 r_mean of the %s "
@@ -393,15 +438,22 @@ static int c3_cells(c3_scene *sc, const c3_params *o) {
        (the packer's wall layers) lie within its overlaps (~1e-3 r_mean) of
        them, so the platens seat on tens of spheres at once, unstressed */
     sc->radius = R; sc->z_lo = zl; sc->z_hi = zh; sc->h0 = zh - zl;
+    sc->area = PI * R * R;
     lo[0] = sc->cx - R; hi[0] = sc->cx + R; lo[1] = sc->cy - R; hi[1] = sc->cy + R; lo[2] = zl; hi[2] = zh;
-    planes = c3_outline_planes(sc->cx, sc->cy, R, o->facet * p.r_mean, &sc->nplanes);
+    if (sc->box_core) { /* a file's box core: its outline is the box of its extents, no polygon */
+        lo[0] = sc->sect[0]; hi[0] = sc->sect[1]; lo[1] = sc->sect[2]; hi[1] = sc->sect[3];
+        sc->area = (hi[0] - lo[0]) * (hi[1] - lo[1]);
+        planes = (double *)malloc(4 * sizeof(double));
+        sc->nplanes = 0;
+    } else
+        planes = c3_outline_planes(sc->cx, sc->cy, R, o->facet * p.r_mean, &sc->nplanes);
     plane_c = planes ? (double *)calloc((size_t)(6 + sc->nplanes), sizeof(double)) : NULL; /* all open to c = 0 */
     if (!planes || !plane_c) {
         fprintf(stderr, "%s: out of memory for the core's outline\n", o->name);
         free(planes); free(plane_c);
         return CD_ERR_WORK_SIZE;
     }
-    st = cs_cells_build(&p, lo, hi, sc->nplanes, planes, &cl);
+    st = cs_cells_build(&p, lo, hi, sc->nplanes, sc->nplanes ? planes : NULL, &cl);
     if (st == CD_OK) {
         gp = (double *)c3_alloc((size_t)cl.np, sizeof(double), &fail);
         kb = (double *)c3_alloc((size_t)sc->np, sizeof(double), &fail);
@@ -628,7 +680,7 @@ static int c3_break_bonds(c3_scene *sc, const c3_params *o) {
    stiffness (the random network relaxes non-affinely); measured within 10%
    of the interior gauge modulus on this core. */
 static double c3_affine_modulus(const c3_scene *sc, double *rho) {
-    double sum = 0, mass = 0, V = PI * sc->radius * sc->radius * sc->h0;
+    double sum = 0, mass = 0, V = sc->area * sc->h0;
     double kn = sc->s.prm.bond_kn, ks = sc->s.prm.bond_ks;
     int k, i;
     for (k = 0; k < sc->nb; ++k) {

@@ -14,11 +14,14 @@
 #   ceil(2 pi R / (0.5 r_mean)) sides, at least 16, about the middle of the
 #   extents, circumscribing R = max(rho + r), times the gap: the Laguerre
 #   cells tile it, c = 1), held + released = initial at every row, bonds
-#   breaking; the same file without its bonds gets one per Laguerre face;
+#   breaking; the same file without its bonds gets one per Laguerre face; a
+#   GenGeo box (BoxWithPlanes3D, 7 x 7 x 14 m) runs with a rectangular
+#   section, its held amount at t = 0 the volume of its extents;
 #   refusals, exit code 2 and one sentence naming the file and the reason: a
 #   2D file, a NaN radius, a missing file, fewer than 50 spheres, a ball (not
-#   a core: one sphere at each end), a bond between spheres that are not
-#   neighbours, a malformed '# axis' line;
+#   a core: one sphere at each end), an L-shaped section (the cylinder less a
+#   quadrant), a bond between spheres that are not neighbours, a malformed
+#   '# axis' line;
 #   stop and resume: a run writing checkpoints, a run stopped by --stop-at and
 #   resumed, a run resumed from a checkpoint older than its outputs, and a
 #   file core stopped and resumed give every output file of the run that
@@ -99,6 +102,21 @@ t.write(sys.argv[1] + '/gg.geo', 1)
 L = open(sys.argv[1] + '/gg.geo').read().split('\n')
 k = L.index('BeginConnect')
 open(sys.argv[1] + '/gg_nobonds.geo', 'w').write('\n'.join(L[:k + 1] + ['0', 'EndConnect', '']))
+# the spheres outside the quadrant x > 0, y > 0: an L-shaped section (coaldiff's format, no bonds)
+s = L.index('Simple'); P = [l.split() for l in L[s + 2:s + 2 + int(L[s + 1])]]
+P = [p for p in P if not (float(p[0]) > 0 and float(p[1]) > 0)]
+open(sys.argv[1] + '/quarter.txt', 'w').write('coaldiff-geometry 1\ndimension 3\nparticles %d\n%sbonds 0\n' % (
+    len(P), ''.join('%s %s %s %s\n' % tuple(p[:4]) for p in P)))
+# a box 7 x 7 x 14 m (BoxWithPlanes3D), bonds by generateBonds
+lo, hi = Vector3(0, 0, 0), Vector3(7, 7, 14)
+box = BoxWithPlanes3D(lo, hi)
+for p, n in ((lo, Vector3(1, 0, 0)), (lo, Vector3(0, 1, 0)), (lo, Vector3(0, 0, 1)),
+             (hi, Vector3(-1, 0, 0)), (hi, Vector3(0, -1, 0)), (hi, Vector3(0, 0, -1))):
+    box.addPlane(Plane(p, n))
+t = MNTable3D(lo, hi, 2.5, 1)
+InsertGenerator3D(0.5, 1.0, 1000, 1000, 1e-6, True).generatePacking(box, t, 0, 1)
+t.generateBonds(0, 1e-5, 0)
+t.write(sys.argv[1] + '/box.geo', 1)
 EOF
     run "$tmp/gg" --t-end 1 --csv-every 0.05 --vtk-every 0.25 --geometry "$tmp/gg.geo"
     cp "$tmp/out" "$tmp/gg.run"
@@ -180,6 +198,27 @@ EOF
     else
         fail "the python checks" "no summary: $(tail -n 3 "$tmp/py.out")"
     fi
+    run "$tmp/bx" --t-end 0.2 --csv-every 0.05 --vtk-every 0.1 --geometry "$tmp/box.geo"
+    $py - "$tmp" >"$tmp/py.out" 2>&1 <<'EOF'
+import csv, os, sys
+tmp = sys.argv[1]
+L = [l.split() for l in open(os.path.join(tmp, 'box.geo'))]
+k = next(i for i, l in enumerate(L) if l == ['Simple'])
+P = [list(map(float, l[:4])) for l in L[k + 2:k + 2 + int(L[k + 1][0])]]
+c = next(i for i, l in enumerate(L) if l == ['BeginConnect'])
+e = [min(p[d] - p[3] for p in P) for d in range(3)], [max(p[d] + p[3] for p in P) for d in range(3)]
+V = (e[1][0] - e[0][0]) * (e[1][1] - e[0][1]) * (e[1][2] - e[0][2])
+rows = list(csv.DictReader(open(os.path.join(tmp, 'bx', 'crush3d_gas.csv'))))
+out = open(os.path.join(tmp, 'out')).read()
+held = float(rows[0]['held'])
+ok = ('%d spheres from' % len(P)) in out and ("%s bonds (the file's" % L[c + 1][0]) in out and 'rectangular section' in out
+ok = ok and abs(held - V) <= 1e-9 * V
+print('%s a GenGeo box (%d spheres, %s bonds): a rectangular section, held at t = 0 %.12g = the extents\' volume %.12g' % (
+    'ok  ' if ok else 'FAIL', len(P), L[c + 1][0], held, V))
+EOF
+    if [ "$rc" -eq 0 ] && grep -q '^ok' "$tmp/py.out"; then pass "$(cut -c 6- "$tmp/py.out")"
+    else fail "the GenGeo box" "exit code $rc: $(cat "$tmp/py.out")"; fi
+    refused "refused: an L-shaped section" 2 "not a core: between 0.0 and 22.5 degrees about the axis" $S --geometry "$tmp/quarter.txt"
     run "$tmp/gn" --t-end 0.2 --csv-every 0.05 --vtk-every 0.1 --geometry "$tmp/gg_nobonds.geo"
     gb=$(sed -n 's/^crush3d: [0-9]* spheres from .* \([0-9][0-9]*\) bonds (one per Laguerre face.*/\1/p' "$tmp/out")
     fb=$(sed -n 's/^crush3d: [0-9]* spheres from .* \([0-9][0-9]*\) bonds (the file.*/\1/p' "$tmp/gg.run")
