@@ -23,7 +23,7 @@
 #   quadrant), a bond between spheres that are not neighbours, a malformed
 #   '# axis' line;
 #   stop and resume: a run writing checkpoints, a run stopped by --stop-at and
-#   resumed, a run resumed from a checkpoint older than its outputs, and a
+#   resumed, one stopped by SIGINT (status 130) and resumed, a run resumed from a checkpoint older than its outputs, and a
 #   file core stopped and resumed give every output file of the run that
 #   never stopped, byte for byte; a resume is refused (exit code 1, the reason
 #   on stderr, the CSV left as it was) with other options, a truncated
@@ -316,6 +316,23 @@ run "$tmp/d" $S --restart "$tmp/good.ckpt"
 if [ "$rc" -eq 0 ] && grep -qF "resumed from $tmp/good.ckpt at t = 0.4" "$tmp/err"; then pass "the stopped run resumes"
 else fail "the stopped run resumes" "exit code $rc"; fi
 same "stopped at t = 0.4 and resumed: every output as the run that never stopped" "$tmp/a" "$tmp/d"
+
+# SIGINT once the second VTK frame is there: a checkpoint at the next step, status 130
+"$b/crush3d" $S --out "$tmp/i" >"$tmp/out" 2>"$tmp/err" &
+pid=$!
+n=0
+while [ "$n" -lt 2000 ] && [ ! -f "$tmp/i/crush3d_particles_0001.vtu" ]; do sleep 0.01; n=$((n + 1)); done
+kill -INT "$pid" 2>/dev/null
+wait "$pid"
+rc=$?
+if [ "$rc" -eq 0 ]; then
+    echo "skip: the run ended before SIGINT reached it"
+elif [ "$rc" -eq 130 ] && grep -qF "on signal SIGINT" "$tmp/err"; then
+    run "$tmp/i" $S --restart "$tmp/i/crush3d.ckpt"
+    same "stopped by SIGINT (status 130) and resumed: every output as the run that never stopped" "$tmp/a" "$tmp/i"
+else
+    fail "SIGINT" "exit code $rc"
+fi
 
 # a file's core, stopped and resumed; then resumed with the file changed
 cp "$tmp/core.txt" "$tmp/core_e.txt"
