@@ -50,8 +50,11 @@
    the highest sphere, as for the packed core. Bonds: the file's when it lists
    any (GenGeo's generateBonds: the touching pairs), each on the face its
    two cells share, and every face with no bond across it is open to the
-   outside from the start (D_m A / h on each side: the cells rule above);
-   a file with no bonds gets one per Laguerre face, as the packed core.
+   outside from the start (D_m A / h on each side: the cells rule above;
+   a GenGeo packing's touching pairs give a sphere about 4.4 bonds on its
+   12 to 14 faces, so its core desorbs as a crushed one from t = 0: give
+   the file with "BeginConnect 0" for a bond on every face); a file with
+   no bonds gets one per Laguerre face, as the packed core.
    So --write-geometry, then --geometry of that file, runs the packed core
    again, every output file byte for byte (tests/test_crush3d_io.sh).
    Refused (exit 2, one sentence naming the file): a file geometry.h
@@ -59,9 +62,10 @@
    bad count, a duplicate bond, ...), a 2D file, fewer than 50 spheres,
    fewer than 3 spheres within 0.01 r_mean of the lowest bottom or of the
    highest top (not a core: a platen needs three to rest on, and a core's
-   ends are flat), a sector of the section reached below 0.6, a bond whose spheres' cells share no face (not
-   neighbours), a malformed "# axis" line, cells the outline cannot build
-   (a sphere inside another's cell, ...).
+   ends are flat), a sector of the section reached below 0.6, a bond
+   whose spheres' cells share no face (not neighbours), a malformed
+   "# axis" line, cells the outline cannot build (a sphere inside
+   another's cell, ...).
 
    STOP AND RESUME (crush_restart.h, crush3d_restart.h): --checkpoint-every
    T writes the whole state to OUT/crush3d.ckpt (--checkpoint-file) every T
