@@ -58,7 +58,7 @@ endif()
 
 # The example programs, beside each other in the build directory (the test scripts
 # take that directory, as they take the Makefile's BUILD).
-set(COALDIFF_EXAMPLES sheet cylinder minimal crush crush_fluid dp_cost calibrate laguerre drag_array crush3d)
+set(COALDIFF_EXAMPLES sheet cylinder minimal crush crush_fluid dp_cost calibrate laguerre drag_array crush3d crush3d_fluid)
 if(COALDIFF_BUILD_EXAMPLES OR COALDIFF_BUILD_TESTS)
   foreach(e IN LISTS COALDIFF_EXAMPLES)
     add_executable(${e} examples/${e}.c)
@@ -113,7 +113,7 @@ if(COALDIFF_BUILD_TESTS)
   endforeach()
   # The scripts of make test, on this build directory's programs.
   set(coaldiff_scripts test_examples test_examples_crush test_examples_cells test_config test_geometry_examples
-      test_restart test_vtk_readback test_crush3d)
+      test_restart test_vtk_readback test_crush3d test_crush3d_fluid)
   if(GSL_FOUND)
     list(APPEND coaldiff_scripts test_threads)
   endif()

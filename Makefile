@@ -13,7 +13,7 @@ BUILD   ?= build
 
 HEADERS  = coaldiff.h dem.h lbm.h
 SUPPORT  = $(wildcard examples/support/*.h)
-EXAMPLES = sheet cylinder minimal crush crush_fluid dp_cost calibrate laguerre crush3d
+EXAMPLES = sheet cylinder minimal crush crush_fluid dp_cost calibrate laguerre crush3d crush3d_fluid
 TESTS    = test_writers test_coaldiff test_coaldiff_float test_coaldiff_faults test_coaldiff_threads test_coaldiff_ghosts test_integrators test_extremes test_extremes_mech test_cylinder test_dem test_dem3d test_dem_mechanics test_geometry test_lbm test_lbm_float test_lbm_ibb test_lbm_omp test_cells test_cells_float test_packings test_determinism test_checkpoint test_lbm_halo test_lbm_halo_float test_lbm3d test_lbm3d_float test_dem_domain test_dem_domain_float
 BENCHES  = bench_links bench_dem bench_scene bench_lbm bench_lbm_float bench_lbm_native bench_lbm_native_float bench_cells bench_lbm3d
 
@@ -21,7 +21,7 @@ EXAMPLE_BINS = $(addprefix $(BUILD)/,$(EXAMPLES))
 TEST_BINS    = $(addprefix $(BUILD)/,$(TESTS))
 BENCH_BINS   = $(addprefix $(BUILD)/,$(BENCHES))
 
-.PHONY: all examples tests benches run test bench install uninstall clean deps tradeoff fuzz crush crush-fluid dp-cost calibrate laguerre drag-array mpi crush3d
+.PHONY: all examples tests benches run test bench install uninstall clean deps tradeoff fuzz crush crush-fluid dp-cost calibrate laguerre drag-array mpi crush3d crush3d-fluid
 
 all: examples tests benches
 
@@ -44,6 +44,10 @@ $(BUILD)/laguerre: examples/laguerre.c examples/cells_scene.h $(HEADERS) $(SUPPO
 
 # The crushed core in 3D (examples/crush3d_scene.h; its cells through cells_scene.h).
 $(BUILD)/crush3d: examples/crush3d.c examples/crush3d_scene.h examples/cells_scene.h $(HEADERS) $(SUPPORT) | $(BUILD)
+	$(CC) $(CFLAGS) -I. $< -o $@ $(LDFLAGS) $(LDLIBS)
+
+# The same core inside a D3Q19 gas, coupled both ways (lbm.h's 3D section).
+$(BUILD)/crush3d_fluid: examples/crush3d_fluid.c examples/crush3d_scene.h examples/cells_scene.h $(HEADERS) $(SUPPORT) | $(BUILD)
 	$(CC) $(CFLAGS) -I. $< -o $@ $(LDFLAGS) $(LDLIBS)
 
 $(BUILD)/test_packings: tests/test_packings.c tests/check.h examples/cells_scene.h $(HEADERS) $(SUPPORT) | $(BUILD)
@@ -126,6 +130,10 @@ laguerre: $(BUILD)/laguerre
 crush3d: $(BUILD)/crush3d
 	$(BUILD)/crush3d
 
+# The crushed 3D core inside a D3Q19 gas, coupled both ways (a few minutes).
+crush3d-fluid: $(BUILD)/crush3d_fluid
+	$(BUILD)/crush3d_fluid
+
 # The paper's Figure 6: the bonded sample crushed while it desorbs, with its defaults.
 crush: $(BUILD)/crush
 	$(BUILD)/crush
@@ -188,8 +196,8 @@ deps:
 
 test: tests
 test: $(BUILD)/sheet $(BUILD)/cylinder $(BUILD)/minimal $(BUILD)/tradeoff $(BUILD)/dp_cost
-test: $(BUILD)/crush $(BUILD)/crush_fluid $(BUILD)/tradeoff_fluid $(BUILD)/calibrate $(BUILD)/laguerre $(BUILD)/crush3d mpi
-	@sh tests/run.sh $(TEST_BINS) tests/test_examples.sh:$(BUILD) tests/test_examples_crush.sh:$(BUILD) tests/test_examples_cells.sh:$(BUILD) tests/test_threads.sh:$(BUILD) tests/test_config.sh:$(BUILD) tests/test_geometry_examples.sh:$(BUILD) tests/test_cmake.sh:$(BUILD) tests/test_restart.sh:$(BUILD) tests/test_vtk_readback.sh:$(BUILD) tests/test_crush3d.sh:$(BUILD) tests/test_mpi.sh:$(BUILD)
+test: $(BUILD)/crush $(BUILD)/crush_fluid $(BUILD)/tradeoff_fluid $(BUILD)/calibrate $(BUILD)/laguerre $(BUILD)/crush3d $(BUILD)/crush3d_fluid mpi
+	@sh tests/run.sh $(TEST_BINS) tests/test_examples.sh:$(BUILD) tests/test_examples_crush.sh:$(BUILD) tests/test_examples_cells.sh:$(BUILD) tests/test_threads.sh:$(BUILD) tests/test_config.sh:$(BUILD) tests/test_geometry_examples.sh:$(BUILD) tests/test_cmake.sh:$(BUILD) tests/test_restart.sh:$(BUILD) tests/test_vtk_readback.sh:$(BUILD) tests/test_crush3d.sh:$(BUILD) tests/test_crush3d_fluid.sh:$(BUILD) tests/test_mpi.sh:$(BUILD)
 
 # Every benchmark and peer comparison (a few minutes): each figure a "bench:" line, and
 # all of them in out/bench.csv (name,value,unit,roofline_pct; the file is started

@@ -415,7 +415,8 @@
    (a unit quaternion qw, qx, qy, qz, body to world), angular velocity
    (wx, wy, wz, world frame), force and torque, radius, mass, inertia (a
    solid sphere 2 m r^2 / 5: dem_sphere_inertia), optional flag and external
-   force. A quaternion, not a rotation vector: composing two rotations is one
+   force and torque (fx_ext .. fz_ext, tx_ext .. tz_ext: a host's fluid drag,
+   held over the step). A quaternion, not a rotation vector: composing two rotations is one
    product with no singularity at any angle (a rotation vector's map is
    singular at 2 pi and needs trigonometry per composition), and the drift
    of round-off off the unit sphere is undone by dividing by the norm.
@@ -3943,6 +3944,7 @@ typedef struct dem_spheres3d {
     const dem_real *inertia;          /* kg m^2, > 0; a solid sphere has 2 m r^2 / 5 */
     const unsigned char *flag;        /* DEM_FREE / DEM_FIXED; NULL: all free */
     const dem_real *fx_ext, *fy_ext, *fz_ext; /* optional external force, N; NULL: none */
+    const dem_real *tx_ext, *ty_ext, *tz_ext; /* optional external torque, N m; NULL: none */
 } dem_spheres3d;
 
 typedef struct dem_bonds3d {
@@ -4463,7 +4465,8 @@ DEM_FN int dem__check_spheres3d(const dem_system3d *s, long *where) {
         qq = q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3];
         if (!(fabs(qq - 1) <= 1e-6)) return DEM_ERR_BAD_STATE;
         if ((p->fx_ext && !dem__finite((double)p->fx_ext[k])) || (p->fy_ext && !dem__finite((double)p->fy_ext[k])) ||
-            (p->fz_ext && !dem__finite((double)p->fz_ext[k])))
+            (p->fz_ext && !dem__finite((double)p->fz_ext[k])) || (p->tx_ext && !dem__finite((double)p->tx_ext[k])) ||
+            (p->ty_ext && !dem__finite((double)p->ty_ext[k])) || (p->tz_ext && !dem__finite((double)p->tz_ext[k])))
             return DEM_ERR_BAD_STATE;
         for (c = 0; c < 3; ++c) {
             if (k == 0 || x[c] < lo[c]) lo[c] = x[c];
@@ -4983,13 +4986,15 @@ DEM_FN void dem__add3d(dem_real *x, dem_real *y, dem_real *z, int i, const doubl
     x[i] += (dem_real)(sign * f[0]); y[i] += (dem_real)(sign * f[1]); z[i] += (dem_real)(sign * f[2]);
 }
 
-/* Gravity and the external force of sphere i; torque cleared. */
+/* Gravity and the external force of sphere i; the torque starts from the external one. */
 DEM_FN void dem__body_force3d(dem_spheres3d *p, const dem_params3d *q, int i) {
     double m = (double)p->mass[i];
     p->fx[i] = (dem_real)(m * q->gravity_x + (p->fx_ext ? (double)p->fx_ext[i] : 0.0));
     p->fy[i] = (dem_real)(m * q->gravity_y + (p->fy_ext ? (double)p->fy_ext[i] : 0.0));
     p->fz[i] = (dem_real)(m * q->gravity_z + (p->fz_ext ? (double)p->fz_ext[i] : 0.0));
-    p->tx[i] = 0; p->ty[i] = 0; p->tz[i] = 0;
+    p->tx[i] = p->tx_ext ? p->tx_ext[i] : 0;
+    p->ty[i] = p->ty_ext ? p->ty_ext[i] : 0;
+    p->tz[i] = p->tz_ext ? p->tz_ext[i] : 0;
 }
 
 /* The bonds, in bond order: a bond whose stresses reach a strength breaks

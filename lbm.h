@@ -73,6 +73,11 @@
                                               step if they move)
      lbm_step3d(&g)                           one step; forces and torques on the spheres out
      lbm_add_mass3d(&g, n, cell[], dm[])      mass sources between steps
+     lbm_release_capacity3d(&g, &s, reach)    entries lbm_release3d's source list needs
+     lbm_release3d(&g, &s, reach, amount[], cell[], dm[], cap)  each sphere's released
+                                              gas into the cells around it
+     lbm_sample3d(&g, &s, reach, rho0, active[], excess[])  mean rho - rho0 around each sphere
+     lbm_cover_cell3d(&g, type, cell, to, drop)  a fluid cell turned solid, its mass handed on
      lbm_populations3d(&g, c, f)              a cell's 19 post-collision populations
      lbm_moments3d(&g, rho[], ux[], uy[], uz[])   density and velocity fields
      lbm_get_stats3d(&g, &stats)              mass, density range, max |u|, Mach, tau, nu
@@ -640,9 +645,19 @@
    0.79 of Stokes' -8 pi mu a^3 w (0.94 at a = 5 in a box of 24, measured
    apart), the other torque components 1e-3 of it, no force.
    Mass: lbm_add_mass3d adds dm as the rest equilibrium w_i dm (to
-   g.added), so mass(t) = mass(0) + added - sum of g.outflow[0..5] to
-   round-off (walls moving tangentially, solid cells and spheres conserve
-   it); lbm_get_stats3d's mass is compensated as in 2D.
+   g.added), lbm_cover_cell3d's covered cells go to g.removed, so mass(t) =
+   mass(0) + added - removed - sum of g.outflow[0..5] to round-off (walls
+   moving tangentially, solid cells and spheres conserve it);
+   lbm_get_stats3d's mass is compensated as in 2D.
+   Coupling (as COUPLING PARTICLES AND GAS in 2D, spheres for disks): the
+   neighbourhood of sphere q is the fluid-like cells whose centre lies
+   within r_q + reach of its centre (nearest image), weighted 1 - eps (fully
+   covered cells left out; none: the cell at the centre, weight 1).
+   lbm_release3d spreads each sphere's amount over it in proportion to the
+   weights (one lbm_add_mass3d), lbm_sample3d returns the weighted mean of
+   rho - rho0 there, lbm_cover_cell3d turns a fluid cell solid and hands its
+   mass minus a part the host names to a fluid cell of its choice
+   (examples/crush3d_fluid.c uses all three).
    Accuracy (tests/test_lbm3d.c): square duct (TRT, Lambda 1/4, walls on
    four faces) against the series solution, L2 error 5.9e-3, 1.7e-3,
    4.4e-4 at N = 8, 16, 32 (order 1.8, 1.9), the flow rate within 1.5e-3 at
@@ -652,7 +667,7 @@
    same vortex advected at 0.05 within 3e-3 of it at rest.
    Not in 3D: velocity and pressure faces (Zou-He), porous and
    moving-wall cells, labelled obstacles, interpolated bounce-back,
-   lbm_release / lbm_sample for spheres, threads, the in-place layout.
+   threads, the in-place layout.
 
    NOT IN THIS HEADER: open edges on x and y at once (corners), interpolated
    bounce-back on a sub-grid with halo edges (refused), Zou-He with a body
@@ -4111,6 +4126,7 @@ typedef struct lbm_grid3d {
     int psm_weight;               /* LBM_PSM_B_TAU (default) or LBM_PSM_B_EPS */
     /* budgets, in double, updated by successful calls only */
     double added;                 /* mass added by lbm_add_mass3d, cumulative */
+    double removed;               /* mass of the cells lbm_cover_cell3d covered, cumulative */
     double outflow[6];            /* net mass out through each LBM_FACE_OUTFLOW face, cumulative */
     double wall_force[3];         /* force of the fluid on the solid cells and face walls, last step */
     long steps;                   /* successful steps */
@@ -4194,6 +4210,9 @@ LBM_FN lbm_real *lbm__pop3d(const lbm_grid3d *g, int k, int i) {
     size_t n = lbm_cells3d(g->nx, g->ny, g->nz);
     return (lbm_real *)(void *)((char *)g->work + ((size_t)k * LBM__Q3 + (size_t)i) * lbm__stride3d(n));
 }
+/* the value of population i of cell c in the grid's current state (the one accessor the
+   coupling calls read and write populations through) */
+LBM_FN lbm_real *lbm__at3d(const lbm_grid3d *g, size_t c, int i) { return lbm__pop3d(g, g->cur, i) + c; }
 LBM_FN unsigned char *lbm__rows3d(const lbm_grid3d *g) {
     size_t n = lbm_cells3d(g->nx, g->ny, g->nz);
     return (unsigned char *)g->work + 2 * LBM__Q3 * lbm__stride3d(n);
@@ -4993,6 +5012,275 @@ LBM_FN int lbm_add_mass3d(lbm_grid3d *g, int n, const long *cell, const lbm_real
         lbm__pop3d(g, g->cur, 0)[c] += rest;
     }
     g->added += sum;
+    return LBM_OK;
+}
+
+/* ---- coupling spheres and gas: releases, the gas next to each sphere, covered cells ---------- */
+
+/* The neighbourhood of a sphere (COUPLING PARTICLES AND GAS in 3D, THE 3D GAS): the
+   fluid-like cells whose centre lies within R of (X, Y, Z) (nearest image on a periodic
+   axis: the distance is taken from the unwrapped index of the box), weight 1 - eps, fully
+   covered cells left out. The cells come x fastest, then y, then z. */
+typedef struct lbm__nb3d {
+    const lbm_grid3d *g;
+    double X[3], R;
+    int lo[3], hi[3], i, j, k, empty;
+} lbm__nb3d;
+
+LBM_FN void lbm__nb3d_start(lbm__nb3d *it, const lbm_grid3d *g, double X, double Y, double Z, double R) {
+    int a, nn[3];
+    nn[0] = g->nx;
+    nn[1] = g->ny;
+    nn[2] = g->nz;
+    it->g = g;
+    it->X[0] = X;
+    it->X[1] = Y;
+    it->X[2] = Z;
+    it->R = R;
+    it->empty = 0;
+    for (a = 0; a < 3; ++a) {
+        int per = g->face[2 * a].kind == LBM_FACE_PERIODIC;
+        if (per) it->X[a] = lbm__wrap(it->X[a], nn[a]);
+        if (!lbm__cell_range(it->X[a], R, nn[a], per, &it->lo[a], &it->hi[a])) it->empty = 1;
+    }
+    it->i = it->lo[0];
+    it->j = it->lo[1];
+    it->k = it->lo[2];
+}
+
+/* the next cell of the walk and its weight; 0 when there is none */
+LBM_FN int lbm__nb3d_next(lbm__nb3d *it, size_t *cell, double *w) {
+    const lbm_grid3d *g = it->g;
+    double R2 = it->R * it->R;
+    if (it->empty) return 0;
+    for (; it->k <= it->hi[2]; ++it->k, it->j = it->lo[1]) {
+        double dz = it->k - it->X[2];
+        for (; it->j <= it->hi[1]; ++it->j, it->i = it->lo[0]) {
+            double dy = it->j - it->X[1], h2 = R2 - dy * dy - dz * dz;
+            if (h2 < 0) continue;
+            while (it->i <= it->hi[0]) {
+                int i = it->i++, t;
+                double dx = i - it->X[0], e;
+                size_t c;
+                if (dx * dx > h2) continue;
+                c = (size_t)lbm__axis(i, g->nx) +
+                    (size_t)g->nx * ((size_t)lbm__axis(it->j, g->ny) + (size_t)g->ny * (size_t)lbm__axis(it->k, g->nz));
+                t = lbm__type3d(g, c);
+                if (!lbm__fluidlike3d(t)) continue;
+                e = t == LBM_PARTIAL ? (double)g->psm_frac[c] : 0;
+                if (!(e < 1)) continue;
+                *cell = c;
+                *w = 1 - e;
+                return 1;
+            }
+        }
+    }
+    return 0;
+}
+
+/* the fluid-like cell holding the point (nearest cell centre), if any */
+LBM_FN int lbm__centre_cell3d(const lbm_grid3d *g, const double *X, size_t *cell) {
+    double f[3];
+    int a, nn[3];
+    nn[0] = g->nx;
+    nn[1] = g->ny;
+    nn[2] = g->nz;
+    for (a = 0; a < 3; ++a) {
+        int per = g->face[2 * a].kind == LBM_FACE_PERIODIC;
+        f[a] = floor((per ? lbm__wrap(X[a], nn[a]) : X[a]) + 0.5);
+        if (per && f[a] >= nn[a]) f[a] = 0;
+        if (!(f[a] >= 0 && f[a] < nn[a])) return 0;
+    }
+    *cell = (size_t)f[0] + (size_t)nn[0] * ((size_t)f[1] + (size_t)nn[1] * (size_t)f[2]);
+    return lbm__fluidlike3d(lbm__type3d(g, *cell));
+}
+
+/* the density of cell c, summed in double */
+LBM_FN double lbm__rho3d(const lbm_grid3d *g, size_t c) {
+    double r = 0;
+    int i;
+    for (i = 0; i < LBM__Q3; ++i) r += (double)*lbm__at3d(g, c, i);
+    return r;
+}
+
+/* the common checks of lbm_release3d and lbm_sample3d: the grid, the sphere arrays, a
+   finite reach >= 0, psm_frac wherever a cell is LBM_PARTIAL */
+LBM_FN int lbm__check_coupling3d(const lbm_grid3d *g, const lbm_spheres3d *s, lbm_real reach) {
+    int st = lbm__check_views3d(g);
+    if (st) return st;
+    if (!s || s->n < 0 || (s->n > 0 && (!s->x || !s->y || !s->z || !s->r))) return LBM_ERR_INVALID_ARGUMENT;
+    if (!lbm__finite_r(reach)) return LBM_ERR_NON_FINITE;
+    if (!(reach >= 0)) return LBM_ERR_INVALID_ARGUMENT;
+    if (g->type && !g->psm_frac) {
+        size_t n = lbm_cells3d(g->nx, g->ny, g->nz), c;
+        for (c = 0; c < n; ++c)
+            if (g->type[c] == LBM_PARTIAL) return LBM_ERR_INVALID_ARGUMENT;
+    }
+    return LBM_OK;
+}
+/* sphere q's centre and radius: finite (LBM_ERR_NON_FINITE), radius >= 0 */
+LBM_FN int lbm__check_sphere3d(const lbm_spheres3d *s, int q) {
+    if (!lbm__finite_r(s->x[q]) || !lbm__finite_r(s->y[q]) || !lbm__finite_r(s->z[q]) || !lbm__finite_r(s->r[q]))
+        return LBM_ERR_NON_FINITE;
+    return s->r[q] >= 0 ? LBM_OK : LBM_ERR_INVALID_ARGUMENT;
+}
+
+/* Entries the source list of lbm_release3d needs at most for these spheres on this grid,
+   wherever they sit: per sphere the cells of its box (2 (r + reach) + 6 a side, at most
+   the grid's). 0 for invalid arguments or a count beyond size_t. */
+LBM_FN size_t lbm_release_capacity3d(const lbm_grid3d *g, const lbm_spheres3d *s, lbm_real reach) {
+    size_t sum = 0;
+    int q, a;
+    if (!g || lbm_cells3d(g->nx, g->ny, g->nz) == 0 || !s || s->n < 0 || (s->n > 0 && !s->r) || !(reach >= 0) ||
+        !lbm__finite_r(reach))
+        return 0;
+    for (q = 0; q < s->n; ++q) {
+        double side = floor(2 * ((double)s->r[q] + (double)reach)) + 6;
+        size_t b[3], m;
+        int nn[3];
+        nn[0] = g->nx;
+        nn[1] = g->ny;
+        nn[2] = g->nz;
+        if (!(side >= 0) || !lbm__finite(side)) return 0;
+        for (a = 0; a < 3; ++a) b[a] = side < nn[a] ? (size_t)side : (size_t)nn[a];
+        m = b[0] * b[1] * b[2]; /* at most the grid's cells: no overflow (lbm_cells3d) */
+        if (m > ((size_t)-1) - sum) return 0;
+        sum += m;
+    }
+    return sum;
+}
+
+/* Appends sphere (X, R)'s share of an amount to the source list (cell, dm; *m used of
+   cap): its neighbourhood's cells in proportion to their weights, or the centre cell. */
+LBM_FN int lbm__release_one3d(const lbm_grid3d *g, const double *X, double R, lbm_real amount, long *cell,
+                              lbm_real *dm, size_t cap, size_t *m) {
+    size_t count = 0, c, k, k0 = *m;
+    double w, ws = 0;
+    lbm__nb3d it;
+    lbm__nb3d_start(&it, g, X[0], X[1], X[2], R);
+    while (lbm__nb3d_next(&it, &c, &w)) {
+        if (*m >= cap) return LBM_ERR_CAPACITY;
+        cell[*m] = (long)c;
+        dm[(*m)++] = (lbm_real)w;
+        ws += w;
+        ++count;
+    }
+    if (count == 0) {
+        if (!lbm__centre_cell3d(g, X, &c)) return LBM_ERR_NO_FLUID;
+        if (*m >= cap) return LBM_ERR_CAPACITY;
+        cell[*m] = (long)c;
+        dm[(*m)++] = amount;
+        return LBM_OK;
+    }
+    for (k = k0; k < *m; ++k) {
+        c = (size_t)cell[k];
+        w = 1 - (lbm__type3d(g, c) == LBM_PARTIAL ? (double)g->psm_frac[c] : 0);
+        dm[k] = (lbm_real)((double)amount * w / ws);
+    }
+    return LBM_OK;
+}
+
+/* Each sphere's released gas into the fluid, as lbm_release in 2D: amount[q] (lattice
+   mass; 0: sphere q releases nothing; negative: it takes gas back) spread over sphere
+   q's neighbourhood (fluid-like cells within r_q + reach of its centre) in proportion to
+   the weights 1 - eps, as one lbm_add_mass3d (rest equilibrium, counted in g->added).
+   cell[] and dm[] (cap entries each, at least lbm_release_capacity3d(g, s, reach);
+   scratch, their contents undefined after the call) hold the source list. On failure
+   nothing in the grid changes: LBM_ERR_NON_FINITE (an amount, centre or radius of a
+   releasing sphere, or the result), LBM_ERR_NO_FLUID (a releasing sphere with no fluid
+   cell within reach nor at its centre), LBM_ERR_CAPACITY (cap too small, or more than
+   INT_MAX entries), LBM_ERR_INVALID_ARGUMENT. */
+LBM_FN int lbm_release3d(lbm_grid3d *g, const lbm_spheres3d *s, lbm_real reach, const lbm_real *amount, long *cell,
+                         lbm_real *dm, size_t cap) {
+    size_t m = 0;
+    int q, st = lbm__check_coupling3d(g, s, reach);
+    if (st) return st;
+    if (!amount || (s->n > 0 && (!cell || !dm))) return LBM_ERR_INVALID_ARGUMENT;
+    for (q = 0; q < s->n; ++q) {
+        if (amount[q] == 0) continue;
+        if (!lbm__finite_r(amount[q])) return LBM_ERR_NON_FINITE;
+        if ((st = lbm__check_sphere3d(s, q)) != LBM_OK) return st;
+    }
+    for (q = 0; q < s->n; ++q) {
+        double X[3];
+        if (amount[q] == 0) continue;
+        X[0] = (double)s->x[q];
+        X[1] = (double)s->y[q];
+        X[2] = (double)s->z[q];
+        st = lbm__release_one3d(g, X, (double)s->r[q] + (double)reach, amount[q], cell, dm, cap, &m);
+        if (st) return st;
+    }
+    if (m > (size_t)INT_MAX) return LBM_ERR_CAPACITY;
+    return lbm_add_mass3d(g, (int)m, cell, dm);
+}
+
+/* The gas next to each sphere, as lbm_sample in 2D: excess[q] = the weighted mean of
+   rho - rho0 over sphere q's neighbourhood (the cells and weights of lbm_release3d; the
+   cell at its centre when there is none; 0 when that is not fluid either), for the
+   spheres with active[q] != 0 (active NULL: all); the others get 0. Densities summed in
+   double, rho0 taken off cell by cell. Nothing is written on failure (the checks of
+   lbm_release3d). */
+LBM_FN int lbm_sample3d(const lbm_grid3d *g, const lbm_spheres3d *s, lbm_real reach, lbm_real rho0,
+                        const unsigned char *active, lbm_real *excess) {
+    int q, st = lbm__check_coupling3d(g, s, reach);
+    if (st) return st;
+    if (s->n > 0 && !excess) return LBM_ERR_INVALID_ARGUMENT;
+    if (!lbm__finite_r(rho0)) return LBM_ERR_NON_FINITE;
+    for (q = 0; q < s->n; ++q)
+        if ((!active || active[q]) && (st = lbm__check_sphere3d(s, q)) != LBM_OK) return st;
+    for (q = 0; q < s->n; ++q) {
+        double X[3], acc = 0, ws = 0, w;
+        size_t count = 0, c;
+        lbm__nb3d it;
+        if (active && !active[q]) {
+            excess[q] = 0;
+            continue;
+        }
+        X[0] = (double)s->x[q];
+        X[1] = (double)s->y[q];
+        X[2] = (double)s->z[q];
+        lbm__nb3d_start(&it, g, X[0], X[1], X[2], (double)s->r[q] + (double)reach);
+        while (lbm__nb3d_next(&it, &c, &w)) {
+            acc += w * (lbm__rho3d(g, c) - (double)rho0);
+            ws += w;
+            ++count;
+        }
+        if (count == 0 && lbm__centre_cell3d(g, X, &c)) {
+            acc = lbm__rho3d(g, c) - (double)rho0;
+            ws = 1;
+            count = 1;
+        }
+        excess[q] = count > 0 && ws > 0 ? (lbm_real)(acc / ws) : 0;
+    }
+    return LBM_OK;
+}
+
+/* Turns fluid-like cell `cell` into LBM_SOLID (a wall advancing over it; type must be
+   g->type), as lbm_cover_cell in 2D: its mass minus `drop` goes to the fluid-like cell
+   `to` as a source (lbm_add_mass3d, counted in g->added), its whole mass to g->removed,
+   so that mass(t) = mass(0) + added - removed - outflow closes; its populations become
+   0. Nothing is changed on failure (LBM_ERR_INVALID_ARGUMENT: an index out of range,
+   cell == to, either not fluid-like, type not g->type; LBM_ERR_NON_FINITE). */
+LBM_FN int lbm_cover_cell3d(lbm_grid3d *g, unsigned char *type, long cell, long to, lbm_real drop) {
+    size_t n;
+    double rho, removed;
+    lbm_real ex;
+    int i, st = lbm__check_views3d(g);
+    if (st) return st;
+    n = lbm_cells3d(g->nx, g->ny, g->nz);
+    if (!type || type != g->type || cell < 0 || to < 0 || (size_t)cell >= n || (size_t)to >= n || cell == to ||
+        !lbm__fluidlike3d(type[cell]) || !lbm__fluidlike3d(type[to]))
+        return LBM_ERR_INVALID_ARGUMENT;
+    if (!lbm__finite_r(drop)) return LBM_ERR_NON_FINITE;
+    rho = lbm__rho3d(g, (size_t)cell);
+    removed = g->removed + rho;
+    ex = (lbm_real)(rho - (double)drop);
+    if (!lbm__finite(removed)) return LBM_ERR_NON_FINITE;
+    st = lbm_add_mass3d(g, 1, &to, &ex);
+    if (st) return st;
+    for (i = 0; i < LBM__Q3; ++i) *lbm__at3d(g, (size_t)cell, i) = 0;
+    type[cell] = LBM_SOLID;
+    g->removed = removed;
     return LBM_OK;
 }
 

@@ -475,6 +475,16 @@ static void gas3d(void) {
     usei(lbm_add_mass3d(&g, 1, add_at, dm));
     usei(lbm_moments3d(&g, rho, ux, uy, uz));
     if (lbm_get_stats3d(&g, &st) == LBM_OK) use(st.mass + (double)fx[0] + (double)tz[0] + g.wall_force[2]);
+    {
+        static long cl[NC];
+        static lbm_real dmv[NC];
+        lbm_real amt[1] = {(lbm_real)0.01}, ex[1];
+        size_t cap = lbm_release_capacity3d(&g, &s, 1);
+        if (cap <= NC) usei(lbm_release3d(&g, &s, 1, amt, cl, dmv, cap));
+        usei(lbm_sample3d(&g, &s, 1, 1, NULL, ex));
+        usei(lbm_cover_cell3d(&g, type, 0, 1, 1));
+        use((double)ex[0] + g.removed);
+    }
     free(g.work);
 }
 

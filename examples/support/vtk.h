@@ -24,6 +24,9 @@
  *   int sup_vti_cells(path, title, nx, ny, x0, y0, dx, narrays, arrays)
  *       ImageData of nx x ny square cells of side dx from the corner (x0, y0),
  *       CellData arrays of nx*ny values, x index fastest.
+ *   int sup_vti_cells3d(path, title, nx, ny, nz, x0, y0, z0, dx, narrays, arrays)
+ *       the same in 3D: nx x ny x nz cubic cells from the corner (x0, y0, z0),
+ *       CellData arrays of nx*ny*nz values, x index fastest, then y, then z.
  *   int sup_pvd_write(path, nframes, times, nparts, stems, exts)
  *       Collection: frame k, part p is the file "<stems[p]>_%04d.<exts[p]>"
  *       (k) beside the .pvd, at time times[k]. ParaView opens the .pvd as
@@ -54,7 +57,7 @@
  *   int sup_vtk_grid(path, title, nx, ny, x0, y0, dx, nscalars, names, scalars)
  *       STRUCTURED_POINTS, one CELL per lattice site, CELL_DATA scalars.
  *   int sup_vtk_particles_fp(f, ...), sup_vtk_grid_fp(f, ...),
- *   sup_vtu_points_fp, sup_vtu_lines_fp, sup_vti_cells_fp, sup_pvd_write_fp
+ *   sup_vtu_points_fp, sup_vtu_lines_fp, sup_vti_cells_fp, sup_vti_cells3d_fp, sup_pvd_write_fp
  *       the same, written to an open stream (not closed; binary for XML).
  *
  * All return 0, or -1 with errno set (EINVAL for bad arguments, in which
@@ -667,6 +670,41 @@ static inline int sup_vti_cells_fp(FILE *f, const char *title, int nx, int ny, d
     return ferror(f) ? -1 : 0;
 }
 
+static inline int sup_vti_cells3d_fp(FILE *f, const char *title, int nx, int ny, int nz,
+                                     double x0, double y0, double z0, double dx, int narrays,
+                                     const sup_vtk_array *arrays)
+{
+    unsigned long long off = 0;
+    long long ncell = (long long)nx * ny * (nz > 0 ? nz : 0);
+    sup_vtk_blk_ unused;
+    double o[3];
+    int a;
+    if (!f || sup_vtk_grid_check_(nx, ny, x0, y0, dx, 0, NULL) != 0 || nz < 1 ||
+        nz == 0x7FFFFFFF || !isfinite(z0) || (long long)nx * ny > 0x7FFFFFFFFFFFFFFFLL / nz ||
+        sup_vtk_arrays_check_(ncell, narrays, arrays) != 0) {
+        errno = EINVAL;
+        return -1;
+    }
+    o[0] = x0; o[1] = y0; o[2] = z0;
+    sup_vtk_xbegin_(f, "ImageData", title);
+    fprintf(f, "  <ImageData WholeExtent=\"0 %d 0 %d 0 %d\" Origin=\"", nx, ny, nz);
+    for (a = 0; a < 3; a++) {
+        if (a) fputc(' ', f);
+        sup_vtk_xdouble_(f, o[a]);
+    }
+    fputs("\" Spacing=\"", f);
+    for (a = 0; a < 3; a++) {
+        if (a) fputc(' ', f);
+        sup_vtk_xdouble_(f, dx);
+    }
+    fprintf(f, "\">\n    <Piece Extent=\"0 %d 0 %d 0 %d\">\n", nx, ny, nz);
+    sup_vtk_xsection_(f, "CellData", ncell, 0, narrays, arrays, &unused, &off);
+    fputs("    </Piece>\n  </ImageData>\n  <AppendedData encoding=\"raw\">\n   _", f);
+    sup_vtk_xblocks_(f, ncell, 0, narrays, arrays, &unused);
+    fputs("\n  </AppendedData>\n</VTKFile>\n", f);
+    return ferror(f) ? -1 : 0;
+}
+
 static inline int sup_pvd_check_(int nframes, const double *times, int nparts,
                                  const char *const *stems, const char *const *exts)
 {
@@ -741,6 +779,15 @@ static inline int sup_vti_cells(const char *path, const char *title, int nx, int
     SUP_VTK_PATH_BODY_(sup_vtk_grid_check_(nx, ny, x0, y0, dx, 0, NULL) != 0 ||
                            sup_vtk_arrays_check_((long long)nx * ny, narrays, arrays) != 0,
                        sup_vti_cells_fp(f, title, nx, ny, x0, y0, dx, narrays, arrays))
+}
+
+static inline int sup_vti_cells3d(const char *path, const char *title, int nx, int ny, int nz,
+                                  double x0, double y0, double z0, double dx, int narrays,
+                                  const sup_vtk_array *arrays)
+{
+    SUP_VTK_PATH_BODY_(sup_vtk_grid_check_(nx, ny, x0, y0, dx, 0, NULL) != 0 || nz < 1 ||
+                           !isfinite(z0),
+                       sup_vti_cells3d_fp(f, title, nx, ny, nz, x0, y0, z0, dx, narrays, arrays))
 }
 
 static inline int sup_pvd_write(const char *path, int nframes, const double *times, int nparts,
