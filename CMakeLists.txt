@@ -81,7 +81,7 @@ if(COALDIFF_BUILD_TESTS)
   set(coaldiff_plain_tests test_coaldiff_float test_coaldiff_faults test_integrators test_extremes test_dem
       test_geometry test_lbm test_lbm_float test_lbm_ibb test_cells_float test_packings test_determinism
       test_writers test_dem3d test_checkpoint test_dem_domain test_dem_domain_float test_lbm_halo
-      test_lbm_halo_float test_lbm3d test_lbm3d_float)
+      test_lbm_halo_float test_lbm3d test_lbm3d_float test_lbm3d_coupling)
   set(coaldiff_omp_tests test_coaldiff_threads test_lbm_omp)
   set(coaldiff_tests ${coaldiff_plain_tests} ${coaldiff_omp_tests})
   # the distributed runs' test: two ranks in two threads

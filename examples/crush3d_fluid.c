@@ -6,9 +6,10 @@
    the random dense packing cut to a cylinder 1 : 2, a Wang et al. bond on
    every Laguerre face, the platens on its flat ends, the diffusion along
    the intact bonds and the desorption through every open face), with the
-   same options and defaults except the size: --n 1000 (998 spheres, about
-   14 m across and 28 m tall) and --t-end 5 (platen strain 1.8%, past the
-   peak), so that the gas around it runs in a few minutes. What changes:
+   same options and defaults except the size: --n 500 (492 spheres, 11.2 m
+   across and 22.8 m tall) and --t-end 3.5 (platen strain 1.5%, past the
+   peak), so that the gas around it runs in a few minutes (a 998-sphere
+   core, --n 1000 --t-end 4, takes about four times as long). What changes:
    the environment of the exposed spheres is not a perfect sink (c = 0) but
    the gas of the lattice, and the gas pushes on the spheres.
 
@@ -800,10 +801,10 @@ int main(int argc, char **argv) {
         {"--force", SUP_OPT_FLAG, &o.force, NULL, 0, "run even above the work and lattice limits", SUP_RANGE_NONE, 0, 0},
     };
     memset(&o, 0, sizeof o);
-    o.p.n = 1000; o.p.r_min = 0.5; o.p.r_max = 1; o.p.seed = 1; o.p.speed = 0.05; o.p.kn = 1e4;
+    o.p.n = 500; o.p.r_min = 0.5; o.p.r_max = 1; o.p.seed = 1; o.p.speed = 0.05; o.p.kn = 1e4;
     o.p.tensile = 20; o.p.shear = 12; o.p.spread = 0.3; o.p.damping = 0.7; o.p.dm = 2; o.p.facet = 0.5;
     o.p.name = "crush3d_fluid";
-    o.t_end = 4; o.dt_frac = 0.15; o.csv_every = 0.05; o.vtk_every = 1; o.out = "out";
+    o.t_end = 3.5; o.dt_frac = 0.15; o.csv_every = 0.05; o.vtk_every = 1; o.out = "out";
     o.cell = 0.5; o.margin = 3; o.lbm_every = 3; o.nu = 24; o.rho_scale = 0.1; o.rho_gas = 1e-3;
     memset(&rec, 0, sizeof rec);
 
