@@ -58,7 +58,7 @@ endif()
 
 # The example programs, beside each other in the build directory (the test scripts
 # take that directory, as they take the Makefile's BUILD).
-set(COALDIFF_EXAMPLES sheet cylinder minimal crush crush_fluid dp_cost calibrate laguerre drag_array crush3d)
+set(COALDIFF_EXAMPLES sheet cylinder minimal crush crush_fluid dp_cost calibrate laguerre drag_array crush3d crush3d_fluid)
 if(COALDIFF_BUILD_EXAMPLES OR COALDIFF_BUILD_TESTS)
   foreach(e IN LISTS COALDIFF_EXAMPLES)
     add_executable(${e} examples/${e}.c)
@@ -81,7 +81,7 @@ if(COALDIFF_BUILD_TESTS)
   set(coaldiff_plain_tests test_coaldiff_float test_coaldiff_faults test_integrators test_extremes test_dem
       test_geometry test_lbm test_lbm_float test_lbm_ibb test_cells_float test_packings test_determinism
       test_writers test_dem3d test_checkpoint test_dem_domain test_dem_domain_float test_lbm_halo
-      test_lbm_halo_float test_lbm3d test_lbm3d_float)
+      test_lbm_halo_float test_lbm3d test_lbm3d_float test_lbm3d_coupling)
   set(coaldiff_omp_tests test_coaldiff_threads test_lbm_omp)
   set(coaldiff_tests ${coaldiff_plain_tests} ${coaldiff_omp_tests})
   # the distributed runs' test: two ranks in two threads
@@ -113,7 +113,7 @@ if(COALDIFF_BUILD_TESTS)
   endforeach()
   # The scripts of make test, on this build directory's programs.
   set(coaldiff_scripts test_examples test_examples_crush test_examples_cells test_config test_geometry_examples
-      test_restart test_vtk_readback test_crush3d test_crush3d_io)
+      test_restart test_vtk_readback test_crush3d test_crush3d_io test_crush3d_fluid)
   if(GSL_FOUND)
     list(APPEND coaldiff_scripts test_threads)
   endif()
