@@ -36,6 +36,8 @@
                                               and set before lbm_set_populations to resume a run
      lbm_check(&g, &where)                    full validation, one status per fault
      lbm_psm_map(&g, &disks, type, frac, owner)   moving disks -> LBM_PARTIAL cells
+     lbm_psm_track_bytes(nx, ny, n), lbm_psm_update(&g, &disks, type, frac, owner, track, bytes)
+                                              the same map, recomputed only where disks moved
      b = lbm_default_ibb(), lbm_ibb_capacity(&g, &disks)   a link list and its arrays' length
      lbm_ibb_map(&g, &disks, type, owner, &b); g.ibb = &b   disks -> interpolated bounce-back
                                               (after lbm_init_*; before each step if they move)
@@ -343,7 +345,15 @@
    LBM_PARTIAL. It clears the previous marks in one pass over the grid, then
    visits only each disk's bounding box: the sub-centres inside a cell are an
    interval per sub-row, so one square root per sub-row of a row of cells,
-   shared by the row's cells. The collision of a partial cell is
+   shared by the row's cells. lbm_psm_update gives the same bits recomputing
+   only the cells reached by the disks that moved since its last call (where
+   they were and where they are) and the cells whose type the host changed;
+   sampled, a disk counts as moved once it has gone farther than the gap
+   between its circle and the nearest sub-cell centre (capped at 1/16 of a
+   cell), within which no count of sub-centres can change. Its block (the
+   caller's, lbm_psm_track_bytes(nx, ny, n)) keeps the disks' last centres and
+   radii, the type of every cell and a bit per cell (tests/lbm_track.h: random
+   moves against lbm_psm_map, bit for bit). The collision of a partial cell is
        f_i <- f_i + (1 - B) [BGK/TRT collision with Guo's force] + B Omega_i^s,
        Omega_i^s = f_-i - f_-i^eq(rho, u) + f_i^eq(rho, u_s) - f_i,
        B = eps (tau - 1/2) / ((1 - eps) + (tau - 1/2))   (g.psm_weight = LBM_PSM_B_TAU,
@@ -515,9 +525,9 @@
    Ma < ~0.1-0.3), reported by lbm_get_stats() with tau and nu.
 
    THREADS
-   Compiled with -fopenmp, lbm_step and lbm_psm_map share their rows among
-   the threads (OMP_NUM_THREADS); without it nothing changes and no pragma is
-   seen. Results are bit-identical for any number of threads: every update
+   Compiled with -fopenmp, lbm_step, lbm_psm_map and lbm_psm_update share
+   their rows among the threads (OMP_NUM_THREADS); without it nothing changes
+   and no pragma is seen. Results are bit-identical for any number of threads: every update
    reads and writes places that no other cell's update touches, the sums in
    floating point (outflow, wall force, disk forces and torques) are taken in
    serial passes in the order of the cells, and the only parallel reductions
@@ -1602,11 +1612,45 @@ LBM_FN int lbm__rows_meet(int ja, int jb, int ny, int periodic, int y0, int y1) 
 /* Marks the cells of one disk (centre X, Y already wrapped on periodic axes) in rows
    [y0, y1). The cells are those lbm__cell_range gives (the same images of a periodic
    axis); rows and cells of it that the disk cannot reach (|j - Y|, |i - X| beyond
-   R + 1/2: fraction 0 exactly) are skipped without computing anything. */
+   R + 1/2: fraction 0 exactly) are skipped without computing anything. dirty (NULL: every
+   cell): only the cells whose bit is set there (a bit per cell, words a row), rows of the
+   disk without one skipped. */
+/* bits lo..hi (0 <= lo <= hi) of a row of 64-bit words: any set; all set */
+LBM_FN int lbm__bits_any(const uint64_t *row, int lo, int hi) {
+    int wl = lo >> 6, wh = hi >> 6, w;
+    uint64_t ml = ~(uint64_t)0 << (lo & 63), mh = ~(uint64_t)0 >> (63 - (hi & 63));
+    if (wl == wh) return (row[wl] & ml & mh) != 0;
+    if (row[wl] & ml) return 1;
+    for (w = wl + 1; w < wh; ++w)
+        if (row[w]) return 1;
+    return (row[wh] & mh) != 0;
+}
+LBM_FN void lbm__bits_set(uint64_t *row, int lo, int hi) {
+    int wl = lo >> 6, wh = hi >> 6, w;
+    uint64_t ml = ~(uint64_t)0 << (lo & 63), mh = ~(uint64_t)0 >> (63 - (hi & 63));
+    if (wl == wh) {
+        row[wl] |= ml & mh;
+        return;
+    }
+    row[wl] |= ml;
+    for (w = wl + 1; w < wh; ++w) row[w] = ~(uint64_t)0;
+    row[wh] |= mh;
+}
+/* the columns il..ih of a disk's box (one period at most) as ranges of [0, nx): 1 or 2 */
+LBM_FN int lbm__xranges(const lbm_grid *g, int il, int ih, int xi0, int *lo, int *hi) {
+    lo[0] = xi0;
+    hi[0] = xi0 + (ih - il);
+    if (hi[0] < g->nx) return 1;
+    lo[1] = 0;
+    hi[1] = hi[0] - g->nx;
+    hi[0] = g->nx - 1;
+    return 2;
+}
 LBM_FN void lbm__psm_disk(const lbm_grid *g, int q, double X, double Y, double R, int y0, int y1,
-                          unsigned char *type, lbm_real *frac, int *owner) {
+                          unsigned char *type, lbm_real *frac, int *owner, const uint64_t *dirty) {
     int xp = lbm__xperiodic(g), yp = lbm__yperiodic(g), ia, ib, ja, jb, i, j, xi0, yj, il, ih;
-    int exact = g->psm_area == LBM_PSM_AREA_EXACT;
+    int exact = g->psm_area == LBM_PSM_AREA_EXACT, nr = 0, rlo[2] = {0, 0}, rhi[2] = {0, 0};
+    size_t words = ((size_t)g->nx + 63) / 64;
     double xl = ceil(X - R - 0.5), xh = floor(X + R + 0.5);
     if (!lbm__cell_range(Y, R, g->ny, yp, &ja, &jb) || !lbm__rows_meet(ja, jb, g->ny, yp, y0, y1) ||
         !lbm__cell_range(X, R, g->nx, xp, &ia, &ib))
@@ -1618,16 +1662,22 @@ LBM_FN void lbm__psm_disk(const lbm_grid *g, int q, double X, double Y, double R
     if (il > ih) return;
     xi0 = xp ? ((il % g->nx) + g->nx) % g->nx : il;
     yj = yp ? ((ja % g->ny) + g->ny) % g->ny : ja;
+    if (dirty) nr = lbm__xranges(g, il, ih, xi0, rlo, rhi);
     /* the wrapped indices advance with i and j (one modulo per disk, not per cell) */
     for (j = ja; j <= jb; ++j, yj = yj + 1 == g->ny && yp ? 0 : yj + 1) {
         int xi = xi0;
         double hr[8], dy = fabs(j - Y), ny_ = dy > 0.5 ? dy - 0.5 : 0;
         if (yj < y0 || yj >= y1 || ny_ * ny_ >= R * R) continue;
+        if (dirty) { /* a row of the disk with no cell to recompute: nothing to do */
+            const uint64_t *row = dirty + words * (size_t)yj;
+            if (!lbm__bits_any(row, rlo[0], rhi[0]) && (nr < 2 || !lbm__bits_any(row, rlo[1], rhi[1]))) continue;
+        }
         if (!exact) lbm__disk_rows(j, Y, R, hr);
         for (i = il; i <= ih; ++i, xi = xi + 1 == g->nx && xp ? 0 : xi + 1) {
             size_t c = (size_t)xi + (size_t)g->nx * (size_t)yj;
             double e;
             if (type[c] != LBM_FLUID && type[c] != LBM_PARTIAL) continue;
+            if (dirty && !((dirty[words * (size_t)yj + (size_t)(xi >> 6)] >> (xi & 63)) & 1u)) continue;
             e = exact ? lbm__disk_fraction_exact(i, j, X, Y, R) : lbm__disk_fraction_rows(i, j, X, Y, R, hr);
             if (e > (double)frac[c]) {
                 frac[c] = (lbm_real)e;
@@ -1655,8 +1705,10 @@ LBM_FN void lbm__band(int ny, int b, int nb, int *y0, int *y1) {
    or radius, a negative radius). With OpenMP the rows are cut into bands, each cleared
    and marked by one thread, every band taking the disks in their order (so a cell sees
    the same disks in the same order for any number of threads). */
-LBM_FN int lbm_psm_map(lbm_grid *g, const lbm_disks *d, unsigned char *type, lbm_real *frac, int *owner) {
-    int q, b, nb = 1;
+/* the arguments of lbm_psm_map (its statuses) */
+LBM_FN int lbm__psm_args(const lbm_grid *g, const lbm_disks *d, const unsigned char *type, const lbm_real *frac,
+                         const int *owner) {
+    int q;
     if (!g || !d || !type || !frac || !owner || lbm_cells(g->nx, g->ny) == 0 || g->type != type || d->n < 0 ||
         (g->psm_area != LBM_PSM_AREA_SAMPLED && g->psm_area != LBM_PSM_AREA_EXACT))
         return LBM_ERR_INVALID_ARGUMENT;
@@ -1665,11 +1717,31 @@ LBM_FN int lbm_psm_map(lbm_grid *g, const lbm_disks *d, unsigned char *type, lbm
         if (!lbm__finite_r(d->x[q]) || !lbm__finite_r(d->y[q]) || !lbm__finite_r(d->r[q])) return LBM_ERR_NON_FINITE;
         if (!(d->r[q] >= 0)) return LBM_ERR_INVALID_ARGUMENT;
     }
+    return LBM_OK;
+}
+/* the bands of rows the threads share (one without OpenMP) */
+LBM_FN int lbm__psm_bands(const lbm_grid *g) {
+    int nb = 1;
 #if defined(_OPENMP)
     nb = omp_get_max_threads(); /* a band per thread, each looking at every disk */
     if (nb > g->ny) nb = g->ny;
     if (nb < 1) nb = 1;
+#else
+    (void)g;
 #endif
+    return nb;
+}
+/* disk k's centre wrapped on the periodic axes */
+LBM_FN void lbm__psm_centre(const lbm_grid *g, const lbm_disks *d, int k, double *X, double *Y) {
+    *X = (double)d->x[k];
+    *Y = (double)d->y[k];
+    if (lbm__xperiodic(g)) *X = lbm__wrap(*X, g->nx);
+    if (lbm__yperiodic(g)) *Y = lbm__wrap(*Y, g->ny);
+}
+LBM_FN int lbm_psm_map(lbm_grid *g, const lbm_disks *d, unsigned char *type, lbm_real *frac, int *owner) {
+    int b, nb, st = lbm__psm_args(g, d, type, frac, owner);
+    if (st) return st;
+    nb = lbm__psm_bands(g);
     LBM__OMP(omp parallel for schedule(static))
     for (b = 0; b < nb; ++b) {
         int y0, y1, k;
@@ -1682,15 +1754,308 @@ LBM_FN int lbm_psm_map(lbm_grid *g, const lbm_disks *d, unsigned char *type, lbm
             owner[c] = -1;
         }
         for (k = 0; k < d->n; ++k) {
-            double X = (double)d->x[k], Y = (double)d->y[k];
-            if (lbm__xperiodic(g)) X = lbm__wrap(X, g->nx);
-            if (lbm__yperiodic(g)) Y = lbm__wrap(Y, g->ny);
-            lbm__psm_disk(g, k, X, Y, (double)d->r[k], y0, y1, type, frac, owner);
+            double X, Y;
+            lbm__psm_centre(g, d, k, &X, &Y);
+            lbm__psm_disk(g, k, X, Y, (double)d->r[k], y0, y1, type, frac, owner, NULL);
         }
     }
     g->disks = d;
     g->psm_frac = frac;
     g->psm_owner = owner;
+    return LBM_OK;
+}
+
+/* ---- moving disks: the map updated where they moved ------------------------------------ */
+
+/* lbm_psm_update's block, in this order (each part at a multiple of LBM__ALIGN): a header
+   (what the block was last used with), per disk the centre (wrapped) and radius the disk's
+   fractions were last computed with and how far it may move from there with every
+   fraction the same (double each), a byte per disk (moved), the type of each cell as the
+   last call left it, and a bit per cell (64-bit words, a row after another; the cells this
+   call recomputes, 0 between calls). */
+typedef struct lbm__track_head {
+    unsigned long magic;
+    int nx, ny, n, area, xp, yp;
+    const void *type, *frac, *owner;
+} lbm__track_head;
+#define LBM__TK_MAGIC 0x6c626d70UL
+enum { LBM__TK_HEAD = 0, LBM__TK_X = 1, LBM__TK_Y = 2, LBM__TK_R = 3, LBM__TK_CLEAR = 4, LBM__TK_MOVED = 5,
+       LBM__TK_CELLS = 6, LBM__TK_BITS = 7, LBM__TK_END = 8 };
+/* byte offset of part k of the block (k = LBM__TK_END: its length); 0 for an invalid grid,
+   a count < 0 or a length beyond size_t */
+LBM_FN size_t lbm__track_part(int nx, int ny, int n, int k) {
+    size_t cells = lbm_cells(nx, ny), o = 0, len;
+    int i;
+    if (cells == 0 || n < 0 || (size_t)n > ((size_t)-1) / 4 / sizeof(double)) return 0;
+    for (i = 0; i < k; ++i) {
+        len = i == LBM__TK_HEAD    ? lbm__round_up(sizeof(lbm__track_head))
+              : i < LBM__TK_MOVED  ? lbm__round_up((size_t)n * sizeof(double))
+              : i == LBM__TK_MOVED ? lbm__round_up((size_t)n)
+              : i == LBM__TK_CELLS ? lbm__round_up(cells)
+                                   : lbm__round_up(((size_t)nx + 63) / 64 * 8 * (size_t)ny);
+        if (len > ((size_t)-1) - o) return 0;
+        o += len;
+    }
+    return o;
+}
+
+/* Bytes of lbm_psm_update's block for an nx x ny grid and n_disks disks (about 33 per
+   disk and 1 per cell); 0 when nx, ny are invalid (lbm_cells), n_disks < 0, or the size
+   would not fit in a size_t. */
+LBM_FN size_t lbm_psm_track_bytes(int nx, int ny, int n_disks) {
+    return lbm__track_part(nx, ny, n_disks, LBM__TK_END);
+}
+
+/* How far the disk (X, Y, R) may move (|(dX, dY)| + |dR|) with every fraction of the
+   sampled map the same bits: a lower bound, less a margin far above the rounding of the
+   map's arithmetic, of the distance from its circle to the nearest sub-cell centre (the
+   points ((2m + 1)/16, (2m' + 1)/16) of every cell), capped at 1/16. While no sub-centre
+   crosses the circle each cell keeps its count of sub-centres inside; the map's exact 0
+   and 1 tests decide only cells whose sub-centres all lie 1/16 or more off the circle, so
+   they agree with that count. Per sub-row the nearest sub-centres are those beside the
+   circle's crossings (|px| = h), or beside px = 0 where the row misses the disk, and
+   | |P| - R | >= |px^2 + py^2 - R^2| / (2 R + 1/16) wherever it is below 1/16. 0 (the
+   fractions compared bit for bit instead) for the exact area, for a disk whose box wraps
+   a whole period of a periodic axis, and for R > 4096. */
+LBM_FN double lbm__psm_clearance(const lbm_grid *g, double X, double Y, double R) {
+    double lo, hi, m, best, den = 2 * R + 0.0625;
+    if (g->psm_area != LBM_PSM_AREA_SAMPLED || !(R <= 4096)) return 0;
+    if (lbm__xperiodic(g) && !(ceil(X + R) - floor(X - R) + 3 <= g->nx)) return 0;
+    if (lbm__yperiodic(g) && !(ceil(Y + R) - floor(Y - R) + 3 <= g->ny)) return 0;
+    lo = ceil((16 * (Y - R - 0.0625) - 1) / 2);
+    hi = floor((16 * (Y + R + 0.0625) - 1) / 2);
+    best = den / 16;
+    for (m = lo; m <= hi; ++m) {
+        double py = (2 * m + 1) / 16 - Y, h2 = R * R - py * py, xc[2];
+        int k, nc = 1;
+        xc[0] = X;
+        if (h2 > 0) {
+            double h = sqrt(h2);
+            xc[0] = X - h;
+            xc[1] = X + h;
+            nc = 2;
+        }
+        for (k = 0; k < nc; ++k) {
+            double x1 = (2 * floor((16 * xc[k] - 1) / 2) + 1) / 16, p1 = x1 - X, p2 = p1 + 0.125;
+            double f1 = fabs(p1 * p1 + py * py - R * R), f2 = fabs(p2 * p2 + py * py - R * R);
+            if (f1 < best) best = f1;
+            if (f2 < best) best = f2;
+        }
+    }
+    return best / den - 1e-11 * (4 + R + fabs(X) + fabs(Y) + g->nx + g->ny);
+}
+
+/* Sets the bits of the cells of rows [y0, y1) that disk (X, Y, R) (centre wrapped) can
+   reach: the cells lbm__psm_disk visits for it. */
+LBM_FN void lbm__psm_mark(const lbm_grid *g, double X, double Y, double R, int y0, int y1, uint64_t *bits) {
+    int xp = lbm__xperiodic(g), yp = lbm__yperiodic(g), ia, ib, ja, jb, j, xi0, yj, il, ih, nr, rlo[2], rhi[2];
+    size_t words = ((size_t)g->nx + 63) / 64;
+    double xl = ceil(X - R - 0.5), xh = floor(X + R + 0.5);
+    if (!lbm__cell_range(Y, R, g->ny, yp, &ja, &jb) || !lbm__rows_meet(ja, jb, g->ny, yp, y0, y1) ||
+        !lbm__cell_range(X, R, g->nx, xp, &ia, &ib))
+        return;
+    il = xl > ia ? (xl > ib ? ib + 1 : (int)xl) : ia;
+    ih = xh < ib ? (xh < ia ? ia - 1 : (int)xh) : ib;
+    if (il > ih) return;
+    xi0 = xp ? ((il % g->nx) + g->nx) % g->nx : il;
+    yj = yp ? ((ja % g->ny) + g->ny) % g->ny : ja;
+    nr = lbm__xranges(g, il, ih, xi0, rlo, rhi);
+    for (j = ja; j <= jb; ++j, yj = yj + 1 == g->ny && yp ? 0 : yj + 1) {
+        double dy = fabs(j - Y), ny_ = dy > 0.5 ? dy - 0.5 : 0;
+        if (yj < y0 || yj >= y1 || ny_ * ny_ >= R * R) continue;
+        lbm__bits_set(bits + words * (size_t)yj, rlo[0], rhi[0]);
+        if (nr == 2) lbm__bits_set(bits + words * (size_t)yj, rlo[1], rhi[1]);
+    }
+}
+
+/* 0 when no cell of rows [y0, y1) that disk (X, Y, R) (centre wrapped) can reach has its
+   bit set: a box of whole cells around the disk, a cell wider than the cells lbm__psm_disk
+   visits on each side, taken without floor (1 for a disk too far out or too large for it). */
+LBM_FN int lbm__psm_touches(const lbm_grid *g, double X, double Y, double R, int y0, int y1, const uint64_t *bits,
+                            size_t words) {
+    int i0, i1, j0, j1, j, yj, nr = 1, lo[2] = {0, 0}, hi[2] = {0, 0};
+    if (!(R < 1e6 && fabs(X) < 1e8 && fabs(Y) < 1e8)) return 1;
+    i0 = (int)(X - R - 0.5) - 1; /* truncation: at most floor + 1 below, at least ceil above */
+    i1 = (int)(X + R + 0.5) + 1;
+    j0 = (int)(Y - R - 0.5) - 1;
+    j1 = (int)(Y + R + 0.5) + 1;
+    if (lbm__xperiodic(g)) {
+        if (i1 - i0 + 1 >= g->nx) {
+            lo[0] = 0;
+            hi[0] = g->nx - 1;
+        } else {
+            lo[0] = ((i0 % g->nx) + g->nx) % g->nx;
+            nr = lbm__xranges(g, i0, i1, lo[0], lo, hi);
+        }
+    } else {
+        lo[0] = i0 < 0 ? 0 : i0;
+        hi[0] = i1 > g->nx - 1 ? g->nx - 1 : i1;
+        if (lo[0] > hi[0]) return 0;
+    }
+    if (lbm__yperiodic(g)) {
+        if (j1 - j0 + 1 >= g->ny) {
+            j0 = 0;
+            j1 = g->ny - 1;
+        }
+    } else {
+        if (j0 < 0) j0 = 0;
+        if (j1 > g->ny - 1) j1 = g->ny - 1;
+    }
+    yj = ((j0 % g->ny) + g->ny) % g->ny;
+    for (j = j0; j <= j1; ++j, yj = yj + 1 == g->ny ? 0 : yj + 1) {
+        const uint64_t *row = bits + words * (size_t)yj;
+        if (yj < y0 || yj >= y1) continue;
+        if (lbm__bits_any(row, lo[0], hi[0]) || (nr == 2 && lbm__bits_any(row, lo[1], hi[1]))) return 1;
+    }
+    return 0;
+}
+
+/* lbm_psm_map's result, to the last bit, recomputing only the cells that the disks which
+   moved reach (where they were and where they are) and the cells whose type the host
+   changed since the last call (lbm_cover_cell, a plate's rows). A
+   disk counts as moved when its centre or radius changed by more than the distance over
+   which no fraction's bits can change (with g.psm_area = LBM_PSM_AREA_SAMPLED: the gap
+   between its circle and the nearest sub-cell centre, capped at 1/16 of a cell, at its
+   last recomputation; LBM_PSM_AREA_EXACT: any change of its bits). track (the caller's,
+   lbm_psm_track_bytes(nx, ny, d->n) bytes, aligned to a double) keeps what that needs
+   from call to call: the disks' centres and radii, a byte per cell. A block of zero bytes,
+   or one last used with another grid size, periodicity, psm_area, disk count or other
+   type / frac / owner arrays, makes the call a full lbm_psm_map (and fills the block).
+   Between calls the host may change type (cells turned solid or back) but nothing else
+   may write frac, owner or the block (after lbm_psm_map or lbm_ibb_map on these arrays,
+   zero the block). Statuses as lbm_psm_map's, and LBM_ERR_WORK_SIZE (block missing or
+   short), LBM_ERR_INVALID_ARGUMENT (block not aligned to a double); nothing is changed
+   on failure. With OpenMP the rows are shared in bands as in lbm_psm_map (the same bits
+   for any number of threads). */
+LBM_FN int lbm_psm_update(lbm_grid *g, const lbm_disks *d, unsigned char *type, lbm_real *frac, int *owner,
+                          void *track, size_t track_bytes) {
+    lbm__track_head h, want;
+    unsigned char *tb = (unsigned char *)track, *moved, *cellb;
+    double *TX, *TY, *TR, *TC;
+    uint64_t *bits;
+    size_t need, nc, words;
+    int st = lbm__psm_args(g, d, type, frac, owner), b, nb, k;
+    if (st) return st;
+    need = lbm_psm_track_bytes(g->nx, g->ny, d->n);
+    if (!track || need == 0 || track_bytes < need) return LBM_ERR_WORK_SIZE;
+    if ((uintptr_t)track % sizeof(double) != 0) return LBM_ERR_INVALID_ARGUMENT;
+    TX = (double *)(void *)(tb + lbm__track_part(g->nx, g->ny, d->n, LBM__TK_X));
+    TY = (double *)(void *)(tb + lbm__track_part(g->nx, g->ny, d->n, LBM__TK_Y));
+    TR = (double *)(void *)(tb + lbm__track_part(g->nx, g->ny, d->n, LBM__TK_R));
+    TC = (double *)(void *)(tb + lbm__track_part(g->nx, g->ny, d->n, LBM__TK_CLEAR));
+    moved = tb + lbm__track_part(g->nx, g->ny, d->n, LBM__TK_MOVED);
+    cellb = tb + lbm__track_part(g->nx, g->ny, d->n, LBM__TK_CELLS);
+    bits = (uint64_t *)(void *)(tb + lbm__track_part(g->nx, g->ny, d->n, LBM__TK_BITS));
+    nc = lbm_cells(g->nx, g->ny);
+    words = ((size_t)g->nx + 63) / 64;
+    memset(&want, 0, sizeof want);
+    want.magic = LBM__TK_MAGIC;
+    want.nx = g->nx;
+    want.ny = g->ny;
+    want.n = d->n;
+    want.area = g->psm_area;
+    want.xp = lbm__xperiodic(g);
+    want.yp = lbm__yperiodic(g);
+    want.type = type;
+    want.frac = frac;
+    want.owner = owner;
+    memcpy(&h, tb, sizeof h);
+    if (memcmp(&h, &want, sizeof h) != 0) { /* a new block: the full map, then what the next call needs */
+        lbm_psm_map(g, d, type, frac, owner);
+        memset(moved, 1, (size_t)d->n);
+        memcpy(cellb, type, nc);
+        memset(bits, 0, words * 8 * (size_t)g->ny);
+    } else {
+        /* the disks that moved beyond their clearance (or at all, where it is 0) */
+        LBM__OMP(omp parallel for schedule(static))
+        for (k = 0; k < d->n; ++k) {
+            double X, Y, R = (double)d->r[k], dx, dy;
+            lbm__psm_centre(g, d, k, &X, &Y);
+            moved[k] = 0;
+            if (!memcmp(&X, &TX[k], sizeof X) && !memcmp(&Y, &TY[k], sizeof Y) && !memcmp(&R, &TR[k], sizeof R))
+                continue;
+            dx = X - TX[k];
+            dy = Y - TY[k];
+            if (TC[k] > 0 && sqrt(dx * dx + dy * dy) + fabs(R - TR[k]) < TC[k]) continue;
+            moved[k] = 1;
+        }
+        nb = lbm__psm_bands(g);
+        LBM__OMP(omp parallel for schedule(static))
+        for (b = 0; b < nb; ++b) {
+            int y0, y1, q, y, x, any = 0;
+            size_t c0, c1, cc, w;
+            lbm__band(g->ny, b, nb, &y0, &y1);
+            c0 = (size_t)g->nx * (size_t)y0;
+            c1 = (size_t)g->nx * (size_t)y1;
+            /* the cells whose type the host changed (eight bytes compared at a time) */
+            for (cc = c0; cc < c1;) {
+                uint64_t ta, tk;
+                if (cc + 8 <= c1) {
+                    memcpy(&ta, type + cc, 8);
+                    memcpy(&tk, cellb + cc, 8);
+                    if (ta == tk) {
+                        cc += 8;
+                        continue;
+                    }
+                }
+                if (type[cc] != cellb[cc]) {
+                    x = (int)(cc % (size_t)g->nx);
+                    bits[words * (cc / (size_t)g->nx) + (size_t)(x >> 6)] |= (uint64_t)1 << (x & 63);
+                }
+                ++cc;
+            }
+            /* the cells a moved disk reached where it was and reaches where it is */
+            for (q = 0; q < d->n; ++q) {
+                double X, Y;
+                if (!moved[q]) continue;
+                lbm__psm_mark(g, TX[q], TY[q], TR[q], y0, y1, bits);
+                lbm__psm_centre(g, d, q, &X, &Y);
+                lbm__psm_mark(g, X, Y, (double)d->r[q], y0, y1, bits);
+            }
+            /* those cells cleared and mapped again from every disk, in the disks' order */
+            for (y = y0; y < y1; ++y)
+                for (w = 0; w < words; ++w) {
+                    uint64_t m = bits[words * (size_t)y + w];
+                    for (x = (int)(64 * w); m; m >>= 1, ++x) {
+                        if (!(m & 1u)) continue;
+                        cc = (size_t)x + (size_t)g->nx * (size_t)y;
+                        if (type[cc] == LBM_PARTIAL) type[cc] = LBM_FLUID;
+                        frac[cc] = 0;
+                        owner[cc] = -1;
+                        any = 1;
+                    }
+                }
+            for (q = 0; any && q < d->n; ++q) {
+                double X, Y, R = (double)d->r[q];
+                lbm__psm_centre(g, d, q, &X, &Y);
+                if (lbm__psm_touches(g, X, Y, R, y0, y1, bits, words))
+                    lbm__psm_disk(g, q, X, Y, R, y0, y1, type, frac, owner, bits);
+            }
+            /* the types as this call leaves them, the bits cleared for the next call */
+            for (y = y0; any && y < y1; ++y)
+                for (w = 0; w < words; ++w) {
+                    uint64_t m = bits[words * (size_t)y + w];
+                    for (x = (int)(64 * w); m; m >>= 1, ++x)
+                        if (m & 1u) cellb[(size_t)x + (size_t)g->nx * (size_t)y] = type[(size_t)x + (size_t)g->nx * (size_t)y];
+                    bits[words * (size_t)y + w] = 0;
+                }
+        }
+        g->disks = d;
+        g->psm_frac = frac;
+        g->psm_owner = owner;
+    }
+    /* the moved disks' centres, radii and clearances, for the next call */
+    LBM__OMP(omp parallel for schedule(static))
+    for (k = 0; k < d->n; ++k) {
+        double X, Y;
+        if (!moved[k]) continue;
+        lbm__psm_centre(g, d, k, &X, &Y);
+        TX[k] = X;
+        TY[k] = Y;
+        TR[k] = (double)d->r[k];
+        TC[k] = lbm__psm_clearance(g, X, Y, TR[k]);
+    }
+    memcpy(tb, &want, sizeof want);
     return LBM_OK;
 }
 
@@ -5079,6 +5444,7 @@ LBM_FN int lbm_get_stats3d(const lbm_grid3d *g, lbm_stats *s) {
 #undef LBM__CF3_13
 #undef LBM__CF3_15
 #undef LBM__CF3_17
+#undef LBM__TK_MAGIC
 #undef LBM__COLL3_P
 #undef LBM__COLL3_Q
 #undef LBM__COLLIDE3

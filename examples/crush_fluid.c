@@ -61,7 +61,8 @@
    re-adsorbs.
 
    MOVING DISKS AND THE FLUID FORCE
-   All disks are LBM_PARTIAL disks: lbm_psm_map before every lattice step
+   All disks are LBM_PARTIAL disks: lbm_psm_update (lbm_psm_map's bits,
+   recomputed only where disks moved) before every lattice step
    with the DEM positions, velocities and spins; lbm_step returns the
    hydrodynamic force and torque on each (lbm_disks.fx, fy, torque),
    converted to DEM units, and handed to dem.h as the disks' external
@@ -99,7 +100,7 @@
    ORDER OF ONE STEP: cd_advance (Euler, dt_mech; each particle's release
    in released_each) -> those releases into the fluid -> dem_step (the
    fluid force as external forces) -> broken bonds (cd_open_links) -> plates rows,
-   lbm_psm_map (or lbm_ibb_map), lbm_step (every --lbm-every steps) -> c_env from the fluid.
+   lbm_psm_update (or lbm_ibb_map), lbm_step (every --lbm-every steps) -> c_env from the fluid.
 
    CONSERVATION (checked at every CSV row)
      in_particles = cd_get_stats' held, in_fluid = sum over fluid-like cells
@@ -244,6 +245,8 @@ typedef struct fluid {
     int ibb;
     lbm_ibb b;
     double ibb0, nf0;           /* g.ibb_mass and the fluid-like cells at t = 0 */
+    void *track;                /* lbm_psm_update's block (zeroed: the first call maps in full) */
+    size_t track_bytes;
 } fluid;
 
 /* density of a fluid-like cell from the stored populations */
@@ -310,7 +313,8 @@ static int fluid_map(fluid *fl, const scene *sc) {
         fl->OM[i] = (lbm_real)(sc->om[i] * fl->dt);
     }
     if (fl->ibb) return lbm_ibb_map(&fl->g, &fl->d, fl->type, fl->owner, &fl->b);
-    return lbm_psm_map(&fl->g, &fl->d, fl->type, fl->frac, fl->owner);
+    /* the map recomputed where the disks moved (the same bits as lbm_psm_map) */
+    return lbm_psm_update(&fl->g, &fl->d, fl->type, fl->frac, fl->owner, fl->track, fl->track_bytes);
 }
 
 /* 1 when a fluid cell lies within disk q's neighbourhood (its radius + REACH cells:
@@ -409,7 +413,7 @@ static double fluid_out(const fluid *fl) {
 static void fluid_free(fluid *fl) {
     void *v[] = {fl->g.work, fl->frac, fl->type, fl->owner, fl->X, fl->Y, fl->R, fl->VX, fl->VY, fl->OM,
                  fl->FX, fl->FY, fl->TQ, fl->ffx, fl->ffy, fl->ftq, fl->rel, fl->amount, fl->active,
-                 fl->excess, fl->cell, fl->dm, fl->b.cell, fl->b.dir, fl->b.q, fl->b.disk, fl->b.save};
+                 fl->excess, fl->cell, fl->dm, fl->b.cell, fl->b.dir, fl->b.q, fl->b.disk, fl->b.save, fl->track};
     size_t k;
     for (k = 0; k < sizeof v / sizeof v[0]; ++k) free(v[k]);
 }
@@ -457,6 +461,8 @@ static int fluid_build(fluid *fl, const scene *sc, const options *o, double dt_m
     fl->amount = xcalloc(np, sizeof(lbm_real), &fail);
     fl->active = xcalloc(np, 1, &fail);
     fl->excess = xcalloc(np, sizeof(lbm_real), &fail);
+    fl->track_bytes = lbm_psm_track_bytes(fl->nx, fl->ny, sc->np);
+    fl->track = xcalloc(fl->track_bytes, 1, &fail);
     if (fail) return LBM_ERR_INVALID_ARGUMENT;
     if ((st = lbm_attach(&fl->g, fl->nx, fl->ny, fl->type)) != LBM_OK) return st;
     fl->g.collision = LBM_TRT;
@@ -1006,6 +1012,7 @@ static int ckpt_scalars(ckpt_state *cs, fluid *fl, record *rec, int save) {
         return st;
     }
     fl->g.steps = (long)cs->lsteps[0];
+    memset(fl->track, 0, fl->track_bytes); /* type, frac, owner restored: the next map in full */
     st = lbm_set_parity(&fl->g, (int)cs->lsteps[1]);
     for (c = 0; st == LBM_OK && c < nc; ++c) st = lbm_set_populations(&fl->g, c, cs->pops + 9 * c);
     return st;
@@ -1078,7 +1085,7 @@ static int print_result(const options *o, const scene *sc, const fluid *fl, cons
            fl->g.steps, seconds, rec->broken_total, sc->nl, 100.0 * rec->broken_total / sc->nl);
     printf("crush_fluid: cost: DEM %.1f s, diffusion %.2f s, coupling %.1f s (sources, c_env, fluid force: %.1f s; "
            "plate rows and %s: %.1f s), fluid (lbm_step) %.1f s\n", rec->t_dem, rec->t_diff,
-           rec->t_couple + rec->tm[0], rec->t_couple, fl->ibb ? "lbm_ibb_map" : "lbm_psm_map", rec->tm[0], rec->tm[1]);
+           rec->t_couple + rec->tm[0], rec->t_couple, fl->ibb ? "lbm_ibb_map" : "lbm_psm_update", rec->tm[0], rec->tm[1]);
     /* the same split as bench lines (make bench runs a short crush_fluid for them) */
     printf("bench: crush_fluid_cost_dem %.3f s %.1f%%\n", rec->t_dem, 100 * rec->t_dem / all);
     printf("bench: crush_fluid_cost_diffusion %.3f s %.1f%%\n", rec->t_diff, 100 * rec->t_diff / all);

@@ -53,7 +53,10 @@
      inplace         the in-place step against the two-grid step it replaced
                      (tests/lbm_ref.h), bit for bit after every step, on scenes that use
                      every feature (tests/lbm_inplace.h; also run in float by
-                     test_lbm_float.c and with 1 and 2 threads by test_lbm_omp.c). */
+                     test_lbm_float.c and with 1 and 2 threads by test_lbm_omp.c).
+     psm_update      lbm_psm_update against lbm_psm_map, bit for bit, over random moves of
+                     random subsets of disks (tests/lbm_track.h; also in float and with 2
+                     threads). */
 #include <float.h>
 #include <limits.h>
 #include <stdlib.h>
@@ -62,6 +65,7 @@
 #include "lbm.h"
 #include "check.h"
 #include "lbm_inplace.h"
+#include "lbm_track.h"
 
 #define PI 3.14159265358979323846
 
@@ -1887,5 +1891,6 @@ int main(void) {
     RUN(test_refusals);
     RUN(test_coupling);
     RUN(test_inplace);
+    RUN(test_psm_update);
     return check_summary();
 }

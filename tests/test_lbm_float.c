@@ -9,8 +9,10 @@
 #include "lbm.h"
 #include "check.h"
 #include "lbm_inplace.h"
+#include "lbm_track.h"
 
 int main(void) {
     RUN(test_inplace);
+    RUN(test_psm_update);
     return check_summary();
 }

@@ -9,11 +9,13 @@
 #include "lbm.h"
 #include "check.h"
 #include "lbm_inplace.h"
+#include "lbm_track.h"
 
 int main(void) {
 #ifndef _OPENMP
     printf("test_lbm_omp: built without -fopenmp, the two copies share one thread\n");
 #endif
     RUN(test_inplace);
+    RUN(test_psm_update);
     return check_summary();
 }

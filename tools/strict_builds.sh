@@ -374,6 +374,12 @@ static void gas(void) {
     usei(lbm_init_equilibrium(&g, rho, ux, uy));
     d.n = 1; d.x = dx; d.y = dy; d.r = dr; d.fx = fx; d.fy = fy; d.torque = tq;
     usei(lbm_psm_map(&g, &d, type, frac, owner));
+    {   /* the map again, recomputed where the disks moved (its block zeroed: the first call in full) */
+        static double track[1024];
+        size_t tb = lbm_psm_track_bytes(NX, NY, d.n);
+        if (tb <= sizeof track) usei(lbm_psm_update(&g, &d, type, frac, owner, track, tb));
+        if (tb <= sizeof track) usei(lbm_psm_update(&g, &d, type, frac, owner, track, tb));
+    }
     usei(lbm_check(&g, NULL));
     {   /* a sub-grid's exchange with itself across its x cut (SUB-GRIDS) */
         lbm_real hb[64];

@@ -1,0 +1,225 @@
+/* lbm_track.h - lbm_psm_update (the partially saturated map recomputed only where disks
+   moved) against lbm_psm_map, bit for bit; included by test_lbm.c (double),
+   test_lbm_float.c (float) and test_lbm_omp.c (built with -fopenmp: the update runs on
+   2 threads, the full map on 1).
+
+   On grids periodic on both axes (141 x 29), open on x (pressure edges, 41 x 29) and
+   walled on y (77 x 29), with solid and porous cells, 64 disks (overlapping, radius 0
+   and up to 4.5, two larger than half the grid, some whole periods away from the grid,
+   some centred on the sub-cell lattice with a radius that puts sub-cell centres exactly
+   on their circle), in both psm_area modes: 300 calls (40 with OpenMP), each moving a
+   random subset of the disks by a random amount (1e-15 to 3 cells, a radius changed
+   now and then, a disk sent a whole period away, a step and its exact undo), and now
+   and then cells turned solid or back to fluid in both copies between calls. After every call type, frac and owner of the updated copy must
+   equal those of a copy mapped in full from scratch, bit for bit; the test also counts
+   how many disks the update recomputed (so the skipping path is seen to run). Then the
+   refusals: a missing, short or misaligned block, and a call that fails leaves the
+   arrays and the block as they were. */
+#ifndef LBM_TRACK_H
+#define LBM_TRACK_H
+
+#ifdef _OPENMP
+#include <omp.h>
+#define TK_THREADS(n) omp_set_num_threads(n)
+#else
+#define TK_THREADS(n) ((void)0)
+#endif
+
+#define TK_N 64
+
+static double tk_rand(unsigned long *s) { /* uniform in [0, 1) */
+    *s = *s * 6364136223846793005UL + 1442695040888963407UL;
+    return (double)((*s >> 11) & ((1UL << 53) - 1)) / 9007199254740992.0;
+}
+
+typedef struct tk_grid {
+    lbm_grid g;
+    unsigned char *type;
+    lbm_real *frac;
+    int *owner;
+} tk_grid;
+
+static int tk_make(tk_grid *t, int nx, int ny, int kind, int area) {
+    size_t n = (size_t)nx * (size_t)ny, c;
+    t->type = (unsigned char *)calloc(n, 1);
+    t->frac = (lbm_real *)calloc(n, sizeof(lbm_real));
+    t->owner = (int *)calloc(n, sizeof(int));
+    t->g = lbm_default_grid();
+    t->g.work_bytes = lbm_work_bytes(nx, ny);
+    t->g.work = malloc(t->g.work_bytes);
+    if (!t->type || !t->frac || !t->owner || !t->g.work) return 0;
+    for (c = 0; c < n; ++c) t->type[c] = LBM_FLUID;
+    if (kind == 1) { /* open x edges */
+        t->g.left.kind = t->g.right.kind = LBM_EDGE_PRESSURE;
+        t->g.left.rho = t->g.right.rho = 1;
+    }
+    if (kind == 2) { /* walls on y: solid first and last rows, resting walls */
+        for (c = 0; c < (size_t)nx; ++c) t->type[c] = t->type[n - 1 - c] = LBM_SOLID;
+        t->g.bottom.kind = t->g.top.kind = LBM_EDGE_PRESSURE;
+        t->g.bottom.rho = t->g.top.rho = 1;
+    }
+    for (c = 3; c < n; c += 97) t->type[c] = LBM_SOLID;
+    for (c = 11; c < n; c += 131) t->type[c] = LBM_POROUS;
+    t->g.sigma_all = (lbm_real)0.1;
+    t->g.psm_area = area;
+    return lbm_attach(&t->g, nx, ny, t->type) == LBM_OK;
+}
+static void tk_free(tk_grid *t) {
+    free(t->type);
+    free(t->frac);
+    free(t->owner);
+    free(t->g.work);
+}
+static int tk_same(const tk_grid *a, const tk_grid *b, size_t n) {
+    return !memcmp(a->type, b->type, n) && !memcmp(a->frac, b->frac, n * sizeof(lbm_real)) &&
+           !memcmp(a->owner, b->owner, n * sizeof(int));
+}
+
+/* the disks: random, then the special ones */
+static void tk_disks(lbm_real *X, lbm_real *Y, lbm_real *R, int nx, int ny, unsigned long *s) {
+    int q;
+    for (q = 0; q < TK_N; ++q) {
+        X[q] = (lbm_real)(-3 + (nx + 6) * tk_rand(s));
+        Y[q] = (lbm_real)(-3 + (ny + 6) * tk_rand(s));
+        R[q] = (lbm_real)(0.3 + 3.2 * tk_rand(s));
+    }
+    R[0] = 0;
+    R[1] = (lbm_real)(0.6 * ny); /* larger than half the grid */
+    X[2] = (lbm_real)(X[3] + 0.7); Y[2] = Y[3]; /* overlapping */
+    X[4] = (lbm_real)(X[4] + 5 * nx); Y[4] = (lbm_real)(Y[4] - 3 * ny); /* periods away */
+    X[5] = (lbm_real)-0.2; Y[5] = (lbm_real)(ny - 0.1); R[5] = (lbm_real)2.2; /* across both edges */
+    for (q = 6; q < 12; ++q) { /* on the sub-cell lattice, sub-centres on the circle */
+        X[q] = (lbm_real)((2 * (int)(16 * tk_rand(s) * nx / 2) + 1) / 16.0);
+        Y[q] = (lbm_real)((2 * (int)(16 * tk_rand(s) * ny / 2) + 1) / 16.0);
+        R[q] = (lbm_real)(q % 3 == 0 ? 0.625 : q % 3 == 1 ? 1.25 : 2.5); /* (3, 4, 5) / 8, x 2, x 4 */
+    }
+    R[12] = (lbm_real)4.5;
+    R[13] = (lbm_real)(0.55 * nx); /* wider than half the grid (a whole period of x) */
+}
+
+/* one random move of a random subset */
+static void tk_move(lbm_real *X, lbm_real *Y, lbm_real *R, const lbm_real *X0, const lbm_real *Y0,
+                    const lbm_real *R0, int nx, int ny, unsigned long *s) {
+    static const double scale[] = {1e-15, 1e-9, 1e-6, 3e-5, 3e-4, 3e-3, 0.05, 0.6, 3};
+    double share = tk_rand(s);
+    int q;
+    for (q = 0; q < TK_N; ++q) {
+        double u = tk_rand(s), a;
+        if (u > share) continue;
+        a = scale[(int)(9 * tk_rand(s))];
+        if (tk_rand(s) < 0.05) { /* back exactly where it began */
+            X[q] = X0[q];
+            Y[q] = Y0[q];
+            continue;
+        }
+        X[q] = (lbm_real)((double)X[q] + a * (2 * tk_rand(s) - 1));
+        Y[q] = (lbm_real)((double)Y[q] + a * (2 * tk_rand(s) - 1));
+        if (tk_rand(s) < 0.05) R[q] = (lbm_real)((double)R[q] * (1 + a * (tk_rand(s) - 0.5) / 4));
+        if (tk_rand(s) < 0.01) X[q] = (lbm_real)((double)X[q] + (tk_rand(s) < 0.5 ? nx : -nx));
+        if (tk_rand(s) < 0.01) Y[q] = (lbm_real)((double)Y[q] + (tk_rand(s) < 0.5 ? ny : -ny));
+        /* keep the disks near the grid */
+        if (X[q] < -2 * nx || X[q] > 3 * nx) X[q] = X0[q];
+        if (Y[q] < -2 * ny || Y[q] > 3 * ny) Y[q] = Y0[q];
+        if (!(R[q] >= 0) || R[q] > 1.5 * R0[q] + 1) R[q] = R0[q];
+    }
+}
+
+static void test_psm_update(void) {
+#ifdef _OPENMP
+    enum { NY = 29, CALLS = 40 }; /* every call starts threads: fewer calls */
+#else
+    enum { NY = 29, CALLS = 300 };
+#endif
+    static const int nxs[3] = {141, 41, 77}; /* rows of 3, 1 and 2 words of the block's bits */
+    int kind, area, fails = 0, calls = 0;
+    long recomputed = 0, considered = 0;
+    for (kind = 0; kind < 3; ++kind)
+        for (area = 0; area < 2; ++area) {
+            int NX = nxs[kind];
+            size_t n = (size_t)NX * NY;
+            tk_grid a, b;
+            lbm_real X[TK_N], Y[TK_N], R[TK_N], X0[TK_N], Y0[TK_N], R0[TK_N], fx[TK_N], fy[TK_N], tq[TK_N];
+            lbm_disks d = lbm_default_disks();
+            unsigned long s = 12345u + 77u * (unsigned long)(kind * 2 + area);
+            size_t tb = lbm_psm_track_bytes(NX, NY, TK_N);
+            double *blk = (double *)calloc(tb / sizeof(double) + 1, sizeof(double));
+            int call, same = 1, st = LBM_OK;
+            if (!tk_make(&a, NX, NY, kind, area) || !tk_make(&b, NX, NY, kind, area) || !blk || tb == 0) {
+                CHECK(0, "allocation");
+                return;
+            }
+            tk_disks(X, Y, R, NX, NY, &s);
+            memcpy(X0, X, sizeof X);
+            memcpy(Y0, Y, sizeof Y);
+            memcpy(R0, R, sizeof R);
+            d.n = TK_N; d.x = X; d.y = Y; d.r = R; d.fx = fx; d.fy = fy; d.torque = tq;
+            for (call = 0; call < CALLS && same && st == LBM_OK; ++call) {
+                unsigned char *moved = (unsigned char *)blk + lbm__track_part(NX, NY, TK_N, LBM__TK_MOVED);
+                int q;
+                if (call > 0) tk_move(X, Y, R, X0, Y0, R0, NX, NY, &s);
+                if (call > 0 && tk_rand(&s) < 0.2) { /* the host turns cells solid or back (lbm_cover_cell) */
+                    int k;
+                    for (k = 0; k < 6; ++k) {
+                        size_t cc = (size_t)(tk_rand(&s) * (double)n);
+                        unsigned char t = a.type[cc] == LBM_SOLID ? LBM_FLUID : a.type[cc] == LBM_POROUS ? LBM_POROUS
+                                                                                                          : LBM_SOLID;
+                        a.type[cc] = b.type[cc] = t;
+                    }
+                }
+                TK_THREADS(1);
+                st = lbm_psm_map(&a.g, &d, a.type, a.frac, a.owner);
+                TK_THREADS(2);
+                if (st == LBM_OK) st = lbm_psm_update(&b.g, &d, b.type, b.frac, b.owner, blk, tb);
+                TK_THREADS(1);
+                same = tk_same(&a, &b, n);
+#ifdef TK_DEBUG
+                if (!same) { size_t cc; for (cc = 0; cc < n; ++cc) if (a.type[cc] != b.type[cc] || a.frac[cc] != b.frac[cc] || a.owner[cc] != b.owner[cc]) printf("cell %zu (%zu,%zu): type %d %d frac %.17g %.17g owner %d %d\n", cc, cc % NX, cc / NX, a.type[cc], b.type[cc], (double)a.frac[cc], (double)b.frac[cc], a.owner[cc], b.owner[cc]); }
+#endif
+                ++calls;
+                if (call > 0)
+                    for (q = 0; q < TK_N; ++q) recomputed += moved[q], ++considered;
+            }
+            if (!CHECK(st == LBM_OK && same, "grid kind %d, area %d: call %d: status %d, the update %s the full map",
+                       kind, area, call - 1, st, same ? "equals" : "differs from"))
+                ++fails;
+            CHECK(b.g.psm_frac == b.frac && b.g.psm_owner == b.owner && b.g.disks == &d, "the update sets the grid's views");
+            if (kind == 0 && area == 0) { /* refusals: nothing changed */
+                unsigned char *keep = (unsigned char *)malloc(tb);
+                lbm_real *kf = (lbm_real *)malloc(n * sizeof(lbm_real));
+                if (keep && kf) {
+                    memcpy(keep, blk, tb);
+                    memcpy(kf, b.frac, n * sizeof(lbm_real));
+                    X[7] = (lbm_real)(X[7] + 1.5);
+                    CHECK(lbm_psm_update(&b.g, &d, b.type, b.frac, b.owner, NULL, tb) == LBM_ERR_WORK_SIZE, "NULL block");
+                    CHECK(lbm_psm_update(&b.g, &d, b.type, b.frac, b.owner, blk, tb - 1) == LBM_ERR_WORK_SIZE,
+                          "short block");
+                    CHECK(lbm_psm_update(&b.g, &d, b.type, b.frac, b.owner, (unsigned char *)blk + 1, tb) ==
+                              LBM_ERR_INVALID_ARGUMENT,
+                          "misaligned block");
+                    X[8] = (lbm_real)NAN;
+                    CHECK(lbm_psm_update(&b.g, &d, b.type, b.frac, b.owner, blk, tb) == LBM_ERR_NON_FINITE, "NaN centre");
+                    X[8] = X0[8];
+                    CHECK(!memcmp(keep, blk, tb) && !memcmp(kf, b.frac, n * sizeof(lbm_real)),
+                          "failed calls change neither the block nor the fractions");
+                    CHECK(lbm_psm_map(&a.g, &d, a.type, a.frac, a.owner) == LBM_OK &&
+                              lbm_psm_update(&b.g, &d, b.type, b.frac, b.owner, blk, tb) == LBM_OK && tk_same(&a, &b, n),
+                          "after the refusals the update still equals the map");
+                }
+                free(keep);
+                free(kf);
+            }
+            tk_free(&a);
+            tk_free(&b);
+            free(blk);
+        }
+    CHECK(lbm_psm_track_bytes(0, 5, 3) == 0 && lbm_psm_track_bytes(5, 5, -1) == 0 && lbm_psm_track_bytes(5, 5, 0) > 0,
+          "lbm_psm_track_bytes refuses invalid counts");
+    printf("  lbm_psm_update: %d calls on 6 grids, %s; %ld of %ld disk-calls recomputed (%.0f%%)\n", calls,
+           fails ? "DIFFERS" : "every one equal to lbm_psm_map", recomputed, considered,
+           considered ? 100.0 * (double)recomputed / (double)considered : 0.0);
+}
+
+#undef TK_THREADS
+#undef TK_N
+
+#endif /* LBM_TRACK_H */
