@@ -6,7 +6,7 @@ CFLAGS  ?= -std=c99 -O2 -Wall -Wextra -Wpedantic
 LDFLAGS ?=
 LDLIBS  ?= -lm
 GSL_LIBS ?= -lgsl -lgslcblas
-# the thread tests (test_coaldiff_threads, test_lbm_omp) are built with these
+# the thread tests (test_coaldiff_threads, test_lbm_omp) and bench_threads are built with these
 OPENMP_FLAGS ?= -fopenmp
 PREFIX  ?= /usr/local
 BUILD   ?= build
@@ -15,7 +15,7 @@ HEADERS  = coaldiff.h dem.h lbm.h
 SUPPORT  = $(wildcard examples/support/*.h)
 EXAMPLES = sheet cylinder minimal crush crush_fluid dp_cost calibrate laguerre crush3d
 TESTS    = test_writers test_coaldiff test_coaldiff_float test_coaldiff_faults test_coaldiff_threads test_coaldiff_ghosts test_integrators test_extremes test_extremes_mech test_cylinder test_dem test_dem3d test_dem_mechanics test_geometry test_lbm test_lbm_float test_lbm_ibb test_lbm_omp test_cells test_cells_float test_packings test_determinism test_checkpoint test_lbm_halo test_lbm_halo_float test_lbm3d test_lbm3d_float test_dem_domain test_dem_domain_float
-BENCHES  = bench_links bench_dem bench_scene bench_lbm bench_lbm_float bench_lbm_native bench_lbm_native_float bench_cells bench_lbm3d
+BENCHES  = bench_links bench_dem bench_scene bench_lbm bench_lbm_float bench_lbm_native bench_lbm_native_float bench_cells bench_lbm3d bench_threads
 
 EXAMPLE_BINS = $(addprefix $(BUILD)/,$(EXAMPLES))
 TEST_BINS    = $(addprefix $(BUILD)/,$(TESTS))
@@ -148,6 +148,13 @@ $(BUILD)/bench_lbm: bench/bench_lbm.c lbm.h $(BENCH_UTIL) | $(BUILD)
 $(BUILD)/bench_lbm3d: bench/bench_lbm3d.c lbm.h $(BENCH_UTIL) | $(BUILD)
 	$(CC) $(CFLAGS) -I. bench/bench_lbm3d.c -o $@ $(LDFLAGS) $(LDLIBS)
 
+# Strong scaling from 1 to 2 OpenMP threads of every threaded kernel (link kernel and
+# integrators, lbm_step, lbm_psm_map, dem_step, its rebuild) against the bandwidth of 1
+# and 2 threads (lines *_threads1, *_threads2, *_speedup; about 40 s). OPENMP_FLAGS=
+# (empty) builds it without OpenMP: it then says so and prints no figure.
+$(BUILD)/bench_threads: bench/bench_threads.c bench/bench_sample.h $(BENCH_UTIL) $(HEADERS) | $(BUILD)
+	$(CC) $(CFLAGS) $(OPENMP_FLAGS) -I. bench/bench_threads.c -o $@ $(LDFLAGS) $(LDLIBS)
+
 $(BUILD)/bench_lbm_float: bench/bench_lbm.c lbm.h $(BENCH_UTIL) | $(BUILD)
 	$(CC) $(CFLAGS) -I. -DLBM_REAL=float bench/bench_lbm.c -o $@ $(LDFLAGS) $(LDLIBS)
 
@@ -182,7 +189,7 @@ run: $(BUILD)/sheet $(BUILD)/cylinder
 	$(BUILD)/cylinder
 
 # Installs GSL (tests only) when missing, then builds and runs every test
-# (tests/test_threads.sh also builds dem.h's OpenMP version with $(CC) -fopenmp).
+# (tests/test_threads.sh also builds the OpenMP versions of dem.h's and coaldiff.h's thread tests with $(CC) -fopenmp).
 deps:
 	@sh tools/ensure-gsl.sh
 
@@ -209,6 +216,7 @@ bench: benches
 	@sh bench/run.sh $(BUILD)/bench_lbm_native
 	@sh bench/run.sh $(BUILD)/bench_lbm_native_float
 	@sh bench/run.sh $(BUILD)/bench_lbm3d
+	@OMP_WAIT_POLICY=passive sh bench/run.sh $(BUILD)/bench_threads
 	@sh bench/run.sh $(BUILD)/bench_cells --big
 	@sh bench/peers/esys_crush.sh $(BUILD)/bench_dem
 	@sh bench/peers/liggghts_sheet.sh

@@ -29,6 +29,16 @@
                             lines printed then) and returned unchanged after
      bu_roofline(gbs)       100 x gbs / the yardstick's roofline bandwidth (measures it
                             first if need be)
+     bu_yardstick_threads(nt)
+                            the same copy and triad on nt OpenMP threads (built with
+                            -fopenmp; without it .ok = 0 and nothing is printed), each
+                            thread its own contiguous share of the three arrays (its
+                            pages first touched by that thread), timed on the wall
+                            clock between barriers; measured at the first call for
+                            that nt (at most BU_THREADS_MAX), its lines printed then:
+                            "stream_copy_threadsNT_TAG", "stream_triad_threadsNT_TAG"
+     bu_roofline_threads(gbs, nt)
+                            100 x gbs / bu_yardstick_threads(nt)'s copy figure
      bu_report(value, unit, roofline_pct, name_fmt, ...)
                             prints "bench: NAME VALUE UNIT" and " roofline=PCT%" when
                             roofline_pct >= 0 (BU_NO_ROOFLINE: none), and appends
@@ -68,6 +78,7 @@
 #include <stddef.h>
 
 #define BU_NO_ROOFLINE (-1.0)
+#define BU_THREADS_MAX 16
 
 typedef struct bu_stats {
     double median, min, max;
@@ -99,6 +110,8 @@ bu_stats bu_summary(const double *v, int n);
 bu_stats bu_time(bu_fn f, void *ctx, double seconds, int repeats);
 const bu_bandwidth *bu_yardstick(void);
 double bu_roofline(double gbs);
+const bu_bandwidth *bu_yardstick_threads(int nt);
+double bu_roofline_threads(double gbs, int nt);
 void bu_report(double value, const char *unit, double roofline_pct, const char *name_fmt, ...) BU__PRINTF(4, 5);
 void bu_end(void);
 
@@ -119,6 +132,9 @@ void bu_end(void);
 #include <string.h>
 #include <time.h>
 #include <unistd.h>
+#if defined(_OPENMP)
+#include <omp.h>
+#endif
 
 #define BU__REPEATS_MAX 64
 #define BU__YARD_ROUNDS 9
@@ -368,6 +384,97 @@ const bu_bandwidth *bu_yardstick(void) {
 
 double bu_roofline(double gbs) {
     const bu_bandwidth *w = bu_yardstick();
+    return w->ok && w->copy_gbs > 0 ? 100 * gbs / w->copy_gbs : BU_NO_ROOFLINE;
+}
+
+/* The arrays' size of the one-thread yardstick, shared out among nt threads: thread t
+   owns elements n t / nt .. n (t + 1) / nt - 1 of each array, first touches them and
+   alone reads and writes them; every round's copy and triad start and end at barriers,
+   and the master thread's wall clock times them. */
+static bu_bandwidth bu__bwt[BU_THREADS_MAX + 1];
+static int bu__bwt_done[BU_THREADS_MAX + 1];
+
+const bu_bandwidth *bu_yardstick_threads(int nt) {
+    static bu_bandwidth none;
+    bu_bandwidth *w;
+    if (nt < 1 || nt > BU_THREADS_MAX) return &none;
+    w = &bu__bwt[nt];
+    if (bu__bwt_done[nt]) return w;
+    bu__bwt_done[nt] = 1;
+    memset(w, 0, sizeof *w);
+#if !defined(_OPENMP)
+    return w;
+#else
+    size_t n, bytes;
+    double *a, *b, *c, tc[BU__YARD_ROUNDS], tt[BU__YARD_ROUNDS], s = 3.0, err = 0;
+    bu_stats sc, st;
+    int team = 0;
+    w->llc_bytes = bu__llc(&w->llc_source);
+    bytes = 8 * w->llc_bytes;
+    if (bytes < 64 * BU__MIB) bytes = 64 * BU__MIB;
+    if (bytes > 512 * BU__MIB) bytes = 512 * BU__MIB;
+    n = bytes / sizeof(double);
+    w->array_bytes = n * sizeof(double);
+    a = (double *)malloc(w->array_bytes);
+    b = (double *)malloc(w->array_bytes);
+    c = (double *)malloc(w->array_bytes);
+    if (!a || !b || !c) {
+        fprintf(stderr, "bench_util: out of memory for the %d-thread yardstick (3 x %zu MiB)\n", nt,
+                w->array_bytes / BU__MIB);
+        free(a); free(b); free(c);
+        return w;
+    }
+#pragma omp parallel num_threads(nt) reduction(+ : err)
+    {
+        int t = omp_get_thread_num(), m = omp_get_num_threads(), r;
+        size_t lo = (size_t)((double)n * t / m), hi = (size_t)((double)n * (t + 1) / m), i;
+        double t0 = 0;
+#pragma omp single
+        team = m;
+        for (i = lo; i < hi; ++i) { a[i] = 0; b[i] = 1; c[i] = 2; } /* first touch by the owner */
+        bu__copy(a + lo, b + lo, bu__zero, hi - lo);
+        bu__triad(a + lo, b + lo, c + lo, s, hi - lo);
+        for (r = 0; r < BU__YARD_ROUNDS; ++r) {
+#pragma omp barrier
+#pragma omp master
+            t0 = bu_now();
+            bu__copy(a + lo, b + lo, bu__zero, hi - lo);
+#pragma omp barrier
+#pragma omp master
+            {
+                tc[r] = bu_now() - t0;
+                t0 = bu_now();
+            }
+            for (i = lo; i < hi; i += 4099) err += a[i] - b[i];
+            bu__triad(a + lo, b + lo, c + lo, s, hi - lo);
+#pragma omp barrier
+#pragma omp master
+            tt[r] = bu_now() - t0;
+        }
+        for (i = lo; i < hi; i += 4097) err += a[i] - (b[i] + s * c[i]);
+    }
+    sc = bu_summary(tc, BU__YARD_ROUNDS);
+    st = bu_summary(tt, BU__YARD_ROUNDS);
+    w->copy_gbs = 16.0 * (double)n / sc.median * 1e-9;
+    w->copy_min = 16.0 * (double)n / sc.max * 1e-9;
+    w->copy_max = 16.0 * (double)n / sc.min * 1e-9;
+    w->triad_gbs = 24.0 * (double)n / st.median * 1e-9;
+    w->triad_min = 24.0 * (double)n / st.max * 1e-9;
+    w->triad_max = 24.0 * (double)n / st.min * 1e-9;
+    w->ok = err == 0 && team == nt;
+    free(a); free(b); free(c);
+    printf("# %s yardstick on %d threads (%d ran): 3 arrays of %zu MiB, each thread its own share; wall clock; "
+           "medians of %d rounds; copy %.1f GB/s (%.1f..%.1f), triad %.1f GB/s (%.1f..%.1f)%s\n",
+           bu__tag, nt, team, w->array_bytes / BU__MIB, BU__YARD_ROUNDS, w->copy_gbs, w->copy_min, w->copy_max,
+           w->triad_gbs, w->triad_min, w->triad_max, w->ok ? "" : " (CHECK FAILED or fewer threads)");
+    bu_report(w->copy_gbs, "GB/s", BU_NO_ROOFLINE, "stream_copy_threads%d_%s", nt, bu__tag);
+    bu_report(w->triad_gbs, "GB/s", BU_NO_ROOFLINE, "stream_triad_threads%d_%s", nt, bu__tag);
+    return w;
+#endif
+}
+
+double bu_roofline_threads(double gbs, int nt) {
+    const bu_bandwidth *w = bu_yardstick_threads(nt);
     return w->ok && w->copy_gbs > 0 ? 100 * gbs / w->copy_gbs : BU_NO_ROOFLINE;
 }
 
