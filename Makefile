@@ -150,10 +150,12 @@ $(BUILD)/bench_lbm3d: bench/bench_lbm3d.c lbm.h $(BENCH_UTIL) | $(BUILD)
 
 # Strong scaling from 1 to 2 OpenMP threads of every threaded kernel (link kernel and
 # integrators, lbm_step, lbm_psm_map, dem_step, its rebuild) against the bandwidth of 1
-# and 2 threads (lines *_threads1, *_threads2, *_speedup; about 40 s). OPENMP_FLAGS=
+# and 2 threads (lines *_serial, *_threads1, *_threads2, *_speedup; about 60 s). OPENMP_FLAGS=
 # (empty) builds it without OpenMP: it then says so and prints no figure.
-$(BUILD)/bench_threads: bench/bench_threads.c bench/bench_sample.h $(BENCH_UTIL) $(HEADERS) | $(BUILD)
-	$(CC) $(CFLAGS) $(OPENMP_FLAGS) -I. bench/bench_threads.c -o $@ $(LDFLAGS) $(LDLIBS)
+# The serial build of the same kernels (bench_threads_serial.c, without OpenMP) is linked in.
+$(BUILD)/bench_threads: bench/bench_threads.c bench/bench_threads_serial.c bench/bench_threads.h bench/bench_threads_kernels.h bench/bench_sample.h $(BENCH_UTIL) $(HEADERS) | $(BUILD)
+	$(CC) $(CFLAGS) -I. -c bench/bench_threads_serial.c -o $(BUILD)/bench_threads_serial.o
+	$(CC) $(CFLAGS) $(OPENMP_FLAGS) -I. bench/bench_threads.c $(BUILD)/bench_threads_serial.o -o $@ $(LDFLAGS) $(LDLIBS)
 
 $(BUILD)/bench_lbm_float: bench/bench_lbm.c lbm.h $(BENCH_UTIL) | $(BUILD)
 	$(CC) $(CFLAGS) -I. -DLBM_REAL=float bench/bench_lbm.c -o $@ $(LDFLAGS) $(LDLIBS)

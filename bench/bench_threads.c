@@ -44,22 +44,32 @@
                                   0.2 r, so every step rebuilds), the time of those
                                   steps less dem_step's; Mdisks/s; no roofline (a
                                   binning and a search, not a stream).
+   THREE BUILDS OF EACH KERNEL in one program: the serial build (bench_threads_serial.c,
+   compiled without -fopenmp and linked in; bench_threads_kernels.h holds the calls
+   both builds make), and the OpenMP build on 1 and on 2 threads. They step the same
+   state in turn (dem.h: each build its own copy of the sample, bit for bit the same
+   run), so that what the OpenMP build costs on one thread is seen beside what a
+   second thread gains.
    WHAT IS TIMED: the wall clock (bu_now) over calls of each kernel, the calls per repeat
-   calibrated on one thread for >= SECONDS; then REPEATS rounds, each one repeat on 1
-   thread and one on 2 (omp_set_num_threads), so that load from other jobs falls on both
-   alike; medians. Run with OMP_WAIT_POLICY=passive where other jobs share the cores
-   (make bench does): spinning threads lose their slices to them.
+   calibrated on the serial build for >= SECONDS; then ROUNDS rounds, each one repeat of
+   the serial build, one on 1 thread and one on 2 (omp_set_num_threads), so that load
+   from other jobs falls on all three alike; medians. Run with OMP_WAIT_POLICY=passive
+   where other jobs share the cores (make bench does): spinning threads lose their
+   slices to them.
    LINES
      bench: stream_copy_threads, stream_triad_threads              GB/s (1 thread)
      bench: stream_copy_threads2_threads, stream_triad_threads2_threads  GB/s (2 threads)
      bench: stream_copy_speedup_threads                             x (2-thread copy / 1)
-     bench: NAME_threads1   UNIT  roofline=PCT% (against the one-thread copy)
-     bench: NAME_threads2   UNIT  roofline=PCT% (against the two-thread copy)
-     bench: NAME_speedup    x     (the one-thread time / the two-thread time)
+     bench: NAME_serial      UNIT  roofline=PCT% (against the one-thread copy)
+     bench: NAME_threads1    UNIT  roofline=PCT% (against the one-thread copy)
+     bench: NAME_threads2    UNIT  roofline=PCT% (against the two-thread copy)
+     bench: NAME_speedup     x     the 1-thread time / the 2-thread time
+     bench: NAME_speedup_serial  x the serial build's time / the 2-thread time
    BUILD AND RUN (from the repository root; make bench does this)
-     cc -std=c99 -O2 -fopenmp -I. bench/bench_threads.c -o bench_threads -lm
+     cc -std=c99 -O2 -I. -c bench/bench_threads_serial.c -o bench_threads_serial.o
+     cc -std=c99 -O2 -fopenmp -I. bench/bench_threads.c bench_threads_serial.o -o bench_threads -lm
      OMP_WAIT_POLICY=passive ./bench_threads [--small] [--quick] [--only KERNEL]
-       --small: 256 x 256 sheet, 512 x 512 grids, 20,000 disks (a check that it runs)
+       --small: 256 x 256 sheet, 512 x 512 grids, 19,518 disks (a check that it runs)
        --quick: 0.1 s repeats, 3 rounds (instead of 0.25 s, 5)
        --only KERNEL: link, lbm, psm or dem alone
    Built without -fopenmp it says so and prints no figure. */
@@ -78,10 +88,13 @@
 #include "dem.h"
 #include "lbm.h"
 #include "bench_sample.h"
+#include "bench_threads.h"
 
 #define BT_ROUNDS_MAX 15
 
 #if defined(_OPENMP)
+#define BENCH_THREADS_KERNELS_PREFIX bt_
+#include "bench_threads_kernels.h"
 
 typedef struct bt_opts {
     double seconds;
@@ -106,22 +119,23 @@ static void bt_threads(int nt) {
 #endif
 }
 
-/* seconds per call of f on 1 and 2 threads (medians), timed in interleaved rounds */
+/* seconds per call of the serial build's fs(cs) and of the OpenMP build's f(c) on 1
+   and 2 threads (medians), timed in interleaved rounds */
 typedef struct bt_times {
-    bu_stats one, two;
+    bu_stats serial, one, two;
     long calls;
 } bt_times;
 
-static bt_times bt_time(const bt_opts *o, bu_fn f, void *ctx) {
-    double t1[BT_ROUNDS_MAX], t2[BT_ROUNDS_MAX], el = 0, t0;
+static bt_times bt_time(const bt_opts *o, bu_fn fs, void *cs, bu_fn f, void *c) {
+    double t[3][BT_ROUNDS_MAX], el = 0, t0;
     long calls = 1, i;
-    int r, nt;
+    int r, v;
     bt_times out;
     bt_threads(1);
-    f(ctx); /* warm-up: page faults, caches */
+    fs(cs); /* warm-up: page faults, caches */
     for (;;) {
         t0 = bu_now();
-        for (i = 0; i < calls; ++i) f(ctx);
+        for (i = 0; i < calls; ++i) fs(cs);
         el = bu_now() - t0;
         if (el >= 0.1 * o->seconds || calls >= (1L << 20)) break;
         calls *= 2;
@@ -129,51 +143,50 @@ static bt_times bt_time(const bt_opts *o, bu_fn f, void *ctx) {
     calls = (long)ceil(o->seconds / (el / (double)calls));
     if (calls < 1) calls = 1;
     bt_threads(2);
-    f(ctx); /* the second thread's first touch of its caches */
+    f(c); /* the OpenMP build's first call, with the second thread */
     for (r = 0; r < o->rounds; ++r)
-        for (nt = 1; nt <= 2; ++nt) {
-            bt_threads(nt);
+        for (v = 0; v < 3; ++v) {
+            bt_threads(v == 2 ? 2 : 1);
             t0 = bu_now();
-            for (i = 0; i < calls; ++i) f(ctx);
-            (nt == 1 ? t1 : t2)[r] = (bu_now() - t0) / (double)calls;
+            if (v == 0)
+                for (i = 0; i < calls; ++i) fs(cs);
+            else
+                for (i = 0; i < calls; ++i) f(c);
+            t[v][r] = (bu_now() - t0) / (double)calls;
         }
     bt_threads(1);
-    out.one = bu_summary(t1, o->rounds);
-    out.two = bu_summary(t2, o->rounds);
+    out.serial = bu_summary(t[0], o->rounds);
+    out.one = bu_summary(t[1], o->rounds);
+    out.two = bu_summary(t[2], o->rounds);
     out.calls = calls;
     return out;
 }
 
-/* The three lines of a kernel: work items per second in `unit` (items / scale),
-   rooflines from `bytes` per call (< 0: none). */
+/* A kernel's lines: work items per second in `unit` (items / scale) and rooflines
+   from `bytes` per call (< 0: none), then the speed-ups. */
+static void bt_lines(const char *name, double ts, double t1, double t2, double items, double scale,
+                     const char *unit, double bytes) {
+    double gs = bytes / ts * 1e-9, g1 = bytes / t1 * 1e-9, g2 = bytes / t2 * 1e-9;
+    if (bytes > 0) printf("# %s: %.4g counted MB per call: %.2f (serial build), %.2f (1 thread) and %.2f GB/s "
+                          "(2 threads)\n", name, bytes * 1e-6, gs, g1, g2);
+    bu_report(items / ts / scale, unit, bytes > 0 ? bu_roofline(gs) : BU_NO_ROOFLINE, "%s_serial", name);
+    bu_report(items / t1 / scale, unit, bytes > 0 ? bu_roofline(g1) : BU_NO_ROOFLINE, "%s_threads1", name);
+    bu_report(items / t2 / scale, unit, bytes > 0 ? bu_roofline_threads(g2, 2) : BU_NO_ROOFLINE, "%s_threads2",
+              name);
+    bu_report(t1 / t2, "x", BU_NO_ROOFLINE, "%s_speedup", name);
+    bu_report(ts / t2, "x", BU_NO_ROOFLINE, "%s_speedup_serial", name);
+}
+
 static void bt_report(const char *name, const bt_times *t, double items, double scale, const char *unit,
                       double bytes) {
-    double g1 = bytes / t->one.median * 1e-9, g2 = bytes / t->two.median * 1e-9;
-    printf("# %s: %ld calls per repeat; ms per call, medians (fastest..slowest): 1 thread %.4g (%.4g..%.4g), "
-           "2 threads %.4g (%.4g..%.4g)", name, t->calls, t->one.median * 1e3, t->one.min * 1e3,
-           t->one.max * 1e3, t->two.median * 1e3, t->two.min * 1e3, t->two.max * 1e3);
-    if (bytes > 0) printf("; %.4g counted MB per call: %.2f and %.2f GB/s", bytes * 1e-6, g1, g2);
-    printf("\n");
-    bu_report(items / t->one.median / scale, unit, bytes > 0 ? bu_roofline(g1) : BU_NO_ROOFLINE, "%s_threads1",
-              name);
-    bu_report(items / t->two.median / scale, unit, bytes > 0 ? bu_roofline_threads(g2, 2) : BU_NO_ROOFLINE,
-              "%s_threads2", name);
-    bu_report(t->one.median / t->two.median, "x", BU_NO_ROOFLINE, "%s_speedup", name);
+    printf("# %s: %ld calls per repeat; ms per call, medians (fastest..slowest): serial build %.4g (%.4g..%.4g), "
+           "1 thread %.4g (%.4g..%.4g), 2 threads %.4g (%.4g..%.4g)\n", name, t->calls, t->serial.median * 1e3,
+           t->serial.min * 1e3, t->serial.max * 1e3, t->one.median * 1e3, t->one.min * 1e3, t->one.max * 1e3,
+           t->two.median * 1e3, t->two.min * 1e3, t->two.max * 1e3);
+    bt_lines(name, t->serial.median, t->one.median, t->two.median, items, scale, unit, bytes);
 }
 
 /* ---- coaldiff.h: the link kernel and the integrators ------------------------------ */
-
-typedef struct bt_link {
-    cd_system s;
-    cd_method m;
-    double dt;
-    int status;
-} bt_link;
-
-static void bt_link_step(void *ctx) {
-    bt_link *x = (bt_link *)ctx;
-    x->status |= cd_step(&x->s, x->m, x->dt);
-}
 
 static int bt_links(const bt_opts *o) {
     int side = o->small ? 256 : 1024, n = 0, nl = 0, i, k, perlink, st;
@@ -232,7 +245,7 @@ static int bt_links(const bt_opts *o) {
             return -1;
         }
         L.dt = (L.m == CD_EULER ? 1 : 10) * L.s.dt_max;
-        t = bt_time(o, bt_link_step, &L);
+        t = bt_time(o, bts_link_step, &L, bt_link_step, &L);
         if (L.status != CD_OK || cd_get_stats(&L.s, &s1) != CD_OK) {
             fprintf(stderr, "bench_threads: %s: a step failed: %s\n", names[k], cd_status_message(L.status));
             return -1;
@@ -250,11 +263,6 @@ static int bt_links(const bt_opts *o) {
 }
 
 /* ---- lbm.h: the step and the PSM map ---------------------------------------------- */
-
-static void bt_lbm_step(void *ctx) {
-    lbm_grid *g = (lbm_grid *)ctx;
-    if (lbm_step(g) != LBM_OK) g->tau = -1; /* the next step refuses: seen after the timing */
-}
 
 static int bt_lbm(const bt_opts *o) {
     int nx = o->small ? 512 : 2048, ny = nx, x, y, st;
@@ -280,7 +288,7 @@ static int bt_lbm(const bt_opts *o) {
     }
     printf("# lbm_step: %d x %d periodic, all fluid, TRT tau 0.8, sizeof(lbm_real) = %zu, %.0f B per cell of "
            "work block\n", nx, ny, sizeof(lbm_real), (double)g.work_bytes / (double)n);
-    t = bt_time(o, bt_lbm_step, &g);
+    t = bt_time(o, bts_lbm_step, &g, bt_lbm_step, &g);
     if (!(g.tau > 0)) {
         fprintf(stderr, "bench_threads: lbm_step failed\n");
         return -1;
@@ -288,24 +296,6 @@ static int bt_lbm(const bt_opts *o) {
     bt_report("lbm_step", &t, (double)n, 1e6, "MLUPS", 18.0 * sizeof(lbm_real) * (double)n);
     free(g.work);
     return 0;
-}
-
-typedef struct bt_psm {
-    lbm_grid g;
-    lbm_disks d;
-    lbm_real *x;
-    unsigned char *type;
-    lbm_real *frac;
-    int *owner, status;
-    long calls;
-} bt_psm;
-
-static void bt_psm_call(void *ctx) {
-    bt_psm *p = (bt_psm *)ctx;
-    int q;
-    lbm_real dx = (lbm_real)(p->calls++ % 2 ? -0.013 : 0.013);
-    for (q = 0; q < p->d.n; ++q) p->x[q] += (lbm_real)((q % 3) - 1) * dx;
-    p->status |= lbm_psm_map(&p->g, &p->d, p->type, p->frac, p->owner);
 }
 
 static int bt_psm_map(const bt_opts *o) {
@@ -336,7 +326,7 @@ static int bt_psm_map(const bt_opts *o) {
         return -1;
     }
     printf("# lbm_psm_map: %d x %d grid, x periodic, %d disks of radius 4.5 to 6.2 cells\n", nx, ny, nd);
-    t = bt_time(o, bt_psm_call, &p);
+    t = bt_time(o, bts_psm_call, &p, bt_psm_call, &p);
     if (p.status != LBM_OK) {
         fprintf(stderr, "bench_threads: lbm_psm_map: %s\n", lbm_status_message(p.status));
         return -1;
@@ -348,70 +338,39 @@ static int bt_psm_map(const bt_opts *o) {
 
 /* ---- dem.h: the force pass and the rebuild ---------------------------------------- */
 
-typedef struct bt_dem {
-    bs_sample b;
-    double dt, shift;
-    long shifted;
-    int status;
-} bt_dem;
-
-static void bt_dem_step(void *ctx) {
-    bt_dem *d = (bt_dem *)ctx;
-    d->status |= dem_step(&d->b.s, d->dt);
-}
-
-/* every disk moved by shift (alternately + and -), then a step: the step rebuilds */
-static void bt_dem_rebuild(void *ctx) {
-    bt_dem *d = (bt_dem *)ctx;
-    dem_real *x = d->b.s.p.x;
-    int i, n = d->b.s.p.n;
-#if defined(_OPENMP)
-#pragma omp parallel for schedule(static)
-#endif
-    for (i = 0; i < n; ++i) x[i] += (dem_real)d->shift;
-    d->shift = -d->shift;
-    d->shifted += 1;
-    d->status |= dem_step(&d->b.s, d->dt);
-}
-
 static int bt_dem_run(const bt_opts *o) {
     int rows = o->small ? 211 : 1518, cols = o->small ? 93 : 670;
     bs_spec sp = bs_spec_esys(rows, cols);
-    double R = (double)sizeof(dem_real), t_b = bu_now(), bytes, reb1, reb2;
-    long r0, r1;
-    bt_dem d;
+    double R = (double)sizeof(dem_real), t_b = bu_now(), bytes, rs, r1, r2;
+    long k0, k1, ks0, ks1;
+    static bt_dem d, ds; /* the OpenMP build's sample and the serial build's */
     bt_times ts, tr;
-    memset(&d, 0, sizeof d);
-    if (bs_build(&d.b, &sp)) return -1;
-    d.dt = 0.1 * d.b.dt_crit;
-    d.shift = 0.15 * sp.radius;
-    printf("# dem: %d x %d bonded sample, %d disks, %d bonds, %d list entries, set-up %.1f s, dt = 0.1 dt_crit\n",
-           rows, cols, d.b.n, d.b.nb, d.b.s.c.n, bu_now() - t_b);
-    r0 = d.b.s.rebuilds;
-    ts = bt_time(o, bt_dem_step, &d);
-    r1 = d.b.s.rebuilds;
-    printf("# dem_step: %ld rebuilds in its calls (0 expected)\n", r1 - r0);
-    tr = bt_time(o, bt_dem_rebuild, &d);
-    printf("# dem_rebuild: %ld rebuilds in %ld shifted steps (one each expected), %ld per repeat\n",
-           d.b.s.rebuilds - r1, d.shifted, tr.calls);
-    if (d.status != DEM_OK) {
-        fprintf(stderr, "bench_threads: dem_step: %s\n", dem_status_message(d.status));
+    if (bt_dem_build(&d, &sp) || bts_dem_build(&ds, &sp)) return -1;
+    printf("# dem: %d x %d bonded sample, %d disks, %d bonds, %d list entries, set-up (both builds) %.1f s, "
+           "dt = 0.1 dt_crit\n", rows, cols, d.b.n, d.b.nb, d.b.s.c.n, bu_now() - t_b);
+    k0 = d.b.s.rebuilds; ks0 = ds.b.s.rebuilds;
+    ts = bt_time(o, bts_dem_step, &ds, bt_dem_step, &d);
+    k1 = d.b.s.rebuilds; ks1 = ds.b.s.rebuilds;
+    printf("# dem_step: %ld and %ld rebuilds in its calls (0 expected)\n", k1 - k0, ks1 - ks0);
+    tr = bt_time(o, bts_dem_rebuild, &ds, bt_dem_rebuild, &d);
+    printf("# dem_rebuild: %ld rebuilds in %ld shifted steps, %ld in %ld (serial build; one each expected); %ld "
+           "per repeat\n", d.b.s.rebuilds - k1, d.shifted, ds.b.s.rebuilds - ks1, ds.shifted, tr.calls);
+    if (d.status != DEM_OK || ds.status != DEM_OK) {
+        fprintf(stderr, "bench_threads: dem_step: %s\n", dem_status_message(d.status ? d.status : ds.status));
         return -1;
     }
     bytes = 21 * R * d.b.n + (8 + 4 * R + 1) * d.b.nb + (12 + 2 * R) * d.b.s.c.n;
     bt_report("dem_step", &ts, d.b.n, 1e6, "Mparticle-steps/s", bytes);
-    reb1 = tr.one.median - ts.one.median;
-    reb2 = tr.two.median - ts.two.median;
-    printf("# dem_rebuild: a step with a rebuild %.4g ms (1 thread) and %.4g ms (2 threads), the rebuild alone "
-           "%.4g and %.4g ms\n", tr.one.median * 1e3, tr.two.median * 1e3, reb1 * 1e3, reb2 * 1e3);
-    if (reb1 > 0 && reb2 > 0) {
-        bu_report(d.b.n / reb1 * 1e-6, "Mdisks/s", BU_NO_ROOFLINE, "dem_rebuild_threads1");
-        bu_report(d.b.n / reb2 * 1e-6, "Mdisks/s", BU_NO_ROOFLINE, "dem_rebuild_threads2");
-        bu_report(reb1 / reb2, "x", BU_NO_ROOFLINE, "dem_rebuild_speedup");
-    } else {
-        printf("# dem_rebuild: the rebuild's time is below the timing's noise: no figure\n");
-    }
+    rs = tr.serial.median - ts.serial.median;
+    r1 = tr.one.median - ts.one.median;
+    r2 = tr.two.median - ts.two.median;
+    printf("# dem_rebuild: a step with a rebuild %.4g ms (serial build), %.4g (1 thread), %.4g (2 threads); the "
+           "rebuild alone %.4g, %.4g and %.4g ms\n", tr.serial.median * 1e3, tr.one.median * 1e3,
+           tr.two.median * 1e3, rs * 1e3, r1 * 1e3, r2 * 1e3);
+    if (rs > 0 && r1 > 0 && r2 > 0) bt_lines("dem_rebuild", rs, r1, r2, d.b.n, 1e6, "Mdisks/s", -1);
+    else printf("# dem_rebuild: the rebuild's time is below the timing's noise: no figure\n");
     bs_free(&d.b);
+    bs_free(&ds.b);
     return 0;
 }
 
