@@ -21,7 +21,7 @@
                                   MLUPS; 144 B per update counted (9 reals read, 9
                                   written, in place).
      lbm_psm_map                  lbm_psm_map on a 2048 x 2048 grid (x periodic) under
-                                  a hexagonal arrangement of 43,860 disks of radius 4.5
+                                  a hexagonal arrangement of 43,656 disks of radius 4.5
                                   to 6.2 cells (bench_lbm.c's pattern spread over the
                                   grid), moved a little before every call; Mcells/s
                                   (cells of the grid per second); counted bytes: the
@@ -30,8 +30,9 @@
      dem_step                     dem.h's dem_step (the force pass over bonds, contacts
                                   and walls, and the integration; no list rebuild) on
                                   bench_dem.c's bonded crushing sample scaled to
-                                  1518 x 670 = 1,017,060 disks (bench_sample.h,
-                                  bs_spec_esys); Mparticle-steps/s. Counted bytes, the
+                                  1518 rows x 670 columns, 1,016,301 disks
+                                  (bench_sample.h, bs_spec_esys);
+                                  Mparticle-steps/s. Counted bytes, the
                                   serial passes' arrays once each: per disk the nine
                                   state arrays (x, y, theta, vx, vy, omega, fx, fy,
                                   torque) read and written and radius, mass, inertia
@@ -47,8 +48,8 @@
    THREE BUILDS OF EACH KERNEL in one program: the serial build (bench_threads_serial.c,
    compiled without -fopenmp and linked in; bench_threads_kernels.h holds the calls
    both builds make), and the OpenMP build on 1 and on 2 threads. They step the same
-   state in turn (dem.h: each build its own copy of the sample, bit for bit the same
-   run), so that what the OpenMP build costs on one thread is seen beside what a
+   state in turn (dem.h: each build its own copy of the sample, whose work block
+   differs), so that what the OpenMP build costs on one thread is seen beside what a
    second thread gains.
    WHAT IS TIMED: the wall clock (bu_now) over calls of each kernel, the calls per repeat
    calibrated on the serial build for >= SECONDS; then ROUNDS rounds, each one repeat of

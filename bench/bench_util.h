@@ -54,7 +54,8 @@
      /sys/devices/system/cpu/cpu0/cache (the cache one core sees); without /sys,
      sysconf(_SC_LEVEL3_CACHE_SIZE) or _SC_LEVEL2_CACHE_SIZE (a VM may report its host's
      whole socket there); without either, 32 MiB is assumed. One thread, like the
-     kernels. Pages are touched before the timing; then 9 rounds of copy then triad;
+     kernels (bu_yardstick_threads: the same arrays shared out among N threads, for
+     the threaded kernels of bench_threads.c). Pages are touched before the timing; then 9 rounds of copy then triad;
      medians, timed with bu_clock() like the kernels (with bu_set_cpu_clock(1) both are
      this thread's CPU time, so a loaded machine slows neither side of the ratio alone).
        copy   a[i] = b[i] + z    counted 16 B per element
