@@ -4992,33 +4992,267 @@ DEM_FN void dem__body_force3d(dem_spheres3d *p, const dem_params3d *q, int i) {
     p->tx[i] = 0; p->ty[i] = 0; p->tz[i] = 0;
 }
 
-/* The bonds, in bond order: a bond whose stresses reach a strength breaks
-   before its force is applied. DEM_ERR_CAPACITY: more breaks than broken_list holds. */
-DEM_FN int dem__bond_forces3d(dem_system3d *s) {
-    dem_spheres3d *p = &s->p;
-    int k, st = DEM_OK;
-    for (k = 0; k < s->b.n; ++k) {
-        dem__bond3d o;
-        int a = s->b.i[k], c = s->b.j[k];
-        if (s->b.broken[k]) continue;
-        if (a < 0 || a >= p->n || c < 0 || c >= p->n || a == c) { st = DEM_ERR_BAD_BOND; continue; }
-        dem__bond_eval3d(s, k, &o);
-        if (dem__bond_breaks3d(s, k, &o)) {
-            s->b.broken[k] = 1;
-            if (s->broken_list && s->n_broken < s->broken_cap) s->broken_list[s->n_broken] = k;
-            else if (st == DEM_OK) st = DEM_ERR_CAPACITY;
-            s->n_broken++;
-            s->n_broken_total++;
-            continue;
+/* ---- the bonds of a step, a block at a time ----
+
+   As in 2D (see THE BONDS OF A STEP above dem__bond_lanes): a gather copies
+   each bond's inputs into lanes (arrays of double; the length's square root
+   taken there, two lanes at a time), loops without branches or calls
+   evaluate dem__bond_eval3d's expressions, operation for operation, on every
+   lane (the compiler vectorises them), the two further roots of the
+   strength test are taken two lanes at a time, and the bonds are then
+   applied one by one in their order, so that every sphere sums its forces
+   and torques in the order of the bond-by-bond loop and the results are
+   that loop's to the bit. A lane with coincident centres (d not positive,
+   or not a number) is evaluated on its own by dem__bond_eval3d. */
+
+#define DEM__BLK3D 32
+
+typedef struct dem__bond_lanes3d {
+    /* in: the ends and what the lane holds, x_j - x_i, its length, the
+       radii, both orientations, the frame, rest length, strength factor */
+    int a[DEM__BLK3D], c[DEM__BLK3D], what[DEM__BLK3D];
+    double e[3][DEM__BLK3D], d[DEM__BLK3D], ri[DEM__BLK3D], rj[DEM__BLK3D];
+    double qi[4][DEM__BLK3D], qj[4][DEM__BLK3D], ui[3][DEM__BLK3D], uj[3][DEM__BLK3D], c0[4][DEM__BLK3D];
+    double rest[DEM__BLK3D], factor[DEM__BLK3D];
+    /* out: the force on j, the torques, the strength test's quantities
+       (ft2 and bb: the squares under its roots), 1 for a lane to look at
+       twice (evaluated on its own, or the bond breaks) */
+    double fj[3][DEM__BLK3D], ti[3][DEM__BLK3D], tj[3][DEM__BLK3D];
+    double fn[DEM__BLK3D], ft2[DEM__BLK3D], bb[DEM__BLK3D], mt[DEM__BLK3D], fs[DEM__BLK3D], mb[DEM__BLK3D];
+    double slow[DEM__BLK3D], special[DEM__BLK3D];
+} dem__bond_lanes3d;
+
+/* Bonds k0 .. k0 + nk - 1 into the lanes (nk <= DEM__BLK3D; the rest idle,
+   as a unit bond along x at rest), with their lengths. */
+DEM_FN void dem__bond_gather3d(const dem_system3d *s, int k0, int nk, dem__bond_lanes3d *L) {
+    const dem_real *x = s->p.x, *y = s->p.y, *z = s->p.z, *rad = s->p.radius;
+    const dem_real *qw = s->p.qw, *qx = s->p.qx, *qy = s->p.qy, *qz = s->p.qz, *fr0 = s->b.frame;
+    const dem_real *rest = s->b.rest, *strength = s->b.strength;
+    const int *bi = s->b.i, *bj = s->b.j;
+    const unsigned char *broken = s->b.broken;
+    unsigned n = (unsigned)s->p.n;
+    double d2_even = 1;
+    int l, h;
+    for (l = 0; l < DEM__BLK3D; ++l) {
+        int k = k0 + l, a = 0, c = 0, what = l >= nk || broken[k] ? DEM__LANE_IDLE : DEM__LANE_BOND;
+        double d2 = 1;
+        if (what == DEM__LANE_BOND) {
+            a = bi[k]; c = bj[k];
+            if (((unsigned)a >= n) | ((unsigned)c >= n) | (a == c)) what = DEM__LANE_BAD;
         }
-        dem__add3d(p->fx, p->fy, p->fz, c, o.fj, 1);
-        dem__add3d(p->fx, p->fy, p->fz, a, o.fj, -1);
-        dem__add3d(p->tx, p->ty, p->tz, a, o.ti, 1);
-        dem__add3d(p->tx, p->ty, p->tz, c, o.tj, 1);
+        L->what[l] = what; L->a[l] = a; L->c[l] = c;
+        if (what != DEM__LANE_BOND) {
+            L->e[0][l] = 1; L->e[1][l] = 0; L->e[2][l] = 0; L->ri[l] = 1; L->rj[l] = 1;
+            L->qi[0][l] = 1; L->qj[0][l] = 1; L->c0[0][l] = 1;
+            for (h = 1; h < 4; ++h) { L->qi[h][l] = 0; L->qj[h][l] = 0; L->c0[h][l] = 0; }
+            L->ui[0][l] = 1; L->uj[0][l] = -1;
+            for (h = 1; h < 3; ++h) { L->ui[h][l] = 0; L->uj[h][l] = 0; }
+            L->rest[l] = 1; L->factor[l] = 1;
+        } else {
+            const dem_real *fr = fr0 + (size_t)DEM_BOND_FRAME3D * (size_t)k;
+            double e0 = (double)x[c] - (double)x[a], e1 = (double)y[c] - (double)y[a], e2 = (double)z[c] - (double)z[a];
+            d2 = e0 * e0 + e1 * e1 + e2 * e2;
+            L->e[0][l] = e0; L->e[1][l] = e1; L->e[2][l] = e2;
+            L->ri[l] = (double)rad[a]; L->rj[l] = (double)rad[c];
+            L->qi[0][l] = (double)qw[a]; L->qi[1][l] = (double)qx[a]; L->qi[2][l] = (double)qy[a]; L->qi[3][l] = (double)qz[a];
+            L->qj[0][l] = (double)qw[c]; L->qj[1][l] = (double)qx[c]; L->qj[2][l] = (double)qy[c]; L->qj[3][l] = (double)qz[c];
+            for (h = 0; h < 3; ++h) { L->ui[h][l] = (double)fr[h]; L->uj[h][l] = (double)fr[3 + h]; }
+            for (h = 0; h < 4; ++h) L->c0[h][l] = (double)fr[6 + h];
+            L->rest[l] = (double)rest[k];
+            L->factor[l] = strength ? (double)strength[k] : 1.0;
+        }
+        if (l % 2 == 0) d2_even = d2;
+        else dem__sqrt2(d2_even, d2, L->d + l - 1);
     }
+}
+
+/* dem__qrot's expressions on lanes: out = v + 2 (q0 (u x v) + u x (u x v)) */
+#define DEM__QROT_LANE(q0, u0, u1, u2, v0, v1, v2, o0, o1, o2) do { \
+        double t0_ = u1 * v2 - u2 * v1, t1_ = u2 * v0 - u0 * v2, t2_ = u0 * v1 - u1 * v0; \
+        double s0_ = u1 * t2_ - u2 * t1_, s1_ = u2 * t0_ - u0 * t2_, s2_ = u0 * t1_ - u1 * t0_; \
+        o0 = v0 + 2 * (q0 * t0_ + s0_); o1 = v1 + 2 * (q0 * t1_ + s1_); o2 = v2 + 2 * (q0 * t2_ + s2_); \
+    } while (0)
+
+/* dem__bond_eval3d's law on every lane (no branch, no call); slow where d
+   is not positive. */
+DEM_FN void dem__bond_lanes_law3d(const dem_params3d *q, dem__bond_lanes3d *DEM__RESTRICT L) {
+    const double kn = q->bond_kn, ks = q->bond_ks, kt = q->bond_kt, kb = q->bond_kb;
+    int l;
+    for (l = 0; l < DEM__BLK3D; ++l) {
+        double d = L->d[l], ri = L->ri[l], rj = L->rj[l], dd = d > 0 ? d : 1;
+        double qi0 = L->qi[0][l], qi1 = L->qi[1][l], qi2 = L->qi[2][l], qi3 = L->qi[3][l];
+        double qj0 = L->qj[0][l], qj1 = L->qj[1][l], qj2 = L->qj[2][l], qj3 = L->qj[3][l];
+        double c00 = L->c0[0][l], c01 = L->c0[1][l], c02 = L->c0[2][l], c03 = L->c0[3][l];
+        double bi0, bi1, bi2, bj0, bj1, bj2, n0, n1, n2, w0, w1, w2, wn, sv0, sv1, sv2;
+        double ci1, ci2, ci3, t0, t1, t2, t3, p0, p1, p2, p3, pn, pp, stretch, g0, g1, g2, G0, G1, G2, Gn, fnj;
+        double ft0, ft1, ft2, f2, x0, x1, x2, ti0, ti1, ti2, tj0, tj1, tj2, bb;
+        DEM__QROT_LANE(qi0, qi1, qi2, qi3, L->ui[0][l], L->ui[1][l], L->ui[2][l], bi0, bi1, bi2);
+        DEM__QROT_LANE(qj0, qj1, qj2, qj3, L->uj[0][l], L->uj[1][l], L->uj[2][l], bj0, bj1, bj2);
+        n0 = L->e[0][l] / dd; n1 = L->e[1][l] / dd; n2 = L->e[2][l] / dd;
+        w0 = rj * bj0 - ri * bi0; w1 = rj * bj1 - ri * bi1; w2 = rj * bj2 - ri * bi2;
+        wn = w0 * n0 + w1 * n1 + w2 * n2;
+        sv0 = w0 - wn * n0; sv1 = w1 - wn * n1; sv2 = w2 - wn * n2;
+        /* pq = (q_j c0) conj(q_i), dem__qmul's expressions */
+        ci1 = -qi1; ci2 = -qi2; ci3 = -qi3;
+        t0 = qj0 * c00 - qj1 * c01 - qj2 * c02 - qj3 * c03;
+        t1 = qj0 * c01 + qj1 * c00 + qj2 * c03 - qj3 * c02;
+        t2 = qj0 * c02 - qj1 * c03 + qj2 * c00 + qj3 * c01;
+        t3 = qj0 * c03 + qj1 * c02 - qj2 * c01 + qj3 * c00;
+        p0 = t0 * qi0 - t1 * ci1 - t2 * ci2 - t3 * ci3;
+        p1 = t0 * ci1 + t1 * qi0 + t2 * ci3 - t3 * ci2;
+        p2 = t0 * ci2 - t1 * ci3 + t2 * qi0 + t3 * ci1;
+        p3 = t0 * ci3 + t1 * ci2 - t2 * ci1 + t3 * qi0;
+        pn = p1 * n0 + p2 * n1 + p3 * n2;
+        pp = p1 * p1 + p2 * p2 + p3 * p3;
+        stretch = d - L->rest[l];
+        g0 = 4 * kb * p1 + 4 * (kt - kb) * pn * n0;
+        g1 = 4 * kb * p2 + 4 * (kt - kb) * pn * n1;
+        g2 = 4 * kb * p3 + 4 * (kt - kb) * pn * n2;
+        G0 = -ks * wn * w0 + 4 * (kt - kb) * pn * p1;
+        G1 = -ks * wn * w1 + 4 * (kt - kb) * pn * p2;
+        G2 = -ks * wn * w2 + 4 * (kt - kb) * pn * p3;
+        Gn = G0 * n0 + G1 * n1 + G2 * n2;
+        fnj = -kn * stretch;
+        ft0 = -(G0 - Gn * n0) / dd; ft1 = -(G1 - Gn * n1) / dd; ft2 = -(G2 - Gn * n2) / dd;
+        L->fj[0][l] = fnj * n0 + ft0; L->fj[1][l] = fnj * n1 + ft1; L->fj[2][l] = fnj * n2 + ft2;
+        f2 = 0;
+        f2 += ft0 * ft0; f2 += ft1 * ft1; f2 += ft2 * ft2;
+        /* torques: the shear spring's lever at each sphere, and the rotation springs */
+        x0 = sv1 * bj2 - sv2 * bj1; x1 = sv2 * bj0 - sv0 * bj2; x2 = sv0 * bj1 - sv1 * bj0;
+        tj0 = rj * ks * x0; tj1 = rj * ks * x1; tj2 = rj * ks * x2;
+        x0 = sv1 * bi2 - sv2 * bi1; x1 = sv2 * bi0 - sv0 * bi2; x2 = sv0 * bi1 - sv1 * bi0;
+        ti0 = -ri * ks * x0; ti1 = -ri * ks * x1; ti2 = -ri * ks * x2;
+        x0 = p2 * g2 - p3 * g1; x1 = p3 * g0 - p1 * g2; x2 = p1 * g1 - p2 * g0;
+        tj0 -= 0.5 * (p0 * g0 + x0); tj1 -= 0.5 * (p0 * g1 + x1); tj2 -= 0.5 * (p0 * g2 + x2);
+        ti0 += 0.5 * (p0 * g0 - x0); ti1 += 0.5 * (p0 * g1 - x1); ti2 += 0.5 * (p0 * g2 - x2);
+        L->ti[0][l] = ti0; L->ti[1][l] = ti1; L->ti[2][l] = ti2;
+        L->tj[0][l] = tj0; L->tj[1][l] = tj1; L->tj[2][l] = tj2;
+        bb = pp - pn * pn;
+        L->fn[l] = kn * stretch;
+        L->ft2[l] = f2;
+        L->mt[l] = 2 * kt * fabs(pn);
+        L->bb[l] = bb > 0 ? bb : 0;
+        L->slow[l] = d > 0 ? 0.0 : 1.0;
+    }
+}
+
+/* dem__bond_breaks3d on every lane (strengths not both infinite), its two
+   roots taken two lanes at a time first; special: slow, idle or bad, or breaking. */
+DEM_FN void dem__bond_lanes_test3d(const dem_params3d *q, int breaks, dem__bond_lanes3d *DEM__RESTRICT L) {
+    const double lambda = q->bond_lambda, ts = q->bond_tensile_strength, ss = q->bond_shear_strength;
+    const double kb = q->bond_kb;
+    int l;
+    if (!breaks) {
+        for (l = 0; l < DEM__BLK3D; ++l) L->special[l] = ((L->slow[l] != 0) | (L->what[l] != DEM__LANE_BOND)) ? 1.0 : 0.0;
+        return;
+    }
+    for (l = 0; l < DEM__BLK3D; l += 2) {
+        dem__sqrt2(L->ft2[l], L->ft2[l + 1], L->fs + l);
+        dem__sqrt2(L->bb[l], L->bb[l + 1], L->mb + l);
+    }
+    for (l = 0; l < DEM__BLK3D; ++l) {
+        double ri = L->ri[l], rj = L->rj[l], R = lambda * (ri < rj ? ri : rj), A = DEM__PI * R * R, I = 0.25 * A * R * R;
+        double mb = 2 * kb * L->mb[l], f = L->factor[l];
+        double sigma = L->fn[l] / A + mb * R / I, tau = L->fs[l] / A + L->mt[l] * R / (2 * I);
+        L->special[l] = ((L->slow[l] != 0) | (L->what[l] != DEM__LANE_BOND) | (sigma >= f * ts) | (tau >= f * ss)) ? 1.0 : 0.0;
+    }
+}
+
+/* What the bond pass reports, and the sphere whose force and torque it
+   holds in registers (bonds are listed mostly by their first sphere). */
+typedef struct dem__bond_tally3d {
+    int st, held;
+    dem_real h[6];
+} dem__bond_tally3d;
+
+/* Bond k breaks: marked, listed, counted. */
+DEM_FN void dem__bond_break3d(dem_system3d *s, int k, int *st) {
+    s->b.broken[k] = 1;
+    if (s->broken_list && s->n_broken < s->broken_cap) s->broken_list[s->n_broken] = k;
+    else if (*st == DEM_OK) *st = DEM_ERR_CAPACITY;
+    s->n_broken++;
+    s->n_broken_total++;
+}
+
+/* Holds sphere a (writing back the one held before; -1: none). */
+DEM_FN void dem__bond_hold3d(dem_spheres3d *p, int a, dem__bond_tally3d *t) {
+    if (t->held == a) return;
+    if (t->held >= 0) {
+        int b = t->held;
+        p->fx[b] = t->h[0]; p->fy[b] = t->h[1]; p->fz[b] = t->h[2];
+        p->tx[b] = t->h[3]; p->ty[b] = t->h[4]; p->tz[b] = t->h[5];
+    }
+    t->held = a;
+    if (a >= 0) {
+        t->h[0] = p->fx[a]; t->h[1] = p->fy[a]; t->h[2] = p->fz[a];
+        t->h[3] = p->tx[a]; t->h[4] = p->ty[a]; t->h[5] = p->tz[a];
+    }
+}
+
+/* The block's bonds in their order, as dem__bond_forces3d's loop applies
+   them (the force on j, on i, the torque on i, on j), a slow lane
+   evaluated on its own. */
+DEM_FN void dem__bond_block_apply3d(dem_system3d *s, int k0, int nk, const dem__bond_lanes3d *L, int breaks,
+                                    dem__bond_tally3d *t) {
+    dem_spheres3d *p = &s->p;
+    dem_real *fx = p->fx, *fy = p->fy, *fz = p->fz, *tx = p->tx, *ty = p->ty, *tz = p->tz;
+    dem_real h0 = t->h[0], h1 = t->h[1], h2 = t->h[2], h3 = t->h[3], h4 = t->h[4], h5 = t->h[5];
+    int held = t->held, l;
+    for (l = 0; l < nk; ++l) {
+        int k = k0 + l, a = L->a[l], c = L->c[l];
+        double f0 = L->fj[0][l], f1 = L->fj[1][l], f2 = L->fj[2][l];
+        double ti0 = L->ti[0][l], ti1 = L->ti[1][l], ti2 = L->ti[2][l];
+        double tj0 = L->tj[0][l], tj1 = L->tj[1][l], tj2 = L->tj[2][l];
+        if (L->special[l] != 0) {
+            if (L->what[l] != DEM__LANE_BOND) {
+                if (L->what[l] == DEM__LANE_BAD) t->st = DEM_ERR_BAD_BOND;
+                continue;
+            }
+            if (L->slow[l] != 0) {
+                dem__bond3d o;
+                dem__bond_eval3d(s, k, &o);
+                if (breaks && dem__bond_breaks3d(s, k, &o)) { dem__bond_break3d(s, k, &t->st); continue; }
+                f0 = o.fj[0]; f1 = o.fj[1]; f2 = o.fj[2];
+                ti0 = o.ti[0]; ti1 = o.ti[1]; ti2 = o.ti[2];
+                tj0 = o.tj[0]; tj1 = o.tj[1]; tj2 = o.tj[2];
+            } else {
+                dem__bond_break3d(s, k, &t->st);
+                continue;
+            }
+        }
+        if (a != held) {
+            if (held >= 0) { fx[held] = h0; fy[held] = h1; fz[held] = h2; tx[held] = h3; ty[held] = h4; tz[held] = h5; }
+            held = a; h0 = fx[a]; h1 = fy[a]; h2 = fz[a]; h3 = tx[a]; h4 = ty[a]; h5 = tz[a];
+        }
+        fx[c] += (dem_real)f0; fy[c] += (dem_real)f1; fz[c] += (dem_real)f2;
+        h0 += (dem_real)(-f0); h1 += (dem_real)(-f1); h2 += (dem_real)(-f2);
+        h3 += (dem_real)ti0; h4 += (dem_real)ti1; h5 += (dem_real)ti2;
+        tx[c] += (dem_real)tj0; ty[c] += (dem_real)tj1; tz[c] += (dem_real)tj2;
+    }
+    t->held = held;
+    t->h[0] = h0; t->h[1] = h1; t->h[2] = h2; t->h[3] = h3; t->h[4] = h4; t->h[5] = h5;
+}
+
+/* The bonds, in bond order: a bond whose stresses reach a strength breaks
+   before its force is applied. DEM_ERR_CAPACITY: more breaks than broken_list
+   holds; DEM_ERR_BAD_BOND: an end that is not a sphere (that bond skipped). */
+DEM_FN int dem__bond_forces3d(dem_system3d *s) {
+    dem__bond_lanes3d L;
+    dem__bond_tally3d t;
+    int k, breaks = !(s->prm.bond_tensile_strength == HUGE_VAL && s->prm.bond_shear_strength == HUGE_VAL);
+    memset(&t, 0, sizeof t);
+    t.st = DEM_OK; t.held = -1;
+    for (k = 0; k < s->b.n; k += DEM__BLK3D) {
+        int nk = s->b.n - k < DEM__BLK3D ? s->b.n - k : DEM__BLK3D;
+        dem__bond_gather3d(s, k, nk, &L);
+        dem__bond_lanes_law3d(&s->prm, &L);
+        dem__bond_lanes_test3d(&s->prm, breaks, &L);
+        dem__bond_block_apply3d(s, k, nk, &L, breaks, &t);
+    }
+    dem__bond_hold3d(&s->p, -1, &t);
     /* no list at all: breaks are counted, not a capacity fault */
-    if (st == DEM_ERR_CAPACITY && !s->broken_list) st = DEM_OK;
-    return st;
+    if (t.st == DEM_ERR_CAPACITY && !s->broken_list) t.st = DEM_OK;
+    return t.st;
 }
 
 /* The contacts of the list. DEM_ERR_BLOW_UP: an overlap beyond the smaller
@@ -5353,6 +5587,8 @@ DEM_FN int dem_get_stats3d(const dem_system3d *s, dem_stats3d *out) {
 #undef DEM__SSE2
 #undef DEM__THREADS
 #undef DEM__OMP
+#undef DEM__BLK3D
+#undef DEM__QROT_LANE
 #undef DEM__OMP_MIN
 #undef DEM__STATE_TAG
 #undef DEM__STATE_HEAD
