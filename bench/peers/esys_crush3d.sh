@@ -10,6 +10,9 @@
 #   ESYS_N       spheres wanted in the core (crush3d --n; default 20000)
 #   ESYS_STEPS   steps, about (default 200: crush3d's step that divides the time)
 #   ESYS_SEED    crush3d --seed (default 1)
+#   ESYS_KN, ESYS_R_MIN, ESYS_R_MAX, ESYS_DT_FRAC, ESYS_SPEED, ESYS_DAMPING
+#                crush3d's --kn, --r-min, --r-max, --dt-frac, --speed, --damping
+#                (default crush3d's 1e4, 0.5, 1, 0.15, 0.05, 0.7), passed to both codes
 # Prints "# " lines and
 #   bench: esys_crush3d_N<n> VALUE Mparticle-steps/s   (Esys-Particle, 1 worker)
 #   bench: dem_crush3d_N<n> VALUE Mparticle-steps/s    (dem.h's dem_step3d alone)
@@ -48,9 +51,23 @@ steps=${ESYS_STEPS:-200}
 seed=${ESYS_SEED:-1}
 OMPI_MCA_mpi_yield_when_idle=${ESYS_YIELD:-1}
 export OMPI_MCA_mpi_yield_when_idle
-# the end time of about $steps steps: crush3d's dt_crit for r_min = 0.5, kn = 1e4
-t_end=$(awk -v s="$steps" 'BEGIN { m = 4 / 3 * 3.141592653589793 * 0.125; printf "%.6g", s * 0.15 * sqrt(0.4 * m * 0.25 / (1e4 * 0.25 + 0.2 * 1e4 * 0.5625)) }')
-common="--n $n --seed $seed --tensile 1e12 --shear 1e12 --vtk-every 1e5 --csv-every 1e5"
+# crush3d's options that set the step and the loading, passed to both codes
+# (crush3d's defaults unless set): the end time of about $steps steps follows
+# from them, dt_frac x dem_critical_dt3d, whose smallest value is the rotation
+# of the smallest sphere, sqrt(I / (kn r^2 + kr)) with m = 4/3 pi r^3 (density 1),
+# I = 2/5 m r^2, r = r_min and kr = 0.2 kn r_mean^2 (r_mean about (r_min + r_max) / 2;
+# the translation, sqrt(m / kn), when it is smaller)
+kn=${ESYS_KN:-1e4}
+r_min=${ESYS_R_MIN:-0.5}
+r_max=${ESYS_R_MAX:-1}
+dt_frac=${ESYS_DT_FRAC:-0.15}
+speed=${ESYS_SPEED:-0.05}
+damping=${ESYS_DAMPING:-0.7}
+t_end=$(awk -v s="$steps" -v kn="$kn" -v r="$r_min" -v R="$r_max" -v f="$dt_frac" 'BEGIN {
+    m = 4 / 3 * 3.141592653589793 * r * r * r; rm = 0.5 * (r + R)
+    a = sqrt(m / kn); b = sqrt(0.4 * m * r * r / (kn * r * r + 0.2 * kn * rm * rm))
+    printf "%.6g", s * f * (a < b ? a : b) }')
+common="--n $n --seed $seed --kn $kn --r-min $r_min --r-max $r_max --dt-frac $dt_frac --speed $speed --damping $damping --tensile 1e12 --shear 1e12 --vtk-every 1e5 --csv-every 1e5"
 # crush3d's stderr (its progress and any refusal) kept, and shown on a failure
 if ! "$bin" $common --t-end "$t_end" --out "$out/ours" >"$out/ours.log" 2>"$out/ours.err"; then
     echo "esys_crush3d: crush3d failed:" >&2; tail -n 5 "$out/ours.err" >&2; exit 1
@@ -65,7 +82,7 @@ ours_ns=$(sed -n 's/^crush3d: mechanics [^,]*, \([0-9.eE+-]*\) ns per sphere-ste
 ours_cpu=$(sed -n 's/^crush3d: mechanics .*CPU [0-9.]* s, \([0-9.eE+-]*\) ns per sphere-step).*/\1/p' "$out/ours.log")
 grep -E '^crush3d: [0-9]+ spheres|^crush3d: mechanics|^crush3d: [0-9]+ steps' "$out/ours.log" | sed 's/^/# /'
 echo "# esys_crush3d: $(dpkg-query -W -f='esys-particle ${Version}' esys-particle 2>/dev/null || echo esys-particle), mpirun -np 2 (1 master + 1 worker), $nst steps of dt $dt"
-if ! ESYS_GEOMETRY=$out/core.geo ESYS_DT=$dt ESYS_STEPS=$nst mpirun --allow-run-as-root -np 2 esysparticle \
+if ! ESYS_GEOMETRY=$out/core.geo ESYS_DT=$dt ESYS_STEPS=$nst ESYS_KN=$kn ESYS_SPEED=$speed ESYS_DAMPING=$damping mpirun --allow-run-as-root -np 2 esysparticle \
     bench/peers/esys_crush3d.py >"$out/esys.log" 2>&1; then
     echo "# esys_crush3d: Esys-Particle failed (log follows)"; sed 's/^/#   /' "$out/esys.log" | tail -20; exit 1
 fi
