@@ -3,11 +3,13 @@
    record): no diffusion, no outputs; prints the CPU time per sphere-step of
    each repeat and a digest of the state, to compare builds bit for bit.
      cc -std=c99 -O2 -g -I. -Iexamples bench/dem3d_profile.c -o dem3d_profile -lm
-     ./dem3d_profile [N STEPS REPEATS SPEED]   (default 2000 200 1 0.05)
+     ./dem3d_profile [N STEPS REPEATS SPEED [FILE]]   (default 2000 200 1 0.05)
      valgrind --tool=callgrind --toggle-collect=dem_step3d ./dem3d_profile 2000 100 1
    N: spheres wanted (crush3d --n); SPEED: each platen, m/s (crush3d --speed;
-   a fast one breaks bonds within the steps, for the digest). The core is
-   crush3d's with its default strengths and dt = 0.15 dt_crit. */
+   a fast one breaks bonds within the steps, for the digest); FILE: the
+   packing kept there (written when missing, read when present: a large
+   core packs once for many runs). The core is crush3d's with its default
+   strengths and dt = 0.15 dt_crit. */
 #define _POSIX_C_SOURCE 200809L
 #include <math.h>
 #include <stdio.h>
@@ -34,6 +36,32 @@ static unsigned long long dp_hash(unsigned long long h, const void *v, size_t by
     return h;
 }
 
+/* The packing from FILE (1) or packed and written there (0); -1 on a failure. */
+static int dp_packing(c3_scene *sc, const c3_params *o, const char *path) {
+    FILE *f = fopen(path, "rb");
+    int hdr[2], fail = 0;
+    size_t n;
+    if (!f) {
+        if (c3_pack(sc, o) != DEM_OK || !(f = fopen(path, "wb"))) return -1;
+        hdr[0] = sc->np; hdr[1] = sc->n_packed; n = (size_t)sc->np;
+        fail |= fwrite(hdr, sizeof hdr, 1, f) != 1 || fwrite(sc->box, sizeof sc->box, 1, f) != 1;
+        fail |= fwrite(&sc->cx, sizeof(double), 1, f) != 1 || fwrite(&sc->cy, sizeof(double), 1, f) != 1;
+        fail |= fwrite(sc->x, sizeof(double), n, f) != n || fwrite(sc->y, sizeof(double), n, f) != n;
+        fail |= fwrite(sc->z, sizeof(double), n, f) != n || fwrite(sc->rad, sizeof(double), n, f) != n;
+        return fclose(f) != 0 || fail ? -1 : 0;
+    }
+    if (fread(hdr, sizeof hdr, 1, f) != 1 || hdr[0] < 1) { fclose(f); return -1; }
+    sc->np = hdr[0]; sc->n_packed = hdr[1]; n = (size_t)sc->np;
+    sc->x = (double *)c3_alloc(n, sizeof(double), &fail); sc->y = (double *)c3_alloc(n, sizeof(double), &fail);
+    sc->z = (double *)c3_alloc(n, sizeof(double), &fail); sc->rad = (double *)c3_alloc(n, sizeof(double), &fail);
+    fail |= fread(sc->box, sizeof sc->box, 1, f) != 1;
+    fail |= fread(&sc->cx, sizeof(double), 1, f) != 1 || fread(&sc->cy, sizeof(double), 1, f) != 1;
+    fail |= fread(sc->x, sizeof(double), n, f) != n || fread(sc->y, sizeof(double), n, f) != n;
+    fail |= fread(sc->z, sizeof(double), n, f) != n || fread(sc->rad, sizeof(double), n, f) != n;
+    fclose(f);
+    return fail ? -1 : 1;
+}
+
 int main(int argc, char **argv) {
     c3_params o;
     c3_scene sc;
@@ -51,7 +79,19 @@ int main(int argc, char **argv) {
         return 2;
     }
     t0 = sup_now();
-    if (c3_build(&sc, &o)) { c3_free(&sc); return 1; }
+    if (argc > 5) {
+        int got;
+        memset(&sc, 0, sizeof sc);
+        if ((got = dp_packing(&sc, &o, argv[5])) < 0 || c3_cells(&sc, &o) != CD_OK || c3_mechanics(&sc, &o) != DEM_OK) {
+            fprintf(stderr, "dem3d_profile: cannot build the core from %s\n", argv[5]);
+            c3_free(&sc);
+            return 1;
+        }
+        if (got) printf("packing read from %s\n", argv[5]);
+    } else if (c3_build(&sc, &o)) {
+        c3_free(&sc);
+        return 1;
+    }
     printf("built %d spheres (%d packed, packing %.2f s, whole scene %.2f s wall)\n", sc.np, sc.n_packed,
            sc.pack_seconds, sup_now() - t0);
     if ((st = dem_prepare3d(&sc.s)) != DEM_OK) { fprintf(stderr, "dem_prepare3d: %s\n", dem_status_message(st)); return 1; }
