@@ -23,6 +23,7 @@
 #include <string.h>
 
 #include "cells_scene.h"
+#include "support/checkpoint.h" /* sup_crc32: the geometry file's CRC */
 
 #ifndef PI
 #define PI 3.14159265358979323846
