@@ -4073,7 +4073,7 @@ LBM_FN const char *lbm_status_message(int status) {
 enum { LBM_FACE_PERIODIC = 0, LBM_FACE_WALL = 1, LBM_FACE_OUTFLOW = 2 };
 
 #define LBM__Q3 19    /* velocities of D3Q19 */
-#define LBM__PAD3 64  /* bytes after each of the 38 population arrays: 38 x 64 < 4096 */
+#define LBM__PAD3 192 /* bytes after each of the 19 population arrays: 19 x 192 < 4096 */
 
 /* one face of a 3D grid: periodic (with its opposite face) or a half-way bounce-back
    wall half a cell beyond the boundary cells, moving with the velocity u (tangential) */
@@ -4092,6 +4092,14 @@ typedef struct lbm_spheres3d {
     lbm_real *fx, *fy, *fz;                /* out: hydrodynamic force on each sphere and */
     lbm_real *tx, *ty, *tz;                /* torque about its centre, last successful step */
 } lbm_spheres3d;
+
+/* how the 3D populations are stored (kept by the calls; not for the host to set) */
+typedef struct lbm__store3d {
+    int odd;                      /* 1: the odd layout (after an odd number of steps) */
+    int per[3];                   /* the periodicity of x, y, z the odd layout was made for */
+    int cert;                     /* 1: every population of a fluid-like cell lies in [lo, hi] */
+    double lo, hi;
+} lbm__store3d;
 
 typedef struct lbm_grid3d {
     int nx, ny, nz;               /* cells; cell index c = x + nx (y + ny z) */
@@ -4114,14 +4122,15 @@ typedef struct lbm_grid3d {
     double outflow[6];            /* net mass out through each LBM_FACE_OUTFLOW face, cumulative */
     double wall_force[3];         /* force of the fluid on the solid cells and face walls, last step */
     long steps;                   /* successful steps */
-    int cur;                      /* which of the two population sets holds the state (kept by
-                                     the calls; not for the host to set) */
+    lbm__store3d store;           /* how the populations are stored (THE 3D GAS; kept by the
+                                     calls, not for the host to set) */
 } lbm_grid3d;
 
 /* ---- sizes, defaults, attach -------------------------------------------------------------- */
 
 /* nx ny nz, or 0 when a size is not positive or the grid is too large to index with a
-   long cell number and to size in bytes (the 38 population arrays) */
+   long cell number and to size in bytes (the work block's 19 population arrays and the
+   open faces' scratch) */
 LBM_FN size_t lbm_cells3d(int nx, int ny, int nz) {
     size_t n;
     if (nx <= 0 || ny <= 0 || nz <= 0) return 0;
@@ -4134,13 +4143,27 @@ LBM_FN size_t lbm_cells3d(int nx, int ny, int nz) {
 
 LBM_FN size_t lbm__stride3d(size_t n) { return lbm__round_up(n * sizeof(lbm_real)) + LBM__PAD3; }
 
-/* Bytes of the work block of an nx x ny x nz grid (THE 3D GAS): two sets of 19
-   population arrays and a byte per row of x. 0 for an invalid size (lbm_cells3d). */
-LBM_FN size_t lbm_work_bytes3d(int nx, int ny, int nz) {
-    size_t n = lbm_cells3d(nx, ny, nz);
+/* The parts of the 3D work block, in this order: the 19 population arrays, the layout's
+   fluid-like byte per cell, a byte per row of x, and 5 reals per cell of each of the six
+   faces (what an open face's cells pull from inside, gathered before a step). Byte
+   offset of part k (LBM__P3_END: the length); 0 for an invalid size. */
+enum { LBM__P3_MASK = 0, LBM__P3_ROWS = 1, LBM__P3_FACES = 2, LBM__P3_END = 3 };
+LBM_FN size_t lbm__part3d(int nx, int ny, int nz, int k) {
+    size_t n = lbm_cells3d(nx, ny, nz), o, faces;
     if (n == 0) return 0;
-    return 2 * LBM__Q3 * lbm__stride3d(n) + lbm__round_up((size_t)ny * (size_t)nz);
+    /* lbm_cells3d keeps 4096 n sizeof(lbm_real) below SIZE_MAX: nothing here wraps */
+    faces = 2 * ((size_t)ny * (size_t)nz + (size_t)nx * (size_t)nz + (size_t)nx * (size_t)ny);
+    o = LBM__Q3 * lbm__stride3d(n);
+    if (k > LBM__P3_MASK) o += lbm__round_up(n);
+    if (k > LBM__P3_ROWS) o += lbm__round_up((size_t)ny * (size_t)nz);
+    if (k > LBM__P3_FACES) o += lbm__round_up(5 * faces * sizeof(lbm_real));
+    return o;
 }
+
+/* Bytes of the work block of an nx x ny x nz grid (THE 3D GAS): one set of 19
+   population arrays, streamed in place, a byte per cell, a byte per row of x and 5 reals
+   per face cell. 0 for an invalid size (lbm_cells3d). */
+LBM_FN size_t lbm_work_bytes3d(int nx, int ny, int nz) { return lbm__part3d(nx, ny, nz, LBM__P3_END); }
 
 /* No spheres (n = 0, every array NULL). */
 LBM_FN lbm_spheres3d lbm_default_spheres3d(void) {
@@ -4162,10 +4185,11 @@ LBM_FN lbm_grid3d lbm_default_grid3d(void) {
 }
 
 /* Sets nx, ny, nz and type (NULL: all fluid; lbm_psm_map3d writes it, so give the same
-   array there) after checking g->work and g->work_bytes; no populations set yet
-   (lbm_init_*3d). Nothing is written on failure: LBM_ERR_INVALID_ARGUMENT for a NULL g,
-   a bad size or a block not aligned to a double, LBM_ERR_WORK_SIZE for a missing or
-   short block. */
+   array there) after checking g->work and g->work_bytes and lays the populations out in
+   the natural order; no populations set yet (lbm_init_*3d). Nothing is written on
+   failure: LBM_ERR_INVALID_ARGUMENT for a NULL g, a bad size or a block not aligned to a
+   double, LBM_ERR_WORK_SIZE for a missing or short block. */
+LBM_FN void lbm__fresh3d(lbm_grid3d *g);
 LBM_FN int lbm_attach3d(lbm_grid3d *g, int nx, int ny, int nz, const unsigned char *type) {
     size_t need = lbm_work_bytes3d(nx, ny, nz);
     if (!g || need == 0) return LBM_ERR_INVALID_ARGUMENT;
@@ -4175,7 +4199,7 @@ LBM_FN int lbm_attach3d(lbm_grid3d *g, int nx, int ny, int nz, const unsigned ch
     g->ny = ny;
     g->nz = nz;
     g->type = type;
-    g->cur = 0;
+    lbm__fresh3d(g);
     return LBM_OK;
 }
 
@@ -4183,20 +4207,26 @@ LBM_FN int lbm__check_views3d(const lbm_grid3d *g) {
     size_t need;
     if (!g) return LBM_ERR_INVALID_ARGUMENT;
     need = lbm_work_bytes3d(g->nx, g->ny, g->nz);
-    if (need == 0 || (g->cur != 0 && g->cur != 1)) return LBM_ERR_INVALID_ARGUMENT;
+    if (need == 0 || (g->store.odd != 0 && g->store.odd != 1)) return LBM_ERR_INVALID_ARGUMENT;
     if (!g->work || g->work_bytes < need) return LBM_ERR_WORK_SIZE;
     if ((uintptr_t)g->work % sizeof(double) != 0) return LBM_ERR_INVALID_ARGUMENT;
     return LBM_OK;
 }
 
-/* population array i of set k (0, 1) */
-LBM_FN lbm_real *lbm__pop3d(const lbm_grid3d *g, int k, int i) {
+/* population array i (the physical array: which population of which cell it holds
+   depends on the layout, lbm__at3d) */
+LBM_FN lbm_real *lbm__pop3d(const lbm_grid3d *g, int i) {
     size_t n = lbm_cells3d(g->nx, g->ny, g->nz);
-    return (lbm_real *)(void *)((char *)g->work + ((size_t)k * LBM__Q3 + (size_t)i) * lbm__stride3d(n));
+    return (lbm_real *)(void *)((char *)g->work + (size_t)i * lbm__stride3d(n));
+}
+LBM_FN unsigned char *lbm__mask3d(const lbm_grid3d *g) {
+    return (unsigned char *)g->work + lbm__part3d(g->nx, g->ny, g->nz, LBM__P3_MASK);
 }
 LBM_FN unsigned char *lbm__rows3d(const lbm_grid3d *g) {
-    size_t n = lbm_cells3d(g->nx, g->ny, g->nz);
-    return (unsigned char *)g->work + 2 * LBM__Q3 * lbm__stride3d(n);
+    return (unsigned char *)g->work + lbm__part3d(g->nx, g->ny, g->nz, LBM__P3_ROWS);
+}
+LBM_FN lbm_real *lbm__faces3d(const lbm_grid3d *g) {
+    return (lbm_real *)(void *)((unsigned char *)g->work + lbm__part3d(g->nx, g->ny, g->nz, LBM__P3_FACES));
 }
 LBM_FN int lbm__type3d(const lbm_grid3d *g, size_t c) { return g->type ? (int)g->type[c] : LBM_FLUID; }
 LBM_FN int lbm__fluidlike3d(int t) { return t == LBM_FLUID || t == LBM_PARTIAL; }
@@ -4234,6 +4264,145 @@ LBM_FN void lbm_equilibrium3d(lbm_real rho, lbm_real ux, lbm_real uy, lbm_real u
     LBM__D3Q19_PAIRS(LBM__EQ3, ux, uy, uz)
 }
 #undef LBM__EQ3
+
+/* ---- the 3D storage: one population set, streamed in place (THE 3D GAS) -------------------- */
+
+/* component a (0: x, 1: y, 2: z) of c_i */
+LBM_FN int lbm__c3d(int a, int i) { return a == 0 ? lbm_cx3d(i) : a == 1 ? lbm_cy3d(i) : lbm_cz3d(i); }
+
+/* the cell c + c_i, wrapped on the axes per[] marks periodic; -1 beyond another face */
+LBM_FN long lbm__beside3d(const lbm_grid3d *g, size_t c, int i, const int *per) {
+    long nx = g->nx, ny = g->ny, nz = g->nz, r = (long)(c / (size_t)nx);
+    long x = (long)(c % (size_t)nx) + lbm_cx3d(i), y = r % ny + lbm_cy3d(i), z = r / ny + lbm_cz3d(i);
+    if (x < 0 || x >= nx) {
+        if (!per[0]) return -1;
+        x = x < 0 ? x + nx : x - nx;
+    }
+    if (y < 0 || y >= ny) {
+        if (!per[1]) return -1;
+        y = y < 0 ? y + ny : y - ny;
+    }
+    if (z < 0 || z >= nz) {
+        if (!per[2]) return -1;
+        z = z < 0 ? z + nz : z - nz;
+    }
+    return x + nx * (y + ny * z);
+}
+
+/* Where population i of cell c of the current state is kept (the one accessor every
+   reader and writer of a 3D cell's populations goes through): array i at c in the
+   natural layout (even parity) and, in either layout, for a cell the layout takes as
+   solid; in the odd layout array -i at the cell c + c_i the population has streamed to,
+   or array i at c where c + c_i is solid or lies beyond a face that is not periodic. A
+   caller that writes through it widens the step's range with what it wrote
+   (lbm__touch3d). */
+LBM_FN lbm_real *lbm__at3d(const lbm_grid3d *g, size_t c, int i) {
+    const unsigned char *m = lbm__mask3d(g);
+    long d;
+    if (!g->store.odd || i == 0 || !m[c]) return lbm__pop3d(g, i) + c;
+    d = lbm__beside3d(g, c, i, g->store.per);
+    return d >= 0 && m[d] ? lbm__pop3d(g, lbm_opposite3d(i)) + d : lbm__pop3d(g, i) + c;
+}
+
+/* the 19 populations of cell c in natural order (lbm__at3d for every i) */
+LBM_FN void lbm__pops3d(const lbm_grid3d *g, size_t c, lbm_real *f) {
+    int i;
+    for (i = 0; i < LBM__Q3; ++i) f[i] = *lbm__at3d(g, c, i);
+}
+
+/* The range of the populations (store.lo, hi: STABILITY AND FAILED STEPS, as in 2D)
+   widened to take n more values in; a NaN makes it unknown. */
+LBM_FN void lbm__widen3d(lbm_grid3d *g, const lbm_real *f, int n) {
+    int i;
+    for (i = 0; i < n; ++i) {
+        double x = (double)f[i];
+        if (!(x == x)) g->store.cert = 0;
+        if (x < g->store.lo) g->store.lo = x;
+        if (x > g->store.hi) g->store.hi = x;
+    }
+}
+
+/* the range widened with cell c's 19 populations (after a write through lbm__at3d); a
+   cell the layout takes as solid is not in the range */
+LBM_FN void lbm__touch3d(lbm_grid3d *g, size_t c) {
+    lbm_real f[LBM__Q3];
+    if (!lbm__mask3d(g)[c]) return;
+    lbm__pops3d(g, c, f);
+    lbm__widen3d(g, f, LBM__Q3);
+}
+
+/* A fresh state: the natural layout, made for the present faces and cell types, the range
+   unknown until the values come in. */
+LBM_FN void lbm__fresh3d(lbm_grid3d *g) {
+    size_t n = lbm_cells3d(g->nx, g->ny, g->nz), c;
+    unsigned char *m = lbm__mask3d(g);
+    int a;
+    g->store.odd = 0;
+    for (a = 0; a < 3; ++a) g->store.per[a] = g->face[2 * a].kind == LBM_FACE_PERIODIC;
+    g->store.cert = 1;
+    g->store.lo = HUGE_VAL;
+    g->store.hi = -HUGE_VAL;
+    for (c = 0; c < n; ++c) m[c] = (unsigned char)lbm__fluidlike3d(lbm__type3d(g, c));
+}
+
+/* Cell s's fluid-like byte set to `to`, and the populations whose place depends on it
+   moved to where the layout now keeps them (the natural layout moves nothing): those of
+   s and of its 18 neighbours, all read before any is written back (the places they leave
+   are the places they take). */
+LBM_FN void lbm__relayout3d(lbm_grid3d *g, size_t s, int to) {
+    unsigned char *m = lbm__mask3d(g);
+    lbm_real val[LBM__Q3 * LBM__Q3];
+    size_t cell[LBM__Q3];
+    int nc = 0, i, k;
+    if (!g->store.odd) {
+        m[s] = (unsigned char)to;
+        return;
+    }
+    cell[nc++] = s;
+    for (i = 1; i < LBM__Q3; ++i) {
+        long d = lbm__beside3d(g, s, i, g->store.per);
+        if (d >= 0) cell[nc++] = (size_t)d;
+    }
+    for (k = 0; k < nc; ++k)
+        for (i = 0; i < LBM__Q3; ++i) val[LBM__Q3 * k + i] = *lbm__at3d(g, cell[k], i);
+    m[s] = (unsigned char)to;
+    for (k = 0; k < nc; ++k)
+        for (i = 0; i < LBM__Q3; ++i) *lbm__at3d(g, cell[k], i) = val[LBM__Q3 * k + i];
+}
+
+/* The odd layout made for axis a periodic or not moved to `to`: the populations that
+   cross the axis' faces trade places pairwise (f_i of a cell w on the low face with
+   c_i . e_a = -1 and f_-i of the cell d = w + c_i across the wrap). */
+LBM_FN void lbm__relayout_axis3d(lbm_grid3d *g, int a, int to) {
+    if (g->store.odd && to != g->store.per[a]) {
+        size_t n = lbm_cells3d(g->nx, g->ny, g->nz), c;
+        const unsigned char *m = lbm__mask3d(g);
+        int per1[3], i;
+        per1[0] = g->store.per[0];
+        per1[1] = g->store.per[1];
+        per1[2] = g->store.per[2];
+        per1[a] = 1;
+        for (c = 0; c < n; ++c) {
+            size_t r = c / (size_t)g->nx;
+            size_t pos = a == 0 ? c % (size_t)g->nx : a == 1 ? r % (size_t)g->ny : r / (size_t)g->ny;
+            if (pos != 0 || !m[c]) continue;
+            for (i = 1; i < LBM__Q3; ++i) {
+                long d;
+                lbm_real *p, *q, t;
+                if (lbm__c3d(a, i) != -1) continue;
+                d = lbm__beside3d(g, c, i, per1);
+                if (d < 0 || !m[d]) continue;
+                p = lbm__pop3d(g, lbm_opposite3d(i)) + d;
+                q = lbm__pop3d(g, i) + c;
+                t = *p;
+                *p = *q;
+                *q = t;
+            }
+        }
+    }
+    g->store.per[a] = to;
+}
+
 
 /* ---- the collision ------------------------------------------------------------------------- */
 
@@ -4332,8 +4501,8 @@ LBM_FN int lbm__init_status3d(lbm_real rho, lbm_real ux, lbm_real uy, lbm_real u
 }
 
 /* f = f^eq(rho, u) in every cell (solid ones too, so that a cell a host turns fluid
-   starts at rest density). rho > 0 and finite, else LBM_ERR_INVALID_ARGUMENT /
-   LBM_ERR_NON_FINITE with nothing written. */
+   starts at rest density), in the natural layout. rho > 0 and finite, else
+   LBM_ERR_INVALID_ARGUMENT / LBM_ERR_NON_FINITE with nothing written. */
 LBM_FN int lbm_init_uniform3d(lbm_grid3d *g, lbm_real rho, lbm_real ux, lbm_real uy, lbm_real uz) {
     lbm_real feq[LBM__Q3];
     size_t n, c;
@@ -4342,10 +4511,12 @@ LBM_FN int lbm_init_uniform3d(lbm_grid3d *g, lbm_real rho, lbm_real ux, lbm_real
     st = lbm__init_status3d(rho, ux, uy, uz, feq);
     if (st) return st;
     n = lbm_cells3d(g->nx, g->ny, g->nz);
+    lbm__fresh3d(g);
     for (i = 0; i < LBM__Q3; ++i) {
-        lbm_real *p = lbm__pop3d(g, g->cur, i);
+        lbm_real *p = lbm__pop3d(g, i);
         for (c = 0; c < n; ++c) p[c] = feq[i];
     }
+    lbm__widen3d(g, feq, LBM__Q3);
     return LBM_OK;
 }
 
@@ -4363,28 +4534,32 @@ LBM_FN int lbm_init_equilibrium3d(lbm_grid3d *g, const lbm_real *rho, const lbm_
         st = lbm__init_status3d(rho[c], ux ? ux[c] : 0, uy ? uy[c] : 0, uz ? uz[c] : 0, feq);
         if (st) return st;
     }
+    lbm__fresh3d(g);
     for (c = 0; c < n; ++c) {
         lbm_equilibrium3d(rho[c], ux ? ux[c] : 0, uy ? uy[c] : 0, uz ? uz[c] : 0, feq);
-        for (i = 0; i < LBM__Q3; ++i) lbm__pop3d(g, g->cur, i)[c] = feq[i];
+        for (i = 0; i < LBM__Q3; ++i) lbm__pop3d(g, i)[c] = feq[i];
+        if (lbm__mask3d(g)[c]) lbm__widen3d(g, feq, LBM__Q3);
     }
     return LBM_OK;
 }
 
 /* The 19 post-collision populations of cell c into f (lbm_populations3d) or from f
    (lbm_set_populations3d, taken as they are: lbm_check3d finds a bad value, the next step
-   refuses it). LBM_ERR_INVALID_ARGUMENT for a cell out of range or a NULL f. */
+   refuses it), natural order, wherever the layout keeps them. LBM_ERR_INVALID_ARGUMENT
+   for a cell out of range or a NULL f. */
 LBM_FN int lbm_populations3d(const lbm_grid3d *g, long c, lbm_real *f) {
-    int i, st = lbm__check_views3d(g);
+    int st = lbm__check_views3d(g);
     if (st) return st;
     if (!f || c < 0 || (size_t)c >= lbm_cells3d(g->nx, g->ny, g->nz)) return LBM_ERR_INVALID_ARGUMENT;
-    for (i = 0; i < LBM__Q3; ++i) f[i] = lbm__pop3d(g, g->cur, i)[c];
+    lbm__pops3d(g, (size_t)c, f);
     return LBM_OK;
 }
 LBM_FN int lbm_set_populations3d(lbm_grid3d *g, long c, const lbm_real *f) {
     int i, st = lbm__check_views3d(g);
     if (st) return st;
     if (!f || c < 0 || (size_t)c >= lbm_cells3d(g->nx, g->ny, g->nz)) return LBM_ERR_INVALID_ARGUMENT;
-    for (i = 0; i < LBM__Q3; ++i) lbm__pop3d(g, g->cur, i)[c] = f[i];
+    for (i = 0; i < LBM__Q3; ++i) *lbm__at3d(g, (size_t)c, i) = f[i];
+    if (lbm__mask3d(g)[c]) lbm__widen3d(g, f, LBM__Q3);
     return LBM_OK;
 }
 
@@ -4461,7 +4636,7 @@ LBM_FN int lbm_check3d(const lbm_grid3d *g, long *where) {
         st = lbm__check_type3d(g, c);
         if (!st && lbm__fluidlike3d(lbm__type3d(g, c)))
             for (i = 0; i < LBM__Q3; ++i)
-                if (!lbm__finite_r(lbm__pop3d(g, g->cur, i)[c])) st = LBM_ERR_NON_FINITE;
+                if (!lbm__finite_r(*lbm__at3d(g, c, i))) st = LBM_ERR_NON_FINITE;
         if (st) {
             if (where) *where = (long)c;
             return st;
@@ -4472,30 +4647,115 @@ LBM_FN int lbm_check3d(const lbm_grid3d *g, long *where) {
 
 /* ---- the step ------------------------------------------------------------------------------ */
 
+#define LBM__LANES3 8 /* cells per call of the fixed-length fast kernel */
+
+/* what the pre-pass found in a row of x (a byte per row in the work block) */
+enum { LBM__ROW3_PLAIN = 1, LBM__ROW3_SOLID = 2, LBM__ROW3_PARTIAL = 4, LBM__ROW3_CHANGE = 8 };
+
+/* A sweep over the cells: the grid, the collision, the population arrays, the open
+   faces' gathered values, the row flags; commit: write the new populations (else a
+   trial: compute, write nothing, flag). */
 typedef struct lbm__sweep3d {
     const lbm_grid3d *g;
     lbm__coll3d k;
-    const lbm_real *src[LBM__Q3];
-    lbm_real *dst[LBM__Q3];
-    int per[3];
+    lbm_real *p[LBM__Q3];
+    const lbm_real *oq;
+    const unsigned char *rows;
+    int per[3], odd, commit;
     double tm;                    /* tau - 1/2 */
 } lbm__sweep3d;
+
+/* what one thread's part of a sweep collects: a trial the smallest density and a NaN
+   flag per lane of the fast kernel and the first failing cell's status; a commit the
+   range of the populations it wrote, per lane */
+typedef struct lbm__acc3d {
+    lbm_real lo[LBM__LANES3], nf[LBM__LANES3], vlo[LBM__LANES3], vhi[LBM__LANES3];
+    int bad;
+} lbm__acc3d;
+
+LBM_FN void lbm__acc_init3d(lbm__acc3d *a) {
+    int j;
+    for (j = 0; j < LBM__LANES3; ++j) {
+        a->lo[j] = 1;
+        a->nf[j] = 0;
+        a->vlo[j] = (lbm_real)HUGE_VAL;
+        a->vhi[j] = -(lbm_real)HUGE_VAL;
+    }
+    a->bad = LBM_OK;
+}
+
+/* the place of the value an open face's cell (x, y, z) pulls in direction i (one of the
+   five that come in through face f) among the faces' gathered values */
+LBM_FN size_t lbm__face_slot3d(const lbm_grid3d *g, int f, int x, int y, int z, int i) {
+    size_t nx = (size_t)g->nx, ny = (size_t)g->ny, nz = (size_t)g->nz, area[3], o = 0, p;
+    int a = f / 2, sg = f & 1 ? -1 : 1, k = 0, j;
+    area[0] = ny * nz;
+    area[1] = nx * nz;
+    area[2] = nx * ny;
+    for (j = 0; j < f; ++j) o += 5 * area[j / 2];
+    for (j = 1; j < i; ++j) k += lbm__c3d(a, j) == sg;
+    p = a == 0 ? (size_t)y + ny * (size_t)z : a == 1 ? (size_t)x + nx * (size_t)z : (size_t)x + nx * (size_t)y;
+    return o + 5 * p + (size_t)k;
+}
+
+/* Before a step, for every fluid-like cell of an open (LBM_FACE_OUTFLOW) face and each
+   direction coming in through that face alone: f_i*(x - n - c_i), the value its pull
+   takes (lbm__gather3d), which the step overwrites in place before the cell is reached. */
+LBM_FN void lbm__gather_faces3d(const lbm_grid3d *g, const int *per, lbm_real *q) {
+    int f, n[3];
+    n[0] = g->nx;
+    n[1] = g->ny;
+    n[2] = g->nz;
+    for (f = 0; f < 6; ++f) {
+        int a = f / 2, sg = f & 1 ? -1 : 1, b = a == 0 ? 1 : 0, e = a == 2 ? 1 : 2, u, v, i;
+        if (g->face[f].kind != LBM_FACE_OUTFLOW) continue;
+        for (v = 0; v < n[e]; ++v)
+            for (u = 0; u < n[b]; ++u) {
+                int x[3];
+                size_t c;
+                x[a] = f & 1 ? n[a] - 1 : 0;
+                x[b] = u;
+                x[e] = v;
+                c = (size_t)x[0] + (size_t)n[0] * ((size_t)x[1] + (size_t)n[1] * (size_t)x[2]);
+                if (!lbm__fluidlike3d(lbm__type3d(g, c))) continue;
+                for (i = 1; i < LBM__Q3; ++i) {
+                    int s[3], d, in = 1;
+                    size_t sc;
+                    if (lbm__c3d(a, i) != sg) continue;
+                    for (d = 0; d < 3; ++d) {
+                        s[d] = x[d] - lbm__c3d(d, i);
+                        if (d == a || (s[d] >= 0 && s[d] < n[d])) continue;
+                        if (!per[d]) in = 0;
+                        s[d] += s[d] < 0 ? n[d] : -n[d];
+                    }
+                    if (!in) continue; /* beyond a second face: bounced back */
+                    s[a] = x[a];
+                    sc = (size_t)s[0] + (size_t)n[0] * ((size_t)s[1] + (size_t)n[1] * (size_t)s[2]);
+                    if (lbm__fluidlike3d(lbm__type3d(g, sc)))
+                        q[lbm__face_slot3d(g, f, x[0], x[1], x[2], i)] = *lbm__at3d(g, sc, i);
+                }
+            }
+    }
+}
 
 /* Pull of cell (x, y, z): f_i from x - c_i, or bounced back from the cell's own -i where
    x - c_i is not fluid-like or lies beyond a wall face (plus the moving wall's
    6 w_i rho_w c_i.u_w), or, beyond an outflow face, the f_i that the neighbour x - n (n
    the face's outer normal) pulls, f_i*(x - n - c_i) (bounced back where that cell is not
-   fluid-like or lies beyond another face). acc (may be NULL): acc[0..2] gain the
-   momentum each bounce gives the wall, acc[3 + face] the mass each outflow face lets
-   out (what leaves, f_-i*(x), minus what comes in, f_i). */
-LBM_FN void lbm__gather3d(const lbm__sweep3d *w, int x, int y, int z, lbm_real *f, double *acc) {
+   fluid-like or lies beyond another face). loc[i]: where f_i was read, where the new
+   f_-i goes (THE 3D GAS: array i at x - c_i in the even step where that cell is
+   fluid-like, else array -i at x). acc (may be NULL): acc[0..2] gain the momentum each
+   bounce gives the wall, acc[3 + face] the mass each outflow face lets out (what leaves,
+   f_-i*(x), minus what comes in, f_i). */
+LBM_FN void lbm__gather3d(const lbm__sweep3d *w, int x, int y, int z, lbm_real **loc, lbm_real *f, double *acc) {
     const lbm_grid3d *g = w->g;
     size_t c = (size_t)x + (size_t)g->nx * ((size_t)y + (size_t)g->ny * (size_t)z);
     int i;
-    f[0] = w->src[0][c];
+    loc[0] = w->p[0] + c;
+    f[0] = *loc[0];
     for (i = 1; i < LBM__Q3; ++i) {
         int cx = lbm_cx3d(i), cy = lbm_cy3d(i), cz = lbm_cz3d(i), s[3], n[3], a, face = -1, out = 0, kind;
-        lbm_real back = w->src[lbm_opposite3d(i)][c];
+        lbm_real *own = w->p[lbm_opposite3d(i)] + c, back;
         s[0] = x - cx;
         s[1] = y - cy;
         s[2] = z - cz;
@@ -4509,23 +4769,27 @@ LBM_FN void lbm__gather3d(const lbm__sweep3d *w, int x, int y, int z, lbm_real *
             else out = 1; /* beyond a second face */
         }
         kind = face < 0 ? LBM_FACE_PERIODIC : g->face[face].kind;
+        loc[i] = own;
         if (kind == LBM_FACE_OUTFLOW && !out) {
             size_t sc;
             s[face / 2] = face / 2 == 0 ? x : face / 2 == 1 ? y : z; /* x - n - c_i */
             sc = (size_t)s[0] + (size_t)g->nx * ((size_t)s[1] + (size_t)g->ny * (size_t)s[2]);
-            f[i] = lbm__fluidlike3d(lbm__type3d(g, sc)) ? w->src[i][sc] : back;
+            back = *own;
+            f[i] = lbm__fluidlike3d(lbm__type3d(g, sc)) ? w->oq[lbm__face_slot3d(g, face, x, y, z, i)] : back;
             if (acc) acc[3 + face] += (double)back - (double)f[i];
             continue;
         }
         if (face < 0) {
             size_t sc = (size_t)s[0] + (size_t)g->nx * ((size_t)s[1] + (size_t)g->ny * (size_t)s[2]);
             if (lbm__fluidlike3d(lbm__type3d(g, sc))) {
-                f[i] = w->src[i][sc];
+                if (!w->odd) loc[i] = w->p[i] + sc;
+                f[i] = *loc[i];
                 continue;
             }
-            f[i] = back;
-        } else if (kind == LBM_FACE_OUTFLOW) {
-            f[i] = back; /* beyond two faces, one of them open: bounced back */
+        }
+        back = *own;
+        if (face < 0 || kind == LBM_FACE_OUTFLOW) {
+            f[i] = back; /* a solid cell, or beyond two faces, one of them open: bounced back */
         } else {
             const lbm_real *u = g->face[face].u;
             f[i] = back + 6 * lbm_weight3d(i) * g->rho_wall * ((lbm_real)cx * u[0] + (lbm_real)cy * u[1] + (lbm_real)cz * u[2]);
@@ -4591,51 +4855,75 @@ LBM_FN void lbm__psm3d(const lbm__sweep3d *w, int x, int y, int z, size_t c, lbm
     }
 }
 
-/* one cell by the general path: gathered, collided, its new populations tested and
-   written; solid cells keep theirs */
-LBM_FN int lbm__cell3d(const lbm__sweep3d *w, int x, int y, int z, double *wf) {
+/* One cell by the general path: gathered, collided; a trial tests the new populations
+   (the first failing cell's status in a->bad), a commit writes each new f_-i where f_i
+   was read and widens the range. Solid cells keep theirs. */
+LBM_FN void lbm__cell3d(const lbm__sweep3d *w, int x, int y, int z, lbm__acc3d *a) {
     const lbm_grid3d *g = w->g;
     size_t c = (size_t)x + (size_t)g->nx * ((size_t)y + (size_t)g->ny * (size_t)z);
     int t = lbm__type3d(g, c), i;
-    lbm_real f[LBM__Q3], rho, u[3], sum = 0;
-    if (!lbm__fluidlike3d(t)) {
-        for (i = 0; i < LBM__Q3; ++i) w->dst[i][c] = w->src[i][c];
-        return LBM_OK;
-    }
-    lbm__gather3d(w, x, y, z, f, wf);
+    lbm_real *loc[LBM__Q3], f[LBM__Q3], rho, u[3], sum = 0;
+    if (!lbm__fluidlike3d(t)) return;
+    lbm__gather3d(w, x, y, z, loc, f, NULL);
     if (t == LBM_PARTIAL) lbm__psm3d(w, x, y, z, c, f, &rho, NULL, NULL);
     else lbm__collide3d(&w->k, f, &rho, u);
-    for (i = 0; i < LBM__Q3; ++i) {
-        sum += f[i];
-        w->dst[i][c] = f[i];
+    if (w->commit) {
+        for (i = 0; i < LBM__Q3; ++i) {
+            lbm_real v = f[lbm_opposite3d(i)];
+            *loc[i] = v;
+            if (v < a->vlo[0]) a->vlo[0] = v;
+            if (v > a->vhi[0]) a->vhi[0] = v;
+        }
+        return;
     }
-    if (!(rho > 0)) return LBM_ERR_UNSTABLE;
-    return lbm__finite_r(sum) ? LBM_OK : LBM_ERR_NON_FINITE;
+    for (i = 0; i < LBM__Q3; ++i) sum += f[i];
+    if (a->bad) return;
+    if (!(rho > 0)) a->bad = LBM_ERR_UNSTABLE;
+    else if (!lbm__finite_r(sum)) a->bad = LBM_ERR_NON_FINITE;
 }
 
-/* The fast kernel: N cells of plain fluid whose 18 neighbours are plain fluid inside the
-   grid, one pointer per population (sources already shifted by -c_i), restrict, so that
-   the loop over the cells vectorises; lo[] and nf[] per lane: the smallest density and
-   0 or NaN (f_0 - f_0 of the new rest population, which carries every other change). */
-#define LBM__LANES3 8
-#define LBM__S19 const lbm_real *LBM__RESTRICT s0, const lbm_real *LBM__RESTRICT s1,          \
-    const lbm_real *LBM__RESTRICT s2, const lbm_real *LBM__RESTRICT s3, const lbm_real *LBM__RESTRICT s4, \
-    const lbm_real *LBM__RESTRICT s5, const lbm_real *LBM__RESTRICT s6, const lbm_real *LBM__RESTRICT s7, \
-    const lbm_real *LBM__RESTRICT s8, const lbm_real *LBM__RESTRICT s9, const lbm_real *LBM__RESTRICT s10, \
-    const lbm_real *LBM__RESTRICT s11, const lbm_real *LBM__RESTRICT s12, const lbm_real *LBM__RESTRICT s13, \
-    const lbm_real *LBM__RESTRICT s14, const lbm_real *LBM__RESTRICT s15, const lbm_real *LBM__RESTRICT s16, \
-    const lbm_real *LBM__RESTRICT s17, const lbm_real *LBM__RESTRICT s18
-#define LBM__D19 lbm_real *LBM__RESTRICT d0, lbm_real *LBM__RESTRICT d1, lbm_real *LBM__RESTRICT d2,  \
-    lbm_real *LBM__RESTRICT d3, lbm_real *LBM__RESTRICT d4, lbm_real *LBM__RESTRICT d5,                \
-    lbm_real *LBM__RESTRICT d6, lbm_real *LBM__RESTRICT d7, lbm_real *LBM__RESTRICT d8,                \
-    lbm_real *LBM__RESTRICT d9, lbm_real *LBM__RESTRICT d10, lbm_real *LBM__RESTRICT d11,              \
-    lbm_real *LBM__RESTRICT d12, lbm_real *LBM__RESTRICT d13, lbm_real *LBM__RESTRICT d14,             \
-    lbm_real *LBM__RESTRICT d15, lbm_real *LBM__RESTRICT d16, lbm_real *LBM__RESTRICT d17,             \
-    lbm_real *LBM__RESTRICT d18
+/* The fast kernel: N cells of plain fluid, one pointer per direction i at the place
+   where cell j's f_i is read and its new f_-i written (array i shifted by -c_i in the
+   even step, array -i unshifted in the odd one, array -i behind a wall at rest: THE 3D
+   GAS), restrict, so that the loop over the cells vectorises. A commit writes and keeps
+   the smallest and largest value written per lane (vlo, vhi); a trial writes nothing
+   and keeps per lane the smallest density (lo) and 0 or NaN (nf: f_0 - f_0 of the new
+   rest population, which carries every other change). */
+#define LBM__P19(Q) Q lbm_real *LBM__RESTRICT p0, Q lbm_real *LBM__RESTRICT p1, Q lbm_real *LBM__RESTRICT p2, \
+    Q lbm_real *LBM__RESTRICT p3, Q lbm_real *LBM__RESTRICT p4, Q lbm_real *LBM__RESTRICT p5,                \
+    Q lbm_real *LBM__RESTRICT p6, Q lbm_real *LBM__RESTRICT p7, Q lbm_real *LBM__RESTRICT p8,                \
+    Q lbm_real *LBM__RESTRICT p9, Q lbm_real *LBM__RESTRICT p10, Q lbm_real *LBM__RESTRICT p11,              \
+    Q lbm_real *LBM__RESTRICT p12, Q lbm_real *LBM__RESTRICT p13, Q lbm_real *LBM__RESTRICT p14,            \
+    Q lbm_real *LBM__RESTRICT p15, Q lbm_real *LBM__RESTRICT p16, Q lbm_real *LBM__RESTRICT p17,            \
+    Q lbm_real *LBM__RESTRICT p18
 #define LBM__R19(S) S(0) S(1) S(2) S(3) S(4) S(5) S(6) S(7) S(8) S(9) S(10) S(11) S(12) S(13) S(14) S(15) S(16) S(17) S(18)
-#define LBM__LD3(i) f[i] = s##i[j];
-#define LBM__ST3(i) d##i[j] = f[i];
-#define LBM__RUN3_BODY(N)                                                                    \
+#define LBM__LD3(i) f[i] = p##i[j];
+#define LBM__MIN4(a, b, c, d) LBM__MIN(LBM__MIN(a, b), LBM__MIN(c, d))
+#define LBM__MAX4(a, b, c, d) LBM__MAX(LBM__MAX(a, b), LBM__MAX(c, d))
+#define LBM__AA3_BODY(N)                                                                     \
+    int j;                                                                                   \
+    for (j = 0; j < (N); ++j) {                                                              \
+        lbm_real f[LBM__Q3], rho, ux, uy, uz, l_, h_;                                        \
+        LBM__R19(LBM__LD3)                                                                   \
+        LBM__COLLIDE3(k, f, rho, ux, uy, uz);                                                \
+        (void)rho;                                                                           \
+        (void)ux;                                                                            \
+        (void)uy;                                                                            \
+        (void)uz;                                                                            \
+        p0[j] = f[0]; p1[j] = f[2]; p2[j] = f[1]; p3[j] = f[4]; p4[j] = f[3];                \
+        p5[j] = f[6]; p6[j] = f[5]; p7[j] = f[8]; p8[j] = f[7]; p9[j] = f[10];               \
+        p10[j] = f[9]; p11[j] = f[12]; p12[j] = f[11]; p13[j] = f[14]; p14[j] = f[13];       \
+        p15[j] = f[16]; p16[j] = f[15]; p17[j] = f[18]; p18[j] = f[17];                      \
+        l_ = LBM__MIN(LBM__MIN(LBM__MIN4(f[0], f[1], f[2], f[3]), LBM__MIN4(f[4], f[5], f[6], f[7])), \
+                      LBM__MIN(LBM__MIN4(f[8], f[9], f[10], f[11]), LBM__MIN4(f[12], f[13], f[14], f[15]))); \
+        h_ = LBM__MAX(LBM__MAX(LBM__MAX4(f[0], f[1], f[2], f[3]), LBM__MAX4(f[4], f[5], f[6], f[7])), \
+                      LBM__MAX(LBM__MAX4(f[8], f[9], f[10], f[11]), LBM__MAX4(f[12], f[13], f[14], f[15]))); \
+        l_ = LBM__MIN(l_, LBM__MIN(LBM__MIN(f[16], f[17]), f[18]));                        \
+        h_ = LBM__MAX(h_, LBM__MAX(LBM__MAX(f[16], f[17]), f[18]));                        \
+        vlo[j] = LBM__MIN(vlo[j], l_);                                                       \
+        vhi[j] = LBM__MAX(vhi[j], h_);                                                       \
+    }
+#define LBM__TRIAL3_BODY(N)                                                                  \
     int j;                                                                                   \
     for (j = 0; j < (N); ++j) {                                                              \
         lbm_real f[LBM__Q3], rho, ux, uy, uz;                                                \
@@ -4644,95 +4932,142 @@ LBM_FN int lbm__cell3d(const lbm__sweep3d *w, int x, int y, int z, double *wf) {
         (void)ux;                                                                            \
         (void)uy;                                                                            \
         (void)uz;                                                                            \
-        LBM__R19(LBM__ST3)                                                                   \
         lo[j] = rho < lo[j] ? rho : lo[j];                                                   \
         nf[j] += f[0] - f[0];                                                                \
     }
-LBM_FN void lbm__run3d_block(const lbm__coll3d *LBM__RESTRICT k, LBM__S19, LBM__D19, lbm_real *LBM__RESTRICT lo,
-                             lbm_real *LBM__RESTRICT nf) {
-    LBM__RUN3_BODY(LBM__LANES3)
+LBM_FN void lbm__aa3d_block(const lbm__coll3d *LBM__RESTRICT k, LBM__P19(), lbm_real *LBM__RESTRICT vlo,
+                            lbm_real *LBM__RESTRICT vhi) {
+    LBM__AA3_BODY(LBM__LANES3)
 }
-LBM_FN void lbm__run3d_n(const lbm__coll3d *LBM__RESTRICT k, LBM__S19, LBM__D19, lbm_real *LBM__RESTRICT lo,
-                         lbm_real *LBM__RESTRICT nf, int n) {
-    LBM__RUN3_BODY(n)
+LBM_FN void lbm__aa3d_n(const lbm__coll3d *LBM__RESTRICT k, LBM__P19(), lbm_real *LBM__RESTRICT vlo,
+                        lbm_real *LBM__RESTRICT vhi, int n) {
+    LBM__AA3_BODY(n)
+}
+LBM_FN void lbm__trial3d_block(const lbm__coll3d *LBM__RESTRICT k, LBM__P19(const), lbm_real *LBM__RESTRICT lo,
+                               lbm_real *LBM__RESTRICT nf) {
+    LBM__TRIAL3_BODY(LBM__LANES3)
+}
+LBM_FN void lbm__trial3d_n(const lbm__coll3d *LBM__RESTRICT k, LBM__P19(const), lbm_real *LBM__RESTRICT lo,
+                           lbm_real *LBM__RESTRICT nf, int n) {
+    LBM__TRIAL3_BODY(n)
 }
 
-/* the cells [xa, xb) of row (y, z) through the fast kernel, and its two end cells when x
-   is periodic; a direction whose source row lies beyond a wall face at rest reads the
-   cell's own opposite population (bounce-back), and its momentum goes to wf afterwards */
-LBM_FN void lbm__run3d(const lbm__sweep3d *w, int y, int z, int xa, int xb, lbm_real *lo, lbm_real *nf, double *wf) {
+/* the directions of row (y, z) whose source row lies beyond a wall face (bounced back),
+   and where each direction's cell x is read: p[i] + (base[i] + x) */
+LBM_FN int lbm__row_places3d(const lbm__sweep3d *w, int y, int z, int *bb, lbm_real **p, size_t *base) {
     const lbm_grid3d *g = w->g;
-    const lbm_real *sa[LBM__Q3];
-    size_t base[LBM__Q3], rb = (size_t)g->nx * ((size_t)y + (size_t)g->ny * (size_t)z);
-    int i, x, bb[LBM__Q3], any = 0;
+    size_t rb = (size_t)g->nx * ((size_t)y + (size_t)g->ny * (size_t)z);
+    int i, any = 0;
     for (i = 0; i < LBM__Q3; ++i) {
         int sy = y - lbm_cy3d(i), sz = z - lbm_cz3d(i);
         bb[i] = ((sy < 0 || sy >= g->ny) && !w->per[1]) || ((sz < 0 || sz >= g->nz) && !w->per[2]);
         any |= bb[i];
         sy = sy < 0 ? sy + g->ny : sy >= g->ny ? sy - g->ny : sy;
         sz = sz < 0 ? sz + g->nz : sz >= g->nz ? sz - g->nz : sz;
-        sa[i] = bb[i] ? w->src[lbm_opposite3d(i)] : w->src[i];
-        base[i] = bb[i] ? rb : (size_t)g->nx * ((size_t)sy + (size_t)g->ny * (size_t)sz) - (size_t)(long)lbm_cx3d(i);
+        if (w->odd || bb[i]) { /* the cell's own array -i */
+            p[i] = w->p[lbm_opposite3d(i)];
+            base[i] = rb;
+        } else {
+            p[i] = w->p[i];
+            base[i] = (size_t)g->nx * ((size_t)sy + (size_t)g->ny * (size_t)sz) - (size_t)(long)lbm_cx3d(i);
+        }
     }
-#define LBM__SA3(i) sa[i] + (base[i] + (size_t)x),
-#define LBM__DA3(i) w->dst[i] + (rb + (size_t)x),
-    for (x = xa; x + LBM__LANES3 <= xb; x += LBM__LANES3)
-        lbm__run3d_block(&w->k, LBM__R19(LBM__SA3) LBM__R19(LBM__DA3) lo, nf);
-    if (x < xb) lbm__run3d_n(&w->k, LBM__R19(LBM__SA3) LBM__R19(LBM__DA3) lo, nf, xb - x);
-    if (w->per[0]) { /* the two end cells of a periodic row, one at a time, sources wrapped */
-        const lbm_real *sp[LBM__Q3];
+    return any;
+}
+
+/* the cells [xa, xb) of row (y, z) through the fast kernel, and its two end cells when x
+   is periodic (the odd step reads only a cell's own places: the whole row at once) */
+LBM_FN void lbm__run3d(const lbm__sweep3d *w, int y, int z, int xa, int xb, lbm__acc3d *a) {
+    const lbm_grid3d *g = w->g;
+    lbm_real *p[LBM__Q3];
+    size_t base[LBM__Q3];
+    int i, x, bb[LBM__Q3];
+    lbm__row_places3d(w, y, z, bb, p, base);
+    if (w->odd && w->per[0]) {
+        xa = 0;
+        xb = g->nx;
+    }
+#define LBM__PA3(i) p[i] + (base[i] + (size_t)x),
+    for (x = xa; x + LBM__LANES3 <= xb; x += LBM__LANES3) {
+        if (w->commit) lbm__aa3d_block(&w->k, LBM__R19(LBM__PA3) a->vlo, a->vhi);
+        else lbm__trial3d_block(&w->k, LBM__R19(LBM__PA3) a->lo, a->nf);
+    }
+    if (x < xb) {
+        if (w->commit) lbm__aa3d_n(&w->k, LBM__R19(LBM__PA3) a->vlo, a->vhi, xb - x);
+        else lbm__trial3d_n(&w->k, LBM__R19(LBM__PA3) a->lo, a->nf, xb - x);
+    }
+#undef LBM__PA3
+    if (w->per[0] && !w->odd) { /* the two end cells of a periodic row, sources wrapped */
+        lbm_real *sp[LBM__Q3];
+        size_t rb = (size_t)g->nx * ((size_t)y + (size_t)g->ny * (size_t)z);
         int e;
         for (e = 0; e < 2; ++e) {
             x = e ? g->nx - 1 : 0;
             for (i = 0; i < LBM__Q3; ++i) {
                 int sx = x - lbm_cx3d(i);
                 sx = sx < 0 ? sx + g->nx : sx >= g->nx ? sx - g->nx : sx;
-                sp[i] = bb[i] ? sa[i] + (rb + (size_t)x) : sa[i] + (base[i] + (size_t)(long)lbm_cx3d(i) + (size_t)sx);
+                sp[i] = bb[i] ? p[i] + (rb + (size_t)x) : p[i] + (base[i] + (size_t)(long)lbm_cx3d(i) + (size_t)sx);
             }
 #define LBM__SP3(i) sp[i],
-            lbm__run3d_n(&w->k, LBM__R19(LBM__SP3) LBM__R19(LBM__DA3) lo, nf, 1);
+            if (w->commit) lbm__aa3d_n(&w->k, LBM__R19(LBM__SP3) a->vlo, a->vhi, 1);
+            else lbm__trial3d_n(&w->k, LBM__R19(LBM__SP3) a->lo, a->nf, 1);
 #undef LBM__SP3
         }
-        xa = 0;
-        xb = g->nx;
     }
-#undef LBM__SA3
-#undef LBM__DA3
-    if (any) /* the bounced links' momentum, -c_i 2 f_-i*(x) each, direction by direction */
-        for (i = 1; i < LBM__Q3; ++i) {
-            double m = 0;
-            if (!bb[i]) continue;
-            for (x = xa; x < xb; ++x) m += (double)sa[i][rb + (size_t)x];
-            wf[0] -= 2 * lbm_cx3d(i) * m;
-            wf[1] -= 2 * lbm_cy3d(i) * m;
-            wf[2] -= 2 * lbm_cz3d(i) * m;
-        }
 }
 
-/* Row flags: 1 where every cell of row (y, z) is plain fluid; the types checked on the way
-   (LBM_ERR_BAD_CELL_TYPE, *where the cell) */
+/* Row flags (LBM__ROW3_*) and the types checked on the way (LBM_ERR_BAD_CELL_TYPE,
+   *where the cell); CHANGE where a cell's fluid-like byte of the layout differs from its
+   type */
 LBM_FN int lbm__scan3d(const lbm_grid3d *g, unsigned char *rows, long *where) {
-    size_t nr = (size_t)g->ny * (size_t)g->nz, r, x;
+    size_t nr = (size_t)g->ny * (size_t)g->nz, r, x, nx = (size_t)g->nx;
+    const unsigned char *mask = lbm__mask3d(g);
     for (r = 0; r < nr; ++r) {
-        unsigned char plain = 1;
+        const unsigned char *m = mask + r * nx;
+        unsigned char fl = LBM__ROW3_PLAIN;
+        unsigned any = 0, ch = 0;
         if (g->type) {
-            const unsigned char *t = g->type + r * (size_t)g->nx;
-            unsigned any = 0;
-            for (x = 0; x < (size_t)g->nx; ++x) any |= t[x];
-            plain = any == 0;
-            if (!plain)
-                for (x = 0; x < (size_t)g->nx; ++x)
-                    if (t[x] != LBM_FLUID) {
-                        int st = lbm__check_type3d(g, r * (size_t)g->nx + x);
-                        if (st) {
-                            *where = (long)(r * (size_t)g->nx + x);
-                            return st;
-                        }
+            const unsigned char *t = g->type + r * nx;
+            for (x = 0; x < nx; ++x) any |= t[x];
+            if (any) {
+                fl = 0;
+                for (x = 0; x < nx; ++x) {
+                    int st;
+                    ch |= (unsigned)(m[x] != (unsigned char)lbm__fluidlike3d(t[x]));
+                    if (t[x] == LBM_FLUID) continue;
+                    st = lbm__check_type3d(g, r * nx + x);
+                    if (st) {
+                        *where = (long)(r * nx + x);
+                        return st;
                     }
+                    fl |= t[x] == LBM_SOLID ? LBM__ROW3_SOLID : LBM__ROW3_PARTIAL;
+                }
+            }
         }
-        rows[r] = plain;
+        if (!any)
+            for (x = 0; x < nx; ++x) ch |= (unsigned)(m[x] ^ 1u);
+        rows[r] = (unsigned char)(fl | (ch ? LBM__ROW3_CHANGE : 0));
     }
     return LBM_OK;
+}
+
+/* Before a step: the layout brought up to the present cell types and faces (no value
+   changes; a cell that turned fluid-like widens the range with its populations) */
+LBM_FN void lbm__prescan3d(lbm_grid3d *g, const unsigned char *rows) {
+    size_t nr = (size_t)g->ny * (size_t)g->nz, r, x, nx = (size_t)g->nx;
+    unsigned char *m = lbm__mask3d(g);
+    int a;
+    for (r = 0; r < nr; ++r) {
+        if (!(rows[r] & LBM__ROW3_CHANGE)) continue;
+        for (x = 0; x < nx; ++x) {
+            size_t c = r * nx + x;
+            int fl = lbm__fluidlike3d(lbm__type3d(g, c));
+            if (fl == m[c]) continue;
+            lbm__relayout3d(g, c, fl);
+            if (fl) lbm__touch3d(g, c);
+        }
+    }
+    for (a = 0; a < 3; ++a) lbm__relayout_axis3d(g, a, g->face[2 * a].kind == LBM_FACE_PERIODIC);
 }
 
 /* face k a wall at rest (the fast kernel bounces back from it by pointer alone) */
@@ -4741,9 +5076,14 @@ LBM_FN int lbm__rest_wall3d(const lbm_grid3d *g, int k) {
     return f->kind == LBM_FACE_WALL && f->u[0] == 0 && f->u[1] == 0 && f->u[2] == 0;
 }
 
+/* face k a wall that moves */
+LBM_FN int lbm__moving_wall3d(const lbm_grid3d *g, int k) {
+    return g->face[k].kind == LBM_FACE_WALL && !lbm__rest_wall3d(g, k);
+}
+
 /* row (y, z) and its eight neighbour rows all plain, each inside the grid or beyond a
    wall face at rest */
-LBM_FN int lbm__fast_row3d(const lbm__sweep3d *w, const unsigned char *rows, int y, int z) {
+LBM_FN int lbm__fast_row3d(const lbm__sweep3d *w, int y, int z) {
     const lbm_grid3d *g = w->g;
     int dy, dz;
     if (g->nx < 3) return 0;
@@ -4760,28 +5100,151 @@ LBM_FN int lbm__fast_row3d(const lbm__sweep3d *w, const unsigned char *rows, int
                 out |= !w->per[2];
                 sz = sz < 0 ? sz + g->nz : sz - g->nz;
             }
-            if (!out && !rows[(size_t)sy + (size_t)g->ny * (size_t)sz]) return 0;
+            if (!out && !(w->rows[(size_t)sy + (size_t)g->ny * (size_t)sz] & LBM__ROW3_PLAIN)) return 0;
         }
     return 1;
 }
 
-/* the sphere forces and torques of a step that succeeded, from the state before it (the
+/* one row of a sweep: plain rows through the fast kernel (the end cells of a row on
+   non-periodic x faces by the general path), the others cell by cell */
+LBM_FN void lbm__row3d(const lbm__sweep3d *w, int y, int z, lbm__acc3d *a) {
+    int x, nx = w->g->nx;
+    if (lbm__fast_row3d(w, y, z)) {
+        if (!w->per[0]) {
+            lbm__cell3d(w, 0, y, z, a);
+            lbm__cell3d(w, nx - 1, y, z, a);
+        }
+        lbm__run3d(w, y, z, 1, nx - 1, a);
+    } else {
+        for (x = 0; x < nx; ++x) lbm__cell3d(w, x, y, z, a);
+    }
+}
+
+/* a row whose cells may bounce a population off a solid cell or a non-periodic y or z
+   face (row (y, z) or one of its eight neighbour rows holds a solid cell, or it lies on
+   such a face) */
+LBM_FN int lbm__row_links3d(const lbm__sweep3d *w, int y, int z) {
+    const lbm_grid3d *g = w->g;
+    int dy, dz;
+    if ((!w->per[1] && (y == 0 || y == g->ny - 1)) || (!w->per[2] && (z == 0 || z == g->nz - 1))) return 1;
+    for (dz = -1; dz <= 1; ++dz)
+        for (dy = -1; dy <= 1; ++dy) {
+            int sy = y + dy, sz = z + dz;
+            sy = sy < 0 ? sy + g->ny : sy >= g->ny ? sy - g->ny : sy;
+            sz = sz < 0 ? sz + g->nz : sz >= g->nz ? sz - g->nz : sz;
+            if (w->rows[(size_t)sy + (size_t)g->ny * (size_t)sz] & LBM__ROW3_SOLID) return 1;
+        }
+    return 0;
+}
+
+/* The momentum the step gives the walls (wf[0..2]) and the mass each outflow face lets
+   out (wf[3 + face]), from the state before it, summed over the cells and directions in
+   the order of a serial sweep (so the sums do not depend on the threads): the end cells
+   of fast rows and the cells of the other rows that bounce a population, then the fast
+   rows' bounced links, -c_i 2 f_-i*(x) each, direction by direction. */
+LBM_FN void lbm__links3d(const lbm__sweep3d *w, double *wf) {
+    const lbm_grid3d *g = w->g;
+    lbm_real *loc[LBM__Q3], f[LBM__Q3], *p[LBM__Q3];
+    size_t base[LBM__Q3];
+    int y, z, x, i, bb[LBM__Q3], nx = g->nx;
+    for (z = 0; z < g->nz; ++z)
+        for (y = 0; y < g->ny; ++y) {
+            size_t rb = (size_t)nx * ((size_t)y + (size_t)g->ny * (size_t)z);
+            if (lbm__fast_row3d(w, y, z)) {
+                int xa = w->per[0] ? 0 : 1, xb = w->per[0] ? nx : nx - 1;
+                if (!w->per[0]) {
+                    lbm__gather3d(w, 0, y, z, loc, f, wf);
+                    lbm__gather3d(w, nx - 1, y, z, loc, f, wf);
+                }
+                if (!lbm__row_places3d(w, y, z, bb, p, base)) continue;
+                for (i = 1; i < LBM__Q3; ++i) {
+                    const lbm_real *own = w->p[lbm_opposite3d(i)] + rb;
+                    double m = 0;
+                    if (!bb[i]) continue;
+                    for (x = xa; x < xb; ++x) m += (double)own[x];
+                    wf[0] -= 2 * lbm_cx3d(i) * m;
+                    wf[1] -= 2 * lbm_cy3d(i) * m;
+                    wf[2] -= 2 * lbm_cz3d(i) * m;
+                }
+            } else if (lbm__row_links3d(w, y, z)) {
+                for (x = 0; x < nx; ++x)
+                    if (lbm__fluidlike3d(lbm__type3d(g, rb + (size_t)x))) lbm__gather3d(w, x, y, z, loc, f, wf);
+            } else if (!w->per[0]) {
+                if (lbm__fluidlike3d(lbm__type3d(g, rb))) lbm__gather3d(w, 0, y, z, loc, f, wf);
+                if (nx > 1 && lbm__fluidlike3d(lbm__type3d(g, rb + (size_t)nx - 1)))
+                    lbm__gather3d(w, nx - 1, y, z, loc, f, wf);
+            }
+        }
+}
+
+/* The cells next to a moving wall face, tried in the order of a sweep (the only cells
+   that add terms of their own to what they gather). */
+LBM_FN void lbm__moving_pass3d(const lbm__sweep3d *w, lbm__acc3d *a) {
+    const lbm_grid3d *g = w->g;
+    int y, z, x, mx0 = lbm__moving_wall3d(g, 0), mx1 = lbm__moving_wall3d(g, 1);
+    for (z = 0; z < g->nz; ++z)
+        for (y = 0; y < g->ny; ++y) {
+            if ((y == 0 && lbm__moving_wall3d(g, 2)) || (y == g->ny - 1 && lbm__moving_wall3d(g, 3)) ||
+                (z == 0 && lbm__moving_wall3d(g, 4)) || (z == g->nz - 1 && lbm__moving_wall3d(g, 5))) {
+                for (x = 0; x < g->nx; ++x) lbm__cell3d(w, x, y, z, a);
+                continue;
+            }
+            if (mx0) lbm__cell3d(w, 0, y, z, a);
+            if (mx1 && (g->nx > 1 || !mx0)) lbm__cell3d(w, g->nx - 1, y, z, a);
+        }
+}
+
+/* 1 when no cell whose sources are all stored populations (every cell but those next to
+   a moving wall face) can fail this step, as lbm__range_safe in 2D: every population of
+   the fluid-like cells in [lo, hi], lo > 0, so a cell gathers rho >= lo > 0 and |u| <= U
+   = 3 + 2 |F| / lo, the spheres' surfaces move at most vs; with V = max(U, vs) every
+   intermediate of a collision (BGK, TRT, Guo, partially saturated) stays below Z = 1e5
+   (hi + |F|) (1 + V)^2, which must stay 1e4 times below the largest real (and, times
+   the cells and the arm, the sums of the spheres' forces and torques below the largest
+   double). */
+LBM_FN int lbm__range_safe3d(const lbm_grid3d *g) {
+    double lo = g->store.lo, hi = g->store.hi, U, V, Z, vs = 0, arm;
+    double big = sizeof(lbm_real) == sizeof(float) ? (double)FLT_MAX : DBL_MAX;
+    double F = fabs((double)g->force[0]) + fabs((double)g->force[1]) + fabs((double)g->force[2]);
+    const lbm_spheres3d *s = g->spheres;
+    int q;
+    if (!g->store.cert || !(lo > 0) || !(hi >= lo) || !(hi <= big) || !(lo * big >= 1e6)) return 0;
+    arm = (double)g->nx + (double)g->ny + (double)g->nz;
+    for (q = 0; s && q < s->n; ++q) {
+        double r = fabs((double)s->x[q]) + fabs((double)s->y[q]) + fabs((double)s->z[q]) + (double)g->nx +
+                   (double)g->ny + (double)g->nz;
+        double v = (s->vx ? fabs((double)s->vx[q]) : 0) + (s->vy ? fabs((double)s->vy[q]) : 0) +
+                   (s->vz ? fabs((double)s->vz[q]) : 0) +
+                   ((s->wx ? fabs((double)s->wx[q]) : 0) + (s->wy ? fabs((double)s->wy[q]) : 0) +
+                    (s->wz ? fabs((double)s->wz[q]) : 0)) * r;
+        if (r > arm) arm = r;
+        if (!(v <= vs)) vs = v;
+    }
+    U = 3 + 2 * F / lo;
+    V = U > vs ? U : vs;
+    if (!(V <= 1e7)) return 0;
+    Z = 1e5 * (hi + F) * (1 + V) * (1 + V);
+    return Z <= 1e-4 * big && Z * (2 + 2 * arm) * (double)lbm_cells3d(g->nx, g->ny, g->nz) <= 1e-4 * DBL_MAX;
+}
+
+/* the sphere forces and torques of a step that succeeds, from the state before it (the
    same arithmetic as the step's), summed over the cells in their order */
 LBM_FN void lbm__sphere_forces3d(const lbm__sweep3d *w) {
     const lbm_grid3d *g = w->g;
     const lbm_spheres3d *s = g->spheres;
     int q, x, y, z;
-    size_t c = 0;
     for (q = 0; q < s->n; ++q) s->fx[q] = s->fy[q] = s->fz[q] = s->tx[q] = s->ty[q] = s->tz[q] = 0;
     if (!g->type) return;
     for (z = 0; z < g->nz; ++z)
-        for (y = 0; y < g->ny; ++y)
+        for (y = 0; y < g->ny; ++y) {
+            size_t c = (size_t)g->nx * ((size_t)y + (size_t)g->ny * (size_t)z);
+            if (!(w->rows[(size_t)y + (size_t)g->ny * (size_t)z] & LBM__ROW3_PARTIAL)) continue;
             for (x = 0; x < g->nx; ++x, ++c) {
-                lbm_real f[LBM__Q3], rho;
+                lbm_real f[LBM__Q3], *loc[LBM__Q3], rho;
                 double F[3], r[3];
                 if (g->type[c] != LBM_PARTIAL) continue;
                 q = g->psm_owner[c];
-                lbm__gather3d(w, x, y, z, f, NULL);
+                lbm__gather3d(w, x, y, z, loc, f, NULL);
                 lbm__psm3d(w, x, y, z, c, f, &rho, F, r);
                 s->fx[q] += (lbm_real)F[0];
                 s->fy[q] += (lbm_real)F[1];
@@ -4790,21 +5253,25 @@ LBM_FN void lbm__sphere_forces3d(const lbm__sweep3d *w) {
                 s->ty[q] += (lbm_real)(r[2] * F[0] - r[0] * F[2]);
                 s->tz[q] += (lbm_real)(r[0] * F[1] - r[1] * F[0]);
             }
+        }
 }
 
-/* One stream-and-collide step from one population set into the other (THE 3D GAS):
-   plain-fluid rows through the fast kernel, the rest cell by cell. Fails with nothing
+/* One fused stream-and-collide step, in place (THE 3D GAS): plain-fluid rows through the
+   fast kernel, the rest cell by cell. Checks first, then tries what may fail without
+   writing (the cells next to a moving wall face when the range shows that no other cell
+   can fail, else every cell) and writes only a step that succeeds. Fails with nothing
    changed (the state, the budgets, steps, the spheres' forces): LBM_ERR_BAD_TAU,
    INVALID_ARGUMENT, NON_FINITE, BAD_EDGE (parameters, faces, spheres), BAD_CELL_TYPE
    (a type or a partial cell's sphere or fraction), UNSTABLE (a density <= 0),
    NON_FINITE (a new population or the wall force), CAPACITY (steps at LONG_MAX). */
 LBM_FN int lbm_step3d(lbm_grid3d *g) {
     lbm__sweep3d w;
+    lbm__acc3d a;
     unsigned char *rows;
-    lbm_real lo[LBM__LANES3], nf[LBM__LANES3];
+    lbm_real lo, hi;
     double wf[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0}; /* wall force, then each face's outflow */
-    long where = -1;
-    int st = lbm__check_views3d(g), i, y, z, bad = LBM_OK;
+    long where = -1, nr;
+    int st = lbm__check_views3d(g), i, bad = LBM_OK, y, z;
     if (st) return st;
     st = lbm__check_params3d(g);
     if (st) return st;
@@ -4812,50 +5279,67 @@ LBM_FN int lbm_step3d(lbm_grid3d *g) {
     rows = lbm__rows3d(g);
     st = lbm__scan3d(g, rows, &where);
     if (st) return st;
+    lbm__prescan3d(g, rows);
     w.g = g;
     w.k = lbm__coll3d_make(g);
     w.tm = (double)g->tau - 0.5;
-    for (i = 0; i < LBM__Q3; ++i) {
-        w.src[i] = lbm__pop3d(g, g->cur, i);
-        w.dst[i] = lbm__pop3d(g, 1 - g->cur, i);
-    }
+    for (i = 0; i < LBM__Q3; ++i) w.p[i] = lbm__pop3d(g, i);
     for (i = 0; i < 3; ++i) w.per[i] = g->face[2 * i].kind == LBM_FACE_PERIODIC;
-    for (i = 0; i < LBM__LANES3; ++i) {
-        lo[i] = 1;
-        nf[i] = 0;
-    }
-    for (z = 0; z < g->nz; ++z)
-        for (y = 0; y < g->ny; ++y) {
-            int x;
-            if (lbm__fast_row3d(&w, rows, y, z)) {
-                if (!w.per[0]) {
-                    st = lbm__cell3d(&w, 0, y, z, wf);
-                    if (st && !bad) bad = st;
-                    st = lbm__cell3d(&w, g->nx - 1, y, z, wf);
-                    if (st && !bad) bad = st;
-                }
-                lbm__run3d(&w, y, z, 1, g->nx - 1, lo, nf, wf);
-            } else {
-                for (x = 0; x < g->nx; ++x) {
-                    st = lbm__cell3d(&w, x, y, z, wf);
-                    if (st && !bad) bad = st;
-                }
-            }
+    w.odd = g->store.odd;
+    w.commit = 0;
+    w.rows = rows;
+    w.oq = lbm__faces3d(g);
+    for (i = 0; i < 6; ++i)
+        if (g->face[i].kind == LBM_FACE_OUTFLOW) break;
+    if (i < 6) lbm__gather_faces3d(g, w.per, lbm__faces3d(g));
+    lbm__links3d(&w, wf);
+    lbm__acc_init3d(&a);
+    if (lbm__range_safe3d(g)) {
+        lbm__moving_pass3d(&w, &a);
+        bad = a.bad;
+    } else {
+        for (z = 0; z < g->nz; ++z)
+            for (y = 0; y < g->ny; ++y) lbm__row3d(&w, y, z, &a);
+        bad = a.bad;
+        for (i = 0; i < LBM__LANES3; ++i) {
+            if (!(a.lo[i] > 0) && bad != LBM_ERR_UNSTABLE) bad = LBM_ERR_UNSTABLE;
+            if (a.nf[i] != 0 && !bad) bad = LBM_ERR_NON_FINITE;
         }
-    for (i = 0; i < LBM__LANES3; ++i) {
-        if (!(lo[i] > 0) && bad != LBM_ERR_UNSTABLE) bad = LBM_ERR_UNSTABLE;
-        if (nf[i] != 0 && !bad) bad = LBM_ERR_NON_FINITE;
     }
     if (bad) return bad;
     for (i = 0; i < 9; ++i)
         if (!lbm__finite(wf[i]) || (i >= 3 && !lbm__finite(g->outflow[i - 3] + wf[i]))) return LBM_ERR_NON_FINITE;
     if (g->spheres && g->spheres->n > 0) lbm__sphere_forces3d(&w);
+    /* the step succeeds: write it, rows shared among the threads */
+    w.commit = 1;
+    lo = (lbm_real)HUGE_VAL;
+    hi = -(lbm_real)HUGE_VAL;
+    nr = (long)g->ny * (long)g->nz;
+    LBM__OMP(omp parallel)
+    {
+        lbm__acc3d t;
+        long r;
+        int j;
+        lbm__acc_init3d(&t);
+        LBM__OMP(omp for schedule(static))
+        for (r = 0; r < nr; ++r) lbm__row3d(&w, (int)(r % g->ny), (int)(r / g->ny), &t);
+        LBM__OMP(omp critical(lbm__range3d))
+        {
+            for (j = 0; j < LBM__LANES3; ++j) {
+                if (t.vlo[j] < lo) lo = t.vlo[j];
+                if (t.vhi[j] > hi) hi = t.vhi[j];
+            }
+        }
+    }
     for (i = 0; i < 6; ++i) g->outflow[i] += wf[3 + i];
     g->wall_force[0] = wf[0];
     g->wall_force[1] = wf[1];
     g->wall_force[2] = wf[2];
-    g->cur = 1 - g->cur;
     g->steps++;
+    g->store.odd = !g->store.odd;
+    g->store.cert = 1;
+    g->store.lo = (double)lo;
+    g->store.hi = (double)hi;
     return LBM_OK;
 }
 
@@ -4909,51 +5393,71 @@ LBM_FN int lbm__spheres_ok3d(const lbm_spheres3d *s) {
 /* Spheres -> LBM_PARTIAL cells: every LBM_PARTIAL cell of type is set back to
    LBM_FLUID (frac 0, owner -1 everywhere), then each fluid cell a sphere covers in part
    or in full gets the covered fraction of its unit cube (lbm__cube_fraction3d; where two
-   spheres meet a cell, the larger fraction and its sphere), type LBM_PARTIAL, and the
-   grid takes type, frac, owner and s (g->type, g->psm_frac, g->psm_owner, g->spheres).
-   Periodic axes wrap (nearest image), wall faces clip. Nothing is written on failure
-   (INVALID_ARGUMENT: a NULL array or grid, a radius < 0; NON_FINITE; WORK_SIZE). */
+   spheres meet a cell, the larger fraction and its sphere, the first on a tie), type
+   LBM_PARTIAL, and the grid takes type, frac, owner and s (g->type, g->psm_frac,
+   g->psm_owner, g->spheres). Periodic axes wrap (nearest image), wall faces clip.
+   Nothing is written on failure (INVALID_ARGUMENT: a NULL array or grid, a radius < 0;
+   NON_FINITE; WORK_SIZE). With OpenMP the layers of z are cut into bands, each cleared
+   and marked by one thread, every band taking the spheres in their order (so a cell
+   sees the same spheres in the same order for any number of threads). The types it
+   changes are fluid-like before and after: the layout of the populations stays. */
 LBM_FN int lbm_psm_map3d(lbm_grid3d *g, const lbm_spheres3d *s, unsigned char *type, lbm_real *frac, int *owner) {
-    size_t n, c;
-    int st = lbm__check_views3d(g), q;
+    int st = lbm__check_views3d(g), b, nb = 1;
     if (st) return st;
     if (!type || !frac || !owner) return LBM_ERR_INVALID_ARGUMENT;
     st = lbm__spheres_ok3d(s);
     if (st) return st;
-    n = lbm_cells3d(g->nx, g->ny, g->nz);
-    for (c = 0; c < n; ++c) {
-        if (type[c] == LBM_PARTIAL) type[c] = LBM_FLUID;
-        frac[c] = 0;
-        owner[c] = -1;
-    }
-    for (q = 0; q < s->n; ++q) {
-        double X[3], R = (double)s->r[q];
-        int lo[3], hi[3], nn[3], per[3], a, i, j, k;
-        X[0] = (double)s->x[q];
-        X[1] = (double)s->y[q];
-        X[2] = (double)s->z[q];
-        nn[0] = g->nx;
-        nn[1] = g->ny;
-        nn[2] = g->nz;
-        for (a = 0; a < 3; ++a) {
-            per[a] = g->face[2 * a].kind == LBM_FACE_PERIODIC;
-            if (per[a]) X[a] = lbm__wrap(X[a], nn[a]);
-            if (!lbm__cell_range(X[a], R, nn[a], per[a], &lo[a], &hi[a])) { lo[a] = 1; hi[a] = 0; }
+#if defined(_OPENMP)
+    nb = omp_get_max_threads(); /* a band per thread, each looking at every sphere */
+    if (nb > g->nz) nb = g->nz;
+    if (nb < 1) nb = 1;
+#endif
+    LBM__OMP(omp parallel for schedule(static))
+    for (b = 0; b < nb; ++b) {
+        size_t c, c0, c1, layer = (size_t)g->nx * (size_t)g->ny;
+        int z0, z1, q;
+        lbm__band(g->nz, b, nb, &z0, &z1);
+        c0 = layer * (size_t)z0;
+        c1 = layer * (size_t)z1;
+        for (c = c0; c < c1; ++c) {
+            if (type[c] == LBM_PARTIAL) type[c] = LBM_FLUID;
+            frac[c] = 0;
+            owner[c] = -1;
         }
-        for (k = lo[2]; k <= hi[2]; ++k)
-            for (j = lo[1]; j <= hi[1]; ++j)
-                for (i = lo[0]; i <= hi[0]; ++i) {
-                    int ci = ((i % nn[0]) + nn[0]) % nn[0], cj = ((j % nn[1]) + nn[1]) % nn[1],
-                        ck = ((k % nn[2]) + nn[2]) % nn[2];
-                    double e;
-                    c = (size_t)ci + (size_t)nn[0] * ((size_t)cj + (size_t)nn[1] * (size_t)ck);
-                    if (type[c] != LBM_FLUID && type[c] != LBM_PARTIAL) continue;
-                    e = lbm__cube_fraction3d(i - X[0], j - X[1], k - X[2], R);
-                    if (!(e > 0) || !(e > (double)frac[c])) continue;
-                    type[c] = LBM_PARTIAL;
-                    frac[c] = (lbm_real)e;
-                    owner[c] = q;
+        for (q = 0; q < s->n; ++q) {
+            double X[3], R = (double)s->r[q];
+            int lo[3], hi[3], nn[3], per[3], a, i, j, k;
+            X[0] = (double)s->x[q];
+            X[1] = (double)s->y[q];
+            X[2] = (double)s->z[q];
+            nn[0] = g->nx;
+            nn[1] = g->ny;
+            nn[2] = g->nz;
+            for (a = 0; a < 3; ++a) {
+                per[a] = g->face[2 * a].kind == LBM_FACE_PERIODIC;
+                if (per[a]) X[a] = lbm__wrap(X[a], nn[a]);
+                if (!lbm__cell_range(X[a], R, nn[a], per[a], &lo[a], &hi[a])) {
+                    lo[a] = 1;
+                    hi[a] = 0;
                 }
+            }
+            for (k = lo[2]; k <= hi[2]; ++k) {
+                int ck = ((k % nn[2]) + nn[2]) % nn[2];
+                if (ck < z0 || ck >= z1) continue;
+                for (j = lo[1]; j <= hi[1]; ++j)
+                    for (i = lo[0]; i <= hi[0]; ++i) {
+                        int ci = ((i % nn[0]) + nn[0]) % nn[0], cj = ((j % nn[1]) + nn[1]) % nn[1];
+                        double e;
+                        c = (size_t)ci + (size_t)nn[0] * ((size_t)cj + (size_t)nn[1] * (size_t)ck);
+                        if (type[c] != LBM_FLUID && type[c] != LBM_PARTIAL) continue;
+                        e = lbm__cube_fraction3d(i - X[0], j - X[1], k - X[2], R);
+                        if (!(e > 0) || !(e > (double)frac[c])) continue;
+                        type[c] = LBM_PARTIAL;
+                        frac[c] = (lbm_real)e;
+                        owner[c] = q;
+                    }
+            }
+        }
     }
     g->type = type;
     g->psm_frac = frac;
@@ -4987,10 +5491,11 @@ LBM_FN int lbm_add_mass3d(lbm_grid3d *g, int n, const long *cell, const lbm_real
         size_t c = (size_t)cell[k];
         for (i = 1; i < LBM__Q3; ++i) {
             lbm_real a = lbm_weight3d(i) * dm[k];
-            lbm__pop3d(g, g->cur, i)[c] += a;
+            *lbm__at3d(g, c, i) += a;
             rest -= a;
         }
-        lbm__pop3d(g, g->cur, 0)[c] += rest;
+        *lbm__at3d(g, c, 0) += rest;
+        lbm__touch3d(g, c);
     }
     g->added += sum;
     return LBM_OK;
@@ -4999,20 +5504,19 @@ LBM_FN int lbm_add_mass3d(lbm_grid3d *g, int n, const long *cell, const lbm_real
 /* rho, ux, uy, uz per cell (any may be NULL). Fluid-like cells: rho = sum f, rho u =
    sum c f - F/2 (f post-collision); solid cells: 0. */
 LBM_FN int lbm_moments3d(const lbm_grid3d *g, lbm_real *rho, lbm_real *ux, lbm_real *uy, lbm_real *uz) {
-    const lbm_real *p[LBM__Q3];
     size_t n, c;
     int i, st = lbm__check_views3d(g);
     if (st) return st;
     n = lbm_cells3d(g->nx, g->ny, g->nz);
-    for (i = 0; i < LBM__Q3; ++i) p[i] = lbm__pop3d(g, g->cur, i);
     for (c = 0; c < n; ++c) {
-        lbm_real r = 0, j[3] = {0, 0, 0};
+        lbm_real r = 0, j[3] = {0, 0, 0}, f[LBM__Q3];
         if (lbm__fluidlike3d(lbm__type3d(g, c))) {
+            lbm__pops3d(g, c, f);
             for (i = 0; i < LBM__Q3; ++i) {
-                r += p[i][c];
-                j[0] += (lbm_real)lbm_cx3d(i) * p[i][c];
-                j[1] += (lbm_real)lbm_cy3d(i) * p[i][c];
-                j[2] += (lbm_real)lbm_cz3d(i) * p[i][c];
+                r += f[i];
+                j[0] += (lbm_real)lbm_cx3d(i) * f[i];
+                j[1] += (lbm_real)lbm_cy3d(i) * f[i];
+                j[2] += (lbm_real)lbm_cz3d(i) * f[i];
             }
             for (i = 0; i < 3; ++i) j[i] = (j[i] - (lbm_real)0.5 * g->force[i]) / r;
         }
@@ -5027,7 +5531,6 @@ LBM_FN int lbm_moments3d(const lbm_grid3d *g, lbm_real *rho, lbm_real *ux, lbm_r
 /* lbm_get_stats for a 3D grid: the mass (compensated sum over the fluid-like cells), the
    density range, max |u|, Mach, tau and nu. On failure *s is zeroed. */
 LBM_FN int lbm_get_stats3d(const lbm_grid3d *g, lbm_stats *s) {
-    const lbm_real *p[LBM__Q3];
     size_t n, c;
     int i, st = lbm__check_views3d(g);
     double u2max = 0, comp = 0;
@@ -5037,12 +5540,13 @@ LBM_FN int lbm_get_stats3d(const lbm_grid3d *g, lbm_stats *s) {
     s->rho_min = HUGE_VAL;
     s->rho_max = -HUGE_VAL;
     n = lbm_cells3d(g->nx, g->ny, g->nz);
-    for (i = 0; i < LBM__Q3; ++i) p[i] = lbm__pop3d(g, g->cur, i);
     for (c = 0; c < n; ++c) {
         double r = 0, j[3] = {0, 0, 0}, u2 = 0;
+        lbm_real f[LBM__Q3];
         if (!lbm__fluidlike3d(lbm__type3d(g, c))) continue;
+        lbm__pops3d(g, c, f);
         for (i = 0; i < LBM__Q3; ++i) {
-            double fi = (double)p[i][c];
+            double fi = (double)f[i];
             r += fi;
             j[0] += lbm_cx3d(i) * fi;
             j[1] += lbm_cy3d(i) * fi;
@@ -5083,12 +5587,13 @@ LBM_FN int lbm_get_stats3d(const lbm_grid3d *g, lbm_stats *s) {
 #undef LBM__COLL3_Q
 #undef LBM__COLLIDE3
 #undef LBM__LANES3
-#undef LBM__S19
-#undef LBM__D19
+#undef LBM__P19
 #undef LBM__R19
 #undef LBM__LD3
-#undef LBM__ST3
-#undef LBM__RUN3_BODY
+#undef LBM__MIN4
+#undef LBM__MAX4
+#undef LBM__AA3_BODY
+#undef LBM__TRIAL3_BODY
 
 /* internal macros end here */
 #undef LBM__STATUS_LIST

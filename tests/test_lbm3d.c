@@ -25,6 +25,8 @@
                      feels no force
    sphere_spin       a spinning sphere's torque against Stokes' 8 pi mu a^3 w
    duct_light        the float build's duct (N = 16 alone)
+   test_inplace3d    the in-place step against the two-set step it replaced, bit for bit,
+                     on scenes that use every feature (tests/lbm_inplace3d.h)
    Build: make test (or gcc -std=c99 -O2 -I. tests/test_lbm3d.c -lm). */
 #include <stdint.h>
 #include <stdio.h>
@@ -33,6 +35,7 @@
 
 #include "lbm.h"
 #include "check.h"
+#include "lbm_inplace3d.h"
 
 /* the round-off checks' scale: 1 in double, 1e7 in float (tests/test_lbm3d_float.c) */
 #define T3_EPS (sizeof(lbm_real) == sizeof(float) ? 1e7 : 1.0)
@@ -845,6 +848,7 @@ static void periodic_images(void) {
 
 int main(void) {
     RUN(lattice);
+    RUN(test_inplace3d);
     RUN(bad_inputs);
     RUN(couette);
     RUN(fast_general);

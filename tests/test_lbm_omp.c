@@ -1,4 +1,5 @@
-/* test_lbm_omp.c - lbm.h built with -fopenmp: the scenes of tests/lbm_inplace.h, one
+/* test_lbm_omp.c - lbm.h built with -fopenmp: the scenes of tests/lbm_inplace.h and
+   tests/lbm_inplace3d.h, one
    copy of each stepped with 1 thread, the other with 2, both against the two-grid
    step, bit for bit (so 1 and 2 threads give the same bits).
    Build: gcc -std=c99 -Wall -Wextra -Wpedantic -O2 -fopenmp -I. tests/test_lbm_omp.c -lm */
@@ -9,11 +10,13 @@
 #include "lbm.h"
 #include "check.h"
 #include "lbm_inplace.h"
+#include "lbm_inplace3d.h"
 
 int main(void) {
 #ifndef _OPENMP
     printf("test_lbm_omp: built without -fopenmp, the two copies share one thread\n");
 #endif
     RUN(test_inplace);
+    RUN(test_inplace3d);
     return check_summary();
 }
