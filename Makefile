@@ -147,6 +147,10 @@ $(BUILD)/bench_lbm: bench/bench_lbm.c lbm.h $(BENCH_UTIL) | $(BUILD)
 # D3Q19 (lbm_step3d): the fast kernel, the walls' rows and the general path.
 $(BUILD)/bench_lbm3d: bench/bench_lbm3d.c lbm.h $(BENCH_UTIL) | $(BUILD)
 	$(CC) $(CFLAGS) -I. bench/bench_lbm3d.c -o $@ $(LDFLAGS) $(LDLIBS)
+$(BUILD)/bench_lbm3d_native: bench/bench_lbm3d.c lbm.h $(BENCH_UTIL) | $(BUILD)
+	$(CC) $(CFLAGS) -O3 -march=native -I. -DBENCH_LBM3D_TAG='"_native"' bench/bench_lbm3d.c -o $@ $(LDFLAGS) $(LDLIBS)
+$(BUILD)/bench_lbm3d_native_float: bench/bench_lbm3d.c lbm.h $(BENCH_UTIL) | $(BUILD)
+	$(CC) $(CFLAGS) -O3 -march=native -I. -DLBM_REAL=float -DBENCH_LBM3D_TAG='"_native"' bench/bench_lbm3d.c -o $@ $(LDFLAGS) $(LDLIBS)
 
 $(BUILD)/bench_lbm_float: bench/bench_lbm.c lbm.h $(BENCH_UTIL) | $(BUILD)
 	$(CC) $(CFLAGS) -I. -DLBM_REAL=float bench/bench_lbm.c -o $@ $(LDFLAGS) $(LDLIBS)

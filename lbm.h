@@ -4661,6 +4661,7 @@ typedef struct lbm__sweep3d {
     lbm_real *p[LBM__Q3];
     const lbm_real *oq;
     const unsigned char *rows;
+    long off[LBM__Q3];            /* c_i as a cell offset, cx + nx (cy + ny cz) */
     int per[3], odd, commit;
     double tm;                    /* tau - 1/2 */
 } lbm__sweep3d;
@@ -4753,6 +4754,34 @@ LBM_FN void lbm__gather3d(const lbm__sweep3d *w, int x, int y, int z, lbm_real *
     int i;
     loc[0] = w->p[0] + c;
     f[0] = *loc[0];
+    if (x > 0 && x < g->nx - 1 && y > 0 && y < g->ny - 1 && z > 0 && z < g->nz - 1) {
+        /* no face in reach: the sources at plain offsets; in the odd step every
+           population, streamed or bounced back, is in the cell's own places */
+        if (w->odd && !acc) {
+            for (i = 1; i < LBM__Q3; ++i) {
+                loc[i] = w->p[lbm_opposite3d(i)] + c;
+                f[i] = *loc[i];
+            }
+            return;
+        }
+        for (i = 1; i < LBM__Q3; ++i) {
+            size_t sc = c - (size_t)w->off[i];
+            loc[i] = w->p[lbm_opposite3d(i)] + c;
+            if (lbm__fluidlike3d(lbm__type3d(g, sc))) {
+                if (!w->odd) loc[i] = w->p[i] + sc;
+                f[i] = *loc[i];
+                continue;
+            }
+            f[i] = *loc[i];
+            if (acc) {
+                double m = (double)f[i] + (double)f[i];
+                acc[0] -= lbm_cx3d(i) * m;
+                acc[1] -= lbm_cy3d(i) * m;
+                acc[2] -= lbm_cz3d(i) * m;
+            }
+        }
+        return;
+    }
     for (i = 1; i < LBM__Q3; ++i) {
         int cx = lbm_cx3d(i), cy = lbm_cy3d(i), cz = lbm_cz3d(i), s[3], n[3], a, face = -1, out = 0, kind;
         lbm_real *own = w->p[lbm_opposite3d(i)] + c, back;
@@ -4975,6 +5004,22 @@ LBM_FN int lbm__row_places3d(const lbm__sweep3d *w, int y, int z, int *bb, lbm_r
     return any;
 }
 
+/* the cells [xa, xb) of a row through the fast kernel, direction i of cell x read and
+   written at p[i] + (base[i] + x) */
+LBM_FN void lbm__span3d(const lbm__sweep3d *w, lbm_real *const *p, const size_t *base, int xa, int xb, lbm__acc3d *a) {
+    int x;
+#define LBM__PA3(i) p[i] + (base[i] + (size_t)x),
+    for (x = xa; x + LBM__LANES3 <= xb; x += LBM__LANES3) {
+        if (w->commit) lbm__aa3d_block(&w->k, LBM__R19(LBM__PA3) a->vlo, a->vhi);
+        else lbm__trial3d_block(&w->k, LBM__R19(LBM__PA3) a->lo, a->nf);
+    }
+    if (x < xb) {
+        if (w->commit) lbm__aa3d_n(&w->k, LBM__R19(LBM__PA3) a->vlo, a->vhi, xb - x);
+        else lbm__trial3d_n(&w->k, LBM__R19(LBM__PA3) a->lo, a->nf, xb - x);
+    }
+#undef LBM__PA3
+}
+
 /* the cells [xa, xb) of row (y, z) through the fast kernel, and its two end cells when x
    is periodic (the odd step reads only a cell's own places: the whole row at once) */
 LBM_FN void lbm__run3d(const lbm__sweep3d *w, int y, int z, int xa, int xb, lbm__acc3d *a) {
@@ -4987,16 +5032,7 @@ LBM_FN void lbm__run3d(const lbm__sweep3d *w, int y, int z, int xa, int xb, lbm_
         xa = 0;
         xb = g->nx;
     }
-#define LBM__PA3(i) p[i] + (base[i] + (size_t)x),
-    for (x = xa; x + LBM__LANES3 <= xb; x += LBM__LANES3) {
-        if (w->commit) lbm__aa3d_block(&w->k, LBM__R19(LBM__PA3) a->vlo, a->vhi);
-        else lbm__trial3d_block(&w->k, LBM__R19(LBM__PA3) a->lo, a->nf);
-    }
-    if (x < xb) {
-        if (w->commit) lbm__aa3d_n(&w->k, LBM__R19(LBM__PA3) a->vlo, a->vhi, xb - x);
-        else lbm__trial3d_n(&w->k, LBM__R19(LBM__PA3) a->lo, a->nf, xb - x);
-    }
-#undef LBM__PA3
+    lbm__span3d(w, p, base, xa, xb, a);
     if (w->per[0] && !w->odd) { /* the two end cells of a periodic row, sources wrapped */
         lbm_real *sp[LBM__Q3];
         size_t rb = (size_t)g->nx * ((size_t)y + (size_t)g->ny * (size_t)z);
@@ -5105,6 +5141,72 @@ LBM_FN int lbm__fast_row3d(const lbm__sweep3d *w, int y, int z) {
     return 1;
 }
 
+/* a row whose plain fluid cells may take the fast kernel in runs (lbm__runs3d): types
+   given, not on a non-periodic y or z face, at least 3 cells long */
+LBM_FN int lbm__runs_ok3d(const lbm__sweep3d *w, int y, int z) {
+    const lbm_grid3d *g = w->g;
+    if (!g->type || g->nx < 3) return 0;
+    return (w->per[1] || (y > 0 && y < g->ny - 1)) && (w->per[2] || (z > 0 && z < g->nz - 1));
+}
+
+/* 1 where all nine rows t[0..8] hold a fluid-like cell at x */
+LBM_FN unsigned lbm__open_col3d(const unsigned char *const *t, int x) {
+    unsigned s = 1;
+    int k;
+    for (k = 0; k < 9; ++k) s &= (unsigned)lbm__fluidlike3d(t[k][x]);
+    return s;
+}
+
+/* A row that is not plain (lbm__runs_ok3d): its LBM_FLUID cells in runs through the fast
+   kernel where their reads need no test (the odd step: every cell off the x faces, or
+   on them when x is periodic, reads its own places; the even step: the cells whose 26
+   neighbours are all fluid-like), the others by the general path. The same arithmetic
+   as the general path (bitwise the same numbers, THE 3D GAS). */
+LBM_FN void lbm__runs3d(const lbm__sweep3d *w, int y, int z, lbm__acc3d *a) {
+    const lbm_grid3d *g = w->g;
+    const unsigned char *t[9], *t0;
+    lbm_real *p[LBM__Q3];
+    size_t base[LBM__Q3], rb = (size_t)g->nx * ((size_t)y + (size_t)g->ny * (size_t)z);
+    unsigned cm = 0, c0 = 0, cp = 0;
+    int bb[LBM__Q3], k = 0, dy, dz, x, nx = g->nx, xa = 1, xb = nx - 1;
+    for (dz = -1; dz <= 1; ++dz)
+        for (dy = -1; dy <= 1; ++dy) {
+            int sy = y + dy, sz = z + dz;
+            sy = sy < 0 ? sy + g->ny : sy >= g->ny ? sy - g->ny : sy;
+            sz = sz < 0 ? sz + g->nz : sz >= g->nz ? sz - g->nz : sz;
+            t[k++] = g->type + (size_t)nx * ((size_t)sy + (size_t)g->ny * (size_t)sz);
+        }
+    t0 = g->type + rb;
+    lbm__row_places3d(w, y, z, bb, p, base);
+    if (w->odd && w->per[0]) {
+        xa = 0;
+        xb = nx;
+    }
+    for (x = 0; x < xa; ++x) lbm__cell3d(w, x, y, z, a);
+    if (!w->odd) {
+        cm = lbm__open_col3d(t, xa - 1);
+        c0 = lbm__open_col3d(t, xa);
+    }
+    x = xa;
+    while (x < xb) {
+        int xs = x;
+        for (; x < xb; ++x) { /* a run */
+            if (!w->odd) cp = lbm__open_col3d(t, x + 1);
+            if (t0[x] != LBM_FLUID || (!w->odd && !(cm && c0 && cp))) break;
+            cm = c0;
+            c0 = cp;
+        }
+        if (x > xs) lbm__span3d(w, p, base, xs, x, a);
+        if (x < xb) { /* a cell of the general path */
+            lbm__cell3d(w, x, y, z, a);
+            cm = c0;
+            c0 = cp;
+            ++x;
+        }
+    }
+    for (x = xb; x < nx; ++x) lbm__cell3d(w, x, y, z, a);
+}
+
 /* one row of a sweep: plain rows through the fast kernel (the end cells of a row on
    non-periodic x faces by the general path), the others cell by cell */
 LBM_FN void lbm__row3d(const lbm__sweep3d *w, int y, int z, lbm__acc3d *a) {
@@ -5115,8 +5217,10 @@ LBM_FN void lbm__row3d(const lbm__sweep3d *w, int y, int z, lbm__acc3d *a) {
             lbm__cell3d(w, nx - 1, y, z, a);
         }
         lbm__run3d(w, y, z, 1, nx - 1, a);
-    } else {
+    } else if (!w->commit || !lbm__runs_ok3d(w, y, z)) {
         for (x = 0; x < nx; ++x) lbm__cell3d(w, x, y, z, a);
+    } else {
+        lbm__runs3d(w, y, z, a);
     }
 }
 
@@ -5135,6 +5239,14 @@ LBM_FN int lbm__row_links3d(const lbm__sweep3d *w, int y, int z) {
             if (w->rows[(size_t)sy + (size_t)g->ny * (size_t)sz] & LBM__ROW3_SOLID) return 1;
         }
     return 0;
+}
+
+/* 1 where one of the nine rows t[0..8] holds a solid cell at x (none without types) */
+LBM_FN unsigned lbm__solid_col3d(const unsigned char *const *t, int x) {
+    unsigned s = 0;
+    int k;
+    for (k = 0; t[0] && k < 9; ++k) s |= t[k][x] == LBM_SOLID;
+    return s;
 }
 
 /* The momentum the step gives the walls (wf[0..2]) and the mass each outflow face lets
@@ -5167,8 +5279,29 @@ LBM_FN void lbm__links3d(const lbm__sweep3d *w, double *wf) {
                     wf[2] -= 2 * lbm_cz3d(i) * m;
                 }
             } else if (lbm__row_links3d(w, y, z)) {
-                for (x = 0; x < nx; ++x)
-                    if (lbm__fluidlike3d(lbm__type3d(g, rb + (size_t)x))) lbm__gather3d(w, x, y, z, loc, f, wf);
+                /* only the cells with a solid cell among the 27 around them or on a face
+                   bounce (the others add nothing): a column's flag over the nine rows */
+                const unsigned char *t[9];
+                unsigned cm, c0, cp;
+                int k = 0, dy, dz, edge = (!w->per[1] && (y == 0 || y == g->ny - 1)) ||
+                                          (!w->per[2] && (z == 0 || z == g->nz - 1));
+                for (dz = -1; dz <= 1; ++dz)
+                    for (dy = -1; dy <= 1; ++dy) {
+                        int sy = y + dy, sz = z + dz;
+                        sy = sy < 0 ? sy + g->ny : sy >= g->ny ? sy - g->ny : sy;
+                        sz = sz < 0 ? sz + g->nz : sz >= g->nz ? sz - g->nz : sz;
+                        t[k++] = g->type ? g->type + (size_t)nx * ((size_t)sy + (size_t)g->ny * (size_t)sz) : NULL;
+                    }
+                cm = lbm__solid_col3d(t, nx - 1);
+                c0 = lbm__solid_col3d(t, 0);
+                for (x = 0; x < nx; ++x) {
+                    cp = lbm__solid_col3d(t, x + 1 < nx ? x + 1 : 0);
+                    if ((edge || cm || c0 || cp || (!w->per[0] && (x == 0 || x == nx - 1))) &&
+                        lbm__fluidlike3d(lbm__type3d(g, rb + (size_t)x)))
+                        lbm__gather3d(w, x, y, z, loc, f, wf);
+                    cm = c0;
+                    c0 = cp;
+                }
             } else if (!w->per[0]) {
                 if (lbm__fluidlike3d(lbm__type3d(g, rb))) lbm__gather3d(w, 0, y, z, loc, f, wf);
                 if (nx > 1 && lbm__fluidlike3d(lbm__type3d(g, rb + (size_t)nx - 1)))
@@ -5283,7 +5416,10 @@ LBM_FN int lbm_step3d(lbm_grid3d *g) {
     w.g = g;
     w.k = lbm__coll3d_make(g);
     w.tm = (double)g->tau - 0.5;
-    for (i = 0; i < LBM__Q3; ++i) w.p[i] = lbm__pop3d(g, i);
+    for (i = 0; i < LBM__Q3; ++i) {
+        w.p[i] = lbm__pop3d(g, i);
+        w.off[i] = lbm_cx3d(i) + (long)g->nx * (lbm_cy3d(i) + (long)g->ny * lbm_cz3d(i));
+    }
     for (i = 0; i < 3; ++i) w.per[i] = g->face[2 * i].kind == LBM_FACE_PERIODIC;
     w.odd = g->store.odd;
     w.commit = 0;

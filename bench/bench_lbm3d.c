@@ -12,9 +12,11 @@
                 takes the general, per-direction path (what the fast kernel saves)
    each with BGK, and the periodic box also with TRT and a body force.
    Bytes counted per update: the 19 populations read and the 19 written, 38 reals =
-   304 B (double), 152 B (float); the stores go to the second population set, so the
-   hardware also reads the 19 written lines first (write-allocate, not counted, as the
-   yardstick's copy does not count it).
+   304 B (double), 152 B (float). The step streams in place (THE 3D GAS: one population
+   set, each update writes the 19 places it read), so the stores hit lines already in
+   the cache: no write-allocate, and these counted bytes are what the memory moves. The
+   yardstick's copy (a[i] = b[i] + z, 16 B per element counted) pays a write-allocate
+   the count leaves out, so a kernel without one can pass 100 %.
    LINES (TYPE = double or float)
      bench: lbm3d_periodic_bgk_TYPE, lbm3d_periodic_trt_forced_TYPE, lbm3d_duct_bgk_TYPE,
             lbm3d_general_bgk_TYPE                                MLUPS
@@ -23,7 +25,8 @@
 
    BUILD AND RUN (from the repository root)
      cc -std=c99 -O2 -I. bench/bench_lbm3d.c -o bench_lbm3d -lm
-     ./bench_lbm3d [--quick] [--size N] [--cpu-time]   (make build/bench_lbm3d; -DLBM_REAL=float: float) */
+     ./bench_lbm3d [--quick] [--size N] [--cpu-time]   (make build/bench_lbm3d; -DLBM_REAL=float: float;
+     -O3 -march=native: make build/bench_lbm3d_native, build/bench_lbm3d_native_float) */
 #define _POSIX_C_SOURCE 200809L
 #include <math.h>
 #include <stdio.h>
@@ -35,6 +38,9 @@
 #include "lbm.h"
 
 #define REPEATS 5
+#ifndef BENCH_LBM3D_TAG
+#define BENCH_LBM3D_TAG "" /* "_native": the lines of the -march=native build */
+#endif
 
 static void *xmalloc(size_t n) {
     void *p = malloc(n ? n : 1);
@@ -100,7 +106,7 @@ int main(int argc, char **argv) {
     if (N < 8) N = 8;
     reps = quick ? 3 : REPEATS;
     steps = (int)(2.0e6 / ((double)N * N * N)) + 1;
-    snprintf(tag, sizeof tag, "lbm3d_%s", type);
+    snprintf(tag, sizeof tag, "lbm3d%s_%s", BENCH_LBM3D_TAG, type);
     bu_begin(tag);
     if (!bu_yardstick()->ok) return 1;
     printf("# %s: grid %d^3, %d steps per repeat, medians of %d; %.0f B per update counted\n", tag, N, steps, reps,
@@ -115,13 +121,13 @@ int main(int argc, char **argv) {
             fprintf(stderr, "bench_lbm3d: %s\n", lbm_status_message(st));
             return 1;
         }
-        printf("# lbm3d_%s_%s: %.4g ms per step, median (%.4g..%.4g)\n", name, type, t.median * 1e3, t.min * 1e3,
-               t.max * 1e3);
-        bu_report(mlups, "MLUPS", BU_NO_ROOFLINE, "lbm3d_%s_%s", name, type);
-        bu_report(gbs, "GB/s", bu_roofline(gbs), "lbm3d_%s_%s_bw", name, type);
+        printf("# lbm3d%s_%s_%s: %.4g ms per step, median (%.4g..%.4g)\n", BENCH_LBM3D_TAG, name, type, t.median * 1e3,
+               t.min * 1e3, t.max * 1e3);
+        bu_report(mlups, "MLUPS", BU_NO_ROOFLINE, "lbm3d%s_%s_%s", BENCH_LBM3D_TAG, name, type);
+        bu_report(gbs, "GB/s", bu_roofline(gbs), "lbm3d%s_%s_%s_bw", BENCH_LBM3D_TAG, name, type);
     }
     bu_report((double)lbm_work_bytes3d(N, N, N) / (double)lbm_cells3d(N, N, N), "B/cell", BU_NO_ROOFLINE,
-              "lbm3d_memory_%s", type);
+              "lbm3d%s_memory_%s", BENCH_LBM3D_TAG, type);
     bu_end();
     return 0;
 }
