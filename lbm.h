@@ -60,7 +60,7 @@
                                               the lattice (c_i, -i, w_i, f_i^eq)
    In 3D (D3Q19; the same order, the same statuses, lbm_stats and lbm_status_message):
      lbm_cells3d(nx, ny, nz)                  cells of a grid (0: invalid size)
-     lbm_work_bytes3d(nx, ny, nz)             bytes of the work block (two population sets)
+     lbm_work_bytes3d(nx, ny, nz)             bytes of the work block (one population set, in place)
      g = lbm_default_grid3d()                 a cleared grid (BGK, tau 1, every face periodic)
      s = lbm_default_spheres3d()              a cleared sphere view
      g.work = block; g.work_bytes = its size; lbm_attach3d(&g, nx, ny, nz, type)
@@ -572,34 +572,67 @@
        w_0 = 1/3, w_1..6 = 1/18, w_7..18 = 1/36.
    The rest population takes minus the sum of the other eighteen's changes,
    so a collision conserves mass to the rounding of the additions.
-   Storage: two sets of 19 arrays (struct of arrays, cell c = x + nx (y + ny
-   z)), each array followed by LBM__PAD3 = 64 bytes so that the 38 streams of
-   a step fall on different offsets of a 4 KiB page; the state is the
-   post-collision f_i of the last step in set g.cur, a step pulls f_i(x - c_i)
-   from it, collides and writes the other set, and swaps only when it
-   succeeded (so a failed step changes nothing, without a trial pass). Work
-   block: 2 x 19 reals per cell and a byte per row of x: 304 bytes per cell
-   in double, 152 in float. A cell update reads 19 reals and writes 19:
-   304 bytes counted in double (152 in float), plus the 152 a write-allocating
-   store reads first (the in-place AA layout of the 2D half moves 19 reals
-   less; not in 3D yet).
+   Storage: one set of 19 arrays (struct of arrays, cell c = x + nx (y + ny
+   z)), each followed by LBM__PAD3 = 192 bytes so that the 19 streams of a step
+   fall on different offsets of a 4 KiB page, streamed in place with the AA
+   pattern of THE STORAGE: after an even number of steps (and after
+   lbm_init_*3d) f_i(x) sits in array i at x; an even step pulls f_i(x - c_i),
+   collides and writes each new f_-i where it read f_i, so that in the odd
+   layout f_i(x) sits in array -i at x + c_i (in array i at x where x + c_i is
+   solid or beyond a face that is not periodic); an odd step reads and writes
+   the 19 places of its own cell and restores the natural order. A byte per
+   cell remembers which cells the layout takes as fluid-like (a cell a host
+   turns solid or fluid between steps has its populations and its neighbours'
+   moved by the next step; a face pair switched between periodic and not, the
+   populations that cross it). Read and set the state with lbm_populations3d,
+   lbm_set_populations3d, lbm_init_*3d (the raw arrays are not in natural order
+   after an odd number of steps); inside the header every access to a cell's
+   populations goes through lbm__at3d(g, c, i). The results are those of a
+   two-set pull to the last bit (tests/lbm_inplace3d.h against the two-set
+   step in tests/lbm_ref3d.h: every population, budget and sphere force over
+   many steps of every feature, double and float, 1 and 2 threads). Failed
+   steps: as in 2D (STABILITY AND FAILED STEPS), a step writes only once it
+   knows it succeeds: every successful step returns the range [lo, hi] of the
+   populations it wrote (the calls that write between steps widen it), and
+   when it shows that no cell gathering stored values can fail, only the cells
+   next to a moving wall face (which add terms of their own) are computed once
+   without writing before the step writes; otherwise every cell is. The wall
+   force, the outflow faces' budget and the spheres' forces are summed from
+   the state before the step in serial passes in the order of the cells (the
+   cells beside a solid cell or a face, the partial cells), so that they are
+   bitwise those of a serial sweep for any number of threads. Work block: 19
+   reals per cell, a byte per cell, a byte per row of x and 5 reals per cell of
+   each face (what an outflow face's cells pull from inside, gathered before
+   the step, since the step overwrites it in place): 152 bytes per cell in
+   double (76 in float) plus 1, and the faces' part (about 157 B per cell at
+   64^3). A cell update reads 19 reals and writes 19 to the same places: 304
+   bytes in double (152 in float), no write-allocate.
    Fast kernel: a row of x whose cells and eight neighbour rows (y +- 1,
    z +- 1, wrapped by a periodic axis) are all LBM_FLUID, or whose missing
    neighbour rows lie beyond wall faces at rest, runs its cells 1 .. nx - 2
    through a branch-free kernel over blocks of 8 cells, one restrict pointer
-   per population, which gcc -O2 vectorises (SSE2), and its two end cells,
-   when x is periodic, through the same kernel one cell at a time with the
-   wrapped sources; a direction coming from beyond a resting wall face
-   points at the cell's own opposite population (bounce-back by pointer
-   alone; its momentum is summed per direction after the row). Every other
-   cell (next to solid or partial cells, to a moving or outflow face, or on
-   a non-periodic x face) takes the general path, which streams direction
-   by direction. Both do the same arithmetic (bitwise the same results,
+   per population (where the cell's f_i is read and its new f_-i written),
+   which gcc -O2 vectorises (SSE2), and its two end cells, when x is
+   periodic, through the same kernel one cell at a time with the wrapped
+   sources; a direction coming from beyond a resting wall face points at the
+   cell's own array -i (bounce-back by pointer alone; its momentum is summed
+   per direction). In the other rows off the non-periodic y and z faces, the
+   LBM_FLUID cells whose 26 neighbours are fluid-like (even step) or all
+   LBM_FLUID cells off the non-periodic x faces (odd step: every cell reads
+   its own places, bounce-back included) run through the same kernel in runs.
+   Every other cell (partial cells, cells next to a solid cell in the even
+   step, cells on a moving or outflow face or on a non-periodic x face) takes
+   the general path, which streams direction by direction (at plain offsets
+   off the faces). Both do the same arithmetic (bitwise the same results,
    tests/test_lbm3d.c; unless the compiler contracts multiply-adds
-   differently in the two). bench/bench_lbm3d.c measures the two; callgrind
-   counts over steps of a 32^3 box (gcc 12 -O2, BGK): ~460 instructions per
-   cell update periodic or with four resting wall faces, ~2370 with every
-   cell on the general path.
+   differently in the two). bench/bench_lbm3d.c measures them; callgrind
+   counts over steps of a 32^3 box (gcc 12 -O2, BGK): ~520 instructions per
+   cell update periodic or with four resting wall faces, ~790 with a solid
+   cell in every row of x, ~1800 where every cell takes the general path.
+   Threads: compiled with -fopenmp, lbm_step3d shares its rows among the
+   threads and lbm_psm_map3d its layers of z (bands, each taking the spheres
+   in their order); bit-identical for any number of threads (tests/
+   test_lbm_omp.c), as THREADS says for 2D.
    Faces (g.face[0..5]: x = 0, x = nx - 1, y = 0, y = ny - 1, z = 0,
    z = nz - 1): LBM_FACE_PERIODIC with the opposite face (both or neither,
    else LBM_ERR_BAD_EDGE), or LBM_FACE_WALL: a half-way bounce-back wall half
@@ -652,7 +685,7 @@
    same vortex advected at 0.05 within 3e-3 of it at rest.
    Not in 3D: velocity and pressure faces (Zou-He), porous and
    moving-wall cells, labelled obstacles, interpolated bounce-back,
-   lbm_release / lbm_sample for spheres, threads, the in-place layout.
+   lbm_release / lbm_sample for spheres.
 
    NOT IN THIS HEADER: open edges on x and y at once (corners), interpolated
    bounce-back on a sub-grid with halo edges (refused), Zou-He with a body

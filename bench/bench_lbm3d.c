@@ -8,8 +8,9 @@
      periodic   every face periodic, type = NULL: every row of plain fluid takes the fast
                 kernel except its two end cells (x = 0, N - 1)
      duct       walls on the y and z faces (the boundary rows take the general path)
-     general    the periodic box with one solid cell per row of x (at x = 0): every cell
-                takes the general, per-direction path (what the fast kernel saves)
+     general    the periodic box with one solid cell per row of x (at x = 0): no row is
+                plain; the cells beside the solid ones take the general, per-direction
+                path, the others the fast kernel in runs (what the runs save)
    each with BGK, and the periodic box also with TRT and a body force.
    Bytes counted per update: the 19 populations read and the 19 written, 38 reals =
    304 B (double), 152 B (float). The step streams in place (THE 3D GAS: one population
