@@ -53,7 +53,7 @@ $(BUILD)/crush3d_fluid: examples/crush3d_fluid.c examples/crush3d_scene.h exampl
 $(BUILD)/test_packings: tests/test_packings.c tests/check.h examples/cells_scene.h $(HEADERS) $(SUPPORT) | $(BUILD)
 	$(CC) $(CFLAGS) -I. $< -o $@ $(LDFLAGS) $(LDLIBS)
 
-$(BUILD)/test_%: tests/test_%.c tests/check.h tests/cd_test_util.h tests/dem_test_util.h tests/lbm_ref.h tests/lbm_inplace.h tests/lbm_track.h $(HEADERS) $(SUPPORT) | $(BUILD)
+$(BUILD)/test_%: tests/test_%.c tests/check.h tests/cd_test_util.h tests/dem_test_util.h tests/lbm_ref.h tests/lbm_inplace.h tests/lbm_track.h $(HEADERS) $(SUPPORT) | $(BUILD) tests/lbm_ref3d.h tests/lbm_inplace3d.h
 	$(CC) $(CFLAGS) -I. $< -o $@ $(LDFLAGS) $(GSL_LIBS) $(LDLIBS)
 
 # dem.h's sub-domains in float: the double test compiled with DEM_REAL float.
@@ -63,7 +63,7 @@ $(BUILD)/test_dem_domain_float: tests/test_dem_domain.c
 $(BUILD)/test_lbm_halo_float: tests/test_lbm_halo.c
 
 # lbm.h's threads: the in-place scenes with 1 and 2 threads, bit for bit.
-$(BUILD)/test_lbm_omp: tests/test_lbm_omp.c tests/check.h tests/lbm_ref.h tests/lbm_inplace.h tests/lbm_track.h lbm.h | $(BUILD)
+$(BUILD)/test_lbm_omp: tests/test_lbm_omp.c tests/check.h tests/lbm_ref.h tests/lbm_inplace.h tests/lbm_track.h lbm.h | $(BUILD) tests/lbm_ref3d.h tests/lbm_inplace3d.h
 	$(CC) $(CFLAGS) $(OPENMP_FLAGS) -I. $< -o $@ $(LDFLAGS) $(LDLIBS)
 
 # The MPI examples (examples/mpi_*.c): built with $(MPICC) when it is installed
@@ -155,6 +155,10 @@ $(BUILD)/bench_lbm: bench/bench_lbm.c lbm.h $(BENCH_UTIL) | $(BUILD)
 # D3Q19 (lbm_step3d): the fast kernel, the walls' rows and the general path.
 $(BUILD)/bench_lbm3d: bench/bench_lbm3d.c lbm.h $(BENCH_UTIL) | $(BUILD)
 	$(CC) $(CFLAGS) -I. bench/bench_lbm3d.c -o $@ $(LDFLAGS) $(LDLIBS)
+$(BUILD)/bench_lbm3d_native: bench/bench_lbm3d.c lbm.h $(BENCH_UTIL) | $(BUILD)
+	$(CC) $(CFLAGS) -O3 -march=native -I. -DBENCH_LBM3D_TAG='"_native"' bench/bench_lbm3d.c -o $@ $(LDFLAGS) $(LDLIBS)
+$(BUILD)/bench_lbm3d_native_float: bench/bench_lbm3d.c lbm.h $(BENCH_UTIL) | $(BUILD)
+	$(CC) $(CFLAGS) -O3 -march=native -I. -DLBM_REAL=float -DBENCH_LBM3D_TAG='"_native"' bench/bench_lbm3d.c -o $@ $(LDFLAGS) $(LDLIBS)
 
 # Strong scaling from 1 to 2 OpenMP threads of every threaded kernel (link kernel and
 # integrators, lbm_step, lbm_psm_map, dem_step, its rebuild) against the bandwidth of 1
