@@ -14,7 +14,7 @@ BUILD   ?= build
 HEADERS  = coaldiff.h dem.h lbm.h
 SUPPORT  = $(wildcard examples/support/*.h)
 EXAMPLES = sheet cylinder minimal crush crush_fluid dp_cost calibrate laguerre crush3d
-TESTS    = test_writers test_coaldiff test_coaldiff_float test_coaldiff_faults test_coaldiff_threads test_coaldiff_ghosts test_integrators test_extremes test_extremes_mech test_cylinder test_dem test_dem3d test_dem_mechanics test_geometry test_lbm test_lbm_float test_lbm_ibb test_lbm_omp test_cells test_cells_float test_packings test_determinism test_checkpoint test_lbm_halo test_lbm_halo_float test_lbm3d test_lbm3d_float test_dem_domain test_dem_domain_float
+TESTS    = test_writers test_coaldiff test_coaldiff_float test_coaldiff_faults test_coaldiff_threads test_coaldiff_deep test_coaldiff_deep_float test_coaldiff_deep_omp test_coaldiff_ghosts test_integrators test_extremes test_extremes_mech test_cylinder test_dem test_dem3d test_dem_mechanics test_geometry test_lbm test_lbm_float test_lbm_ibb test_lbm_omp test_cells test_cells_float test_packings test_determinism test_checkpoint test_lbm_halo test_lbm_halo_float test_lbm3d test_lbm3d_float test_dem_domain test_dem_domain_float
 BENCHES  = bench_links bench_dem bench_scene bench_lbm bench_lbm_float bench_lbm_native bench_lbm_native_float bench_cells bench_lbm3d
 
 EXAMPLE_BINS = $(addprefix $(BUILD)/,$(EXAMPLES))
@@ -85,6 +85,11 @@ BENCH_UTIL = bench/bench_util.h
 # The steps' bits for 1, 2 and 3 OpenMP threads.
 $(BUILD)/test_coaldiff_threads: tests/test_coaldiff_threads.c tests/check.h $(HEADERS) | $(BUILD)
 	$(CC) $(CFLAGS) $(OPENMP_FLAGS) -I. $< -o $@ $(LDFLAGS) $(LDLIBS)
+
+# cd_advance's deep Euler passes against one step at a time, with 1 and 2 threads.
+$(BUILD)/test_coaldiff_deep_omp: tests/test_coaldiff_deep_omp.c tests/test_coaldiff_deep.c tests/check.h $(HEADERS) | $(BUILD)
+	$(CC) $(CFLAGS) $(OPENMP_FLAGS) -I. $< -o $@ $(LDFLAGS) $(LDLIBS)
+$(BUILD)/test_coaldiff_deep_float: tests/test_coaldiff_deep.c
 
 # Distributed runs without MPI: two ranks of one sheet in two threads.
 $(BUILD)/test_coaldiff_ghosts: tests/test_coaldiff_ghosts.c tests/check.h $(HEADERS) | $(BUILD)

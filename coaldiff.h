@@ -20,6 +20,9 @@
                   OpenMP host may redefine it.
      CD_RESTRICT  the restrict qualifier (default: restrict in C, __restrict in
                   C++); a host may use it too.
+     CD_EULER_DEPTH  most Euler sub-steps of cd_advance taken in one pass over
+                  memory (default 4; 1: one pass per sub-step). Any value gives
+                  the same bits (THE LINK KERNEL AND THREADS).
 
    API, IN THE ORDER A USER CALLS IT
      cd_system s = cd_default_system();    then point s.p and s.l at your arrays
@@ -258,7 +261,19 @@
    the links' offsets allow it. Each particle sums its own row in the order
    and grouping of the link list, so the rows give the link list's bits;
    a step whose views no longer match the rows (other arrays or counts)
-   reads the link list. Built with OpenMP (-fopenmp; without it nothing
+   reads the link list. cd_advance takes its Euler sub-steps up to
+   CD_EULER_DEPTH at a time in one pass (a wavefront over the particle order:
+   while sub-step 1 updates a chunk of particles, sub-step s updates the
+   chunk (s - 1) band particles behind it, reading sub-step s - 1's values
+   from a ring in the work block), so that the rows, roles, conductances and
+   measures are read from memory once for those sub-steps; each particle
+   sums and each sub-step books exactly as a pass of one step does, so the
+   bits are those of the sub-steps taken one at a time. It runs on one
+   thread, without ghosts and without released_each, when its rings (a few
+   times the band, each) fit the Euler scratch; else, and after any fault
+   (which the sub-steps then report one at a time), one pass per sub-step
+   (tests/test_coaldiff_deep.c).
+   Built with OpenMP (-fopenmp; without it nothing
    changes and nothing is required), the steps split the particles into
    blocks of 4096 among the threads and form every sum per block in index
    order, then over the blocks in order: the same bits for any number of
@@ -611,6 +626,13 @@ CD_FN cd__vec cd__vzero(void) {
 /* Euler copies the old concentrations this many particles at a time ahead of
    the particles it updates (cd__euler_block). */
 #define CD__CHUNK 256
+/* Most Euler sub-steps of cd_advance per pass over memory (cd__deep). */
+#ifndef CD_EULER_DEPTH
+#define CD_EULER_DEPTH 4
+#endif
+#if CD_EULER_DEPTH < 1
+#error "CD_EULER_DEPTH must be at least 1"
+#endif
 
 CD_FN int cd__blocks(int n) { return n / CD__BLOCK + (n % CD__BLOCK != 0); }
 CD_FN int cd__block_end(int n, int b) { return n - b * CD__BLOCK > CD__BLOCK ? (b + 1) * CD__BLOCK : n; }
@@ -1326,7 +1348,11 @@ CD_FN int cd_prepare(cd_system *s) { return cd__prepare(s, 1); }
 /* ---- passes over the rows ------------------------------------------------------ */
 
 /* What a pass reads: the rows, the concentrations its links read (src), dt
-   and the conductances (the copy, or g_all). */
+   and the conductances (the copy, or g_all). Particle i's concentration is
+   src[i & mask]: mask -1 for an array of n, a power of two less one for the
+   ring of a deep Euler pass (cd__deep), whose CD__CHUNK reals after the
+   ring repeat its first ones, so that a stretch of up to CD__CHUNK
+   particles reads contiguously from any place of it. */
 typedef struct cd__pass {
     const cd__run *runs;
     const int *off, *gof, *bmap;
@@ -1334,7 +1360,7 @@ typedef struct cd__pass {
     const cd_real *gc, *src;     /* gc NULL: g_all for every link */
     size_t ng;                   /* conductances in the copy */
     cd_real dt, dtg;             /* dt, dt g_all */
-    int n, nruns, nent;
+    int n, nruns, nent, mask;
 } cd__pass;
 
 CD_FN void cd__pass_init(cd__pass *x, const cd_system *s, const cd__rows *r, const cd_real *src, cd_real dt) {
@@ -1352,6 +1378,7 @@ CD_FN void cd__pass_init(cd__pass *x, const cd_system *s, const cd__rows *r, con
     x->n = s->p.n;
     x->nruns = r->nruns;
     x->nent = r->nent;
+    x->mask = -1;
 }
 
 /* Run q of a pass covers particle i and stays inside the rows: its entries,
@@ -1384,10 +1411,10 @@ CD_FN cd_real cd__gather(const cd__pass *x, const cd__run *q, int i) {
     const int *off = x->off + q->e0, *gof = x->gof + q->e0;
     const unsigned char *cont = x->cont + q->e0;
     const cd_real *gc = x->gc ? x->gc + (i - q->i0) : NULL;
-    cd_real ci = x->src[i], tot = 0, acc = 0;
+    cd_real ci = x->src[i & x->mask], tot = 0, acc = 0;
     int e;
     for (e = 0; e < q->d; ++e) {
-        cd_real f = (gc ? x->dt * gc[gof[e]] : x->dtg) * (x->src[i + off[e]] - ci);
+        cd_real f = (gc ? x->dt * gc[gof[e]] : x->dtg) * (x->src[(i + off[e]) & x->mask] - ci);
         if (!cont[e]) {
             tot += acc;
             acc = 0;
@@ -1408,12 +1435,12 @@ typedef struct cd__short {
 CD_FN void cd__short_at(const cd__pass *x, const cd__run *q, int p, cd__short *h) {
     int k, e;
     for (k = 0; k < 6; ++k) {
-        h->s[k] = x->src + p;
+        h->s[k] = x->src + (p & x->mask);
         h->g[k] = NULL;
     }
     for (e = 0; e < q->d; ++e) {
         k = e < q->last ? e : 3 + e - q->last;
-        h->s[k] = x->src + p + x->off[q->e0 + e];
+        h->s[k] = x->src + ((p + x->off[q->e0 + e]) & x->mask);
         if (x->gc) h->g[k] = x->gc + (size_t)x->gof[q->e0 + e] + (size_t)(p - q->i0);
     }
     for (k = 0; k < 6; ++k)
@@ -1446,7 +1473,7 @@ CD_FN cd__vec cd__short_g(const cd__short *h, int t, cd__vec ci, cd_real dt) {
 /* out[t] = the amount of particle p + t, for the particles p .. end - 1 of
    run q: in the short form CD__W at a time. */
 CD_FN void cd__amounts_piece(const cd__pass *x, const cd__run *q, int p, int end, cd_real *CD_RESTRICT out) {
-    const cd_real *CD_RESTRICT src = x->src + p;
+    const cd_real *CD_RESTRICT src = x->src + (p & x->mask);
     int t = 0, len = end - p;
     if (q->short_form) {
         cd__short h;
@@ -1710,7 +1737,10 @@ typedef struct cd__euler {
     cd__part *parts;
     cd__vec inv_v;               /* 1 / measure_all in every lane */
     cd_real dt, inv_all, measure_all;
+    double *rel;                 /* a deep pass (cd__deep): the released amounts summed here in
+                                    index order, amounts unused; NULL: stored in amounts */
     int band, own;               /* own: the ghosts from here on are left as they are */
+    int wmask, cmask;            /* particle i's old value is w[i & wmask], its new one c[i & cmask] */
 } cd__euler;
 
 /* Particle i's update by its role from its old concentration and the amount
@@ -1738,12 +1768,15 @@ CD_FN void cd__euler_one(const cd__euler *u, int i, int lo, int hi4, cd_real old
             return;
         }
         cn = old + dn * (u->inv ? u->inv[i] : u->inv_all);
-        u->c[i] = cn;
+        u->c[i & u->cmask] = cn;
         v = CD__NARROW ? (double)(u->measure ? u->measure[i] : u->measure_all) * ((double)cn - (double)old) - (double)dn
                        : (double)cn;
     }
     pt->sum[i < hi4 ? (i - lo) & 3 : 0] += v;
-    if (r != CD_FREE) u->amounts[lo + pt->count++] = amount;
+    if (r != CD_FREE) {
+        if (u->rel) *u->rel += (double)amount;
+        else u->amounts[lo + pt->count++] = amount;
+    }
     if (u->each && !cd__finite(u->each[i] + (double)amount)) pt->bad_each = 1;
 }
 
@@ -1778,11 +1811,16 @@ CD__FN_COLD cd__vec cd__euler_group(const cd__euler *u, int i, int lo, int hi4, 
     if (kind == 1) {
         for (k = 0; k < CD__W; ++k) {
             double m = (double)(u->measure ? u->measure[i + k] : u->measure_all);
-            pt->sum[i + k < hi4 ? (i + k - lo) & 3 : 0] += m * ((double)u->c[i + k] - (double)cl[k]) - (double)dl[k];
+            pt->sum[i + k < hi4 ? (i + k - lo) & 3 : 0] +=
+                m * ((double)u->c[(i + k) & u->cmask] - (double)cl[k]) - (double)dl[k];
         }
     } else if (kind == 2 && !CD__NARROW) {
-        cd__vstore(u->amounts + lo + pt->count, dn);
-        pt->count += CD__W;
+        if (u->rel)
+            for (k = 0; k < CD__W; ++k) *u->rel += (double)dl[k];
+        else {
+            cd__vstore(u->amounts + lo + pt->count, dn);
+            pt->count += CD__W;
+        }
         return ci; /* it must be finite too */
     } else {
         for (k = 0; k < CD__W; ++k) cd__euler_one(u, i + k, lo, hi4, cl[k], dl[k], pt);
@@ -1806,9 +1844,9 @@ CD_FN int cd__each_finite(const double *each) {
    groups updated in vectors. */
 CD_FN cd__vec cd__euler_chunk(const cd__euler *u, int p, int pe, int lo, int hi4, int *q, cd__part *pt) {
     const cd__pass *x = &u->x;
-    const cd_real *CD_RESTRICT w = u->w + p, *CD_RESTRICT inv = u->inv ? u->inv + p : NULL;
+    const cd_real *CD_RESTRICT w = u->w + (p & u->wmask), *CD_RESTRICT inv = u->inv ? u->inv + p : NULL;
     const unsigned char *role = u->role ? u->role + p : NULL;
-    cd_real *CD_RESTRICT c = u->c + p;
+    cd_real *CD_RESTRICT c = u->c + (p & u->cmask);
     cd_real dn[CD__CHUNK];
     cd__vec fin = cd__vzero();
     int i = p, t = 0, len = pe - p;
@@ -1925,6 +1963,8 @@ CD_FN int cd__euler_rows(cd_system *s, const cd__rows *r, cd_real dt) {
     u.inv_v = cd__vzero() + u.inv_all;
     u.band = r->band;
     u.own = cd__own(&s->p);
+    u.rel = NULL;
+    u.wmask = u.cmask = -1;
     CD__OMP(omp parallel if(nb > 1))
     {
         int t = 0, nt = 1, b0, b1, rlo, rhi, b;
@@ -1955,6 +1995,132 @@ CD_FN int cd_step_euler(cd_system *s, double dt) {
     memset(w, 0, sizeof(cd_real) * (size_t)s->p.n);
     st = cd__link_amounts(&s->l, s->p.n, s->p.c, w, (cd_real)dt);
     return st ? st : cd__apply_amounts(s, w, (cd_real)dt);
+}
+
+/* ---- several explicit steps per pass (cd_advance) ------------------------------------
+   cd_advance takes its Euler sub-steps up to CD_EULER_DEPTH at a time as one
+   wavefront over the particles, CD__CHUNK at a time: while step 1 updates
+   chunk u, step s updates chunk u - (s - 1) d, where d chunks cover the band
+   (the largest |j - i| of the rows), so that each chunk's rows, roles,
+   conductances and measures are read from memory once for the k steps and
+   reused from the cache. Step 1 reads the old concentrations from w (copied
+   ahead of it, as in one step); step s > 1 reads those of step s - 1 from a
+   ring of M reals (a power of two >= (d + 1) CD__CHUNK + band: every value
+   still to be read, whose next CD__CHUNK reals repeat its first ones so that
+   a chunk reads any stretch contiguously); step k writes c in place. Every
+   particle's amount and update are cd__euler_chunk's, each step's sums are
+   formed per block in index order and its released amounts added in index
+   order, so the k steps have the bits of k passes of one step. On one
+   thread, without ghosts and released_each, and when the rings fit the
+   second n reals of the Euler scratch; on any fault the old concentrations
+   go back and cd_advance takes those sub-steps one at a time (which then
+   report it as they do). */
+
+/* What one step of a deep pass carries from chunk to chunk. */
+typedef struct cd__level {
+    cd__euler u;                 /* x.src = u.w: the step before's values; u.c: its own */
+    cd__part pt;                 /* the present block's sums */
+    cd__vec fin;                 /* and its vector part */
+    double rel, rounding;        /* released (in index order) and the blocks' sums */
+    int q, bad;                  /* the run of the next particle; a fault met */
+} cd__level;
+
+/* The depth (at most k) of a deep pass on the rows r, and its ring's size;
+   0 when it cannot take one. */
+CD_FN int cd__deep_plan(const cd_system *s, const cd__rows *r, int k, int *ring) {
+    int ok = 1, d, m = CD__CHUNK;
+    size_t avail, need;
+    if (k > CD_EULER_DEPTH) k = CD_EULER_DEPTH;
+    if (k < 2 || !r || s->p.n_ghost != 0 || s->p.released_each || s->p.n < 1 || r->band > INT_MAX / 8) return 0;
+#if defined(_OPENMP)
+    if (omp_get_max_threads() > 1) return 0;
+#endif
+    d = r->band / CD__CHUNK + 1;
+    need = (size_t)(d + 1) * CD__CHUNK + (size_t)r->band;
+    while ((size_t)m < need) m *= 2;
+    avail = cd__reals_span(s, &ok) / sizeof(cd_real);
+    if ((size_t)(k - 1) * (size_t)(m + CD__CHUNK) > avail) k = 1 + (int)(avail / (size_t)(m + CD__CHUNK));
+    *ring = m;
+    return k >= 2 ? k : 0;
+}
+
+/* Step L's chunk ch (cp: step 1's copy ahead into w; to_ring: its values go
+   to a ring, the fixed particles' too), then, at the end of a block, the
+   block's sums as cd__euler_block and cd__euler_verdict form them. */
+CD_FN void cd__deep_chunk(cd__level *L, int ch, const cd__euler *cp, int to_ring) {
+    cd__euler *u = &L->u;
+    int n = u->x.n, p = ch * CD__CHUNK, pe = n - p > CD__CHUNK ? p + CD__CHUNK : n, b = p / CD__BLOCK;
+    int lo = b * CD__BLOCK, hi = cd__block_end(n, b), hi4 = lo + ((hi - lo) & ~3), k;
+    size_t len = sizeof(cd_real) * (size_t)(pe - p);
+    if (p == lo) {
+        memset(&L->pt, 0, sizeof L->pt);
+        L->fin = cd__vzero();
+        L->q = u->x.bmap[b];
+    }
+    if (cp) cd__euler_ahead(cp, p, pe, 0, n);
+    if (to_ring) memcpy(u->c + (p & u->cmask), u->w + (p & u->wmask), len);
+    if (L->pt.status != CD_ERR_INDEX_RANGE) L->fin += cd__euler_chunk(u, p, pe, lo, hi4, &L->q, &L->pt);
+    if (to_ring && (p & u->cmask) == 0) memcpy(u->c + u->cmask + 1, u->c, len);
+    if (pe == hi) {
+        cd_real lanes[CD__W];
+        double sum;
+        memcpy(lanes, &L->fin, sizeof L->fin);
+        for (k = 0; k < CD__W; ++k) L->pt.sum[0] += (double)lanes[k];
+        sum = (L->pt.sum[0] + L->pt.sum[1]) + (L->pt.sum[2] + L->pt.sum[3]);
+        if (L->pt.status || L->pt.bad_each || !cd__finite(sum)) L->bad = 1;
+        L->rounding += sum;
+    }
+}
+
+/* k Euler steps of dt in one pass (ring: cd__deep_plan's); CD_OK, or 1 with
+   the state as it was. */
+CD_FN int cd__deep(cd_system *s, const cd__rows *r, cd_real dt, int k, int ring) {
+    cd__level lv[CD_EULER_DEPTH > 1 ? CD_EULER_DEPTH : 1];
+    cd__euler cp;
+    cd_real *w = cd__reals(s, 0), *rings = cd__reals(s, 1);
+    int n = s->p.n, nch = n / CD__CHUNK + (n % CD__CHUNK != 0), d = r->band / CD__CHUNK + 1, t, j, bad = 0;
+    double released = s->released, rounding = s->rounding;
+    for (j = 0; j < k; ++j) {
+        cd__euler *u = &lv[j].u;
+        cd_real *src = j == 0 ? w : rings + (size_t)(j - 1) * (size_t)(ring + CD__CHUNK);
+        cd__pass_init(&u->x, s, r, src, dt);
+        u->x.mask = j == 0 ? -1 : ring - 1;
+        u->w = src;
+        u->c = j == k - 1 ? s->p.c : rings + (size_t)j * (size_t)(ring + CD__CHUNK);
+        u->amounts = NULL;
+        u->role = s->p.role; u->measure = s->p.measure; u->k_env = s->p.k_env; u->c_env = s->p.c_env;
+        u->inv = s->p.measure ? (const cd_real *)(const void *)((const char *)s->work + r->inv) : NULL;
+        u->each = NULL; u->parts = NULL;
+        u->dt = dt; u->inv_all = 1 / s->p.measure_all; u->measure_all = s->p.measure_all;
+        u->inv_v = cd__vzero() + u->inv_all;
+        u->rel = &lv[j].rel;
+        u->band = r->band;
+        u->own = n;
+        u->wmask = u->x.mask;
+        u->cmask = j == k - 1 ? -1 : ring - 1;
+        lv[j].rel = 0;
+        lv[j].rounding = 0;
+        lv[j].bad = 0;
+    }
+    cp = lv[0].u;
+    cp.c = s->p.c;
+    cd__euler_edges(&cp, 0, n);
+    for (t = 0; t < nch + (k - 1) * d; ++t)
+        for (j = 0; j < k; ++j)
+            if (t - j * d >= 0 && t - j * d < nch) cd__deep_chunk(&lv[j], t - j * d, j == 0 ? &cp : NULL, j < k - 1);
+    for (j = 0; j < k && !bad; ++j) { /* each step's verdict, in order */
+        bad = lv[j].bad;
+        released = released + lv[j].rel;
+        if (CD__NARROW) rounding = rounding + lv[j].rounding;
+        if (!cd__finite(released) || !cd__finite(rounding)) bad = 1;
+    }
+    if (bad) {
+        memcpy(s->p.c, w, sizeof(cd_real) * (size_t)n);
+        return 1;
+    }
+    s->released = released;
+    s->rounding = rounding;
+    return CD_OK;
 }
 
 /* ---- the rate operator, shared by the multi-stage and implicit methods ------------ */
@@ -2566,7 +2732,7 @@ CD_FN int cd_step(cd_system *s, cd_method method, double dt) {
 CD_FN int cd_advance(cd_system *s, cd_method method, double dt) {
     double n_sub, h_exact;
     cd_real h;
-    int k, n, st;
+    int k, n, st, plain = 0;
     if (method != CD_EULER) return cd_step(s, method, dt);
     st = cd__step_guard(s, 0);
     if (st == CD_OK) st = cd__check_settings(s, 0);
@@ -2590,13 +2756,24 @@ CD_FN int cd_advance(cd_system *s, cd_method method, double dt) {
     h_exact = dt / n;
     if (h_exact > CD__REAL_MAX) h_exact = CD__REAL_MAX;
     h = cd__not_above((cd_real)h_exact, s->dt_max);
-    for (k = 0; k < n; ++k) {
+    for (k = 0; k < n;) {
+        const cd__rows *r = plain > 0 ? NULL : cd__rows_of(s);
+        int ring = 0, depth = r ? cd__deep_plan(s, r, n - k, &ring) : 0;
+        if (depth >= 2) { /* several sub-steps in one pass; after a fault, one at a time */
+            if (cd__deep(s, r, h, depth, ring) == CD_OK) {
+                k += depth;
+                continue;
+            }
+            plain = depth;
+        }
         st = cd_step_euler(s, (double)h);
         if (st == CD_OK && k + 1 < n) st = cd__halo(s, s->p.c); /* the ghosts for the next sub-step */
         if (st != CD_OK) {
             s->last_iterations = k;
             return st;
         }
+        ++k;
+        if (plain > 0) --plain;
     }
     s->last_iterations = n;
     return CD_OK;
