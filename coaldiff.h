@@ -1837,12 +1837,99 @@ CD_FN int cd__each_finite(const double *each) {
     return ok;
 }
 
-/* The particles p .. pe - 1 (a chunk of block b, whose first particle is
-   lo), from run *q on: their amounts, run by run, then their updates, the
-   free ones CD__W at a time. A run that does not fit the rows stops the
-   block's updates (CD_ERR_INDEX_RANGE). Returns the finiteness sum of the
-   groups updated in vectors. */
-CD_FN cd__vec cd__euler_chunk(const cd__euler *u, int p, int pe, int lo, int hi4, int *q, cd__part *pt) {
+/* The len roles from role are all CD_FREE (NULL: all are), eight at a time. */
+CD_FN int cd__all_free(const unsigned char *role, int len) {
+    uint64_t any = 0, v;
+    int t = 0;
+    if (!role) return 1;
+    for (; t + 8 <= len; t += 8) {
+        memcpy(&v, role + t, 8);
+        any |= v;
+    }
+    for (; t < len; ++t) any |= role[t];
+    return any == 0;
+}
+
+/* The fused loops of the short form (cd__euler_fused) with every pointer in a
+   local: uniform (g_all and measure_all) and per link (g and measure). The
+   sums are cd__short_u's and cd__short_g's with one +0 less: the two groups
+   are added before the +0, not each after one (the same bits: a +0 only
+   turns a -0 into +0, and no non-zero partial sum depends on the sign of a
+   zero). Return how many particles they updated (a multiple of CD__W). */
+CD_FN int cd__fused_u(const cd__short *h, const cd_real *CD_RESTRICT src, cd_real *CD_RESTRICT c, int len, cd_real dtg,
+                      cd__vec inv, cd__vec *fin) {
+    const cd_real *s0 = h->s[0], *s1 = h->s[1], *s2 = h->s[2], *s3 = h->s[3], *s4 = h->s[4], *s5 = h->s[5];
+    cd__vec f = *fin, z = cd__vzero(), dv = z + dtg;
+    int t;
+    for (t = 0; t + CD__W <= len; t += CD__W) {
+        cd__vec ci = cd__vload(src + t), b, a, cn;
+        b = dv * (cd__vload(s0 + t) - ci);
+        b += dv * (cd__vload(s1 + t) - ci);
+        b += dv * (cd__vload(s2 + t) - ci);
+        a = dv * (cd__vload(s3 + t) - ci);
+        a += dv * (cd__vload(s4 + t) - ci);
+        a += dv * (cd__vload(s5 + t) - ci);
+        cn = ci + (z + (b + a)) * inv;
+        cd__vstore(c + t, cn);
+        f += cn;
+    }
+    *fin = f;
+    return t;
+}
+CD_FN int cd__fused_g(const cd__short *h, const cd_real *CD_RESTRICT src, const cd_real *CD_RESTRICT inv,
+                      cd_real *CD_RESTRICT c, int len, cd_real dt, cd__vec *fin) {
+    const cd_real *s0 = h->s[0], *s1 = h->s[1], *s2 = h->s[2], *s3 = h->s[3], *s4 = h->s[4], *s5 = h->s[5];
+    const cd_real *g0 = h->g[0], *g1 = h->g[1], *g2 = h->g[2], *g3 = h->g[3], *g4 = h->g[4], *g5 = h->g[5];
+    cd__vec f = *fin, z = cd__vzero(), dv = z + dt;
+    int t;
+    for (t = 0; t + CD__W <= len; t += CD__W) {
+        cd__vec ci = cd__vload(src + t), b, a, cn;
+        b = dv * cd__vload(g0 + t) * (cd__vload(s0 + t) - ci);
+        b += dv * cd__vload(g1 + t) * (cd__vload(s1 + t) - ci);
+        b += dv * cd__vload(g2 + t) * (cd__vload(s2 + t) - ci);
+        a = dv * cd__vload(g3 + t) * (cd__vload(s3 + t) - ci);
+        a += dv * cd__vload(g4 + t) * (cd__vload(s4 + t) - ci);
+        a += dv * cd__vload(g5 + t) * (cd__vload(s5 + t) - ci);
+        cn = ci + (z + (b + a)) * cd__vload(inv + t);
+        cd__vstore(c + t, cn);
+        f += cn;
+    }
+    *fin = f;
+    return t;
+}
+
+/* The free particles p .. end - 1 of run q, in double builds: each one's
+   amount and update in one loop (the amounts of cd__amounts_piece, the
+   update of cd__euler_chunk's vector loop, CD__W at a time in the short
+   form, else cd__gather and cd__euler_one); returns the finiteness sum of
+   the vectors. */
+CD_FN cd__vec cd__euler_fused(const cd__euler *u, const cd__run *q, int p, int end, int lo, int hi4, cd__part *pt) {
+    const cd__pass *x = &u->x;
+    const cd_real *CD_RESTRICT src = x->src + (p & x->mask), *CD_RESTRICT inv = u->inv ? u->inv + p : NULL;
+    cd_real *CD_RESTRICT c = u->c + (p & u->cmask);
+    cd__vec fin = cd__vzero();
+    int t = 0, len = end - p;
+    if (q->short_form) {
+        cd__short h;
+        cd__short_at(x, q, p, &h);
+        if (x->gc && inv) t = cd__fused_g(&h, src, inv, c, len, x->dt, &fin);
+        else if (!x->gc && !inv) t = cd__fused_u(&h, src, c, len, x->dtg, u->inv_v, &fin);
+        else
+            for (; t + CD__W <= len; t += CD__W) {
+                cd__vec ci = cd__vload(src + t);
+                cd__vec d = x->gc ? cd__short_g(&h, t, ci, x->dt) : cd__short_u(&h, t, ci, x->dtg);
+                cd__vec cn = ci + d * (inv ? cd__vload(inv + t) : u->inv_v);
+                cd__vstore(c + t, cn);
+                fin += cn;
+            }
+    }
+    for (; t < len; ++t) cd__euler_one(u, p + t, lo, hi4, src[t], cd__gather(x, q, p + t), pt);
+    return fin;
+}
+
+/* The chunk with any roles (or released_each, or ghosts): its amounts, then
+   its updates. */
+CD_FN cd__vec cd__euler_chunk_any(const cd__euler *u, int p, int pe, int lo, int hi4, int *q, cd__part *pt) {
     const cd__pass *x = &u->x;
     const cd_real *CD_RESTRICT w = u->w + (p & u->wmask), *CD_RESTRICT inv = u->inv ? u->inv + p : NULL;
     const unsigned char *role = u->role ? u->role + p : NULL;
@@ -1865,17 +1952,51 @@ CD_FN cd__vec cd__euler_chunk(const cd__euler *u, int p, int pe, int lo, int hi4
     }
     for (; t + CD__W <= len && p + t + CD__W <= u->own; t += CD__W) { /* a group reaching a ghost: one by one */
         cd__vec ci = cd__vload(w + t), d = cd__vload(dn + t);
-        if ((!role || cd__roles_of(role, t) == 1) && (!u->each || cd__each_finite(u->each + p + t))) {
+        int kind = role ? cd__roles_of(role, t) : 1;
+        if (kind == 1 && (!u->each || cd__each_finite(u->each + p + t))) {
             cd__vec cn = ci + d * (inv ? cd__vload(inv + t) : u->inv_v);
             cd__vstore(c + t, cn);
             if (!CD__NARROW) {
                 fin += cn; /* only its finiteness matters */
                 continue;
             }
+        } else if (kind == 2 && !CD__NARROW && !u->rel) { /* fixed: their amounts, as cd__euler_group books them */
+            cd__vstore(u->amounts + lo + pt->count, d);
+            pt->count += CD__W;
+            fin += ci;
+            continue;
         }
         fin += cd__euler_group(u, p + t, lo, hi4, ci, d, pt);
     }
     for (; t < len; ++t) cd__euler_one(u, p + t, lo, hi4, w[t], dn[t], pt);
+    return fin;
+}
+
+/* The particles p .. pe - 1 (a chunk of block b, whose first particle is
+   lo), from run *q on; all free (double builds): run by run, each piece's
+   amounts and updates in one loop (cd__euler_fused); else their amounts,
+   run by run, then their updates, the free ones CD__W at a time. A run that
+   does not fit the rows stops the block's updates (CD_ERR_INDEX_RANGE).
+   Returns the finiteness sum of the groups updated in vectors. */
+CD_FN cd__vec cd__euler_chunk(const cd__euler *u, int p, int pe, int lo, int hi4, int *q, cd__part *pt) {
+    const cd__pass *x = &u->x;
+    cd__vec fin = cd__vzero();
+    int i = p;
+    if (CD__NARROW || u->each || pe > u->own || !cd__all_free(u->role ? u->role + p : NULL, pe - p))
+        return cd__euler_chunk_any(u, p, pe, lo, hi4, q, pt);
+    while (i < pe) {
+        const cd__run *r;
+        int end;
+        if (!cd__run_ok(x, *q, i)) {
+            pt->status = CD_ERR_INDEX_RANGE;
+            return fin;
+        }
+        r = &x->runs[*q];
+        end = r->i0 + r->len < pe ? r->i0 + r->len : pe;
+        fin += cd__euler_fused(u, r, i, end, lo, hi4, pt);
+        if (end == r->i0 + r->len) ++*q;
+        i = end;
+    }
     return fin;
 }
 

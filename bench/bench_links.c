@@ -18,6 +18,10 @@
      bench: NAME_psteps  Mparticle-steps/s   particles / seconds per step
      bench: NAME_bw      GB/s roofline=PCT%  counted bytes / seconds per step
      bench: NAME_bytes   B/link              counted bytes per link-update of the layout
+   and the same state advanced by cd_advance over k = CD_EULER_DEPTH sub-steps of dt_max
+   per call (one deep pass: k sub-steps per pass over memory, on one thread):
+     bench: link_advance<k>_<uniform|perlink>_<double|float><sheet>_psteps  Mparticle-steps/s
+     bench: ..._bw  GB/s roofline=PCT%,  ..._bytes  B/link (the one-step bytes / k)
    The counted bytes (link_bench_body.h, lbk_bytes): the layout is index pairs (int
    i[L], j[L]), each array once per pass that reads or writes it:
      uniform 8 R n + n + 8 L,  per link 9 R n + n + (8 + R) L   (R = sizeof(cd_real))

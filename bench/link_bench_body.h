@@ -39,6 +39,7 @@ typedef struct lbk_problem {
 typedef struct lbk_ctx {
     cd_system s;
     double dt;
+    int depth;  /* lbk_advance: sub-steps per call */
     int status; /* or of every step's status: stays CD_OK */
 } lbk_ctx;
 
@@ -134,6 +135,11 @@ static void lbk_step(void *ctx) {
     lbk_ctx *x = (lbk_ctx *)ctx;
     x->status |= cd_step(&x->s, CD_EULER, x->dt);
 }
+/* depth sub-steps of dt_max in one cd_advance: one deep pass (CD_EULER_DEPTH) */
+static void lbk_advance(void *ctx) {
+    lbk_ctx *x = (lbk_ctx *)ctx;
+    x->status |= cd_advance(&x->s, CD_EULER, x->depth * x->dt);
+}
 
 /* The bytes one Euler step must move in each layout (R = sizeof(cd_real), n particles,
    L links), each array once per pass that reads or writes it (no write-allocate):
@@ -152,6 +158,9 @@ static void lbk_step(void *ctx) {
      float builds also read measure for the rounding gain, + R n]; the runs themselves
      (offsets, grouping) are O(runs), 204 on the 68 x 3000 sheet, not counted
      uniform 3 R n + n;  per link 4 R n + n + R L (+ R n in float). */
+/* DEEP PASS (cd_advance, k sub-steps per pass, rows as above): the same arrays once per
+   pass, so per sub-step the bytes above / k (the rings of the sub-steps between, a few
+   band particles each, stay in the cache and are not counted). */
 static double lbk_bytes_pairs(const lbk_problem *p, int perlink) {
     double R = (double)sizeof(cd_real), n = p->n, L = p->nl;
     return 8 * R * n + n + 8 * L + (perlink ? R * n + R * L : 0);
@@ -166,6 +175,30 @@ static double lbk_bytes(const lbk_problem *p, int perlink) {
 static double lbk_working_set(const lbk_problem *p, int perlink) {
     double R = (double)sizeof(cd_real), n = p->n, L = p->nl;
     return 2 * R * n + n + (perlink ? R * n + R * L : 0);
+}
+
+/* cd_advance over CD_EULER_DEPTH sub-steps of dt_max per call (one deep pass on one
+   thread), on the state the one-step timing left: NAME = link_advance<k>_... */
+static int lbk_config_deep(const lb_opts *o, lbk_problem *p, const lbk_sheet *sh, int perlink, lbk_ctx *x) {
+    bu_stats t;
+    int k = CD_EULER_DEPTH;
+    double bytes = lbk_bytes(p, perlink), gbs;
+    const char *cfg = perlink ? "perlink" : "uniform", *ty = LB_TYPE_NAME;
+    x->depth = k;
+    t = bu_time(lbk_advance, x, o->seconds, o->repeats);
+    if (x->status != CD_OK || x->s.last_iterations != k) {
+        fprintf(stderr, "cd_advance failed: %s\n", cd_status_message(x->status));
+        return -1;
+    }
+    gbs = bytes / t.median * 1e-9; /* the arrays once per pass */
+    printf("# link_advance%d_%s_%s%s: %.4g ms per call of %d sub-steps, median of %d (%.4g..%.4g); %.2f counted B "
+           "per link-update (the one-step figure / %d)\n", k, cfg, ty, sh->suffix, t.median * 1e3, k, t.n,
+           t.min * 1e3, t.max * 1e3, bytes / p->nl / k, k);
+    bu_report((double)p->n * k / t.median * 1e-6, "Mparticle-steps/s", BU_NO_ROOFLINE, "link_advance%d_%s_%s%s_psteps",
+              k, cfg, ty, sh->suffix);
+    bu_report(gbs, "GB/s", bu_roofline(gbs), "link_advance%d_%s_%s%s_bw", k, cfg, ty, sh->suffix);
+    bu_report(bytes / p->nl / k, "B/link", BU_NO_ROOFLINE, "link_advance%d_%s_%s%s_bytes", k, cfg, ty, sh->suffix);
+    return 0;
 }
 
 static int lbk_config(const lb_opts *o, lbk_problem *p, const lbk_sheet *sh, int perlink) {
@@ -196,7 +229,7 @@ static int lbk_config(const lb_opts *o, lbk_problem *p, const lbk_sheet *sh, int
     printf("# link_euler_%s_%s%s: index pairs would count %.1f B per link-update: %.1f GB/s at this speed, "
            "roofline=%.0f%%\n", cfg, ty, sh->suffix, lbk_bytes_pairs(p, perlink) / p->nl,
            lbk_bytes_pairs(p, perlink) / t.median * 1e-9, bu_roofline(lbk_bytes_pairs(p, perlink) / t.median * 1e-9));
-    return 0;
+    return lbk_config_deep(o, p, sh, perlink, &x);
 }
 
 int LB_RUN_NAME(const lb_opts *o) {

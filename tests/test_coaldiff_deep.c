@@ -8,7 +8,9 @@
    runs of one particle, the general gather), with random roles (free, fixed,
    exposed to an environment), uniform or per-link conductances and measures.
    For each, cd_advance(&s, CD_EULER, dt) with dt covering K = 2 .. 9 sub-steps
-   against K calls of cd_step(&t, CD_EULER, h) on a copy, h the sub-step cd_advance
+   against K calls of cd_step(&t, CD_EULER, h) on a copy, through the rows and
+   through the link list (a copy whose rows are marked stale: cd__link_amounts,
+   the kernel the rows reproduce), h the sub-step cd_advance
    documents (dt / K, lowered to the largest real value not above dt_max): the
    concentrations, released and rounding must be equal bit for bit, and
    last_iterations K. A fault (the amount released overflowing after a few
@@ -162,15 +164,20 @@ static int threads_now(void) {
 /* One case: calls of cd_advance over K sub-steps against cd_step one at a time. */
 static void one_case(const sys *y, int perlink, int K, double frac, int calls, int budget, const char *what) {
     cd_real *c0 = malloc(sizeof(cd_real) * (size_t)y->n), *c1 = malloc(sizeof(cd_real) * (size_t)y->n);
-    cd_system a, b;
+    cd_real *c2 = malloc(sizeof(cd_real) * (size_t)y->n);
+    cd_system a, b, l;
     double dt, total0;
-    int call, k, st_a = CD_OK, st_b = CD_OK, iters_b = 0, same;
+    int call, k, st_a = CD_OK, st_b = CD_OK, st_l = CD_OK, iters_b = 0, iters_l = 0, same;
     memcpy(c0, y->c, sizeof(cd_real) * (size_t)y->n);
     memcpy(c1, y->c, sizeof(cd_real) * (size_t)y->n);
+    memcpy(c2, y->c, sizeof(cd_real) * (size_t)y->n);
     a = system_of(y, c0, perlink);
     b = system_of(y, c1, perlink);
-    if (!CHECK((!budget || cd_check(&a, NULL) == CD_OK) && cd_prepare(&a) == CD_OK && cd_prepare(&b) == CD_OK, "%s: set-up", what))
+    l = system_of(y, c2, perlink);
+    if (!CHECK((!budget || cd_check(&a, NULL) == CD_OK) && cd_prepare(&a) == CD_OK && cd_prepare(&b) == CD_OK &&
+                   cd_prepare(&l) == CD_OK, "%s: set-up", what))
         goto done;
+    ((cd__rows *)l.work)->magic = 0; /* l's rows stale: its steps read the link list */
     total0 = held_of(&a);
     dt = K * frac * a.dt_max;
     for (call = 0; call < calls && st_a == CD_OK; ++call) {
@@ -179,19 +186,27 @@ static void one_case(const sys *y, int perlink, int K, double frac, int calls, i
         st_a = cd_advance(&a, CD_EULER, dt);
         for (k = 0, iters_b = 0; k < n_sub; ++k, ++iters_b)
             if ((st_b = cd_step(&b, CD_EULER, (double)h)) != CD_OK) break;
-        CHECK(st_a == st_b && a.last_iterations == iters_b, "%s: status %d / %d, sub-steps %d / %d", what, st_a, st_b,
-              a.last_iterations, iters_b);
+        for (k = 0, iters_l = 0; k < n_sub; ++k, ++iters_l)
+            if ((st_l = cd_step(&l, CD_EULER, (double)h)) != CD_OK) break;
+        CHECK(st_a == st_b && a.last_iterations == iters_b && st_l == st_b && iters_l == iters_b,
+              "%s: status %d / %d / %d, sub-steps %d / %d / %d", what, st_a, st_b, st_l, a.last_iterations, iters_b,
+              iters_l);
     }
     same = memcmp(c0, c1, sizeof(cd_real) * (size_t)y->n) == 0;
     CHECK(same && memcmp(&a.released, &b.released, sizeof(double)) == 0 &&
               memcmp(&a.rounding, &b.rounding, sizeof(double)) == 0,
           "%s: c %s, released %.17g / %.17g, rounding %.17g / %.17g", what, same ? "same" : "DIFFERS", a.released,
           b.released, a.rounding, b.rounding);
+    same = memcmp(c0, c2, sizeof(cd_real) * (size_t)y->n) == 0;
+    CHECK(same && memcmp(&a.released, &l.released, sizeof(double)) == 0 &&
+              memcmp(&a.rounding, &l.rounding, sizeof(double)) == 0,
+          "%s, link list: c %s, released %.17g / %.17g, rounding %.17g / %.17g", what, same ? "same" : "DIFFERS",
+          a.released, l.released, a.rounding, l.rounding);
     if (budget && st_a == CD_OK)
         CHECK_REL(held_of(&a) + a.released - a.rounding, total0, sizeof(cd_real) < sizeof(double) ? 1e-5 : 1e-12,
                   "budget closes");
 done:
-    free(a.work); free(b.work); free(c0); free(c1);
+    free(a.work); free(b.work); free(l.work); free(c0); free(c1); free(c2);
 }
 
 static void cases(const sys *y, const char *name) {
