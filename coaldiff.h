@@ -1955,11 +1955,18 @@ CD_FN cd__vec cd__euler_chunk_any(const cd__euler *u, int p, int pe, int lo, int
         int kind = role ? cd__roles_of(role, t) : 1;
         if (kind == 1 && (!u->each || cd__each_finite(u->each + p + t))) {
             cd__vec cn = ci + d * (inv ? cd__vload(inv + t) : u->inv_v);
+            int k;
             cd__vstore(c + t, cn);
             if (!CD__NARROW) {
                 fin += cn; /* only its finiteness matters */
                 continue;
             }
+            for (k = 0; !u->each && k < CD__W; ++k) { /* float: their rounding gains, as cd__euler_group */
+                int pk = p + t + k;
+                double m = (double)(u->measure ? u->measure[pk] : u->measure_all);
+                pt->sum[pk < hi4 ? (pk - lo) & 3 : 0] += m * ((double)c[t + k] - (double)w[t + k]) - (double)dn[t + k];
+            }
+            if (!u->each) continue;
         } else if (kind == 2 && !CD__NARROW && !u->rel) { /* fixed: their amounts, as cd__euler_group books them */
             cd__vstore(u->amounts + lo + pt->count, d);
             pt->count += CD__W;

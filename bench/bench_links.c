@@ -22,6 +22,9 @@
    per call (one deep pass: k sub-steps per pass over memory, on one thread):
      bench: link_advance<k>_<uniform|perlink>_<double|float><sheet>_psteps  Mparticle-steps/s
      bench: ..._bw  GB/s roofline=PCT%,  ..._bytes  B/link (the one-step bytes / k)
+   (k passes deep where the rings fit the Euler scratch: the 68 x 3000 and 1024 x 1024
+   sheets; the 68 x 30 sheet's 2006 particles hold rings for 2, so there a call is two
+   passes of 2 and its _bytes and _bw lines count half the bytes moved.)
    The counted bytes (link_bench_body.h, lbk_bytes): the layout is index pairs (int
    i[L], j[L]), each array once per pass that reads or writes it:
      uniform 8 R n + n + 8 L,  per link 9 R n + n + (8 + R) L   (R = sizeof(cd_real))
