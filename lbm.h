@@ -508,8 +508,10 @@
    lbm_real could overflow there without a status; such states never take the
    written-at-once path below). The disks' positions, velocities and spins,
    the edges' velocities as they are used and the new budgets are tested too.
-   A failed step leaves the populations, the budgets, steps and the disks'
-   forces as they were. Updating in place, a step may write only once it
+   A failed step leaves the populations (as lbm_populations reads them), the
+   budgets, steps and the disks' forces as they were; it may have brought
+   the block's layout up to date with the present cell types and edges first,
+   which moves bytes but no value. Updating in place, a step may write only once it
    knows it succeeds, and it knows that without a second pass over the
    populations in the common case:
    - the cell types, drags, partial cells' owners and fractions, labels,

@@ -1103,6 +1103,43 @@ static void lbmz_keep(fz_snap *sn, const lbmz *z) {
     fz_keep(sn, "excess", z->excess, (size_t)z->nd * sizeof(lbm_real));
 }
 
+static int lbmz_attached(const lbmz *z);
+
+/* A step may bring the block's layout up to date with the present cell types and edges
+   before it finds that it fails (lbm.h, STABILITY AND FAILED STEPS): the bytes move, no
+   value does. So around lbm_step the populations are kept as the host reads them
+   (lbm_populations of every cell) and the layout only by whether it is odd; the rest as
+   lbmz_keep keeps it. */
+static lbm_real *lbmz_values(const lbmz *z) {
+    size_t c;
+    lbm_real *f = (lbm_real *)calloc(z->n * 9 + 1, sizeof *f);
+    if (!f) abort();
+    for (c = 0; lbmz_attached(z) && c < z->n; ++c) lbm_populations(&z->g, (long)c, f + 9 * c);
+    f[9 * z->n] = (lbm_real)z->g.store.odd;
+    return f;
+}
+static void lbmz_keep_step(fz_snap *sn, const lbmz *z, lbm_real **values) {
+    fz_snap all;
+    int i;
+    memset(&all, 0, sizeof all);
+    lbmz_keep(&all, z);
+    for (i = 0; i < all.k; ++i) /* every region but the raw layout */
+        if (strcmp(all.name[i], "populations") && strcmp(all.name[i], "layout mask") && strcmp(all.name[i], "store"))
+            fz_keep(sn, all.name[i], all.p[i], all.n[i]);
+    fz_drop(&all);
+    *values = lbmz_values(z);
+}
+static void lbmz_same_step(fz_snap *sn, const lbmz *z, lbm_real *values, int line, int st) {
+    lbm_real *now = lbmz_values(z);
+    if (memcmp(values, now, (z->n * 9 + 1) * sizeof *now) != 0) {
+        char msg[120];
+        snprintf(msg, sizeof msg, "lbm_step returned %d but changed the populations (as lbm_populations reads them)", st);
+        fz_fail(line, msg);
+    }
+    free(now);
+    fz_same(sn, line, "lbm_step", st);
+}
+
 static int lbmz_attached(const lbmz *z) {
     return z->g.work && (size_t)z->g.nx * (size_t)z->g.ny == z->n && z->g.work_bytes >= lbm_work_bytes(z->nx, z->ny) &&
            lbmz_pops(z, 0, NULL);
@@ -1320,16 +1357,19 @@ static void lbmz_run(fz_in *in) {
             for (k = 0; k < steps; ++k) {
                 double fmax = lbmz_fmax(&z);
                 int fin1 = lbmz_state_finite(&z);
+                lbm_real *values;
                 memset(&sn, 0, sizeof sn);
-                lbmz_keep(&sn, &z);
+                lbmz_keep_step(&sn, &z, &values);
                 st = lbm_step(&z.g);
                 if (st != LBM_OK || fz_tracing) fz_note("lbm_step -> %d", st);
                 if (st == LBM_OK) {
                     FZ_ASSERT(fin1); /* a non-finite population of a fluid-like cell is refused */
                     if (fmax < 0.01 * (sizeof(lbm_real) < sizeof(double) ? FLT_MAX : DBL_MAX)) lbmz_finite(&z, 1);
                     fz_drop(&sn);
+                    free(values);
                 } else {
-                    FZ_SAME(&sn, "lbm_step", st);
+                    lbmz_same_step(&sn, &z, values, __LINE__, st);
+                    free(values);
                     break;
                 }
             }
@@ -1485,15 +1525,17 @@ static void lbmz_run(fz_in *in) {
             st = lbm_psm_map(&z.g, &z.d, z.type, z.frac, z.owner);
             for (k = 0; st == LBM_OK && k < steps; ++k) {
                 double fmax = lbmz_fmax(&z);
+                lbm_real *values;
                 memset(&sn, 0, sizeof sn);
                 lbmz_keep(&sn, &z);
                 st = lbm_release(&z.g, &z.d, 1, z.amount, z.cell, z.dm, z.cap);
                 if (st != LBM_OK) { FZ_SAME(&sn, "lbm_release", st); break; }
                 fz_drop(&sn);
-                lbmz_keep(&sn, &z);
+                lbmz_keep_step(&sn, &z, &values);
                 fin0 = lbmz_state_finite(&z);
                 st = lbm_step(&z.g);
-                if (st != LBM_OK) { FZ_SAME(&sn, "lbm_step", st); break; }
+                if (st != LBM_OK) { lbmz_same_step(&sn, &z, values, __LINE__, st); free(values); break; }
+                free(values);
                 FZ_ASSERT(fin0);
                 if (fmax < 0.01 * (sizeof(lbm_real) < sizeof(double) ? FLT_MAX : DBL_MAX)) lbmz_finite(&z, 1);
                 fz_drop(&sn);
