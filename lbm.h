@@ -6251,44 +6251,51 @@ LBM_FN int lbm_release3d(lbm_grid3d *g, const lbm_spheres3d *s, lbm_real reach, 
     return lbm_add_mass3d(g, (int)m, cell, dm);
 }
 
+/* The weighted mean of rho - rho0 over sphere q's neighbourhood (lbm_sample3d) */
+LBM_FN double lbm__sample_one3d(const lbm_grid3d *g, const lbm_spheres3d *s, int q, lbm_real reach, lbm_real rho0) {
+    double X[3], acc = 0, ws = 0, w;
+    size_t count = 0, c;
+    lbm__nb3d it;
+    X[0] = (double)s->x[q];
+    X[1] = (double)s->y[q];
+    X[2] = (double)s->z[q];
+    lbm__nb3d_start(&it, g, X[0], X[1], X[2], (double)s->r[q] + (double)reach);
+    while (lbm__nb3d_next(&it, &c, &w)) {
+        acc += w * (lbm__rho3d(g, c) - (double)rho0);
+        ws += w;
+        ++count;
+    }
+    if (count == 0 && lbm__centre_cell3d(g, X, &c)) {
+        acc = lbm__rho3d(g, c) - (double)rho0;
+        ws = 1;
+        count = 1;
+    }
+    return count > 0 && ws > 0 ? acc / ws : 0;
+}
+
 /* The gas next to each sphere, as lbm_sample in 2D: excess[q] = the weighted mean of
    rho - rho0 over sphere q's neighbourhood (the cells and weights of lbm_release3d; the
    cell at its centre when there is none; 0 when that is not fluid either), for the
    spheres with active[q] != 0 (active NULL: all); the others get 0. Densities summed in
-   double, rho0 taken off cell by cell. Nothing is written on failure (the checks of
-   lbm_release3d). */
+   double, rho0 taken off cell by cell. Nothing is written on failure: the checks of
+   lbm_release3d, and LBM_ERR_NON_FINITE when a mean would not be finite in lbm_real
+   (rho0 or the densities near the largest real); the means are computed in a first
+   pass without writing, then written. */
 LBM_FN int lbm_sample3d(const lbm_grid3d *g, const lbm_spheres3d *s, lbm_real reach, lbm_real rho0,
                         const unsigned char *active, lbm_real *excess) {
+    double big = sizeof(lbm_real) == sizeof(float) ? (double)FLT_MAX : DBL_MAX;
     int q, st = lbm__check_coupling3d(g, s, reach);
     if (st) return st;
     if (s->n > 0 && !excess) return LBM_ERR_INVALID_ARGUMENT;
     if (!lbm__finite_r(rho0)) return LBM_ERR_NON_FINITE;
     for (q = 0; q < s->n; ++q)
         if ((!active || active[q]) && (st = lbm__check_sphere3d(s, q)) != LBM_OK) return st;
-    for (q = 0; q < s->n; ++q) {
-        double X[3], acc = 0, ws = 0, w;
-        size_t count = 0, c;
-        lbm__nb3d it;
-        if (active && !active[q]) {
-            excess[q] = 0;
-            continue;
+    for (q = 0; q < s->n; ++q)
+        if (!active || active[q]) {
+            double m = lbm__sample_one3d(g, s, q, reach, rho0);
+            if (!(fabs(m) <= big)) return LBM_ERR_NON_FINITE;
         }
-        X[0] = (double)s->x[q];
-        X[1] = (double)s->y[q];
-        X[2] = (double)s->z[q];
-        lbm__nb3d_start(&it, g, X[0], X[1], X[2], (double)s->r[q] + (double)reach);
-        while (lbm__nb3d_next(&it, &c, &w)) {
-            acc += w * (lbm__rho3d(g, c) - (double)rho0);
-            ws += w;
-            ++count;
-        }
-        if (count == 0 && lbm__centre_cell3d(g, X, &c)) {
-            acc = lbm__rho3d(g, c) - (double)rho0;
-            ws = 1;
-            count = 1;
-        }
-        excess[q] = count > 0 && ws > 0 ? (lbm_real)(acc / ws) : 0;
-    }
+    for (q = 0; q < s->n; ++q) excess[q] = active && !active[q] ? 0 : (lbm_real)lbm__sample_one3d(g, s, q, reach, rho0);
     return LBM_OK;
 }
 

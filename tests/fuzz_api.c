@@ -26,11 +26,23 @@
  *   3 cells       cd_cells_pairs, cd_cells_compute, cd_cells_cell, cd_cells_links,
  *                 cd_cells_boundary, cd_cells_opening (2D and 3D)
  *   4 analytic    Crank's and Bessel's functions of coaldiff.h
+ *   5 gas 3D      lbm_attach3d, lbm_init_uniform3d / _equilibrium3d, lbm_check3d,
+ *                 lbm_psm_map3d, lbm_step3d, lbm_add_mass3d, lbm_release3d
+ *                 (_capacity3d), lbm_sample3d, lbm_cover_cell3d, lbm_moments3d,
+ *                 lbm_get_stats3d, lbm_(set_)populations3d; the host changing faces,
+ *                 parameters, types, spheres and populations between
+ *   6 mechanics 3D dem_check(_unbonded)3d, dem_bonds_init3d, dem_prepare3d,
+ *                 dem_step3d (runs of steps), dem_critical_dt3d, dem_get_stats3d,
+ *                 dem_bond_state_of3d, the builders (dem_core_lattice3d,
+ *                 dem_lattice_counts3d / _build3d, dem_cut_cylinder3d); the host
+ *                 changing things between
  * What is asserted (abort, so libFuzzer records the input):
  *   - no crash, no sanitizer report (ASan, UBSan with -fno-sanitize-recover=all);
  *   - a call that returns a status other than OK leaves the caller's arrays and
  *     the budgets byte-identical (each is copied before the call and compared
- *     after), with the exceptions the headers document: dem_step's "after moving"
+ *     after; the LBM populations as lbm_populations(3d) reads them, since a step
+ *     may bring the layout up to date before it fails), with the exceptions the
+ *     headers document: dem_step's "after moving"
  *     statuses (the step is taken and kept for inspection), dem_prepare after
  *     dem_check passed, cd_advance(CD_EULER) after its first sub-step, the
  *     count-needed outputs of the capacity statuses, lbm_get_stats' zeroed output;
@@ -1792,6 +1804,888 @@ static void analytic_run(fz_in *in) {
 
 /* ---- entry ------------------------------------------------------------------------- */
 
+/* =====================================================================================
+   5. lbm.h: the gas in 3D (D3Q19)
+   ===================================================================================== */
+
+#define L3_S 4 /* spheres at most */
+
+typedef struct lbm3z {
+    int nx, ny, nz, ns;
+    size_t n;
+    unsigned char *type, *active;
+    lbm_real *frac, *rho, *ux, *uy, *uz;
+    int *owner;
+    lbm_real *sx, *sy, *sz, *sr, *svx, *svy, *svz, *swx, *swy, *swz, *sfx, *sfy, *sfz, *stx, *sty, *stz;
+    lbm_real *amount, *excess, *dm;
+    long *cell;
+    size_t cap;
+    void *raw;
+    lbm_grid3d g;
+    lbm_spheres3d s;
+} lbm3z;
+
+static int lbm3z_attached(const lbm3z *z) {
+    lbm_real f[19];
+    return lbm_cells3d(z->g.nx, z->g.ny, z->g.nz) == z->n && lbm_populations3d(&z->g, 0, f) == LBM_OK;
+}
+
+static int lbm3z_fluidlike(const lbm3z *z, size_t c) {
+    int t = z->g.type ? z->g.type[c] : LBM_FLUID;
+    return t == LBM_FLUID || t == LBM_PARTIAL;
+}
+
+/* What a failed call must leave as it was: the populations as lbm_populations3d reads them
+   (a step may bring the layout up to date first, which moves bytes but no value), the
+   layout's parity, the budgets, the types and the map, the spheres' forces. */
+static lbm_real *lbm3z_values(const lbm3z *z) {
+    size_t c;
+    lbm_real *f = (lbm_real *)calloc(z->n * 19 + 1, sizeof *f);
+    if (!f) abort();
+    for (c = 0; lbm3z_attached(z) && c < z->n; ++c) lbm_populations3d(&z->g, (long)c, f + 19 * c);
+    f[19 * z->n] = (lbm_real)z->g.store.odd;
+    return f;
+}
+static void lbm3z_keep(fz_snap *sn, const lbm3z *z, lbm_real **values) {
+    size_t ns = (size_t)z->ns * sizeof(lbm_real);
+    fz_keep(sn, "added", &z->g.added, sizeof z->g.added);
+    fz_keep(sn, "removed", &z->g.removed, sizeof z->g.removed);
+    fz_keep(sn, "outflow", z->g.outflow, sizeof z->g.outflow);
+    fz_keep(sn, "wall_force", z->g.wall_force, sizeof z->g.wall_force);
+    fz_keep(sn, "steps", &z->g.steps, sizeof z->g.steps);
+    fz_keep(sn, "type", z->type, z->n);
+    fz_keep(sn, "frac", z->frac, z->n * sizeof(lbm_real));
+    fz_keep(sn, "owner", z->owner, z->n * sizeof(int));
+    fz_keep(sn, "sphere fx", z->sfx, ns); fz_keep(sn, "sphere fy", z->sfy, ns); fz_keep(sn, "sphere fz", z->sfz, ns);
+    fz_keep(sn, "sphere tx", z->stx, ns); fz_keep(sn, "sphere ty", z->sty, ns); fz_keep(sn, "sphere tz", z->stz, ns);
+    fz_keep(sn, "excess", z->excess, ns);
+    *values = lbm3z_values(z);
+}
+static void lbm3z_same(fz_snap *sn, const lbm3z *z, lbm_real *values, int line, const char *call, int st) {
+    lbm_real *now = lbm3z_values(z);
+    if (memcmp(values, now, (z->n * 19 + 1) * sizeof *now) != 0) {
+        char msg[160];
+        snprintf(msg, sizeof msg, "%s returned %d but changed the populations (as lbm_populations3d reads them)", call, st);
+        fz_fail(line, msg);
+    }
+    free(now);
+    free(values);
+    fz_same(sn, line, call, st);
+}
+static void lbm3z_ok(fz_snap *sn, lbm_real *values) {
+    free(values);
+    fz_drop(sn);
+}
+
+/* every population of the fluid-like cells finite */
+static int lbm3z_state_finite(const lbm3z *z) {
+    size_t c;
+    int i;
+    if (!lbm3z_attached(z)) return 1;
+    for (c = 0; c < z->n; ++c) {
+        lbm_real f[19];
+        if (!lbm3z_fluidlike(z, c)) continue;
+        lbm_populations3d(&z->g, (long)c, f);
+        for (i = 0; i < 19; ++i)
+            if (!fz_finite((double)f[i])) return 0;
+    }
+    return 1;
+}
+static double lbm3z_fmax(const lbm3z *z) {
+    double m = 0;
+    size_t c;
+    int i;
+    if (!lbm3z_attached(z)) return 0;
+    for (c = 0; c < z->n; ++c) {
+        lbm_real f[19];
+        lbm_populations3d(&z->g, (long)c, f);
+        for (i = 0; i < 19; ++i) {
+            double v = fabs((double)f[i]);
+            if (!(v <= m)) m = v;
+        }
+    }
+    return m;
+}
+/* after an OK call that writes populations: every fluid-like cell's and every budget finite */
+static void lbm3z_finite(const lbm3z *z, int forces) {
+    size_t c;
+    int i;
+    if (!lbm3z_attached(z)) return;
+    for (c = 0; c < z->n; ++c) {
+        lbm_real f[19];
+        if (!lbm3z_fluidlike(z, c)) continue;
+        lbm_populations3d(&z->g, (long)c, f);
+        for (i = 0; i < 19; ++i)
+            if (!fz_finite((double)f[i])) {
+                fz_note("population %d of cell %zu is %g", i, c, (double)f[i]);
+                FZ_ASSERT(fz_finite((double)f[i]));
+            }
+    }
+    for (i = 0; i < 6; ++i) FZ_ASSERT(fz_finite(z->g.outflow[i]));
+    for (i = 0; i < 3; ++i) FZ_ASSERT(fz_finite(z->g.wall_force[i]));
+    FZ_ASSERT(fz_finite(z->g.added) && fz_finite(z->g.removed));
+    if (forces && z->g.spheres)
+        for (i = 0; i < z->g.spheres->n; ++i)
+            FZ_ASSERT(fz_finite((double)z->sfx[i]) && fz_finite((double)z->sfy[i]) && fz_finite((double)z->sfz[i]) &&
+                      fz_finite((double)z->stx[i]) && fz_finite((double)z->sty[i]) && fz_finite((double)z->stz[i]));
+}
+
+static void lbm3z_faces(fz_in *in, lbm_grid3d *g) {
+    int a, k;
+    for (a = 0; a < 3; ++a) {
+        int kind = fz_chance(in, 240) ? fz_pick(in, 3) : fz_int(in, -1, 4);
+        int other = fz_chance(in, 248) ? kind : fz_pick(in, 3);
+        g->face[2 * a].kind = kind;
+        g->face[2 * a + 1].kind = other;
+        for (k = 0; k < 3; ++k) {
+            g->face[2 * a].u[k] = LBR(fz_chance(in, 200) ? 0 : fz_num(in, -0.05, 0.05));
+            g->face[2 * a + 1].u[k] = LBR(fz_chance(in, 200) ? 0 : fz_num(in, -0.05, 0.05));
+        }
+    }
+}
+
+static void lbm3z_free(lbm3z *z) {
+    free(z->type); free(z->active); free(z->frac); free(z->rho); free(z->ux); free(z->uy); free(z->uz); free(z->owner);
+    free(z->sx); free(z->sy); free(z->sz); free(z->sr); free(z->svx); free(z->svy); free(z->svz);
+    free(z->swx); free(z->swy); free(z->swz); free(z->sfx); free(z->sfy); free(z->sfz);
+    free(z->stx); free(z->sty); free(z->stz); free(z->amount); free(z->excess); free(z->dm); free(z->cell);
+    free(z->raw);
+}
+
+static void lbm3z_run(fz_in *in) {
+    lbm3z z;
+    int i, ops, flags;
+    size_t c;
+    memset(&z, 0, sizeof z);
+    z.nx = fz_int(in, 1, 6);
+    z.ny = fz_int(in, 1, 6);
+    z.nz = fz_int(in, 1, 6);
+    z.n = (size_t)z.nx * (size_t)z.ny * (size_t)z.nz;
+    z.ns = fz_int(in, 0, L3_S);
+#define L3_ALLOC(p, cnt, T) (p) = (T *)fz_alloc((size_t)(cnt), sizeof(T))
+    L3_ALLOC(z.type, z.n, unsigned char); L3_ALLOC(z.frac, z.n, lbm_real); L3_ALLOC(z.owner, z.n, int);
+    L3_ALLOC(z.rho, z.n, lbm_real); L3_ALLOC(z.ux, z.n, lbm_real); L3_ALLOC(z.uy, z.n, lbm_real);
+    L3_ALLOC(z.uz, z.n, lbm_real);
+    L3_ALLOC(z.sx, z.ns, lbm_real); L3_ALLOC(z.sy, z.ns, lbm_real); L3_ALLOC(z.sz, z.ns, lbm_real);
+    L3_ALLOC(z.sr, z.ns, lbm_real); L3_ALLOC(z.svx, z.ns, lbm_real); L3_ALLOC(z.svy, z.ns, lbm_real);
+    L3_ALLOC(z.svz, z.ns, lbm_real); L3_ALLOC(z.swx, z.ns, lbm_real); L3_ALLOC(z.swy, z.ns, lbm_real);
+    L3_ALLOC(z.swz, z.ns, lbm_real); L3_ALLOC(z.sfx, z.ns, lbm_real); L3_ALLOC(z.sfy, z.ns, lbm_real);
+    L3_ALLOC(z.sfz, z.ns, lbm_real); L3_ALLOC(z.stx, z.ns, lbm_real); L3_ALLOC(z.sty, z.ns, lbm_real);
+    L3_ALLOC(z.stz, z.ns, lbm_real); L3_ALLOC(z.amount, z.ns, lbm_real); L3_ALLOC(z.excess, z.ns, lbm_real);
+    L3_ALLOC(z.active, z.ns, unsigned char);
+#undef L3_ALLOC
+    {
+        int mixed = fz_chance(in, 128);
+        for (c = 0; c < z.n; ++c) {
+            unsigned b = mixed ? fz_u8(in) : 0;
+            static const unsigned char other[] = {LBM_SOLID, LBM_MOVING_WALL, LBM_POROUS, LBM_PARTIAL, 5, 255, LBM_SOLID};
+            z.type[c] = (unsigned char)(b < 192 ? LBM_FLUID : other[b % 7]);
+        }
+    }
+    for (i = 0; i < z.ns; ++i) {
+        z.sx[i] = LBR(fz_num(in, -1, z.nx + 1)); z.sy[i] = LBR(fz_num(in, -1, z.ny + 1));
+        z.sz[i] = LBR(fz_num(in, -1, z.nz + 1)); z.sr[i] = LBR(fz_num(in, 0, 3));
+        z.svx[i] = LBR(fz_num(in, -0.01, 0.01)); z.svy[i] = LBR(fz_num(in, -0.01, 0.01));
+        z.svz[i] = LBR(fz_num(in, -0.01, 0.01)); z.swx[i] = LBR(fz_num(in, -0.01, 0.01));
+        z.swy[i] = LBR(fz_num(in, -0.01, 0.01)); z.swz[i] = LBR(fz_num(in, -0.01, 0.01));
+        z.amount[i] = LBR(fz_num(in, -0.01, 0.01));
+        z.active[i] = (unsigned char)fz_pick(in, 2);
+    }
+    flags = (int)fz_u8(in);
+    z.g = lbm_default_grid3d();
+    z.g.work = fz_work(in, lbm_work_bytes3d(z.nx, z.ny, z.nz), &z.g.work_bytes, &z.raw);
+    if (flags & 8) lbm3z_faces(in, &z.g);
+    {
+        int st = lbm_attach3d(&z.g, z.nx, z.ny, z.nz, flags & 1 ? NULL : z.type);
+        fz_note("lbm3d: %d x %d x %d, %d spheres, flags %d; lbm_attach3d -> %d", z.nx, z.ny, z.nz, z.ns, flags, st);
+    }
+    z.g.collision = fz_chance(in, 240) ? fz_pick(in, 2) : fz_int(in, -1, 3);
+    z.g.tau = LBR(fz_num(in, 0.51, 2));
+    z.g.magic = LBR(fz_chance(in, 200) ? 0.25 : fz_num(in, 0, 1));
+    z.g.psm_weight = fz_chance(in, 240) ? fz_pick(in, 2) : fz_int(in, -1, 3);
+    if (flags & 2)
+        for (i = 0; i < 3; ++i) z.g.force[i] = LBR(fz_num(in, -1e-3, 1e-3));
+    if (flags & 4) z.g.rho_wall = LBR(fz_num(in, 0.5, 1.5));
+    z.s = lbm_default_spheres3d();
+    z.s.n = z.ns;
+    z.s.x = z.sx; z.s.y = z.sy; z.s.z = z.sz; z.s.r = z.sr;
+    if (flags & 16) { z.s.vx = z.svx; z.s.vy = z.svy; z.s.vz = z.svz; }
+    if (flags & 32) { z.s.wx = z.swx; z.s.wy = z.swy; z.s.wz = z.swz; }
+    z.s.fx = z.sfx; z.s.fy = z.sfy; z.s.fz = z.sfz;
+    z.s.tx = z.stx; z.s.ty = z.sty; z.s.tz = z.stz;
+    z.cap = lbm_release_capacity3d(&z.g, &z.s, 1);
+    if (z.cap > 100000) z.cap = 100000;
+    z.cell = (long *)fz_alloc(z.cap + 4, sizeof(long));
+    z.dm = (lbm_real *)fz_alloc(z.cap + 4, sizeof(lbm_real));
+    {
+        int st = lbm_init_uniform3d(&z.g, 1, 0, 0, 0);
+        fz_note("lbm_init_uniform3d(1, 0, 0, 0) -> %d", st);
+    }
+
+    for (ops = 0; ops < 32 && fz_more(in); ++ops) {
+        fz_snap sn;
+        lbm_real *values;
+        int op = fz_pick(in, 13), st, fin0;
+        long where = -7;
+        memset(&sn, 0, sizeof sn);
+        switch (op) {
+        case 0:
+            lbm3z_keep(&sn, &z, &values);
+            st = lbm_check3d(&z.g, &where);
+            fz_note("lbm_check3d -> %d at %ld", st, where);
+            FZ_ASSERT(st == LBM_OK ? where == -1 : where >= -1 && where < (long)z.n);
+            lbm3z_same(&sn, &z, values, __LINE__, "lbm_check3d", st);
+            break;
+        case 1: {
+            double rho = fz_num(in, 0.5, 1.5), ux = fz_num(in, -0.1, 0.1), uy = fz_num(in, -0.1, 0.1),
+                   uz = fz_num(in, -0.1, 0.1);
+            lbm3z_keep(&sn, &z, &values);
+            st = lbm_init_uniform3d(&z.g, LBR(rho), LBR(ux), LBR(uy), LBR(uz));
+            fz_note("lbm_init_uniform3d(%.17g, %.17g, %.17g, %.17g) -> %d", rho, ux, uy, uz, st);
+            if (st == LBM_OK) { lbm3z_finite(&z, 0); lbm3z_ok(&sn, values); }
+            else lbm3z_same(&sn, &z, values, __LINE__, "lbm_init_uniform3d", st);
+            break;
+        }
+        case 2: {
+            int nul = fz_pick(in, 5);
+            for (c = 0; c < z.n; ++c) {
+                z.rho[c] = LBR(fz_chance(in, 248) ? fz_num(in, 0.9, 1.1) : fz_num(in, -1, 1));
+                z.ux[c] = LBR(fz_num(in, -0.05, 0.05));
+                z.uy[c] = LBR(fz_num(in, -0.05, 0.05));
+                z.uz[c] = LBR(fz_num(in, -0.05, 0.05));
+            }
+            lbm3z_keep(&sn, &z, &values);
+            st = lbm_init_equilibrium3d(&z.g, nul == 4 ? NULL : z.rho, nul == 1 ? NULL : z.ux, nul == 2 ? NULL : z.uy,
+                                        nul == 3 ? NULL : z.uz);
+            fz_note("lbm_init_equilibrium3d -> %d", st);
+            if (st == LBM_OK) { lbm3z_finite(&z, 0); lbm3z_ok(&sn, values); }
+            else lbm3z_same(&sn, &z, values, __LINE__, "lbm_init_equilibrium3d", st);
+            break;
+        }
+        case 3: {
+            unsigned char *ty = fz_chance(in, 8) ? NULL : z.type;
+            lbm3z_keep(&sn, &z, &values);
+            fz_keep(&sn, "g.spheres", &z.g.spheres, sizeof z.g.spheres);
+            fz_keep(&sn, "g.psm_frac", &z.g.psm_frac, sizeof z.g.psm_frac);
+            fz_keep(&sn, "g.type", &z.g.type, sizeof z.g.type);
+            st = lbm_psm_map3d(&z.g, &z.s, ty, z.frac, z.owner);
+            fz_note("lbm_psm_map3d -> %d", st);
+            if (st == LBM_OK) {
+                for (c = 0; c < z.n; ++c) {
+                    FZ_ASSERT(z.frac[c] >= 0 && z.frac[c] <= 1);
+                    if (z.type[c] == LBM_PARTIAL) FZ_ASSERT(z.owner[c] >= 0 && z.owner[c] < z.s.n && z.frac[c] > 0);
+                }
+                lbm3z_ok(&sn, values);
+            } else
+                lbm3z_same(&sn, &z, values, __LINE__, "lbm_psm_map3d", st);
+            break;
+        }
+        case 4:
+        case 5: {
+            int steps = op == 4 ? 1 : fz_int(in, 1, 30), k;
+            for (k = 0; k < steps; ++k) {
+                double fmax = lbm3z_fmax(&z);
+                int fin1 = lbm3z_state_finite(&z);
+                memset(&sn, 0, sizeof sn);
+                lbm3z_keep(&sn, &z, &values);
+                st = lbm_step3d(&z.g);
+                if (st != LBM_OK || fz_tracing) fz_note("lbm_step3d -> %d", st);
+                if (st == LBM_OK) {
+                    FZ_ASSERT(fin1); /* a non-finite population of a fluid-like cell is refused */
+                    if (fmax < 0.01 * (sizeof(lbm_real) < sizeof(double) ? FLT_MAX : DBL_MAX)) lbm3z_finite(&z, 1);
+                    lbm3z_ok(&sn, values);
+                } else {
+                    lbm3z_same(&sn, &z, values, __LINE__, "lbm_step3d", st);
+                    break;
+                }
+            }
+            fz_note("lbm3d: %d of %d steps", k, steps);
+            break;
+        }
+        case 6: {
+            int k, m = fz_int(in, 0, 4);
+            long cells[4];
+            lbm_real dm[4];
+            for (k = 0; k < m; ++k) {
+                cells[k] = (long)fz_index(in, (int)z.n);
+                dm[k] = LBR(fz_num(in, -0.1, 0.1));
+            }
+            fin0 = lbm3z_state_finite(&z);
+            lbm3z_keep(&sn, &z, &values);
+            st = lbm_add_mass3d(&z.g, fz_chance(in, 8) ? -1 : m, cells, dm);
+            fz_note("lbm_add_mass3d(%d) -> %d", m, st);
+            if (st == LBM_OK) { if (fin0) lbm3z_finite(&z, 0); lbm3z_ok(&sn, values); }
+            else lbm3z_same(&sn, &z, values, __LINE__, "lbm_add_mass3d", st);
+            break;
+        }
+        case 7: {
+            double reach = fz_chance(in, 200) ? 1 : fz_num(in, 0, 3);
+            size_t need = lbm_release_capacity3d(&z.g, &z.s, LBR(reach)), cap = z.cap + 4;
+            if (need < cap && fz_chance(in, 224)) cap = need;
+            else if (fz_chance(in, 128)) cap = need > 0 ? need - 1 : 0;
+            if (cap > z.cap + 4) cap = z.cap + 4;
+            fin0 = lbm3z_state_finite(&z);
+            lbm3z_keep(&sn, &z, &values);
+            st = lbm_release3d(&z.g, &z.s, LBR(reach), z.amount, z.cell, z.dm, cap);
+            fz_note("lbm_release3d(reach %.17g, cap %zu of %zu) -> %d", reach, cap, need, st);
+            if (st == LBM_OK) { if (fin0) lbm3z_finite(&z, 0); lbm3z_ok(&sn, values); }
+            else lbm3z_same(&sn, &z, values, __LINE__, "lbm_release3d", st);
+            break;
+        }
+        case 8: {
+            double reach = fz_chance(in, 200) ? 1 : fz_num(in, 0, 3), rho0 = fz_num(in, 0.9, 1.1);
+            lbm3z_keep(&sn, &z, &values);
+            st = lbm_sample3d(&z.g, &z.s, LBR(reach), LBR(rho0), fz_chance(in, 64) ? NULL : z.active, z.excess);
+            fz_note("lbm_sample3d(reach %.17g, rho0 %.17g) -> %d", reach, rho0, st);
+            if (st == LBM_OK) {
+                int r;
+                for (r = 0; r < sn.k; ++r) /* excess is the output: the rest must be as it was */
+                    if (sn.p[r] == (const void *)z.excess) sn.n[r] = 0;
+                for (i = 0; i < z.ns; ++i) FZ_ASSERT(fz_finite((double)z.excess[i]));
+            }
+            lbm3z_same(&sn, &z, values, __LINE__, "lbm_sample3d", st);
+            break;
+        }
+        case 9: {
+            long cell = fz_index(in, (int)z.n), to = fz_index(in, (int)z.n);
+            double drop = fz_num(in, 0, 1.2);
+            fin0 = lbm3z_state_finite(&z);
+            lbm3z_keep(&sn, &z, &values);
+            st = lbm_cover_cell3d(&z.g, fz_chance(in, 8) ? NULL : z.type, cell, to, LBR(drop));
+            fz_note("lbm_cover_cell3d(%ld, %ld, %.17g) -> %d", cell, to, drop, st);
+            if (st == LBM_OK) { if (fin0) lbm3z_finite(&z, 0); lbm3z_ok(&sn, values); }
+            else lbm3z_same(&sn, &z, values, __LINE__, "lbm_cover_cell3d", st);
+            break;
+        }
+        case 10: { /* read-backs: nothing of the grid changes */
+            lbm_stats ls;
+            lbm_real f[19];
+            lbm_real *rho = (lbm_real *)fz_alloc(z.n, sizeof(lbm_real));
+            lbm3z_keep(&sn, &z, &values);
+            st = lbm_get_stats3d(&z.g, &ls);
+            fz_note("lbm_get_stats3d -> %d", st);
+            if (st == LBM_OK && lbm3z_state_finite(&z)) FZ_ASSERT(fz_finite(ls.mass) || !(lbm3z_fmax(&z) < 1e300));
+            st = lbm_moments3d(&z.g, rho, fz_chance(in, 64) ? NULL : z.ux, z.uy, fz_chance(in, 64) ? NULL : z.uz);
+            fz_note("lbm_moments3d -> %d", st);
+            st = lbm_populations3d(&z.g, fz_index(in, (int)z.n), fz_chance(in, 16) ? NULL : f);
+            fz_note("lbm_populations3d -> %d", st);
+            lbm3z_same(&sn, &z, values, __LINE__, "an lbm 3D read-back", st);
+            free(rho);
+            break;
+        }
+        case 11: { /* the host changes something */
+            int what = fz_pick(in, 16), k = z.ns ? fz_pick(in, z.ns) : 0;
+            size_t cc = z.n ? (size_t)fz_pick(in, (int)(z.n < 256 ? z.n : 256)) : 0;
+            double v = fz_num(in, -0.1, 0.1);
+            fz_note("lbm3d host change %d at %d/%zu: %.17g", what, k, cc, v);
+            switch (what) {
+            case 0: z.g.tau = LBR(0.5 + v); break;
+            case 1: z.g.collision = fz_int(in, -1, 2); break;
+            case 2: z.g.magic = LBR(v); break;
+            case 3: z.g.force[fz_pick(in, 3)] = LBR(v); break;
+            case 4: z.g.face[fz_pick(in, 6)].u[fz_pick(in, 3)] = LBR(v); break;
+            case 5: z.g.rho_wall = LBR(v + 1); break;
+            case 6: z.type[cc] = (unsigned char)fz_u8(in); break;
+            case 7:
+                if (lbm3z_attached(&z)) { /* the host writes one population */
+                    lbm_real f[19];
+                    lbm_populations3d(&z.g, (long)cc, f);
+                    f[fz_pick(in, 19)] = LBR(fz_num(in, 0, 1));
+                    lbm_set_populations3d(&z.g, (long)cc, f);
+                }
+                break;
+            case 8: if (z.ns) z.sx[k] = LBR(fz_num(in, 0, (double)z.nx)); break;
+            case 9: if (z.ns) z.sr[k] = LBR(fz_num(in, 0, 3)); break;
+            case 10: if (z.ns) z.svz[k] = LBR(v); break;
+            case 11: z.s.n = fz_int(in, -1, z.ns); break;
+            case 12: z.g.spheres = fz_chance(in, 128) ? &z.s : NULL; break;
+            case 13: { int f = fz_pick(in, 6); z.g.face[f].kind = fz_int(in, -1, 3); break; }
+            case 14: z.g.psm_weight = fz_int(in, -1, 2); break;
+            default: if (z.ns) z.amount[k] = LBR(fz_num(in, -1, 1)); break;
+            }
+            break;
+        }
+        default: { /* the normal path: map, release, step, sample */
+            int steps = fz_int(in, 1, 20), k;
+            st = lbm_psm_map3d(&z.g, &z.s, z.type, z.frac, z.owner);
+            for (k = 0; st == LBM_OK && k < steps; ++k) {
+                double fmax = lbm3z_fmax(&z);
+                memset(&sn, 0, sizeof sn);
+                lbm3z_keep(&sn, &z, &values);
+                st = lbm_release3d(&z.g, &z.s, 1, z.amount, z.cell, z.dm, z.cap);
+                if (st != LBM_OK) { lbm3z_same(&sn, &z, values, __LINE__, "lbm_release3d", st); break; }
+                lbm3z_ok(&sn, values);
+                lbm3z_keep(&sn, &z, &values);
+                fin0 = lbm3z_state_finite(&z);
+                st = lbm_step3d(&z.g);
+                if (st != LBM_OK) { lbm3z_same(&sn, &z, values, __LINE__, "lbm_step3d", st); break; }
+                FZ_ASSERT(fin0);
+                if (fmax < 0.01 * (sizeof(lbm_real) < sizeof(double) ? FLT_MAX : DBL_MAX)) lbm3z_finite(&z, 1);
+                lbm3z_ok(&sn, values);
+            }
+            fz_note("lbm3d run: %d of %d steps -> %d", k, steps, st);
+            break;
+        }
+        }
+    }
+    lbm3z_free(&z);
+}
+
+/* =====================================================================================
+   6. dem.h: spheres in 3D
+   ===================================================================================== */
+
+#define D3_N 12
+#define D3_B 40
+
+typedef struct dem3z {
+    int n, nb, nw, cap, bcap;
+    dem_real *x, *y, *z, *vx, *vy, *vz, *qw, *qx, *qy, *qz, *wx, *wy, *wz, *fx, *fy, *fz, *tx, *ty, *tz;
+    dem_real *rad, *mass, *inert, *fxe, *fye, *fze, *txe, *tye, *tze;
+    unsigned char *flag;
+    int *bi, *bj, *blist;
+    dem_real *rest, *frame, *strength;
+    unsigned char *broken;
+    dem_real *px, *py, *pz, *nx, *ny, *nz, *wvx, *wvy, *wvz, *wmass, *wfex, *wfey, *wfez, *wfx, *wfy, *wfz;
+    unsigned char *wmode;
+    int *ci, *cj, *cb;
+    dem_real *cux, *cuy, *cuz;
+    void *raw;
+    dem_system3d s;
+} dem3z;
+
+static void dem3z_work(dem3z *z, fz_in *in) {
+    free(z->raw);
+    z->s.work = fz_work(in, dem_work_bytes3d(&z->s), &z->s.work_bytes, &z->raw);
+}
+
+/* the caller's arrays and the counters a failed call must leave alone */
+static void dem3z_keep(fz_snap *sn, const dem3z *z) {
+    size_t n = (size_t)z->n * sizeof(dem_real), nb = (size_t)z->nb, nw = (size_t)z->nw * sizeof(dem_real);
+    size_t cap = (size_t)z->cap;
+    fz_keep(sn, "x", z->x, n); fz_keep(sn, "y", z->y, n); fz_keep(sn, "z", z->z, n);
+    fz_keep(sn, "vx", z->vx, n); fz_keep(sn, "vy", z->vy, n); fz_keep(sn, "vz", z->vz, n);
+    fz_keep(sn, "qw", z->qw, n); fz_keep(sn, "qx", z->qx, n); fz_keep(sn, "qy", z->qy, n); fz_keep(sn, "qz", z->qz, n);
+    fz_keep(sn, "wx", z->wx, n); fz_keep(sn, "wy", z->wy, n); fz_keep(sn, "wz", z->wz, n);
+    fz_keep(sn, "fx", z->fx, n); fz_keep(sn, "fy", z->fy, n); fz_keep(sn, "fz", z->fz, n);
+    fz_keep(sn, "tx", z->tx, n); fz_keep(sn, "ty", z->ty, n); fz_keep(sn, "tz", z->tz, n);
+    fz_keep(sn, "radius", z->rad, n); fz_keep(sn, "mass", z->mass, n); fz_keep(sn, "inertia", z->inert, n);
+    fz_keep(sn, "bond i", z->bi, nb * sizeof(int)); fz_keep(sn, "bond j", z->bj, nb * sizeof(int));
+    fz_keep(sn, "rest", z->rest, nb * sizeof(dem_real));
+    fz_keep(sn, "frame", z->frame, nb * DEM_BOND_FRAME3D * sizeof(dem_real));
+    fz_keep(sn, "broken", z->broken, nb);
+    fz_keep(sn, "wall px", z->px, nw); fz_keep(sn, "wall py", z->py, nw); fz_keep(sn, "wall pz", z->pz, nw);
+    fz_keep(sn, "wall vx", z->wvx, nw); fz_keep(sn, "wall vy", z->wvy, nw); fz_keep(sn, "wall vz", z->wvz, nw);
+    fz_keep(sn, "wall fx", z->wfx, nw); fz_keep(sn, "wall fy", z->wfy, nw); fz_keep(sn, "wall fz", z->wfz, nw);
+    fz_keep(sn, "contact i", z->ci, cap * sizeof(int)); fz_keep(sn, "contact j", z->cj, cap * sizeof(int));
+    fz_keep(sn, "contact bond", z->cb, cap * sizeof(int));
+    fz_keep(sn, "contact utx", z->cux, cap * sizeof(dem_real)); fz_keep(sn, "contact uty", z->cuy, cap * sizeof(dem_real));
+    fz_keep(sn, "contact utz", z->cuz, cap * sizeof(dem_real));
+    fz_keep(sn, "c.n", &z->s.c.n, sizeof z->s.c.n);
+    fz_keep(sn, "t", &z->s.t, sizeof z->s.t);
+    fz_keep(sn, "n_broken_total", &z->s.n_broken_total, sizeof z->s.n_broken_total);
+    fz_keep(sn, "rebuilds", &z->s.rebuilds, sizeof z->s.rebuilds);
+}
+
+static void dem3z_finite(const dem3z *z) {
+    int i, k;
+    for (i = 0; i < z->s.p.n; ++i) {
+        FZ_ASSERT(fz_finite((double)z->x[i]) && fz_finite((double)z->y[i]) && fz_finite((double)z->z[i]));
+        FZ_ASSERT(fz_finite((double)z->vx[i]) && fz_finite((double)z->vy[i]) && fz_finite((double)z->vz[i]));
+        FZ_ASSERT(fz_finite((double)z->qw[i]) && fz_finite((double)z->qx[i]) && fz_finite((double)z->qy[i]) &&
+                  fz_finite((double)z->qz[i]));
+        FZ_ASSERT(fz_finite((double)z->wx[i]) && fz_finite((double)z->wy[i]) && fz_finite((double)z->wz[i]));
+        FZ_ASSERT(fz_finite((double)z->fx[i]) && fz_finite((double)z->fy[i]) && fz_finite((double)z->fz[i]));
+        FZ_ASSERT(fz_finite((double)z->tx[i]) && fz_finite((double)z->ty[i]) && fz_finite((double)z->tz[i]));
+    }
+    for (k = 0; k < z->s.w.n; ++k) {
+        FZ_ASSERT(fz_finite((double)z->px[k]) && fz_finite((double)z->py[k]) && fz_finite((double)z->pz[k]));
+        FZ_ASSERT(fz_finite((double)z->wvx[k]) && fz_finite((double)z->wvy[k]) && fz_finite((double)z->wvz[k]));
+        FZ_ASSERT(fz_finite((double)z->wfx[k]) && fz_finite((double)z->wfy[k]) && fz_finite((double)z->wfz[k]));
+    }
+    FZ_ASSERT(z->s.c.n >= 0 && z->s.c.n <= z->s.c.cap);
+    for (k = 0; k < z->s.c.n; ++k)
+        FZ_ASSERT(fz_finite((double)z->cux[k]) && fz_finite((double)z->cuy[k]) && fz_finite((double)z->cuz[k]));
+}
+
+static double dem3z_dt(fz_in *in, const dem3z *z) {
+    static const double f[] = {0.1, 0.15, 0.2, 0.5, 1, 1.001, 2, 10, 0};
+    double dc = 0;
+    unsigned b = fz_u8(in);
+    if (b < 224 && dem_critical_dt3d(&z->s, &dc) == DEM_OK && fz_finite(dc)) return f[b % (sizeof f / sizeof f[0])] * dc;
+    return fz_num(in, 1e-4, 0.1);
+}
+
+/* one dem_step3d, checked as demz_step checks dem_step */
+static int dem3z_step(dem3z *z, double dt) {
+    fz_snap sn;
+    double t0 = z->s.t, t1 = t0 + dt;
+    unsigned char *was = (unsigned char *)fz_alloc((size_t)z->nb, 1);
+    int st, k, taken;
+    const char *what;
+    memset(&sn, 0, sizeof sn);
+    memcpy(was, z->broken, (size_t)z->nb);
+    dem3z_keep(&sn, z);
+    st = dem_step3d(&z->s, dt);
+    what = fz_changed(&sn);
+    taken = z->s.t != t0 || (what && (st == DEM_ERR_NON_FINITE || st == DEM_ERR_BLOW_UP || st == DEM_ERR_CAPACITY ||
+                                      st == DEM_ERR_BAD_BOND || st == DEM_ERR_NOT_PREPARED));
+    if (st != DEM_OK || fz_tracing) fz_note("dem_step3d(%.17g) -> %d%s", dt, st, taken ? " (taken)" : "");
+    if (st == DEM_OK || taken) {
+        FZ_ASSERT(memcmp(&z->s.t, &t1, sizeof t1) == 0);
+        for (k = 0; k < z->nb; ++k) FZ_ASSERT(z->broken[k] >= was[k]); /* never set back */
+        if (st == DEM_OK) dem3z_finite(z);
+        if (st == DEM_ERR_CAPACITY) FZ_ASSERT(z->s.n_broken > z->s.broken_cap);
+        if (st != DEM_OK)
+            FZ_ASSERT(st == DEM_ERR_NON_FINITE || st == DEM_ERR_BLOW_UP || st == DEM_ERR_CAPACITY ||
+                      st == DEM_ERR_BAD_BOND || st == DEM_ERR_NOT_PREPARED);
+        fz_drop(&sn);
+    } else
+        FZ_SAME(&sn, "dem_step3d", st);
+    free(was);
+    return st;
+}
+
+/* the 3D builders: lattice counts and build, the cylindrical core, the cut */
+static void dem3z_builders(fz_in *in) {
+    fz_snap sn;
+    dem_cylinder3d cyl;
+    dem_lattice3d L;
+    int st, np = -9, nl = -9, capn, capl, k, kept = -9, lkept = -9;
+    dem_real r = DMR(fz_chance(in, 220) ? fz_num(in, 0.5, 2) : fz_num(in, -1, 1e6));
+    memset(&sn, 0, sizeof sn);
+    memset(&cyl, 0, sizeof cyl);
+    memset(&L, 0, sizeof L);
+    cyl.radius = fz_num(in, 0, 5);
+    cyl.z0 = fz_chance(in, 240) ? 0 : fz_num(in, -5, 5);
+    cyl.z1 = fz_num(in, 0, 8);
+    if (fz_chance(in, 16)) cyl.radius = fz_num(in, -1e9, 1e9);
+    /* counting is O(spheres of the block): at most ~1e5 of them here, so that a run stays fast */
+    if (r > 0 && cyl.radius > 20 * (double)r && cyl.radius < 1e6 * (double)r) cyl.radius = 20 * (double)r;
+    if (r > 0 && cyl.z1 - cyl.z0 > 40 * (double)r && cyl.z1 - cyl.z0 < 1e6 * (double)r) cyl.z1 = cyl.z0 + 40 * (double)r;
+    st = dem_core_lattice3d(fz_int(in, -1, 3), r, &cyl, &L);
+    fz_note("dem_core_lattice3d(r %.17g, R %.17g, z %.17g..%.17g) -> %d", (double)r, cyl.radius, cyl.z0, cyl.z1, st);
+    if (st != DEM_OK) return;
+    st = dem_lattice_counts3d(&L, &np, &nl);
+    fz_note("dem_lattice_counts3d -> %d: %d, %d", st, np, nl);
+    if (st != DEM_OK) return;
+    FZ_ASSERT(np >= 0 && nl >= 0);
+    if (np > 3000 || nl > 20000) return; /* keep a run fast */
+    capn = fz_chance(in, 220) ? np : fz_int(in, 0, 16);
+    capl = fz_chance(in, 220) ? nl : fz_int(in, 0, 40);
+    {
+        dem_real *x = (dem_real *)fz_alloc((size_t)capn, sizeof(dem_real));
+        dem_real *y = (dem_real *)fz_alloc((size_t)capn, sizeof(dem_real));
+        dem_real *zz = (dem_real *)fz_alloc((size_t)capn, sizeof(dem_real));
+        int *li = (int *)fz_alloc((size_t)capl, sizeof(int)), *lj = (int *)fz_alloc((size_t)capl, sizeof(int));
+        int *map = (int *)fz_alloc((size_t)capn, sizeof(int));
+        fz_keep(&sn, "x", x, (size_t)capn * sizeof(dem_real)); fz_keep(&sn, "y", y, (size_t)capn * sizeof(dem_real));
+        fz_keep(&sn, "z", zz, (size_t)capn * sizeof(dem_real));
+        fz_keep(&sn, "li", li, (size_t)capl * sizeof(int)); fz_keep(&sn, "lj", lj, (size_t)capl * sizeof(int));
+        st = dem_lattice_build3d(&L, x, y, zz, capn, li, lj, capl);
+        fz_note("dem_lattice_build3d(cap %d, %d) -> %d", capn, capl, st);
+        if (st == DEM_OK) {
+            FZ_ASSERT(np <= capn && nl <= capl);
+            for (k = 0; k < np; ++k) FZ_ASSERT(fz_finite((double)x[k]) && fz_finite((double)y[k]) && fz_finite((double)zz[k]));
+            for (k = 0; k < nl; ++k) FZ_ASSERT(li[k] >= 0 && li[k] < np && lj[k] >= 0 && lj[k] < np && li[k] != lj[k]);
+            fz_drop(&sn);
+            fz_keep(&sn, "x", x, (size_t)np * sizeof(dem_real)); fz_keep(&sn, "li", li, (size_t)nl * sizeof(int));
+            fz_keep(&sn, "map", map, (size_t)capn * sizeof(int));
+            if (fz_chance(in, 16)) cyl.z1 = fz_num(in, -1, 1e300);
+            st = dem_cut_cylinder3d(&cyl, np, x, y, zz, nl, li, lj, fz_chance(in, 16) ? NULL : map, &kept, &lkept);
+            fz_note("dem_cut_cylinder3d -> %d: %d, %d", st, kept, lkept);
+            if (st == DEM_OK) {
+                FZ_ASSERT(kept >= 0 && kept <= np && lkept >= 0 && lkept <= nl);
+                for (k = 0; k < lkept; ++k) FZ_ASSERT(li[k] >= 0 && li[k] < kept && lj[k] >= 0 && lj[k] < kept);
+                fz_drop(&sn);
+            } else
+                FZ_SAME(&sn, "dem_cut_cylinder3d", st);
+        } else
+            FZ_SAME(&sn, "dem_lattice_build3d", st);
+        free(x); free(y); free(zz); free(li); free(lj); free(map);
+    }
+}
+
+static void dem3z_run(fz_in *in) {
+    dem3z z;
+    int i, k, ops, flags, per_row;
+    double r0, speed;
+    memset(&z, 0, sizeof z);
+    if (fz_chance(in, 24)) {
+        dem3z_builders(in);
+        return;
+    }
+    z.n = fz_int(in, 0, D3_N);
+    z.nw = fz_int(in, 0, 3);
+#define D3_ALLOC(p, cnt, T) (p) = (T *)fz_alloc((size_t)(cnt), sizeof(T))
+    D3_ALLOC(z.x, z.n, dem_real); D3_ALLOC(z.y, z.n, dem_real); D3_ALLOC(z.z, z.n, dem_real);
+    D3_ALLOC(z.vx, z.n, dem_real); D3_ALLOC(z.vy, z.n, dem_real); D3_ALLOC(z.vz, z.n, dem_real);
+    D3_ALLOC(z.qw, z.n, dem_real); D3_ALLOC(z.qx, z.n, dem_real); D3_ALLOC(z.qy, z.n, dem_real);
+    D3_ALLOC(z.qz, z.n, dem_real); D3_ALLOC(z.wx, z.n, dem_real); D3_ALLOC(z.wy, z.n, dem_real);
+    D3_ALLOC(z.wz, z.n, dem_real); D3_ALLOC(z.fx, z.n, dem_real); D3_ALLOC(z.fy, z.n, dem_real);
+    D3_ALLOC(z.fz, z.n, dem_real); D3_ALLOC(z.tx, z.n, dem_real); D3_ALLOC(z.ty, z.n, dem_real);
+    D3_ALLOC(z.tz, z.n, dem_real); D3_ALLOC(z.rad, z.n, dem_real); D3_ALLOC(z.mass, z.n, dem_real);
+    D3_ALLOC(z.inert, z.n, dem_real); D3_ALLOC(z.fxe, z.n, dem_real); D3_ALLOC(z.fye, z.n, dem_real);
+    D3_ALLOC(z.fze, z.n, dem_real); D3_ALLOC(z.txe, z.n, dem_real); D3_ALLOC(z.tye, z.n, dem_real);
+    D3_ALLOC(z.tze, z.n, dem_real); D3_ALLOC(z.flag, z.n, unsigned char);
+    r0 = fz_num(in, 0.5, 1.5);
+    per_row = fz_int(in, 1, 3);
+    for (i = 0; i < z.n; ++i) {
+        int col = i % per_row, row = (i / per_row) % per_row, layer = i / (per_row * per_row);
+        double gap = fz_chance(in, 200) ? 0 : fz_num(in, -0.2, 0.2);
+        z.x[i] = DMR(r0 * (1 + 2 * col) + gap * r0);
+        z.y[i] = DMR(r0 * (1 + 2 * row));
+        z.z[i] = DMR(r0 * (1 + 2 * layer));
+        if (fz_chance(in, 12)) z.x[i] = DMR(fz_num(in, 0, 10));
+        if (fz_chance(in, 12)) z.z[i] = DMR(fz_num(in, 0, 10));
+        z.qw[i] = 1;
+        if (fz_chance(in, 16)) { z.qw[i] = DMR(fz_num(in, -1, 1)); z.qx[i] = DMR(fz_num(in, -1, 1)); }
+        z.rad[i] = DMR(fz_chance(in, 240) ? r0 : fz_num(in, 0.1, 2));
+        z.mass[i] = DMR(fz_chance(in, 240) ? 4.18879 * r0 * r0 * r0 : fz_num(in, 0.1, 5));
+        z.inert[i] = DMR(fz_chance(in, 240) ? 0.4 * (double)z.mass[i] * (double)z.rad[i] * (double)z.rad[i]
+                                            : fz_num(in, 0.1, 5));
+        if (fz_chance(in, 40)) { z.vx[i] = DMR(fz_num(in, -1, 1)); z.vz[i] = DMR(fz_num(in, -1, 1)); }
+        if (fz_chance(in, 24)) { z.wy[i] = DMR(fz_num(in, -1, 1)); z.wz[i] = DMR(fz_num(in, -1, 1)); }
+        z.flag[i] = (unsigned char)(fz_chance(in, 230) ? 0 : fz_chance(in, 200) ? 1 : fz_u8(in));
+        z.fxe[i] = DMR(fz_num(in, -0.1, 0.1)); z.fze[i] = DMR(fz_num(in, -0.1, 0.1));
+        z.txe[i] = DMR(fz_num(in, -0.1, 0.1)); z.tze[i] = DMR(fz_num(in, -0.1, 0.1));
+    }
+    /* bonds: every touching pair, or indices from the input */
+    z.bi = (int *)fz_alloc(D3_B, sizeof(int));
+    z.bj = (int *)fz_alloc(D3_B, sizeof(int));
+    if (fz_chance(in, 180)) {
+        for (i = 0; i < z.n && z.nb < D3_B; ++i)
+            for (k = i + 1; k < z.n && z.nb < D3_B; ++k) {
+                double dx = (double)z.x[k] - (double)z.x[i], dy = (double)z.y[k] - (double)z.y[i];
+                double dz = (double)z.z[k] - (double)z.z[i];
+                if (dx * dx + dy * dy + dz * dz < 4.4 * r0 * r0) { z.bi[z.nb] = i; z.bj[z.nb] = k; z.nb++; }
+            }
+    } else {
+        z.nb = fz_int(in, 0, 12);
+        for (k = 0; k < z.nb; ++k) { z.bi[k] = fz_index(in, z.n); z.bj[k] = fz_index(in, z.n); }
+    }
+    D3_ALLOC(z.rest, z.nb, dem_real); D3_ALLOC(z.frame, (size_t)z.nb * DEM_BOND_FRAME3D, dem_real);
+    D3_ALLOC(z.strength, z.nb, dem_real); D3_ALLOC(z.broken, z.nb, unsigned char);
+    for (k = 0; k < z.nb; ++k) z.strength[k] = DMR(fz_chance(in, 240) ? fz_num(in, 0.7, 1.3) : fz_num(in, -1, 1));
+    /* walls: a floor, a roof (z) and a side (x); the floor and roof move towards the spheres */
+    D3_ALLOC(z.px, z.nw, dem_real); D3_ALLOC(z.py, z.nw, dem_real); D3_ALLOC(z.pz, z.nw, dem_real);
+    D3_ALLOC(z.nx, z.nw, dem_real); D3_ALLOC(z.ny, z.nw, dem_real); D3_ALLOC(z.nz, z.nw, dem_real);
+    D3_ALLOC(z.wvx, z.nw, dem_real); D3_ALLOC(z.wvy, z.nw, dem_real); D3_ALLOC(z.wvz, z.nw, dem_real);
+    D3_ALLOC(z.wmass, z.nw, dem_real); D3_ALLOC(z.wfex, z.nw, dem_real); D3_ALLOC(z.wfey, z.nw, dem_real);
+    D3_ALLOC(z.wfez, z.nw, dem_real); D3_ALLOC(z.wfx, z.nw, dem_real); D3_ALLOC(z.wfy, z.nw, dem_real);
+    D3_ALLOC(z.wfz, z.nw, dem_real); D3_ALLOC(z.wmode, z.nw, unsigned char);
+    speed = fz_num(in, 0, 0.5);
+    for (k = 0; k < z.nw; ++k) {
+        double top = 0;
+        for (i = 0; i < z.n; ++i) if ((double)z.z[i] + (double)z.rad[i] > top) top = (double)z.z[i] + (double)z.rad[i];
+        if (k == 0) { z.nz[k] = 1; z.wvz[k] = DMR(speed); }
+        if (k == 1) { z.nz[k] = -1; z.pz[k] = DMR(top); z.wvz[k] = DMR(-speed); }
+        if (k == 2) { z.nx[k] = 1; }
+        if (fz_chance(in, 12)) { z.nx[k] = DMR(fz_num(in, -1, 1)); z.ny[k] = DMR(fz_num(in, -1, 1)); }
+        z.wmode[k] = (unsigned char)(fz_chance(in, 220) ? 0 : fz_chance(in, 200) ? 1 : fz_u8(in));
+        z.wmass[k] = DMR(fz_num(in, 0.5, 10));
+        z.wfex[k] = DMR(fz_num(in, -1, 1)); z.wfez[k] = DMR(fz_num(in, -1, 1));
+    }
+    {
+        static const int caps[] = {0, 1, 3, -1, -2};
+        int c = fz_pick(in, 8);
+        z.cap = c < 5 ? caps[c] : 6 * z.n + 16;
+        if (z.cap == -1) z.cap = 12 * z.n + 64;
+        if (z.cap == -2) z.cap = z.n + 1;
+        c = fz_pick(in, 4);
+        z.bcap = c == 0 ? 0 : c == 1 ? 1 : z.nb;
+    }
+    D3_ALLOC(z.ci, z.cap, int); D3_ALLOC(z.cj, z.cap, int); D3_ALLOC(z.cb, z.cap, int);
+    D3_ALLOC(z.cux, z.cap, dem_real); D3_ALLOC(z.cuy, z.cap, dem_real); D3_ALLOC(z.cuz, z.cap, dem_real);
+    D3_ALLOC(z.blist, z.bcap, int);
+#undef D3_ALLOC
+    flags = (int)fz_u8(in);
+    z.s = dem_default_system3d();
+    z.s.p.n = z.n; z.s.p.x = z.x; z.s.p.y = z.y; z.s.p.z = z.z;
+    z.s.p.vx = z.vx; z.s.p.vy = z.vy; z.s.p.vz = z.vz;
+    z.s.p.qw = z.qw; z.s.p.qx = z.qx; z.s.p.qy = z.qy; z.s.p.qz = z.qz;
+    z.s.p.wx = z.wx; z.s.p.wy = z.wy; z.s.p.wz = z.wz;
+    z.s.p.fx = z.fx; z.s.p.fy = z.fy; z.s.p.fz = z.fz; z.s.p.tx = z.tx; z.s.p.ty = z.ty; z.s.p.tz = z.tz;
+    z.s.p.radius = z.rad; z.s.p.mass = z.mass; z.s.p.inertia = z.inert;
+    z.s.p.flag = flags & 1 ? z.flag : NULL;
+    if (flags & 2) { z.s.p.fx_ext = z.fxe; z.s.p.fy_ext = z.fye; z.s.p.fz_ext = z.fze; }
+    if (flags & 32) { z.s.p.tx_ext = z.txe; z.s.p.ty_ext = z.tye; z.s.p.tz_ext = z.tze; }
+    z.s.b.n = z.nb; z.s.b.i = z.bi; z.s.b.j = z.bj; z.s.b.rest = z.rest; z.s.b.frame = z.frame;
+    z.s.b.broken = z.broken; z.s.b.strength = flags & 4 ? z.strength : NULL;
+    z.s.w.n = z.nw; z.s.w.px = z.px; z.s.w.py = z.py; z.s.w.pz = z.pz;
+    z.s.w.nx = z.nx; z.s.w.ny = z.ny; z.s.w.nz = z.nz;
+    z.s.w.vx = z.wvx; z.s.w.vy = z.wvy; z.s.w.vz = z.wvz; z.s.w.fx = z.wfx; z.s.w.fy = z.wfy; z.s.w.fz = z.wfz;
+    if (flags & 8) {
+        z.s.w.mode = z.wmode; z.s.w.mass = z.wmass;
+        z.s.w.fext_x = z.wfex; z.s.w.fext_y = z.wfey; z.s.w.fext_z = z.wfez;
+    }
+    z.s.c.cap = z.cap; z.s.c.i = z.ci; z.s.c.j = z.cj; z.s.c.bond = z.cb;
+    z.s.c.utx = z.cux; z.s.c.uty = z.cuy; z.s.c.utz = z.cuz;
+    z.s.broken_list = z.blist; z.s.broken_cap = z.bcap;
+    {
+        dem_params3d *q = &z.s.prm;
+        double kn = fz_num(in, 10, 1e4);
+        q->contact_kn = kn; q->contact_kt = 0.25 * kn;
+        q->bond_kn = kn; q->bond_ks = 0.2 * kn; q->bond_kb = 0.2 * kn * r0 * r0; q->bond_kt = 0.1 * kn * r0 * r0;
+        q->bond_tensile_strength = fz_chance(in, 200) ? fz_num(in, 0.01, 10) * kn * 1e-3 : HUGE_VAL;
+        q->bond_shear_strength = fz_chance(in, 200) ? fz_num(in, 0.01, 10) * kn * 1e-3 : HUGE_VAL;
+        q->restitution = fz_num(in, 0.1, 1);
+        q->friction = fz_num(in, 0, 1); q->wall_friction = fz_num(in, 0, 1);
+        q->local_damping = fz_num(in, 0, 0.9);
+        q->skin = fz_num(in, 0.05, 0.5) * r0;
+        if (flags & 16) {
+            int what = fz_pick(in, 12);
+            double v = fz_num(in, 0, 1);
+            switch (what) {
+            case 0: q->contact_kn = v; break;
+            case 1: q->contact_kt = v; break;
+            case 2: q->bond_ks = v; break;
+            case 3: q->bond_kb = v; break;
+            case 4: q->bond_lambda = v; break;
+            case 5: q->viscous_damping = v; break;
+            case 6: q->gravity_z = -v; break;
+            case 7: q->bond_kt = v; break;
+            case 8: q->allow_large_dt = fz_int(in, -1, 2); break;
+            case 9: q->restitution = v; break;
+            case 10: q->skin = v; break;
+            default: q->local_damping = v; break;
+            }
+        }
+    }
+    dem3z_work(&z, in);
+    fz_note("dem3d: n %d, bonds %d, walls %d, cap %d, broken cap %d, flags %d", z.n, z.nb, z.nw, z.cap, z.bcap, flags);
+
+    for (ops = 0; ops < 24 && fz_more(in); ++ops) {
+        fz_snap sn;
+        int op = fz_pick(in, 12), st;
+        long where = -7;
+        memset(&sn, 0, sizeof sn);
+        switch (op) {
+        case 0:
+        case 1: /* the checks write nothing of the caller's */
+            dem3z_keep(&sn, &z);
+            st = op == 0 ? dem_check3d(&z.s, &where) : dem_check_unbonded3d(&z.s, &where);
+            fz_note("%s -> %d at %ld", op == 0 ? "dem_check3d" : "dem_check_unbonded3d", st, where);
+            FZ_ASSERT(st == DEM_OK ? where == -1 : where >= -1 && where < (z.n > z.nb ? (z.n > z.cap ? z.n : z.cap) : (z.nb > z.cap ? z.nb : z.cap)) + 3);
+            FZ_SAME(&sn, "dem_check3d", st);
+            break;
+        case 2: /* bond at the present positions */
+            dem3z_keep(&sn, &z);
+            st = dem_bonds_init3d(&z.s);
+            fz_note("dem_bonds_init3d -> %d", st);
+            if (st == DEM_OK) {
+                for (k = 0; k < z.s.b.n; ++k) FZ_ASSERT(z.rest[k] > 0 && fz_finite((double)z.rest[k]) && !z.broken[k]);
+                fz_drop(&sn);
+            } else
+                FZ_SAME(&sn, "dem_bonds_init3d", st);
+            break;
+        case 3: { /* dem_prepare3d: dem_check3d's statuses change nothing */
+            int chk = dem_check3d(&z.s, NULL);
+            dem3z_keep(&sn, &z);
+            st = dem_prepare3d(&z.s);
+            fz_note("dem_prepare3d -> %d (dem_check3d %d)", st, chk);
+            if (chk != DEM_OK) {
+                FZ_ASSERT(st == chk);
+                FZ_SAME(&sn, "dem_prepare3d", st);
+            } else {
+                if (st == DEM_OK) dem3z_finite(&z);
+                fz_drop(&sn);
+            }
+            break;
+        }
+        case 4:
+        case 5: { /* steps */
+            int steps = op == 4 ? 1 : fz_int(in, 1, 200);
+            double dt = dem3z_dt(in, &z);
+            for (k = 0; k < steps; ++k)
+                if (dem3z_step(&z, dt) != DEM_OK) break;
+            fz_note("dem3d: %d of %d steps, t %.17g, %ld broken", k, steps, z.s.t, z.s.n_broken_total);
+            break;
+        }
+        case 6: { /* read-backs */
+            dem_stats3d es;
+            dem_bond_state3d bs;
+            double dc = -3;
+            int kb = fz_index(in, z.nb);
+            dem3z_keep(&sn, &z);
+            st = dem_get_stats3d(&z.s, &es);
+            fz_note("dem_get_stats3d -> %d", st);
+            st = dem_critical_dt3d(&z.s, &dc);
+            fz_note("dem_critical_dt3d -> %d, %.17g", st, dc);
+            FZ_ASSERT(st == DEM_OK ? dc > 0 : dc == -3);
+            st = dem_bond_state_of3d(&z.s, kb, &bs);
+            fz_note("dem_bond_state_of3d(%d) -> %d", kb, st);
+            FZ_SAME(&sn, "a 3D read-back", st);
+            break;
+        }
+        case 7: { /* the host changes something */
+            int what = fz_pick(in, 20), i2 = z.n ? fz_pick(in, z.n) : 0, k2 = z.nb ? fz_pick(in, z.nb) : 0;
+            double v = fz_num(in, -1, 1);
+            fz_note("dem3d host change %d at %d/%d: %.17g", what, i2, k2, v);
+            switch (what) {
+            case 0: if (z.n) z.x[i2] = DMR(v * 3); break;
+            case 1: if (z.n) z.vz[i2] = DMR(v); break;
+            case 2: if (z.n) z.rad[i2] = DMR(v); break;
+            case 3: if (z.n) z.mass[i2] = DMR(v); break;
+            case 4: if (z.n) z.inert[i2] = DMR(v); break;
+            case 5: if (z.n) z.flag[i2] = (unsigned char)fz_u8(in); break;
+            case 6: if (z.nb) z.bi[k2] = fz_index(in, z.n); break;
+            case 7: if (z.nb) z.bj[k2] = fz_index(in, z.n); break;
+            case 8: if (z.nb) z.broken[k2] = (unsigned char)fz_u8(in); break;
+            case 9: if (z.nb) z.rest[k2] = DMR(v); break;
+            case 10: if (z.cap) { int e = fz_pick(in, z.cap); z.ci[e] = fz_index(in, z.n); z.cj[e] = fz_chance(in, 128) ? fz_index(in, z.n) : -1 - fz_pick(in, z.nw + 2); z.cb[e] = fz_index(in, z.nb); } break;
+            case 11: z.s.c.n = fz_int(in, -1, z.cap + 1); break;
+            case 12: if (z.nw) z.nz[fz_pick(in, z.nw)] = DMR(v); break;
+            case 13: if (z.nw) z.wvz[fz_pick(in, z.nw)] = DMR(v * 10); break;
+            case 14: if (z.n) z.qy[i2] = DMR(v); break;
+            case 15: if (z.nb) z.frame[(size_t)k2 * DEM_BOND_FRAME3D + (size_t)fz_pick(in, DEM_BOND_FRAME3D)] = DMR(v * 2); break;
+            case 16: z.s.prm.allow_large_dt = fz_int(in, 0, 1); break;
+            case 17: z.s.p.n = fz_int(in, 0, z.n); break;
+            case 18: z.s.b.n = fz_int(in, 0, z.nb); break;
+            default: if (z.n) z.tze[i2] = DMR(v * 100); break;
+            }
+            break;
+        }
+        case 8: /* a new work block */
+            dem3z_work(&z, in);
+            fz_note("dem3d work %zu bytes at %p", z.s.work_bytes, z.s.work);
+            break;
+        case 9:
+            dem3z_builders(in);
+            break;
+        case 10: { /* broken-bond list and contact capacity views */
+            int what = fz_pick(in, 3);
+            fz_note("dem3d list change %d", what);
+            if (what == 0) z.s.broken_cap = fz_int(in, -1, z.bcap);
+            if (what == 1) z.s.broken_list = z.s.broken_list ? NULL : z.blist;
+            if (what == 2) z.s.c.cap = fz_int(in, 0, z.cap);
+            break;
+        }
+        default: { /* bonds, prepare, a run: the normal path */
+            st = dem_bonds_init3d(&z.s);
+            if (st == DEM_OK) st = dem_prepare3d(&z.s);
+            fz_note("dem3d set-up -> %d", st);
+            if (st == DEM_OK) {
+                double dt = dem3z_dt(in, &z);
+                int steps = fz_int(in, 1, 200);
+                for (k = 0; k < steps; ++k)
+                    if (dem3z_step(&z, dt) != DEM_OK) break;
+                fz_note("dem3d: %d of %d steps, t %.17g, %ld broken", k, steps, z.s.t, z.s.n_broken_total);
+            }
+            break;
+        }
+        }
+    }
+    free(z.x); free(z.y); free(z.z); free(z.vx); free(z.vy); free(z.vz); free(z.qw); free(z.qx); free(z.qy);
+    free(z.qz); free(z.wx); free(z.wy); free(z.wz); free(z.fx); free(z.fy); free(z.fz); free(z.tx); free(z.ty);
+    free(z.tz); free(z.rad); free(z.mass); free(z.inert); free(z.fxe); free(z.fye); free(z.fze); free(z.txe);
+    free(z.tye); free(z.tze); free(z.flag); free(z.bi); free(z.bj); free(z.blist); free(z.rest); free(z.frame);
+    free(z.strength); free(z.broken); free(z.px); free(z.py); free(z.pz); free(z.nx); free(z.ny); free(z.nz);
+    free(z.wvx); free(z.wvy); free(z.wvz); free(z.wmass); free(z.wfex); free(z.wfey); free(z.wfez); free(z.wfx);
+    free(z.wfy); free(z.wfz); free(z.wmode); free(z.ci); free(z.cj); free(z.cb); free(z.cux); free(z.cuy);
+    free(z.cuz); free(z.raw);
+}
+
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
     fz_in in;
@@ -1801,12 +2695,14 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
     in.k = 0;
     fz_log_len = 0;
     fz_log[0] = '\0';
-    switch (fz_pick(&in, 5)) {
+    switch (fz_pick(&in, 7)) {
     case 0: cdz_run(&in); break;
     case 1: demz_run(&in); break;
     case 2: lbmz_run(&in); break;
     case 3: cells_run(&in); break;
-    default: analytic_run(&in); break;
+    case 4: analytic_run(&in); break;
+    case 5: lbm3z_run(&in); break;
+    default: dem3z_run(&in); break;
     }
     return 0;
 }
