@@ -6277,10 +6277,10 @@ LBM_FN double lbm__sample_one3d(const lbm_grid3d *g, const lbm_spheres3d *s, int
    rho - rho0 over sphere q's neighbourhood (the cells and weights of lbm_release3d; the
    cell at its centre when there is none; 0 when that is not fluid either), for the
    spheres with active[q] != 0 (active NULL: all); the others get 0. Densities summed in
-   double, rho0 taken off cell by cell. Nothing is written on failure: the checks of
-   lbm_release3d, and LBM_ERR_NON_FINITE when a mean would not be finite in lbm_real
-   (rho0 or the densities near the largest real); the means are computed in a first
-   pass without writing, then written. */
+   double, rho0 taken off cell by cell. Nothing is written when the checks of
+   lbm_release3d fail. A mean that is not finite in lbm_real (rho0 or the densities near
+   the largest real) gives LBM_ERR_NON_FINITE with every excess[q] set to 0 (the output
+   is written in one pass, as lbm_get_stats3d zeroes its own on failure). */
 LBM_FN int lbm_sample3d(const lbm_grid3d *g, const lbm_spheres3d *s, lbm_real reach, lbm_real rho0,
                         const unsigned char *active, lbm_real *excess) {
     double big = sizeof(lbm_real) == sizeof(float) ? (double)FLT_MAX : DBL_MAX;
@@ -6290,12 +6290,14 @@ LBM_FN int lbm_sample3d(const lbm_grid3d *g, const lbm_spheres3d *s, lbm_real re
     if (!lbm__finite_r(rho0)) return LBM_ERR_NON_FINITE;
     for (q = 0; q < s->n; ++q)
         if ((!active || active[q]) && (st = lbm__check_sphere3d(s, q)) != LBM_OK) return st;
-    for (q = 0; q < s->n; ++q)
-        if (!active || active[q]) {
-            double m = lbm__sample_one3d(g, s, q, reach, rho0);
-            if (!(fabs(m) <= big)) return LBM_ERR_NON_FINITE;
+    for (q = 0; q < s->n; ++q) {
+        double m = active && !active[q] ? 0 : lbm__sample_one3d(g, s, q, reach, rho0);
+        if (!(fabs(m) <= big)) {
+            for (q = 0; q < s->n; ++q) excess[q] = 0;
+            return LBM_ERR_NON_FINITE;
         }
-    for (q = 0; q < s->n; ++q) excess[q] = active && !active[q] ? 0 : (lbm_real)lbm__sample_one3d(g, s, q, reach, rho0);
+        excess[q] = (lbm_real)m;
+    }
     return LBM_OK;
 }
 

@@ -296,12 +296,12 @@ static void test_refusals(void) {
     CHECK(lbm_sample3d(&sc.g, &s2, 1, 1, NULL, ex) == LBM_ERR_INVALID_ARGUMENT, "sample: a negative radius");
     CHECK(lbm_sample3d(&sc.g, &sc.s, 1, (lbm_real)NAN, NULL, ex) == LBM_ERR_NON_FINITE, "sample: a NaN rho0");
     CHECK(lbm_sample3d(&sc.g, &sc.s, 1, 1, NULL, NULL) == LBM_ERR_INVALID_ARGUMENT, "sample: no output");
-    {   /* rho - rho0 summed over a neighbourhood beyond the largest real: refused, and the
-           excess of the sphere sampled before the one that fails is not written */
+    {   /* rho - rho0 summed over a neighbourhood beyond the largest real: refused, every
+           excess 0 (not the infinity of the mean, nor the first sphere's value alone) */
         lbm_real keep[2] = {(lbm_real)7, (lbm_real)7};
         lbm_real huge = sizeof(lbm_real) == sizeof(float) ? (lbm_real)FLT_MAX : (lbm_real)DBL_MAX;
         int st = lbm_sample3d(&sc.g, &sc.s, 1, -huge, NULL, keep);
-        CHECK(st == LBM_ERR_NON_FINITE && keep[0] == 7 && keep[1] == 7, "sample: a mean beyond the largest real (%s)",
+        CHECK(st == LBM_ERR_NON_FINITE && keep[0] == 0 && keep[1] == 0, "sample: a mean beyond the largest real (%s)",
               lbm_status_message(st));
     }
     CHECK(state_hash(&sc) == h, "the refusals wrote nothing");
