@@ -4725,6 +4725,31 @@ LBM_FN void lbm__pops3d(const lbm_grid3d *g, size_t c, lbm_real *f) {
     for (i = 0; i < LBM__Q3; ++i) f[i] = *lbm__at3d(g, c, i);
 }
 
+/* loc[i] = lbm__at3d(g, c, i) for every i, with the block's layout and the cell's
+   coordinates worked out once (the coupling reads and writes every cell of every
+   sphere's neighbourhood) */
+LBM_FN void lbm__locs3d(const lbm_grid3d *g, size_t c, lbm_real **loc) {
+    size_t n = lbm_cells3d(g->nx, g->ny, g->nz), stride = lbm__stride3d(n), nx = (size_t)g->nx, ny = (size_t)g->ny;
+    size_t x = c % nx, y = (c / nx) % ny, z = c / nx / ny;
+    char *base = (char *)g->work;
+    const unsigned char *m = lbm__mask3d(g);
+    int i;
+    if (!g->store.odd || !m[c]) {
+        for (i = 0; i < LBM__Q3; ++i) loc[i] = (lbm_real *)(void *)(base + (size_t)i * stride) + c;
+        return;
+    }
+    if (x < 1 || x + 2 > nx || y < 1 || y + 2 > ny || z < 1 || z + 2 > (size_t)g->nz) {
+        for (i = 0; i < LBM__Q3; ++i) loc[i] = lbm__at3d(g, c, i);
+        return;
+    }
+    loc[0] = (lbm_real *)(void *)base + c;
+    for (i = 1; i < LBM__Q3; ++i) { /* off the faces: the neighbour without a wrap */
+        size_t d = c + (size_t)((long)lbm_cx3d(i) + (long)nx * ((long)lbm_cy3d(i) + (long)ny * lbm_cz3d(i)));
+        loc[i] = m[d] ? (lbm_real *)(void *)(base + (size_t)lbm_opposite3d(i) * stride) + d
+                      : (lbm_real *)(void *)(base + (size_t)i * stride) + c;
+    }
+}
+
 /* The range of the populations (store.lo, hi: STABILITY AND FAILED STEPS, as in 2D)
    widened to take n more values in; a NaN makes it unknown. */
 LBM_FN void lbm__widen3d(lbm_grid3d *g, const lbm_real *f, int n) {
@@ -6038,15 +6063,18 @@ LBM_FN int lbm_add_mass3d(lbm_grid3d *g, int n, const long *cell, const lbm_real
     }
     if (!lbm__finite(g->added + sum)) return LBM_ERR_NON_FINITE;
     for (k = 0; k < n; ++k) {
-        lbm_real rest = dm[k];
+        lbm_real rest = dm[k], *loc[LBM__Q3], f[LBM__Q3];
         size_t c = (size_t)cell[k];
+        lbm__locs3d(g, c, loc);
         for (i = 1; i < LBM__Q3; ++i) {
             lbm_real a = lbm_weight3d(i) * dm[k];
-            *lbm__at3d(g, c, i) += a;
+            *loc[i] += a;
             rest -= a;
         }
-        *lbm__at3d(g, c, 0) += rest;
-        lbm__touch3d(g, c);
+        *loc[0] += rest;
+        if (!lbm__mask3d(g)[c]) continue; /* as lbm__touch3d: the range holds fluid-like cells */
+        for (i = 0; i < LBM__Q3; ++i) f[i] = *loc[i];
+        lbm__widen3d(g, f, LBM__Q3);
     }
     g->added += sum;
     return LBM_OK;
@@ -6134,9 +6162,11 @@ LBM_FN int lbm__centre_cell3d(const lbm_grid3d *g, const double *X, size_t *cell
 
 /* the density of cell c, summed in double */
 LBM_FN double lbm__rho3d(const lbm_grid3d *g, size_t c) {
+    lbm_real *loc[LBM__Q3];
     double r = 0;
     int i;
-    for (i = 0; i < LBM__Q3; ++i) r += (double)*lbm__at3d(g, c, i);
+    lbm__locs3d(g, c, loc);
+    for (i = 0; i < LBM__Q3; ++i) r += (double)*loc[i];
     return r;
 }
 
