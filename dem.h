@@ -16,6 +16,9 @@
                 force laws are evaluated in double either way.
      DEM_FN     function attributes (default static inline), e.g. for a CUDA
                 or OpenMP host that compiles the same functions for a device
+     DEM_NO_DISPATCH  defined: no AVX2 copy of the 2D bond pass's lane loops
+                (by default GCC and clang on x86 build one and take it when
+                the processor has AVX2; the results are the same bits)
 
    API, IN THE ORDER A USER CALLS IT
    A sample (counts first, then your arrays, then the build):
@@ -561,6 +564,16 @@
 #define DEM__SSE2 1
 #else
 #define DEM__SSE2 0
+#endif
+
+/* x86 with GCC or clang: the bond pass's lane loops also in an AVX2 copy, taken
+   when the processor has AVX2 (the same operations, so the same bits: no FMA);
+   not needed when the whole unit is built for AVX2, and off with DEM_NO_DISPATCH */
+#if !defined(DEM_NO_DISPATCH) && !defined(__AVX2__) && DEM__SSE2 && (defined(__GNUC__) || defined(__clang__)) && \
+    (defined(__x86_64__) || defined(__i386__))
+#define DEM__AVX2 1
+#else
+#define DEM__AVX2 0
 #endif
 
 #ifndef DEM_REAL
@@ -2364,15 +2377,31 @@ DEM_FN void dem__bond_block_apply(dem_system *s, const dem__work *wk, int k0, in
 
 /* Bonds k0 .. k0 + nk - 1 through the lanes: gathered, their frames, their
    tracked angles (angular bonds), the law. */
-DEM_FN void dem__bond_block_eval(const dem_system *s, const dem__work *wk, int k0, int nk, int ang,
-                                 dem__bond_lanes *L) {
-    dem__bond_gather(s, k0, nk, ang, L);
-    dem__bond_lanes_frame(&s->prm, L, L->rest);
+DEM_FN void dem__bond_lanes_eval(const dem_params *q, const dem__work *wk, int k0, int ang, dem__bond_lanes *L) {
+    dem__bond_lanes_frame(q, L, L->rest);
     if (ang) {
         dem__bond_lanes_angles(L, L->ai, L->aj, wk->bphi + k0, wk->bux + k0, wk->buy + k0);
         dem__bond_lanes_commit(L, wk->bphi + k0, wk->bux + k0, wk->buy + k0);
     }
-    dem__bond_lanes_law(&s->prm, L, L->factor);
+    dem__bond_lanes_law(q, L, L->factor);
+}
+
+#if DEM__AVX2
+/* The same loops for AVX2, four lanes an instruction (flatten: the loops are
+   compiled inside it, for its target) */
+__attribute__((target("avx2"), flatten)) static inline void dem__bond_lanes_eval_avx2(const dem_params *q,
+    const dem__work *wk, int k0, int ang, dem__bond_lanes *L) {
+    dem__bond_lanes_eval(q, wk, k0, ang, L);
+}
+#endif
+
+DEM_FN void dem__bond_block_eval(const dem_system *s, const dem__work *wk, int k0, int nk, int ang,
+                                 dem__bond_lanes *L) {
+    dem__bond_gather(s, k0, nk, ang, L);
+#if DEM__AVX2
+    if (__builtin_cpu_supports("avx2")) { dem__bond_lanes_eval_avx2(&s->prm, wk, k0, ang, L); return; }
+#endif
+    dem__bond_lanes_eval(&s->prm, wk, k0, ang, L);
 }
 
 /* The tally of a bond pass: nothing listed, nothing held. */
