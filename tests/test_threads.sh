@@ -4,11 +4,12 @@
 # sample crushed for 400 steps, bonds breaking, the list rebuilt) run by the
 # serial program BUILD/test_dem_mechanics and by the same test built with
 # -fopenmp into BUILD/test_dem_mechanics_omp on 1 and 2 threads; the digests
-# of everything dem.h wrote must be the same in all three runs. Then
+# of everything dem.h wrote must be the same in all three runs, and in the
+# serial test built with -DDEM_NO_DISPATCH (BUILD/test_dem_mechanics_nd). Then
 # coaldiff.h's steps: tests/coaldiff_digests.c built serially and with
 # -fopenmp (every integrator and cd_advance, uniform and per link, with and
 # without released_each); each case's digest must be the serial build's on 1
-# and on 2 threads. Skipped (0 passed) when ${CC:-cc} has no OpenMP. Last
+# and on 2 threads. The OpenMP part is skipped when ${CC:-cc} has no OpenMP. Last
 # line: "N passed, N failed".
 b=${1:-build}
 cc=${CC:-cc}
@@ -16,12 +17,20 @@ passed=0
 failed=0
 pass() { passed=$((passed + 1)); echo "ok   $1"; }
 fail() { failed=$((failed + 1)); echo "FAIL $1: $2"; }
-if ! $cc -std=c99 -O2 -fopenmp -I. tests/test_dem_mechanics.c -o "$b/test_dem_mechanics_omp" -lgsl -lgslcblas -lm 2>"$b/test_threads_cc.log"; then
-    echo "# $cc -fopenmp does not build test_dem_mechanics.c (see $b/test_threads_cc.log): skipped"
-    echo "0 passed, 0 failed"
-    exit 0
-fi
 serial=$("$b/test_dem_mechanics" threads | sed -n 's/.*digest \([0-9a-f]*\).*/\1/p')
+# dem.h's bond pass in its AVX2 copy (taken where the processor has it) against the generic
+# loops (DEM_NO_DISPATCH): the same digest (on a processor without AVX2 both run the generic loops)
+if $cc -std=c99 -O2 -DDEM_NO_DISPATCH -I. tests/test_dem_mechanics.c -o "$b/test_dem_mechanics_nd" -lgsl -lgslcblas -lm 2>"$b/test_threads_cc.log"; then
+    nd=$("$b/test_dem_mechanics_nd" threads | sed -n 's/.*digest \([0-9a-f]*\).*/\1/p')
+    if [ -n "$serial" ] && [ "$serial" = "$nd" ]; then pass "dem.h DEM_NO_DISPATCH build = default build ($serial)"
+    else fail "dem.h DEM_NO_DISPATCH build = default build" "'$nd' against '$serial'"; fi
+else fail "test_dem_mechanics.c builds with DEM_NO_DISPATCH" "see $b/test_threads_cc.log"; fi
+if ! $cc -std=c99 -O2 -fopenmp -I. tests/test_dem_mechanics.c -o "$b/test_dem_mechanics_omp" -lgsl -lgslcblas -lm 2>>"$b/test_threads_cc.log"; then
+    echo "# $cc -fopenmp does not build test_dem_mechanics.c (see $b/test_threads_cc.log): skipped"
+    echo "$passed passed, $failed failed"
+    [ "$failed" -eq 0 ]
+    exit
+fi
 # passive waiting: spinning threads are slowed down many times when other jobs share the cores
 omp=$(OMP_WAIT_POLICY=passive "$b/test_dem_mechanics_omp" threads)
 one=$(echo "$omp" | sed -n 's/.*digests \([0-9a-f]*\) (1 thread) \([0-9a-f]*\) (2).*/\1/p')
