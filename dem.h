@@ -540,7 +540,9 @@
    any number of threads (tests/test_threads.sh). Where other jobs share the
    cores, set OMP_WAIT_POLICY=passive. In double builds the bonds are taken
    in blocks of 64 through loops the compiler vectorises (SSE2 at the
-   default -O2), with the results of a bond-by-bond loop. Arrays: the step
+   default -O2; with GCC or clang on x86 also an AVX2 copy, taken when the
+   processor has AVX2: see DEM_NO_DISPATCH), with the results of a
+   bond-by-bond loop. Arrays: the step
    reads a dozen disk arrays at the same index together; arrays of more than
    about 128 KiB each from their own malloc start at the same offset within
    a page, and then share one L1 cache set and alias each other's stores
@@ -2080,7 +2082,8 @@ DEM_FN void dem__body_forces(dem_system *s) {
    gather copies each bond's inputs into lanes (arrays of double; the square
    root is taken there, as a sqrt that may set errno does not vectorise),
    three loops without branches evaluate the frame, the tracked angle and the
-   bond law on every lane (the compiler vectorises them), and the bonds are
+   bond law on every lane (the compiler vectorises them; dem__bond_lanes_eval,
+   and its AVX2 copy where the processor has AVX2), and the bonds are
    then applied one by one in their order, so that every disk sums its forces
    in the order of a bond-by-bond loop and the results are that loop's to the
    bit. A lane the block cannot take as the bond-by-bond evaluation would (a
@@ -2375,8 +2378,7 @@ DEM_FN void dem__bond_block_apply(dem_system *s, const dem__work *wk, int k0, in
     t->held = held; t->hx = hx; t->hy = hy; t->ht = ht;
 }
 
-/* Bonds k0 .. k0 + nk - 1 through the lanes: gathered, their frames, their
-   tracked angles (angular bonds), the law. */
+/* The gathered lanes' frames, tracked angles (angular bonds) and law. */
 DEM_FN void dem__bond_lanes_eval(const dem_params *q, const dem__work *wk, int k0, int ang, dem__bond_lanes *L) {
     dem__bond_lanes_frame(q, L, L->rest);
     if (ang) {
@@ -2395,6 +2397,8 @@ __attribute__((target("avx2"), flatten)) static inline void dem__bond_lanes_eval
 }
 #endif
 
+/* Bonds k0 .. k0 + nk - 1 through the lanes: gathered, their frames, their
+   tracked angles (angular bonds), the law. */
 DEM_FN void dem__bond_block_eval(const dem_system *s, const dem__work *wk, int k0, int nk, int ang,
                                  dem__bond_lanes *L) {
     dem__bond_gather(s, k0, nk, ang, L);
@@ -5619,6 +5623,7 @@ DEM_FN int dem_get_stats3d(const dem_system3d *s, dem_stats3d *out) {
 #undef DEM__BOND_BLOCK
 #undef DEM__RESTRICT
 #undef DEM__SSE2
+#undef DEM__AVX2
 #undef DEM__THREADS
 #undef DEM__OMP
 #undef DEM__BLK3D
