@@ -16,6 +16,9 @@
                 force laws are evaluated in double either way.
      DEM_FN     function attributes (default static inline), e.g. for a CUDA
                 or OpenMP host that compiles the same functions for a device
+     DEM_NO_DISPATCH  defined: no AVX2 copy of the 2D bond pass's lane loops
+                (by default GCC and clang on x86 build one and take it when
+                the processor has AVX2; the results are the same bits)
 
    API, IN THE ORDER A USER CALLS IT
    A sample (counts first, then your arrays, then the build):
@@ -537,7 +540,9 @@
    any number of threads (tests/test_threads.sh). Where other jobs share the
    cores, set OMP_WAIT_POLICY=passive. In double builds the bonds are taken
    in blocks of 64 through loops the compiler vectorises (SSE2 at the
-   default -O2), with the results of a bond-by-bond loop. Arrays: the step
+   default -O2; with GCC or clang on x86 also an AVX2 copy, taken when the
+   processor has AVX2: see DEM_NO_DISPATCH), with the results of a
+   bond-by-bond loop. Arrays: the step
    reads a dozen disk arrays at the same index together; arrays of more than
    about 128 KiB each from their own malloc start at the same offset within
    a page, and then share one L1 cache set and alias each other's stores
@@ -561,6 +566,16 @@
 #define DEM__SSE2 1
 #else
 #define DEM__SSE2 0
+#endif
+
+/* x86 with GCC or clang: the bond pass's lane loops also in an AVX2 copy, taken
+   when the processor has AVX2 (the same operations, so the same bits: no FMA);
+   not needed when the whole unit is built for AVX2, and off with DEM_NO_DISPATCH */
+#if !defined(DEM_NO_DISPATCH) && !defined(__AVX2__) && DEM__SSE2 && (defined(__GNUC__) || defined(__clang__)) && \
+    (defined(__x86_64__) || defined(__i386__))
+#define DEM__AVX2 1
+#else
+#define DEM__AVX2 0
 #endif
 
 #ifndef DEM_REAL
@@ -2067,7 +2082,8 @@ DEM_FN void dem__body_forces(dem_system *s) {
    gather copies each bond's inputs into lanes (arrays of double; the square
    root is taken there, as a sqrt that may set errno does not vectorise),
    three loops without branches evaluate the frame, the tracked angle and the
-   bond law on every lane (the compiler vectorises them), and the bonds are
+   bond law on every lane (the compiler vectorises them; dem__bond_lanes_eval,
+   and its AVX2 copy where the processor has AVX2), and the bonds are
    then applied one by one in their order, so that every disk sums its forces
    in the order of a bond-by-bond loop and the results are that loop's to the
    bit. A lane the block cannot take as the bond-by-bond evaluation would (a
@@ -2362,17 +2378,34 @@ DEM_FN void dem__bond_block_apply(dem_system *s, const dem__work *wk, int k0, in
     t->held = held; t->hx = hx; t->hy = hy; t->ht = ht;
 }
 
+/* The gathered lanes' frames, tracked angles (angular bonds) and law. */
+DEM_FN void dem__bond_lanes_eval(const dem_params *q, const dem__work *wk, int k0, int ang, dem__bond_lanes *L) {
+    dem__bond_lanes_frame(q, L, L->rest);
+    if (ang) {
+        dem__bond_lanes_angles(L, L->ai, L->aj, wk->bphi + k0, wk->bux + k0, wk->buy + k0);
+        dem__bond_lanes_commit(L, wk->bphi + k0, wk->bux + k0, wk->buy + k0);
+    }
+    dem__bond_lanes_law(q, L, L->factor);
+}
+
+#if DEM__AVX2
+/* The same loops for AVX2, four lanes an instruction (flatten: the loops are
+   compiled inside it, for its target) */
+__attribute__((target("avx2"), flatten)) static inline void dem__bond_lanes_eval_avx2(const dem_params *q,
+    const dem__work *wk, int k0, int ang, dem__bond_lanes *L) {
+    dem__bond_lanes_eval(q, wk, k0, ang, L);
+}
+#endif
+
 /* Bonds k0 .. k0 + nk - 1 through the lanes: gathered, their frames, their
    tracked angles (angular bonds), the law. */
 DEM_FN void dem__bond_block_eval(const dem_system *s, const dem__work *wk, int k0, int nk, int ang,
                                  dem__bond_lanes *L) {
     dem__bond_gather(s, k0, nk, ang, L);
-    dem__bond_lanes_frame(&s->prm, L, L->rest);
-    if (ang) {
-        dem__bond_lanes_angles(L, L->ai, L->aj, wk->bphi + k0, wk->bux + k0, wk->buy + k0);
-        dem__bond_lanes_commit(L, wk->bphi + k0, wk->bux + k0, wk->buy + k0);
-    }
-    dem__bond_lanes_law(&s->prm, L, L->factor);
+#if DEM__AVX2
+    if (__builtin_cpu_supports("avx2")) { dem__bond_lanes_eval_avx2(&s->prm, wk, k0, ang, L); return; }
+#endif
+    dem__bond_lanes_eval(&s->prm, wk, k0, ang, L);
 }
 
 /* The tally of a bond pass: nothing listed, nothing held. */
@@ -5590,6 +5623,7 @@ DEM_FN int dem_get_stats3d(const dem_system3d *s, dem_stats3d *out) {
 #undef DEM__BOND_BLOCK
 #undef DEM__RESTRICT
 #undef DEM__SSE2
+#undef DEM__AVX2
 #undef DEM__THREADS
 #undef DEM__OMP
 #undef DEM__BLK3D
