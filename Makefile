@@ -32,7 +32,7 @@ benches: $(BENCH_BINS) $(BUILD)/crush_fluid
 $(BUILD):
 	mkdir -p $(BUILD)
 
-$(BUILD)/%: examples/%.c $(HEADERS) $(SUPPORT) examples/crush_scene.h examples/sample_file.h examples/crush_restart.h examples/sheet_scene.h | $(BUILD)
+$(BUILD)/%: examples/%.c $(HEADERS) $(SUPPORT) examples/crush_scene.h examples/sample_file.h examples/crush_restart.h examples/crush_ckpt.h examples/sheet_scene.h | $(BUILD)
 	$(CC) $(CFLAGS) -I. $< -o $@ $(LDFLAGS) $(LDLIBS)
 
 # The sheet test on any packing (examples/cells_scene.h), shared by calibrate and laguerre.
@@ -43,11 +43,11 @@ $(BUILD)/laguerre: examples/laguerre.c examples/cells_scene.h $(HEADERS) $(SUPPO
 	$(CC) $(CFLAGS) -I. $< -o $@ $(LDFLAGS) $(LDLIBS)
 
 # The crushed core in 3D (examples/crush3d_scene.h; its cells through cells_scene.h).
-$(BUILD)/crush3d: examples/crush3d.c examples/crush3d_scene.h examples/crush3d_restart.h examples/crush_restart.h examples/cells_scene.h $(HEADERS) $(SUPPORT) | $(BUILD)
+$(BUILD)/crush3d: examples/crush3d.c examples/crush3d_scene.h examples/crush3d_run.h examples/crush3d_restart.h examples/crush_ckpt.h examples/cells_scene.h $(HEADERS) $(SUPPORT) | $(BUILD)
 	$(CC) $(CFLAGS) -I. $< -o $@ $(LDFLAGS) $(LDLIBS)
 
 # The same core inside a D3Q19 gas, coupled both ways (lbm.h's 3D section).
-$(BUILD)/crush3d_fluid: examples/crush3d_fluid.c examples/crush3d_scene.h examples/cells_scene.h $(HEADERS) $(SUPPORT) | $(BUILD)
+$(BUILD)/crush3d_fluid: examples/crush3d_fluid.c examples/crush3d_scene.h examples/crush3d_run.h examples/cells_scene.h $(HEADERS) $(SUPPORT) | $(BUILD)
 	$(CC) $(CFLAGS) -I. $< -o $@ $(LDFLAGS) $(LDLIBS)
 
 $(BUILD)/test_packings: tests/test_packings.c tests/check.h examples/cells_scene.h $(HEADERS) $(SUPPORT) | $(BUILD)

@@ -67,7 +67,7 @@
    "# axis" line, cells the outline cannot build (a sphere inside
    another's cell, ...).
 
-   STOP AND RESUME (crush_restart.h, crush3d_restart.h): --checkpoint-every
+   STOP AND RESUME (crush_ckpt.h, crush3d_restart.h): --checkpoint-every
    T writes the whole state to OUT/crush3d.ckpt (--checkpoint-file) every T
    of simulated time, --stop-at T writes it and stops (status 0), SIGINT or
    SIGTERM write it at the next step and stop (status 130 or 143); --restart
@@ -197,7 +197,7 @@
 #define C3_WORK_LIMIT 2e9
 
 #include "crush3d_scene.h"
-#include "crush_restart.h"
+#include "crush3d_run.h"
 #include "crush3d_restart.h"
 
 typedef struct run3d {
@@ -419,38 +419,6 @@ static int take_snap(snap3d *s, const c3_scene *sc, double t) {
     return 0;
 }
 
-static int write_vtu(const c3_scene *sc, const char *dir, int frame, double t) {
-    char path[1024], title[128];
-    sup_vtk_array a[10];
-    unsigned char *exposed = malloc((size_t)sc->np + 1), *intact = malloc((size_t)sc->nb + 1);
-    int na = 0, i, rc = 1;
-    if (!exposed || !intact) { free(exposed); free(intact); return 1; }
-    for (i = 0; i < sc->np; ++i) exposed[i] = sc->role[i] == CD_EXPOSED;
-    for (i = 0; i < sc->nb; ++i) intact[i] = sc->broken[i] ? 0 : 1;
-    a[na++] = sup_vtk_scalar("radius", SUP_VTK_F64, sc->rad);
-    a[na++] = sup_vtk_scalar("concentration", SUP_VTK_F64, sc->c);
-    a[na++] = sup_vtk_scalar("cell_volume", SUP_VTK_F64, sc->measure);
-    a[na++] = sup_vtk_scalar("intact_bonds", SUP_VTK_I32, sc->nbonds);
-    a[na++] = sup_vtk_scalar("exposed", SUP_VTK_U8, exposed);
-    a[na++] = sup_vtk_vector("velocity", SUP_VTK_F64, sc->vx, sc->vy, sc->vz);
-    a[na++] = sup_vtk_vector("angular_velocity", SUP_VTK_F64, sc->wx, sc->wy, sc->wz);
-    a[na++] = sup_vtk_vector("force", SUP_VTK_F64, sc->fx, sc->fy, sc->fz);
-    snprintf(title, sizeof title, "coaldiff crush3d spheres, t = %.17g", t);
-    snprintf(path, sizeof path, "%s/crush3d_particles_%04d.vtu", dir, frame);
-    if (sup_vtu_points(path, title, sc->np, sc->x, sc->y, sc->z, na, a) == 0) {
-        na = 0;
-        a[na++] = sup_vtk_scalar("intact", SUP_VTK_U8, intact);
-        a[na++] = sup_vtk_scalar("strength", SUP_VTK_F64, sc->strength);
-        a[na++] = sup_vtk_scalar("face_area", SUP_VTK_F64, sc->face);
-        snprintf(title, sizeof title, "coaldiff crush3d bonds, t = %.17g", t);
-        snprintf(path, sizeof path, "%s/crush3d_bonds_%04d.vtu", dir, frame);
-        rc = sup_vtu_lines(path, title, sc->np, sc->x, sc->y, sc->z, sc->nb, sc->li, sc->lj, na, a) != 0;
-    }
-    if (rc) fprintf(stderr, "crush3d: cannot write %s\n", path);
-    free(exposed); free(intact);
-    return rc;
-}
-
 /* The spheres within 1% of r_mean of platen w (0 lower, 1 upper). */
 static int seated(const c3_scene *sc, int w) {
     int i, n = 0;
@@ -500,7 +468,7 @@ static int record_state(record3d *rec, const run3d *r, c3_scene *sc, long step, 
     }
     if ((step % vtk_every == 0 || last) && rec->frame < MAX_FRAMES) {
         rec->vtk_t[rec->frame] = t;
-        failures += write_vtu(sc, r->out, rec->frame, t);
+        failures += c3_write_vtu(sc, r->out, "crush3d", rec->frame, t, 0, NULL);
         rec->frame++;
     }
     for (k = 0; k < N_SNAP; ++k) {
@@ -510,7 +478,7 @@ static int record_state(record3d *rec, const run3d *r, c3_scene *sc, long step, 
     return failures;
 }
 
-/* ---- checkpoints (crush_restart.h, crush3d_restart.h) ------------------------------ */
+/* ---- checkpoints (crush_ckpt.h, crush3d_restart.h) ------------------------------ */
 
 /* Everything a checkpoint holds: the scene's parts and the record's. */
 typedef struct ckpt3d {
@@ -704,9 +672,9 @@ static int write_slices(const record3d *rec, const c3_scene *sc, const char *dir
     double R = sc->radius, x_lo = sc->cx - R - 2, x_hi = sc->cx + R + 2, z_lo = sc->z_lo - 2, z_hi = sc->z_hi + 2;
     double scale = 700.0 / (z_hi - z_lo), margin = 20, bar = 110;
     int panel_w = (int)((x_hi - x_lo) * scale), panel_h = (int)((z_hi - z_lo) * scale);
-    int w = (int)(N_SNAP * (panel_w + margin) + margin + bar), h = panel_h + 60, k, i, st;
+    int w = (int)(N_SNAP * (panel_w + margin) + margin + bar), h = panel_h + 60, k, i;
     sup_image im = sup_image_alloc(w, h);
-    char path[1024], label[96];
+    char label[96];
     if (!im.rgb) { fprintf(stderr, "crush3d: out of memory for crush3d_slices.png\n"); return 1; }
     sup_fill(&im, 255, 255, 255);
     for (k = 0; k < N_SNAP; ++k) {
@@ -732,22 +700,7 @@ static int write_slices(const record3d *rec, const c3_scene *sc, const char *dir
     sup_colorbar(&im, w - (int)bar + 20, 60, w - (int)bar + 45, 60 + panel_h / 2, 0, 1, 6, "C");
     sup_text(&im, w - (int)bar + 4, 80 + panel_h / 2, 1, "axial slice\ny = axis\n\nwhite: broken\nbonds near\nthe slice\n\ngrey: platens",
              0, 0, 0);
-    snprintf(path, sizeof path, "%s/crush3d_slices.png", dir);
-    st = sup_png_write(path, &im);
-    if (st) fprintf(stderr, "crush3d: cannot write %s\n", path);
-    sup_image_free(&im);
-    return st ? 1 : 0;
-}
-
-static int write_pvd(const char *dir, int n, const double *times) {
-    static const char *const stems[2] = {"crush3d_particles", "crush3d_bonds"}, *const exts[2] = {"vtu", "vtu"};
-    char path[1024];
-    snprintf(path, sizeof path, "%s/crush3d.pvd", dir);
-    if (sup_pvd_write(path, n, times, 2, stems, exts) != 0) {
-        fprintf(stderr, "crush3d: cannot write %s\n", path);
-        return 1;
-    }
-    return 0;
+    return c3_write_png(&im, dir, "crush3d_slices.png", "crush3d");
 }
 
 /* The core as a coaldiff geometry file (support/geometry.h's format, 3D):
@@ -782,34 +735,7 @@ int main(int argc, char **argv) {
     crush_ckpt ck = crush_ckpt_default();
     static ckpt3d cs;
     sup_option opts[] = {
-        {"--n", SUP_OPT_INT, &r.p.n, NULL, 0, "spheres wanted in the core (about)", SUP_MIN | SUP_MAX, 50, 2e6},
-        {"--r-min", SUP_OPT_DOUBLE, &r.p.r_min, NULL, 0, "smallest sphere radius (m)", SUP_MIN_OPEN | SUP_MAX, 0, 1e3},
-        {"--r-max", SUP_OPT_DOUBLE, &r.p.r_max, NULL, 0, "largest sphere radius (m)", SUP_MIN_OPEN | SUP_MAX, 0, 1e3},
-        {"--seed", SUP_OPT_INT, &r.p.seed, NULL, 0, "seed of the packing and the bond strengths", SUP_MIN | SUP_MAX, 0,
-         2147483647},
-        {"--speed", SUP_OPT_DOUBLE, &r.p.speed, NULL, 0, "platen speed, each platen (m/s; the gap closes at twice this)",
-         SUP_MIN | SUP_MAX, 0, 1e3},
-        {"--t-end", SUP_OPT_DOUBLE, &r.t_end, NULL, 0, "end time (s)", SUP_MIN_OPEN | SUP_MAX, 0, 1e5},
-        {"--kn", SUP_OPT_DOUBLE, &r.p.kn, NULL, 0,
-         "bond and contact normal stiffness (N/m; ks = 0.2 kn, kt = kb = 0.2 kn r_mean^2, contact kt = 0.25 kn)",
-         SUP_MIN_OPEN | SUP_MAX, 0, 1e12},
-        {"--tensile", SUP_OPT_DOUBLE, &r.p.tensile, NULL, 0, "mean bond tensile strength (Pa)", SUP_MIN_OPEN | SUP_MAX,
-         0, 1e12},
-        {"--shear", SUP_OPT_DOUBLE, &r.p.shear, NULL, 0, "mean bond shear strength (Pa)", SUP_MIN_OPEN | SUP_MAX, 0,
-         1e12},
-        {"--spread", SUP_OPT_DOUBLE, &r.p.spread, NULL, 0,
-         "bond strength spread: factor uniform in [1 - spread, 1 + spread)", SUP_MIN | SUP_MAX_OPEN, 0, 1},
-        {"--damping", SUP_OPT_DOUBLE, &r.p.damping, NULL, 0, "local (Cundall) damping", SUP_MIN | SUP_MAX_OPEN, 0, 1},
-        {"--dm", SUP_OPT_DOUBLE, &r.p.dm, NULL, 0, "matrix diffusion coefficient D_m (m^2/s)", SUP_MIN_OPEN | SUP_MAX,
-         0, 1e6},
-        {"--facet", SUP_OPT_DOUBLE, &r.p.facet, NULL, 0, "side of the outline polygon clipping the cells (mean radii)",
-         SUP_MIN | SUP_MAX, 0.05, 10},
-        {"--dt-frac", SUP_OPT_DOUBLE, &r.dt_frac, NULL, 0, "mechanical step as a fraction of dem_critical_dt3d",
-         SUP_MIN_OPEN | SUP_MAX, 0, 0.5},
-        {"--csv-every", SUP_OPT_DOUBLE, &r.csv_every, NULL, 0, "time between CSV rows and budget checks (s)",
-         SUP_MIN_OPEN | SUP_MAX, 0, 1e5},
-        {"--vtk-every", SUP_OPT_DOUBLE, &r.vtk_every, NULL, 0, "time between VTK frames (s)", SUP_MIN_OPEN | SUP_MAX, 0,
-         1e5},
+        C3_RUN_OPTIONS(r),
         {"--out", SUP_OPT_STRING, &r.out, NULL, 0, "output folder", SUP_RANGE_NONE, 0, 0},
         {"--geometry", SUP_OPT_STRING, &r.p.geometry, NULL, 0,
          "the core from this file (coaldiff geometry or GenGeo LSMGeometry, 3D): its spheres, its bonds (none "
@@ -822,9 +748,7 @@ int main(int argc, char **argv) {
         CRUSH_CKPT_OPTIONS(ck),
     };
     memset(&r, 0, sizeof r);
-    r.p.n = 10000; r.p.r_min = 0.5; r.p.r_max = 1; r.p.seed = 1; r.p.speed = 0.05; r.p.kn = 1e4;
-    r.p.tensile = 20; r.p.shear = 12; r.p.spread = 0.3; r.p.damping = 0.7; r.p.dm = 2; r.p.facet = 0.5;
-    r.p.name = "crush3d";
+    r.p = c3_default_params("crush3d", 10000);
     r.t_end = 10; r.dt_frac = 0.15; r.csv_every = 0.05; r.vtk_every = 1; r.out = "out"; r.write_geometry = ""; r.p.geometry = "";
     memset(&rec, 0, sizeof rec);
 
@@ -931,7 +855,10 @@ int main(int argc, char **argv) {
     }
     failures += write_plots(&rec, &r, &sc);
     failures += write_slices(&rec, &sc, r.out);
-    failures += write_pvd(r.out, rec.frame, rec.vtk_t);
+    {
+        static const char *const stems[2] = {"crush3d_particles", "crush3d_bonds"}, *const exts[2] = {"vtu", "vtu"};
+        failures += c3_write_pvd(r.out, "crush3d", rec.frame, rec.vtk_t, 2, stems, exts);
+    }
     printf("crush3d: wrote %s/{crush3d_gas.csv, crush3d_stress_strain.svg, crush3d_desorption.svg, crush3d_slices.png, "
            "crush3d_{particles,bonds}_0000..%04d.vtu, crush3d.pvd}\n", r.out, rec.frame - 1);
     record_free(&rec);

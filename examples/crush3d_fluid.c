@@ -106,6 +106,7 @@
 #define C3F_UPDATES_LIMIT 2e10
 
 #include "crush3d_scene.h"
+#include "crush3d_run.h"
 
 typedef struct opts3f {
     c3_params p;
@@ -419,38 +420,11 @@ static int record_open(record3f *rec, const opts3f *o) {
 
 /* the spheres (as crush3d writes them, with the gas's c_env, force and torque) and the bonds */
 static int write_vtu(const c3_scene *sc, const gas3d *gs, const char *dir, int frame, double t) {
-    char path[1024], title[128];
-    sup_vtk_array a[12];
-    unsigned char *exposed = malloc((size_t)sc->np + 1), *intact = malloc((size_t)sc->nb + 1);
-    int na = 0, i, rc = 1;
-    if (!exposed || !intact) { free(exposed); free(intact); return 1; }
-    for (i = 0; i < sc->np; ++i) exposed[i] = sc->role[i] == CD_EXPOSED;
-    for (i = 0; i < sc->nb; ++i) intact[i] = sc->broken[i] ? 0 : 1;
-    a[na++] = sup_vtk_scalar("radius", SUP_VTK_F64, sc->rad);
-    a[na++] = sup_vtk_scalar("concentration", SUP_VTK_F64, sc->c);
-    a[na++] = sup_vtk_scalar("cell_volume", SUP_VTK_F64, sc->measure);
-    a[na++] = sup_vtk_scalar("intact_bonds", SUP_VTK_I32, sc->nbonds);
-    a[na++] = sup_vtk_scalar("exposed", SUP_VTK_U8, exposed);
-    a[na++] = sup_vtk_vector("velocity", SUP_VTK_F64, sc->vx, sc->vy, sc->vz);
-    a[na++] = sup_vtk_vector("angular_velocity", SUP_VTK_F64, sc->wx, sc->wy, sc->wz);
-    a[na++] = sup_vtk_vector("force", SUP_VTK_F64, sc->fx, sc->fy, sc->fz);
-    a[na++] = sup_vtk_scalar("c_env", SUP_VTK_F64, sc->cenv);
-    a[na++] = sup_vtk_vector("fluid_force", SUP_VTK_F64, gs->ffx, gs->ffy, gs->ffz);
-    a[na++] = sup_vtk_vector("fluid_torque", SUP_VTK_F64, gs->ftx, gs->fty, gs->ftz);
-    snprintf(title, sizeof title, "coaldiff crush3d_fluid spheres, t = %.17g", t);
-    snprintf(path, sizeof path, "%s/crush3d_fluid_particles_%04d.vtu", dir, frame);
-    if (sup_vtu_points(path, title, sc->np, sc->x, sc->y, sc->z, na, a) == 0) {
-        na = 0;
-        a[na++] = sup_vtk_scalar("intact", SUP_VTK_U8, intact);
-        a[na++] = sup_vtk_scalar("strength", SUP_VTK_F64, sc->strength);
-        a[na++] = sup_vtk_scalar("face_area", SUP_VTK_F64, sc->face);
-        snprintf(title, sizeof title, "coaldiff crush3d_fluid bonds, t = %.17g", t);
-        snprintf(path, sizeof path, "%s/crush3d_fluid_bonds_%04d.vtu", dir, frame);
-        rc = sup_vtu_lines(path, title, sc->np, sc->x, sc->y, sc->z, sc->nb, sc->li, sc->lj, na, a) != 0;
-    }
-    if (rc) fprintf(stderr, "crush3d_fluid: cannot write %s\n", path);
-    free(exposed); free(intact);
-    return rc;
+    sup_vtk_array a[3];
+    a[0] = sup_vtk_scalar("c_env", SUP_VTK_F64, sc->cenv);
+    a[1] = sup_vtk_vector("fluid_force", SUP_VTK_F64, gs->ffx, gs->ffy, gs->ffz);
+    a[2] = sup_vtk_vector("fluid_torque", SUP_VTK_F64, gs->ftx, gs->fty, gs->ftz);
+    return c3_write_vtu(sc, dir, "crush3d_fluid", frame, t, 3, a);
 }
 
 /* the lattice as ImageData cells: density, velocity (m/s), speed, solid fraction, type */
@@ -590,11 +564,11 @@ static int write_slice(const record3f *rec, const gas3d *gs, const char *dir) {
     double z_lo = gs->lo[2] - 0.5 * gs->dx, z_hi = gs->lo[2] + (gs->nz - 0.5) * gs->dx;
     double scale = 640.0 / (z_hi - z_lo), margin = 20, bar = 120, vmax = 0, vtop = 0;
     int panel_w = (int)((x_hi - x_lo) * scale), panel_h = (int)((z_hi - z_lo) * scale);
-    int w = (int)(N_SNAP * (panel_w + margin) + margin + bar), h = panel_h + 60, k, i, j, st;
+    int w = (int)(N_SNAP * (panel_w + margin) + margin + bar), h = panel_h + 60, k, i, j;
     size_t ns = (size_t)gs->nx * (size_t)gs->nz, na = 0, c;
     double *all = malloc(sizeof(double) * ns * N_SNAP);
     sup_image im = sup_image_alloc(w, h);
-    char path[1024], label[128];
+    char label[128];
     if (!im.rgb || !all) {
         fprintf(stderr, "crush3d_fluid: out of memory for crush3d_fluid_slice.png\n");
         free(all); sup_image_free(&im);
@@ -649,23 +623,7 @@ static int write_slice(const record3f *rec, const gas3d *gs, const char *dir) {
     sup_text(&im, w - (int)bar + 4, 80 + panel_h / 2, 1, label, 0, 0, 0);
     sup_text(&im, w - (int)bar + 4, 200 + panel_h / 2, 1,
              "slice y = axis\nwhite: spheres\ncut by it\ngrey: platens\n\nsides: outflow", 0, 0, 0);
-    snprintf(path, sizeof path, "%s/crush3d_fluid_slice.png", dir);
-    st = sup_png_write(path, &im);
-    if (st) fprintf(stderr, "crush3d_fluid: cannot write %s\n", path);
-    sup_image_free(&im);
-    return st ? 1 : 0;
-}
-
-static int write_pvd(const char *dir, int n, const double *times) {
-    static const char *const stems[3] = {"crush3d_fluid_grid", "crush3d_fluid_particles", "crush3d_fluid_bonds"};
-    static const char *const exts[3] = {"vti", "vtu", "vtu"};
-    char path[1024];
-    snprintf(path, sizeof path, "%s/crush3d_fluid.pvd", dir);
-    if (sup_pvd_write(path, n, times, 3, stems, exts) != 0) {
-        fprintf(stderr, "crush3d_fluid: cannot write %s\n", path);
-        return 1;
-    }
-    return 0;
+    return c3_write_png(&im, dir, "crush3d_fluid_slice.png", "crush3d_fluid");
 }
 
 /* ---- checks ------------------------------------------------------------------------ */
@@ -760,31 +718,7 @@ int main(int argc, char **argv) {
     double t0, all, seconds, peak = 0;
     int st, failures, bad = 0;
     sup_option opts[] = {
-        {"--n", SUP_OPT_INT, &o.p.n, NULL, 0, "spheres wanted in the core (about)", SUP_MIN | SUP_MAX, 50, 2e6},
-        {"--r-min", SUP_OPT_DOUBLE, &o.p.r_min, NULL, 0, "smallest sphere radius (m)", SUP_MIN_OPEN | SUP_MAX, 0, 1e3},
-        {"--r-max", SUP_OPT_DOUBLE, &o.p.r_max, NULL, 0, "largest sphere radius (m)", SUP_MIN_OPEN | SUP_MAX, 0, 1e3},
-        {"--seed", SUP_OPT_INT, &o.p.seed, NULL, 0, "seed of the packing and the bond strengths", SUP_MIN | SUP_MAX, 0,
-         2147483647},
-        {"--speed", SUP_OPT_DOUBLE, &o.p.speed, NULL, 0, "platen speed, each platen (m/s)", SUP_MIN | SUP_MAX, 0, 1e3},
-        {"--t-end", SUP_OPT_DOUBLE, &o.t_end, NULL, 0, "end time (s)", SUP_MIN_OPEN | SUP_MAX, 0, 1e5},
-        {"--kn", SUP_OPT_DOUBLE, &o.p.kn, NULL, 0, "bond and contact normal stiffness (N/m)", SUP_MIN_OPEN | SUP_MAX, 0,
-         1e12},
-        {"--tensile", SUP_OPT_DOUBLE, &o.p.tensile, NULL, 0, "mean bond tensile strength (Pa)", SUP_MIN_OPEN | SUP_MAX,
-         0, 1e12},
-        {"--shear", SUP_OPT_DOUBLE, &o.p.shear, NULL, 0, "mean bond shear strength (Pa)", SUP_MIN_OPEN | SUP_MAX, 0,
-         1e12},
-        {"--spread", SUP_OPT_DOUBLE, &o.p.spread, NULL, 0, "bond strength spread", SUP_MIN | SUP_MAX_OPEN, 0, 1},
-        {"--damping", SUP_OPT_DOUBLE, &o.p.damping, NULL, 0, "local (Cundall) damping", SUP_MIN | SUP_MAX_OPEN, 0, 1},
-        {"--dm", SUP_OPT_DOUBLE, &o.p.dm, NULL, 0, "matrix diffusion coefficient D_m (m^2/s)", SUP_MIN_OPEN | SUP_MAX,
-         0, 1e6},
-        {"--facet", SUP_OPT_DOUBLE, &o.p.facet, NULL, 0, "side of the outline polygon clipping the cells (mean radii)",
-         SUP_MIN | SUP_MAX, 0.05, 10},
-        {"--dt-frac", SUP_OPT_DOUBLE, &o.dt_frac, NULL, 0, "mechanical step as a fraction of dem_critical_dt3d",
-         SUP_MIN_OPEN | SUP_MAX, 0, 0.5},
-        {"--csv-every", SUP_OPT_DOUBLE, &o.csv_every, NULL, 0, "time between CSV rows and budget checks (s)",
-         SUP_MIN_OPEN | SUP_MAX, 0, 1e5},
-        {"--vtk-every", SUP_OPT_DOUBLE, &o.vtk_every, NULL, 0, "time between VTK frames (s)", SUP_MIN_OPEN | SUP_MAX, 0,
-         1e5},
+        C3_RUN_OPTIONS(o),
         {"--cell", SUP_OPT_DOUBLE, &o.cell, NULL, 0, "lattice cell size (m)", SUP_MIN | SUP_MAX, 0.1, 2},
         {"--margin", SUP_OPT_DOUBLE, &o.margin, NULL, 0, "gas between the core's side and the outflow faces (m)",
          SUP_MIN | SUP_MAX, 1, 1000},
@@ -801,9 +735,7 @@ int main(int argc, char **argv) {
         {"--force", SUP_OPT_FLAG, &o.force, NULL, 0, "run even above the work and lattice limits", SUP_RANGE_NONE, 0, 0},
     };
     memset(&o, 0, sizeof o);
-    o.p.n = 500; o.p.r_min = 0.5; o.p.r_max = 1; o.p.seed = 1; o.p.speed = 0.05; o.p.kn = 1e4;
-    o.p.tensile = 20; o.p.shear = 12; o.p.spread = 0.3; o.p.damping = 0.7; o.p.dm = 2; o.p.facet = 0.5;
-    o.p.name = "crush3d_fluid";
+    o.p = c3_default_params("crush3d_fluid", 500);
     o.t_end = 3.5; o.dt_frac = 0.15; o.csv_every = 0.05; o.vtk_every = 1; o.out = "out";
     o.cell = 0.5; o.margin = 3; o.lbm_every = 3; o.nu = 24; o.rho_scale = 0.1; o.rho_gas = 1e-3;
     memset(&rec, 0, sizeof rec);
@@ -871,7 +803,11 @@ int main(int argc, char **argv) {
     if (!(rec.worst <= 1e-12)) { fprintf(stderr, "crush3d_fluid: the amount budget is off by more than 1e-12\n"); bad = 1; }
     if (rec.mach_max >= 0.1) { fprintf(stderr, "crush3d_fluid: Mach number %.3g >= 0.1\n", rec.mach_max); bad = 1; }
     failures += write_slice(&rec, &gs, o.out);
-    failures += write_pvd(o.out, rec.frame, rec.vtk_t);
+    {
+        static const char *const stems[3] = {"crush3d_fluid_grid", "crush3d_fluid_particles", "crush3d_fluid_bonds"};
+        static const char *const exts[3] = {"vti", "vtu", "vtu"};
+        failures += c3_write_pvd(o.out, "crush3d_fluid", rec.frame, rec.vtk_t, 3, stems, exts);
+    }
     printf("crush3d_fluid: wrote %s/{crush3d_fluid_gas.csv, crush3d_fluid_slice.png, crush3d_fluid_grid_0000..%04d.vti, "
            "crush3d_fluid_{particles,bonds}_0000..%04d.vtu, crush3d_fluid.pvd}\n", o.out, rec.frame - 1, rec.frame - 1);
     record_free(&rec);

@@ -1,9 +1,8 @@
 /* crush3d_restart.h - the checkpoint of examples/crush3d.c's scene
    (crush3d_scene.h): its named parts, and saving and resuming through
-   crush_restart.h's generic half (the options, crush_ckpt_write,
-   crush_ckpt_read, crush_ckpt_resume_csv) with the 3D system's state from
-   support/dem_state3d.h. Include after crush3d_scene.h, support/checkpoint.h,
-   support/dem_state3d.h and crush_restart.h.
+   crush_ckpt.h (the options, the file, the CSV's continuation) with the 3D
+   system's state from support/dem_state3d.h. Include after crush3d_scene.h,
+   support/checkpoint.h and support/dem_state3d.h.
 
    WHAT A CHECKPOINT HOLDS (with crush3d.c's record and options)
    Every array of the DEM: the spheres' positions, velocities, quaternions,
@@ -16,6 +15,8 @@
    resuming, and it must come out as saved) and last_iterations. */
 #ifndef CRUSH3D_RESTART_H
 #define CRUSH3D_RESTART_H
+
+#include "crush_ckpt.h"
 
 #define C3_CKPT_SCALARS 8
 
@@ -44,10 +45,7 @@ static inline void c3_ckpt_scene_parts(c3_scene *sc, crush_ckpt_part *p, int *n,
     crush_ckpt_part_add(p, n, "dem.bond.rest", sc->rest, D * nb);
     crush_ckpt_part_add(p, n, "dem.bond.frame", sc->frame, D * nb * DEM_BOND_FRAME3D);
     crush_ckpt_part_add(p, n, "dem.bond.broken", sc->broken, nb);
-    crush_ckpt_part_add(p, n, "dem.contact.n", &sc->s.c.n, sizeof(int));
-    crush_ckpt_part_add(p, n, "dem.contact.i", sc->ci, sizeof(int) * cap);
-    crush_ckpt_part_add(p, n, "dem.contact.j", sc->cj, sizeof(int) * cap);
-    crush_ckpt_part_add(p, n, "dem.contact.bond", sc->cb, sizeof(int) * cap);
+    crush_ckpt_contact_parts(p, n, &sc->s.c.n, sc->ci, sc->cj, sc->cb, cap);
     crush_ckpt_part_add(p, n, "dem.contact.utx", sc->utx, D * cap);
     crush_ckpt_part_add(p, n, "dem.contact.uty", sc->uty, D * cap);
     crush_ckpt_part_add(p, n, "dem.contact.utz", sc->utz, D * cap);
@@ -60,12 +58,7 @@ static inline void c3_ckpt_scene_parts(c3_scene *sc, crush_ckpt_part *p, int *n,
     crush_ckpt_part_add(p, n, "dem.wall.fx", sc->wfx, sizeof sc->wfx);
     crush_ckpt_part_add(p, n, "dem.wall.fy", sc->wfy, sizeof sc->wfy);
     crush_ckpt_part_add(p, n, "dem.wall.fz", sc->wfz, sizeof sc->wfz);
-    crush_ckpt_part_add(p, n, "cd.c", sc->c, D * np);
-    crush_ckpt_part_add(p, n, "cd.g", sc->g, D * nb);
-    crush_ckpt_part_add(p, n, "cd.k_env", sc->kenv, D * np);
-    crush_ckpt_part_add(p, n, "cd.c_env", sc->cenv, D * np);
-    crush_ckpt_part_add(p, n, "cd.role", sc->role, np);
-    crush_ckpt_part_add(p, n, "cd.intact_bonds", sc->nbonds, sizeof(int) * np);
+    crush_ckpt_cd_parts(p, n, np, nb, sc->c, sc->g, sc->kenv, sc->cenv, sc->role, sc->nbonds);
     crush_ckpt_part_add(p, n, "cd.ref.c", sc->c_ref, D * np);
     crush_ckpt_part_add(p, n, "cd.ref.g", sc->g_ref, D * nb);
     crush_ckpt_part_add(p, n, "cd.ref.k_env", sc->kenv_ref, D * np);
@@ -75,80 +68,26 @@ static inline void c3_ckpt_scene_parts(c3_scene *sc, crush_ckpt_part *p, int *n,
 
 /* The two diffusion systems' scalars into scal (before a save). */
 static inline void c3_ckpt_scene_scalars(const c3_scene *sc, double *scal) {
-    scal[0] = sc->d.released; scal[1] = sc->d.rounding; scal[2] = sc->d.dt_max; scal[3] = sc->d.last_iterations;
-    scal[4] = sc->dref.released; scal[5] = sc->dref.rounding; scal[6] = sc->dref.dt_max;
-    scal[7] = sc->dref.last_iterations;
+    crush_ckpt_cd_scalars(&sc->d, &sc->dref, scal);
 }
+
+/* The 3D system's state (support/dem_state3d.h) for crush_ckpt.h. */
+static inline int c3__save(const void *s, void *b, size_t n) {
+    return sup_dem_state_save3d((const dem_system3d *)s, b, n);
+}
+static inline int c3__load(void *s, const void *b, size_t n) { return sup_dem_state_load3d((dem_system3d *)s, b, n); }
 
 /* Writes the checkpoint of the state at (step, t). 0, or 1 after a message. */
 static inline int c3_ckpt_save(crush_ckpt *k, const char *prog, const char *opts, const crush_ckpt_part *p, int n,
                                FILE *csv, const char *csv_path, long step, double t, const dem_system3d *s) {
-    size_t db = sup_dem_state_bytes3d(s);
-    void *dem = malloc(db ? db : 1);
-    int st;
-    if (!dem) {
-        fprintf(stderr, "%s: checkpoint at t = %g: out of memory\n", prog, t);
-        return 1;
-    }
-    if ((st = sup_dem_state_save3d(s, dem, db)) != DEM_OK) {
-        fprintf(stderr, "%s: checkpoint at t = %g: %s\n", prog, t, dem_status_message(st));
-        free(dem);
-        return 1;
-    }
-    st = crush_ckpt_write(k, prog, opts, p, n, csv, csv_path, step, t, dem, db);
-    free(dem);
-    return st;
+    return crush_ckpt_save_with(k, prog, opts, p, n, csv, csv_path, step, t, s, sup_dem_state_bytes3d(s), c3__save);
 }
 
-/* After the parts are loaded: the diffusion's scalars back, both systems
-   prepared again (dt_max must come out as saved), the DEM's state
-   (sup_dem_state_load3d in place of dem_prepare3d). 0, or 1 after a message. */
-static inline int c3_ckpt_scene_finish(c3_scene *sc, const double *scal, const void *dem, size_t db, const char *prog,
-                                       const char *path) {
-    cd_system *sys[2];
-    int st, k;
-    sys[0] = &sc->d; sys[1] = &sc->dref;
-    for (k = 0; k < 2; ++k) {
-        const double *v = scal + 4 * k;
-        if (!(v[3] >= 0 && v[3] <= 2147483647.0)) {
-            fprintf(stderr, "%s: %s: the saved diffusion scalars are out of range\n", prog, path);
-            return 1;
-        }
-        sys[k]->released = v[0]; sys[k]->rounding = v[1]; sys[k]->last_iterations = (int)v[3];
-        if ((st = cd_prepare(sys[k])) != CD_OK || sys[k]->dt_max != v[2]) {
-            fprintf(stderr, "%s: %s: the %s does not prepare to its saved state (%s)\n", prog, path,
-                    k ? "reference diffusion" : "diffusion", st ? cd_status_message(st) : "dt_max differs");
-            return 1;
-        }
-    }
-    if ((st = sup_dem_state_load3d(&sc->s, dem, db)) != DEM_OK) {
-        fprintf(stderr, "%s: %s: the DEM state is refused: %s\n", prog, path, dem_status_message(st));
-        return 1;
-    }
-    return 0;
-}
-
-/* Resumes from --restart (crush_ckpt_read, c3_ckpt_scene_finish,
-   crush_ckpt_resume_csv). *step: the step to go on from. 0, or 1 after a message. */
+/* Resumes from --restart (crush_ckpt_load_with, both diffusion systems).
+   *step: the step to go on from. 0, or 1 after a message. */
 static inline int c3_ckpt_load(crush_ckpt *k, const char *prog, const char *opts, const crush_ckpt_part *p, int n,
                                FILE **csv, const char *csv_path, long *step, c3_scene *sc, const double *scal) {
-    sup_ckpt_reader r;
-    long long pos[2];
-    unsigned long long csvinfo[2];
-    const void *dem;
-    size_t db = 0;
-    double t;
-    if (crush_ckpt_read(k, prog, opts, p, n, &r, pos, &t, csvinfo)) return 1;
-    dem = sup_ckpt_find(&r, "dem.state", &db);
-    if (!dem || c3_ckpt_scene_finish(sc, scal, dem, db, prog, k->restart)) {
-        if (!dem) fprintf(stderr, "%s: option --restart: %s: section dem.state is missing\n", prog, k->restart);
-        sup_ckpt_reader_free(&r);
-        return 1;
-    }
-    sup_ckpt_reader_free(&r);
-    if (pos[0] < 0 || crush_ckpt_resume_csv(k, prog, csv, csv_path, csvinfo, t, (long)pos[0])) return 1;
-    *step = (long)pos[0];
-    return 0;
+    return crush_ckpt_load_with(k, prog, opts, p, n, csv, csv_path, step, &sc->d, &sc->dref, scal, &sc->s, c3__load);
 }
 
 #endif /* CRUSH3D_RESTART_H */

@@ -25,39 +25,17 @@
 # Last line "N passed, N failed"; exits non-zero on a failure.
 b=${1:-build}
 to=${TEST_TIMEOUT:-120}
-passed=0
-failed=0
-tmp=$(mktemp -d)
-trap 'rm -rf "$tmp"' EXIT INT TERM
-pass() { passed=$((passed + 1)); echo "ok   $1"; }
-fail() { failed=$((failed + 1)); echo "FAIL $1: $2"; }
+. "$(dirname "$0")/examples_lib.sh"
 small="--n 400 --t-end 3 --speed 0.05 --csv-every 0.05 --vtk-every 0.5"
 
-if timeout "$to" "$b/crush3d" $small --out "$tmp/c" >"$tmp/c.out" 2>"$tmp/c.err"; then
-    pass "the crushed run exits 0"
-else
-    fail "the crushed run" "exit code $?"; tail -n 5 "$tmp/c.err"
-fi
-if timeout "$to" "$b/crush3d" $small --speed 0 --out "$tmp/s" >"$tmp/s.out" 2>"$tmp/s.err"; then
-    pass "the still run exits 0"
-else
-    fail "the still run" "exit code $?"; tail -n 5 "$tmp/s.err"
-fi
-csv=$tmp/c/crush3d_gas.csv
-if [ "$(head -n 1 "$csv")" = "t,held,released,broken_bonds,platen_force,platen_gap" ]; then
-    pass "csv header row"
-else
-    fail "csv header row" "$(head -n 1 "$csv")"
-fi
+# shellcheck disable=SC2086
+runs_ok "the crushed run" "$tmp/c" crush3d $small
+# shellcheck disable=SC2086
+runs_ok "the still run" "$tmp/s" crush3d $small --speed 0
+header_is "$tmp/c/crush3d_gas.csv" "t,held,released,broken_bonds,platen_force,platen_gap"
 
-/usr/bin/python3 - "$tmp" >"$tmp/py.out" 2>&1 <<'EOF'
-import csv, os, struct, sys
-tmp = sys.argv[1]
-passed = failed = 0
-def check(cond, what):
-    global passed, failed
-    if cond: passed += 1; print("ok   " + what)
-    else: failed += 1; print("FAIL " + what)
+py_checks <<'EOF'
+import csv, os, struct
 def rows(d):
     with open(os.path.join(tmp, d, 'crush3d_gas.csv')) as f:
         return [{k: float(v) for k, v in r.items()} for r in csv.DictReader(f)]
@@ -140,28 +118,10 @@ if vtk:
 png = open(os.path.join(tmp, 'c', 'crush3d_slices.png'), 'rb').read()
 w, h = struct.unpack('>II', png[16:24])
 check(png[:8] == b'\x89PNG\r\n\x1a\n' and png[12:16] == b'IHDR' and w > 300 and h > 300, 'png %d x %d' % (w, h))
-print('PY %d %d' % (passed, failed))
 EOF
-grep -v '^PY ' "$tmp/py.out"
-res=$(grep '^PY ' "$tmp/py.out")
-if [ -n "$res" ]; then
-    set -- $res
-    passed=$((passed + $2)); failed=$((failed + $3))
-else
-    fail "the python checks" "no summary"
-fi
 
 # refused NAME "ARGS" NEEDLE: exit code 2, stderr names NEEDLE, nothing run
-refused() {
-    rm -rf "$tmp/r"
-    # shellcheck disable=SC2086
-    timeout "$to" "$b/crush3d" $2 --out "$tmp/r" >"$tmp/r.out" 2>"$tmp/r.err"
-    rc=$?
-    if [ "$rc" -ne 2 ]; then fail "$1" "exit code $rc, expected 2"; return; fi
-    if ! grep -qF -- "$3" "$tmp/r.err"; then fail "$1" "stderr does not name '$3': $(cat "$tmp/r.err")"; return; fi
-    if [ -e "$tmp/r/crush3d_gas.csv" ]; then fail "$1" "wrote a csv"; return; fi
-    pass "$1"
-}
+refused() { refused_run "$1" crush3d "$2" "$3" crush3d_gas.csv; }
 refused "a value that is not a number" "--n abc" "--n"
 refused "a value out of range" "--dm -1" "--dm"
 refused "an unknown option" "--bogus 1" "--bogus"
@@ -172,10 +132,5 @@ refused "too many VTK frames after the rounding to whole CSV steps" "--n 50 --t-
 refused "platens travelling too far" "--n 400 --t-end 100 --speed 0.4 --vtk-every 1" "--t-end 100"
 refused "a core above 1e5 spheres without --force" "--n 200000" "--n 200000"
 refused "work above the limit" "--n 400 --t-end 1e4 --speed 0 --vtk-every 100" "--force"
-if "$b/crush3d" --help >"$tmp/h.out" 2>&1 && grep -qF -- "--tensile" "$tmp/h.out" && grep -qF -- "--print-config" "$tmp/h.out"; then
-    pass "--help lists the options"
-else
-    fail "--help" "$(head -n 3 "$tmp/h.out")"
-fi
-echo "$passed passed, $failed failed"
-[ "$failed" -eq 0 ]
+help_lists "--help lists the options" crush3d --tensile --print-config
+summary

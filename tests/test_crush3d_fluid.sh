@@ -25,44 +25,19 @@
 # Last line "N passed, N failed"; exits non-zero on a failure.
 b=${1:-build}
 to=${TEST_TIMEOUT:-180}
-passed=0
-failed=0
-tmp=$(mktemp -d)
-trap 'rm -rf "$tmp"' EXIT INT TERM
-pass() { passed=$((passed + 1)); echo "ok   $1"; }
-fail() { failed=$((failed + 1)); echo "FAIL $1: $2"; }
+. "$(dirname "$0")/examples_lib.sh"
 small="--n 150 --t-end 0.4 --csv-every 0.05 --vtk-every 0.2"
 
-if timeout "$to" "$b/crush3d_fluid" $small --rho-gas 0.05 --out "$tmp/a" >"$tmp/a.out" 2>"$tmp/a.err"; then
-    pass "the run with the gas force exits 0"
-else
-    fail "the run with the gas force" "exit code $?"; tail -n 5 "$tmp/a.err"
-fi
-if timeout "$to" "$b/crush3d_fluid" $small --rho-gas 0 --out "$tmp/b" >"$tmp/b.out" 2>"$tmp/b.err"; then
-    pass "the run without the gas force exits 0"
-else
-    fail "the run without the gas force" "exit code $?"; tail -n 5 "$tmp/b.err"
-fi
-if timeout "$to" "$b/crush3d" $small --out "$tmp/c" >"$tmp/c.out" 2>"$tmp/c.err"; then
-    pass "crush3d on the same core exits 0"
-else
-    fail "crush3d on the same core" "exit code $?"; tail -n 5 "$tmp/c.err"
-fi
-csv=$tmp/a/crush3d_fluid_gas.csv
-if [ "$(head -n 1 "$csv")" = "t,held,fluid,outflow,released,initial,broken_bonds,platen_force,platen_gap,max_speed" ]; then
-    pass "csv header row"
-else
-    fail "csv header row" "$(head -n 1 "$csv")"
-fi
+# shellcheck disable=SC2086
+runs_ok "the run with the gas force" "$tmp/a" crush3d_fluid $small --rho-gas 0.05
+# shellcheck disable=SC2086
+runs_ok "the run without the gas force" "$tmp/b" crush3d_fluid $small --rho-gas 0
+# shellcheck disable=SC2086
+runs_ok "crush3d on the same core" "$tmp/c" crush3d $small
+header_is "$tmp/a/crush3d_fluid_gas.csv" "t,held,fluid,outflow,released,initial,broken_bonds,platen_force,platen_gap,max_speed"
 
-/usr/bin/python3 - "$tmp" >"$tmp/py.out" 2>&1 <<'EOF'
-import csv, math, os, re, struct, sys
-tmp = sys.argv[1]
-passed = failed = 0
-def check(cond, what):
-    global passed, failed
-    if cond: passed += 1; print("ok   " + what)
-    else: failed += 1; print("FAIL " + what)
+py_checks <<'EOF'
+import csv, math, os, re, struct
 def rows(d, name):
     with open(os.path.join(tmp, d, name)) as f:
         return [{k: float(v) for k, v in r.items()} for r in csv.DictReader(f)]
@@ -137,28 +112,10 @@ if vtk and m:
     tot = float(abs(ff[:, :2]).sum())
     check(p.GetNumberOfPoints() == n and rad > 0.1 * tot,
           'vtu: %d spheres; the fluid force on the exposed spheres points outward (radial sum %.4g N of %.4g)' % (n, rad, tot))
-print('PY %d %d' % (passed, failed))
 EOF
-grep -v '^PY ' "$tmp/py.out"
-res=$(grep '^PY ' "$tmp/py.out")
-if [ -n "$res" ]; then
-    set -- $res
-    passed=$((passed + $2)); failed=$((failed + $3))
-else
-    fail "the python checks" "no summary"
-fi
 
 # refused NAME "ARGS" NEEDLE: exit code 2, stderr names NEEDLE, nothing written
-refused() {
-    rm -rf "$tmp/r"
-    # shellcheck disable=SC2086
-    timeout "$to" "$b/crush3d_fluid" $2 --out "$tmp/r" >"$tmp/r.out" 2>"$tmp/r.err"
-    rc=$?
-    if [ "$rc" -ne 2 ]; then fail "$1" "exit code $rc, expected 2"; return; fi
-    if ! grep -qF -- "$3" "$tmp/r.err"; then fail "$1" "stderr does not name '$3': $(cat "$tmp/r.err")"; return; fi
-    if [ -e "$tmp/r/crush3d_fluid_gas.csv" ]; then fail "$1" "wrote a csv"; return; fi
-    pass "$1"
-}
+refused() { refused_run "$1" crush3d_fluid "$2" "$3" crush3d_fluid_gas.csv; }
 refused "a value that is not a number" "--cell abc" "--cell"
 refused "a cell out of range" "--cell 0.01" "--cell"
 refused "a negative gas density" "--rho-gas -1" "--rho-gas"
@@ -170,10 +127,5 @@ refused "tau above 50" "--n 150 --t-end 0.4 --nu 1e5" "--nu 100000"
 refused "more lattice steps than steps" "--n 150 --t-end 0.01 --lbm-every 1000" "--lbm-every 1000"
 refused "a lattice above the limits" "--n 150 --t-end 0.4 --cell 0.1 --margin 1000" "--force"
 refused "a loading that is not quasi-static" "--n 150 --speed 0.5 --t-end 0.4" "--speed 0.5"
-if "$b/crush3d_fluid" --help >"$tmp/h.out" 2>&1 && grep -qF -- "--rho-scale" "$tmp/h.out" && grep -qF -- "--lbm-every" "$tmp/h.out"; then
-    pass "--help lists the options"
-else
-    fail "--help" "$(head -n 3 "$tmp/h.out")"
-fi
-echo "$passed passed, $failed failed"
-[ "$failed" -eq 0 ]
+help_lists "--help lists the options" crush3d_fluid --rho-scale --lbm-every
+summary

@@ -33,28 +33,16 @@
 # Last line "N passed, N failed"; exits non-zero on a failure.
 b=${1:-build}
 to=${TEST_TIMEOUT:-120}
-passed=0
-failed=0
-tmp=$(mktemp -d)
-trap 'rm -rf "$tmp"' EXIT INT TERM
-pass() { passed=$((passed + 1)); echo "ok   $1"; }
-fail() {
-    failed=$((failed + 1)); echo "FAIL $1: $2"
-    [ -s "$tmp/err" ] && grep -v '%' "$tmp/err" | sed 's/^/     | /' | tail -n 5
-}
+. "$(dirname "$0")/examples_lib.sh"
 S="--n 200 --t-end 1 --csv-every 0.05 --vtk-every 0.25"
 py=/usr/bin/python3
 
-# run OUT ARGS...: stdout, stderr to $tmp/out, $tmp/err; the exit code in $rc
+# run OUT ARGS...: crush3d ARGS --out OUT, stdout, stderr to $tmp/out, $tmp/err; the exit
+# code in $rc (in place of examples_lib.sh's run)
 run() {
     o=$1; shift
     timeout "$to" "$b/crush3d" "$@" --out "$o" >"$tmp/out" 2>"$tmp/err"
     rc=$?
-}
-# same NAME REF DIR: every file of REF in DIR, identical, and nothing more but checkpoints
-same() {
-    if out=$(diff -r -x '*.ckpt' "$2" "$3" 2>&1); then pass "$1"
-    else fail "$1" "$(echo "$out" | head -n 3 | tr '\n' ' ')"; fi
 }
 # refused NAME RC NEEDLE ARGS...: exit code RC, stderr holds NEEDLE
 refused() {
@@ -121,14 +109,8 @@ EOF
     run "$tmp/gg" --t-end 1 --csv-every 0.05 --vtk-every 0.25 --geometry "$tmp/gg.geo"
     cp "$tmp/out" "$tmp/gg.run"
     if [ "$rc" -eq 0 ]; then pass "a GenGeo core (MNTable3D cylinder) runs"; else fail "the GenGeo core" "exit code $rc"; fi
-    $py - "$tmp" >"$tmp/py.out" 2>&1 <<'EOF'
-import csv, math, os, sys
-tmp = sys.argv[1]
-passed = failed = 0
-def check(cond, what):
-    global passed, failed
-    if cond: passed += 1; print("ok   " + what)
-    else: failed += 1; print("FAIL " + what)
+    py_checks <<'EOF'
+import csv, math, os
 L = [l.split() for l in open(os.path.join(tmp, 'gg.geo'))]
 k = next(i for i, l in enumerate(L) if l == ['Simple'])
 n = int(L[k + 1][0]); P = [list(map(float, l[:4])) + [int(l[4])] for l in L[k + 2:k + 2 + n]]
@@ -188,16 +170,7 @@ if vtk:
     if cells is not None:
         pairs = [(int(cells[2 * e]), int(cells[2 * e + 1])) for e in range(len(cells) // 2)]
         check(pairs == B, 'frame 0: the bond cells are the file\'s %d pairs, in its order' % m)
-print('PY %d %d' % (passed, failed))
 EOF
-    grep -v '^PY ' "$tmp/py.out"
-    res=$(grep '^PY ' "$tmp/py.out")
-    if [ -n "$res" ]; then
-        set -- $res
-        passed=$((passed + $2)); failed=$((failed + $3))
-    else
-        fail "the python checks" "no summary: $(tail -n 3 "$tmp/py.out")"
-    fi
     run "$tmp/bx" --t-end 0.2 --csv-every 0.05 --vtk-every 0.1 --geometry "$tmp/box.geo"
     $py - "$tmp" >"$tmp/py.out" 2>&1 <<'EOF'
 import csv, os, sys
@@ -345,11 +318,6 @@ rm -rf "$tmp/r"; cp -r "$tmp/e0" "$tmp/r"
 refused "refused: resumed with the geometry file changed" 1 "was written with 'geometry = $tmp/core_e.txt ($(($(wc -c <"$tmp/core_e.txt") - 18)) bytes" \
     $S --geometry "$tmp/core_e.txt" --restart "$tmp/e.ckpt"
 
-if "$b/crush3d" --help >"$tmp/h.out" 2>&1 && grep -qF -- "--geometry" "$tmp/h.out" && grep -qF -- "--restart" "$tmp/h.out" &&
-   grep -qF -- "--checkpoint-every" "$tmp/h.out" && grep -qF -- "--stop-at" "$tmp/h.out"; then
-    pass "--help lists --geometry, --checkpoint-every, --stop-at, --restart"
-else
-    fail "--help" "$(head -n 3 "$tmp/h.out")"
-fi
-echo "$passed passed, $failed failed"
-[ "$failed" -eq 0 ]
+help_lists "--help lists --geometry, --checkpoint-every, --stop-at, --restart" crush3d --geometry --restart \
+    --checkpoint-every --stop-at
+summary

@@ -9,16 +9,7 @@
 # timeout. Last line: "N passed, N failed"; exits non-zero on a failure.
 b=${1:-build}
 to=${TEST_TIMEOUT:-120}
-passed=0
-failed=0
-tmp=$(mktemp -d)
-trap 'rm -rf "$tmp"' EXIT INT TERM
-
-pass() { passed=$((passed + 1)); echo "ok   $1"; }
-fail() {
-    failed=$((failed + 1)); echo "FAIL $1: $2"
-    [ -s "$tmp/err" ] && sed 's/^/     | /' "$tmp/err" | tail -n 5
-}
+. "$(dirname "$0")/examples_lib.sh"
 
 # refused NAME PROGRAM "ARGS" NEEDLE...: exit code 2, stderr holds every needle
 refused() {
@@ -146,5 +137,4 @@ done
 stdout_error tf_stdout_full tradeoff_fluid "$one"
 ranges tf_help_ranges tradeoff_fluid
 
-echo "$passed passed, $failed failed"
-[ "$failed" -eq 0 ]
+summary

@@ -13,24 +13,10 @@
 # failure.
 b=${1:-build}
 to=${TEST_TIMEOUT:-120}
-passed=0
-failed=0
-tmp=$(mktemp -d)
-trap 'rm -rf "$tmp"' EXIT INT TERM
+. "$(dirname "$0")/examples_lib.sh"
 
-pass() { passed=$((passed + 1)); echo "ok   $1"; }
-fail() {
-    failed=$((failed + 1)); echo "FAIL $1: $2"
-    [ -s "$tmp/err" ] && sed 's/^/     | /' "$tmp/err" | tail -n 5
-}
-
-# same NAME REF DIR: every file of REF in DIR, identical, and nothing more but checkpoints
-same() {
-    if out=$(diff -r -x '*.ckpt' "$2" "$3" 2>&1); then pass "$1"
-    else fail "$1" "$(echo "$out" | head -n 3 | tr '\n' ' ')"; fi
-}
-
-# run PROG OUT ARGS...: stdout and stderr to $tmp/out, $tmp/err; the exit code in $rc
+# run PROG OUT ARGS...: stdout and stderr to $tmp/out, $tmp/err; the exit code in $rc (in
+# place of examples_lib.sh's run)
 run() {
     prog=$1; out=$2; shift 2
     timeout "$to" "$b/$prog" "$@" --out "$out" >"$tmp/out" 2>"$tmp/err"
@@ -221,5 +207,4 @@ run crush_fluid "$tmp/i_stop" $CF --fluid-boundary ibb --restart "$tmp/i_stop/cr
 [ "$rc" -eq 0 ] && pass "ibb: resumed from t = 0.3" || fail "ibb: resumed from t = 0.3" "exit code $rc"
 same "crush_fluid --fluid-boundary ibb: stopped and resumed: every output identical" "$tmp/i_ref" "$tmp/i_stop"
 
-echo "$passed passed, $failed failed"
-[ "$failed" -eq 0 ]
+summary
