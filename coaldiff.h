@@ -3058,17 +3058,50 @@ CD_FN int cd__open_margin(const cd_system *s, const int *links, int count, const
     return CD_OK;
 }
 
+/* The rows' copy of each listed link's conductance set to its present g, in
+   place, on both of its entries: what cd__rows_build would write, since the
+   rows' layout depends on the links' particles alone, not on g (entry e of
+   particle i0 + t of a run reads gc[gof[e0 + e] + t], the g of its link).
+   A link's entry in particle a's row is the one whose offset is that of its
+   other particle; 0 when the block holds no rows for the present views, a
+   run fails cd__run_ok, or an offset is not found exactly once (a duplicate
+   link: then the caller builds the rows). */
+CD_FN int cd__rows_open(const cd_system *s, const int *links, int count) {
+    const cd__rows *r = cd__rows_of(s);
+    cd__pass x;
+    cd_real *gc;
+    int m, side, e;
+    if (!r || !s->l.g) return 0;
+    cd__pass_init(&x, s, r, s->p.c, 0);
+    gc = (cd_real *)(void *)((char *)s->work + r->gc);
+    for (m = 0; m < count; ++m)
+        for (side = 0; side < 2; ++side) {
+            int k = links[m], a = side ? s->l.j[k] : s->l.i[k], o = (side ? s->l.i[k] : s->l.j[k]) - a;
+            int q = x.bmap[a / CD__BLOCK], found = -1, hits = 0;
+            if (q < 0 || q >= x.nruns) return 0;
+            while (q < x.nruns - 1 && x.runs[q].i0 + x.runs[q].len <= a) ++q;
+            if (!cd__run_ok(&x, q, a)) return 0;
+            for (e = 0; e < x.runs[q].d; ++e)
+                if (x.off[x.runs[q].e0 + e] == o) { found = e; ++hits; }
+            if (hits != 1) return 0;
+            gc[(size_t)x.gof[x.runs[q].e0 + found] + (size_t)(a - x.runs[q].i0)] = s->l.g[k];
+        }
+    return 1;
+}
+
 /* Opens the listed links (the bonds that broke): each with g[k] != 0 gets
    g[k] = 0, k_env[i] += open_i[k] and k_env[j] += open_j[k] (or open_all),
    and both ends become CD_EXPOSED (fixed ends stay as they are). Links
    already open (g = 0) are skipped, so a list may repeat them. Then s->dt_max
-   is recomputed (cd_prepare, without the reduce hook: this rank's limit). Needs per-link conductances (s->l.g, = e->g).
+   is recomputed (cd_prepare, without the reduce hook: this rank's limit) and
+   the link rows cd_prepare built for these views get the opened links' g = 0
+   in place (other changes to g or the measures still need cd_prepare). Needs per-link conductances (s->l.g, = e->g).
    Everything is validated before anything is written (as cd_prepare does,
    and the rows the opening changes); *opened (if not NULL): how many links
    were opened. Uses the work block. */
 CD_FN int cd_open_links(cd_system *s, const cd_exposure *e, const int *links, int count, int *opened) {
-    double *d;
-    int m, side, any = 0, n_open = 0, st = cd__check_views(s);
+    double *d, dt = 0;
+    int m, side, any = 0, n_open = 0, rows, st = cd__check_views(s);
     if (st == CD_OK) st = cd__exposure_views(s, e);
     if (st == CD_OK && (count < 0 || (count > 0 && !links) || (s->l.n > 0 && (!e->g || e->g != s->l.g))))
         st = CD_ERR_INVALID_ARGUMENT;
@@ -3079,6 +3112,7 @@ CD_FN int cd_open_links(cd_system *s, const cd_exposure *e, const int *links, in
         if (st == CD_OK && opened) *opened = 0;
         return st;
     }
+    rows = cd__rows_of(s) != NULL; /* built for these views: patched below, not built again */
     d = (double *)(void *)cd__scratch(s);
     st = cd__row_sums(s, d); /* the present state, as cd_prepare sees it */
     if (st == CD_OK && !(cd__round_down(cd__limit(s, d)) > 0)) st = CD_ERR_NO_STABLE_STEP;
@@ -3098,7 +3132,11 @@ CD_FN int cd_open_links(cd_system *s, const cd_exposure *e, const int *links, in
         ++n_open;
     }
     if (opened) *opened = n_open;
-    return cd__prepare(s, 0); /* this rank's limit: a distributed host calls cd_prepare on every rank */
+    if (!rows) return cd__prepare(s, 0); /* this rank's limit: a distributed host calls cd_prepare on every rank */
+    if ((st = cd__stable_dt(s, &dt, 0)) != CD_OK) return st;
+    s->dt_max = cd__round_down(dt);
+    if (!cd__rows_open(s, links, count)) cd__rows_build(s);
+    return CD_OK;
 }
 
 /* ---- Crank: the plane sheet ----------------------------------------------- */

@@ -209,7 +209,7 @@ typedef struct run3d {
     double dt;
     double modulus, rho, wave;   /* affine C33 (Pa), mass over the outline's volume, sqrt(C33 / rho) */
     double t_mech, t_diff;   /* wall seconds in dem_step3d and in the diffusion */
-    double cpu_mech;         /* CPU seconds in dem_step3d (clock()) */
+    double cpu_mech, cpu_diff; /* CPU seconds in dem_step3d and in the diffusion (clock()) */
 } run3d;
 
 /* One slice snapshot: the spheres near the plane y = axis. */
@@ -620,7 +620,7 @@ static int run(c3_scene *sc, run3d *r, record3d *rec, long *steps_done, crush_ck
     long step, start = *steps_done;
     int st = DEM_OK, k, failures = 0, stop = 0;
     double t0, t1;
-    clock_t c0;
+    clock_t c0, c1;
     sup_progress_start(&prog, "crush3d", (double)r->n_steps);
     for (step = start;; ++step) {
         int last = step >= r->n_steps;
@@ -644,7 +644,8 @@ static int run(c3_scene *sc, run3d *r, record3d *rec, long *steps_done, crush_ck
             fprintf(stderr, "crush3d: step %ld: %s\n", step, dem_status_message(st));
             break;
         }
-        r->cpu_mech += (double)(clock() - c0) / CLOCKS_PER_SEC;
+        c1 = clock();
+        r->cpu_mech += (double)(c1 - c0) / CLOCKS_PER_SEC;
         t1 = sup_now();
         r->t_mech += t1 - t0;
         if ((k = c3_break_bonds(sc, &r->p)) < 0) { st = 1; break; }
@@ -654,6 +655,7 @@ static int run(c3_scene *sc, run3d *r, record3d *rec, long *steps_done, crush_ck
             break;
         }
         r->t_diff += sup_now() - t1;
+        r->cpu_diff += (double)(clock() - c1) / CLOCKS_PER_SEC;
         if (step % 32 == 0) sup_progress_update(&prog, (double)step);
     }
     sup_progress_end(&prog);
@@ -906,9 +908,9 @@ int main(int argc, char **argv) {
            steps, sup_now() - t0, steps * (double)sc.np / (sup_now() - t0), rec.broken_total, sc.nb,
            100.0 * rec.broken_total / sc.nb, sc.s.rebuilds);
     printf("crush3d: mechanics %.1f s (%.3g sphere-steps/s, %.0f ns per sphere-step; CPU %.1f s, %.0f ns per "
-           "sphere-step), diffusion and openings %.1f s (two systems), outputs the rest\n", r.t_mech,
+           "sphere-step), diffusion and openings %.1f s (CPU %.1f s; two systems), outputs the rest\n", r.t_mech,
            steps * (double)sc.np / r.t_mech, r.t_mech / (steps * (double)sc.np) * 1e9, r.cpu_mech,
-           r.cpu_mech / (steps * (double)sc.np) * 1e9, r.t_diff);
+           r.cpu_mech / (steps * (double)sc.np) * 1e9, r.t_diff, r.cpu_diff);
     printf("crush3d: peak stress %.4g Pa at t = %.3g s; released fraction at t = %g: crushed %.4f, reference %.4f\n",
            peak, t_peak, r.t_end, rec.rows ? rec.rel[rec.rows - 1] : 0, rec.rows ? rec.rel_ref[rec.rows - 1] : 0);
     {   /* secant moduli at half the peak stress, before the peak */

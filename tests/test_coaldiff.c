@@ -1116,6 +1116,77 @@ static void test_rows_same_bits(void) {
         }
 }
 
+/* cd_open_links keeps the link rows cd_prepare built, its opened links' g set
+   to 0 in place: the steps after each opening give the same bits, budgets and
+   dt_max as the link list (the rows' header marked stale after each opening,
+   so that the steps read the list and cd_open_links builds the rows anew).
+   Six rounds of five openings (random links, per-side opening conductances),
+   each followed by an Euler cd_advance of three sub-steps and one cd_step.
+   Variants as test_rows_same_bits: planes; a duplicate of link nl / 2 (two
+   free particles), which is opened and its duplicate not (its offset found
+   twice in the row: the rows are built again); every other link with i and
+   j swapped. */
+static void test_open_rows_same_bits(void) {
+    int variant;
+    for (variant = 0; variant < 3; ++variant) {
+        sheet sh[2];
+        cd_exposure e[2];
+        cd_real *oi = NULL, *oj = NULL;
+        int v, k, round, ok = 1, same = 1, list[5];
+        double held0;
+        for (v = 0; v < 2; ++v) {
+            sheet_init(&sh[v], 12, 40, 1, 1.0, 6.0, 0.5, 0.2, 0.6);
+            lcg_state = 4242u;
+            for (k = 0; k < sh[v].np; ++k) sh[v].m[k] = (cd_real)(sh[v].area * (0.9 + 0.2 * lcg_uniform()));
+            for (k = 0; k < sh[v].nl; ++k) sh[v].g[k] = (cd_real)(6.0 * (0.5 + lcg_uniform()));
+            if (variant == 1) { /* link nl / 2 joins two free particles */
+                sh[v].li[sh[v].nl - 1] = sh[v].li[sh[v].nl / 2];
+                sh[v].lj[sh[v].nl - 1] = sh[v].lj[sh[v].nl / 2];
+            }
+            for (k = 0; variant == 2 && k < sh[v].nl; k += 2) {
+                int t = sh[v].li[k];
+                sh[v].li[k] = sh[v].lj[k];
+                sh[v].lj[k] = t;
+            }
+            if (!oi) {
+                oi = malloc(sizeof(cd_real) * (size_t)sh[v].nl);
+                oj = malloc(sizeof(cd_real) * (size_t)sh[v].nl);
+                for (k = 0; k < sh[v].nl; ++k) { oi[k] = (cd_real)(3 * lcg_uniform()); oj[k] = (cd_real)(3 * lcg_uniform()); }
+            }
+            sh[v].s.l.g = sh[v].g; sh[v].s.p.k_env = sh[v].k_env; sh[v].s.p.c_env = sh[v].c_env;
+            e[v] = cd_default_exposure();
+            e[v].k_env = sh[v].k_env; e[v].role = sh[v].role; e[v].g = sh[v].g; e[v].open_i = oi; e[v].open_j = oj;
+            ok &= cd_expose_surface(&sh[v].s, &e[v]) == CD_OK && cd_prepare(&sh[v].s) == CD_OK;
+        }
+        held0 = held_of(&sh[0].s);
+        ((cd__rows *)sh[1].s.work)->magic = 0;
+        lcg_state = 99u + (unsigned)variant;
+        for (round = 0; round < 6; ++round) {
+            for (k = 0; k < 5; ++k) list[k] = (int)(lcg_uniform() * sh[0].nl) % sh[0].nl;
+            if (round == 0) list[0] = sh[0].nl / 2;
+            for (v = 0; v < 2; ++v) {
+                int opened = -1;
+                ok &= cd_open_links(&sh[v].s, &e[v], list, 5, &opened) == CD_OK && opened > 0;
+                if (v == 1) ((cd__rows *)sh[1].s.work)->magic = 0;
+                ok &= cd_advance(&sh[v].s, CD_EULER, 2.5 * sh[v].s.dt_max) == CD_OK;
+                ok &= cd_step(&sh[v].s, CD_EULER, sh[v].s.dt_max) == CD_OK;
+            }
+            same &= memcmp(sh[0].c, sh[1].c, sizeof(cd_real) * (size_t)sh[0].np) == 0 &&
+                    sh[0].s.released == sh[1].s.released && sh[0].s.rounding == sh[1].s.rounding &&
+                    sh[0].s.dt_max == sh[1].s.dt_max;
+        }
+        CHECK(ok, "variant %d: openings and steps", variant);
+        CHECK(same, "variant %d: after cd_open_links the rows' steps differ from the link list's", variant);
+        CHECK(fabs(held_of(&sh[0].s) + sh[0].s.released - sh[0].s.rounding - held0) <=
+                  (sizeof(cd_real) < sizeof(double) ? 1e-6 : 1e-13) * held0,
+              "variant %d: budget off by %.3g", variant,
+              (held_of(&sh[0].s) + sh[0].s.released - sh[0].s.rounding - held0) / held0);
+        free(oi); free(oj);
+        sheet_free(&sh[0]);
+        sheet_free(&sh[1]);
+    }
+}
+
 /* The arrays the exposure writes, for "nothing changed" checks. */
 typedef struct exp_copy { cd_real *g, *k_env; unsigned char *role; double dt_max; } exp_copy;
 static void exp_take(exp_copy *k, const sheet *sh) {
@@ -1246,6 +1317,7 @@ int main(void) {
     RUN(test_statuses);
     RUN(test_edge_cases);
     RUN(test_rows_same_bits);
+    RUN(test_open_rows_same_bits);
     RUN(test_exposure);
     return check_summary();
 }
