@@ -9,6 +9,8 @@
      _N204000   68 x 3000, periodic x: the sample of bench/peers/liggghts_sheet.sh
                 (about the size of the last-level cache)
      (no suffix) 1024 x 1024, periodic x, 1,048,576 disks: beyond the last-level cache
+     _N204000t  3000 x 68, periodic x: the same count in rows of 68 (band 135 against
+                5999), so that a deep pass's wavefront fits L2; only with --only N204000t
    each with
      uniform    g NULL (g_all = D_p = 6), measure NULL (measure_all = 2 sqrt(3) r^2)
      perlink    a conductance per link (D_p x [0.5, 1.5)) and a measure per particle
@@ -37,7 +39,7 @@
      ./bench_links [--quick] [--small] [--double | --float] [--only SHEET] [--cpu-time]
        --quick: shorter repeats (0.05 s, 5 repeats instead of 0.25 s, 7)
        --small: without the 1024 x 1024 packing
-       --only SHEET: that sheet alone (N2006, N204000 or 1024x1024)
+       --only SHEET: that sheet alone (N2006, N204000, 1024x1024 or N204000t)
        --cpu-time: the calling thread's CPU time instead of the wall clock (leaves out
          the slices other jobs take on a shared core; for one thread only)
    Built with -fopenmp, coaldiff.h's steps use OMP_NUM_THREADS threads (the "# " line
@@ -73,7 +75,7 @@ int main(int argc, char **argv) {
         else if (!strcmp(argv[k], "--only") && k + 1 < argc) o.only = argv[++k];
         else if (!strcmp(argv[k], "--cpu-time")) bu_set_cpu_clock(1);
         else {
-            fprintf(stderr, "usage: %s [--quick] [--small] [--double | --float] [--only N2006|N204000|1024x1024] [--cpu-time]\n", argv[0]);
+            fprintf(stderr, "usage: %s [--quick] [--small] [--double | --float] [--only N2006|N204000|1024x1024|N204000t] [--cpu-time]\n", argv[0]);
             return 2;
         }
     }

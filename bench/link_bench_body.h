@@ -233,14 +233,17 @@ static int lbk_config(const lb_opts *o, lbk_problem *p, const lbk_sheet *sh, int
 }
 
 int LB_RUN_NAME(const lb_opts *o) {
-    static const lbk_sheet sheets[3] = {
+    static const lbk_sheet sheets[4] = {
         {68, 30, 0, "_N2006"},   /* the paper's sample, sealed sides: fits in L2 */
         {68, 3000, 1, "_N204000"}, /* periodic x: LIGGGHTS' comparison, about the size of L3 */
         {1024, 1024, 1, ""},     /* periodic x, 1,048,576 disks: beyond the last-level cache */
+        {3000, 68, 1, "_N204000t"}, /* the same count in rows of 68 (band 135): --only N204000t */
     };
     int k, perlink;
-    for (k = 0; k < (o->big ? 3 : 2); ++k) {
+    for (k = 0; k < 4; ++k) {
         lbk_problem p;
+        if (k == 2 && !o->big) continue;
+        if (k == 3 && !o->only) continue;
         if (o->only && strcmp(o->only, sheets[k].suffix[0] ? sheets[k].suffix + 1 : "1024x1024") != 0) continue;
         if (lbk_build(&p, &sheets[k])) return -1;
         printf("# %s%s: %d x %d hexagonal sheet, %s x, %d particles, %d links (%.3f per particle), "
