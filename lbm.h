@@ -355,7 +355,9 @@
    they were and where they are) and the cells whose type the host changed;
    sampled, a disk counts as moved once it has gone farther than the gap
    between its circle and the nearest sub-cell centre (capped at 1/16 of a
-   cell), within which no count of sub-centres can change. Its block (the
+   cell), within which no count of sub-centres can change; a disk that went
+   past it by less than a cell has recomputed only the cells holding a sub-centre
+   that changed sides of its circle (or lies within rounding of it). Its block (the
    caller's, lbm_psm_track_bytes(nx, ny, n)) keeps the disks' last centres and
    radii, the type of every cell and a bit per cell (tests/lbm_track.h: random
    moves against lbm_psm_map, bit for bit). The collision of a partial cell is
@@ -1855,6 +1857,16 @@ LBM_FN size_t lbm_psm_track_bytes(int nx, int ny, int n_disks) {
     return lbm__track_part(nx, ny, n_disks, LBM__TK_END);
 }
 
+/* 1 when the sampled map of disk (X, Y, R) (centre wrapped) follows its sub-centres one
+   by one: psm_area sampled, R <= 4096, and its box narrower than a period of each periodic
+   axis (so that every cell it reaches is one image) */
+LBM_FN int lbm__psm_local(const lbm_grid *g, double X, double Y, double R) {
+    if (g->psm_area != LBM_PSM_AREA_SAMPLED || !(R <= 4096)) return 0;
+    if (lbm__xperiodic(g) && !(ceil(X + R) - floor(X - R) + 3 <= g->nx)) return 0;
+    if (lbm__yperiodic(g) && !(ceil(Y + R) - floor(Y - R) + 3 <= g->ny)) return 0;
+    return 1;
+}
+
 /* How far the disk (X, Y, R) may move (|(dX, dY)| + |dR|) with every fraction of the
    sampled map the same bits: a lower bound, less a margin far above the rounding of the
    map's arithmetic, of the distance from its circle to the nearest sub-cell centre (the
@@ -1868,9 +1880,7 @@ LBM_FN size_t lbm_psm_track_bytes(int nx, int ny, int n_disks) {
    a whole period of a periodic axis, and for R > 4096. */
 LBM_FN double lbm__psm_clearance(const lbm_grid *g, double X, double Y, double R) {
     double lo, hi, m, best, den = 2 * R + 0.0625;
-    if (g->psm_area != LBM_PSM_AREA_SAMPLED || !(R <= 4096)) return 0;
-    if (lbm__xperiodic(g) && !(ceil(X + R) - floor(X - R) + 3 <= g->nx)) return 0;
-    if (lbm__yperiodic(g) && !(ceil(Y + R) - floor(Y - R) + 3 <= g->ny)) return 0;
+    if (!lbm__psm_local(g, X, Y, R)) return 0;
     lo = ceil((16 * (Y - R - 0.0625) - 1) / 2);
     hi = floor((16 * (Y + R + 0.0625) - 1) / 2);
     best = den / 16;
@@ -1914,6 +1924,93 @@ LBM_FN void lbm__psm_mark(const lbm_grid *g, double X, double Y, double R, int y
         if (yj < y0 || yj >= y1 || ny_ * ny_ >= R * R) continue;
         lbm__bits_set(bits + words * (size_t)yj, rlo[0], rhi[0]);
         if (nr == 2) lbm__bits_set(bits + words * (size_t)yj, rlo[1], rhi[1]);
+    }
+}
+
+/* Sets the bits of cells i0..i1 of row j (cell coordinates about a wrapped centre; wrapped
+   on a periodic axis, clipped to the grid on the others) that lie in rows [y0, y1). */
+LBM_FN void lbm__psm_mark_cells(const lbm_grid *g, double j, double i0, double i1, int y0, int y1, uint64_t *bits) {
+    size_t words = ((size_t)g->nx + 63) / 64;
+    int yj, a, b, lo[2], hi[2], nr, r;
+    if (lbm__yperiodic(g)) j = lbm__wrap(j, g->ny);
+    if (!(j >= y0 && j < y1)) return;
+    yj = (int)j;
+    if (lbm__xperiodic(g)) {
+        a = (int)lbm__wrap(i0, g->nx);
+        nr = lbm__xranges(g, 0, (int)(i1 - i0), a, lo, hi);
+    } else {
+        if (i0 < 0) i0 = 0;
+        if (i1 > g->nx - 1) i1 = g->nx - 1;
+        if (i0 > i1) return;
+        lo[0] = (int)i0;
+        hi[0] = (int)i1;
+        nr = 1;
+    }
+    for (r = 0; r < nr; ++r) {
+        b = hi[r];
+        lbm__bits_set(bits + words * (size_t)yj, lo[r], b);
+    }
+}
+/* The sub-centres x = (2n + 1)/16 of the sub-row at height s strictly inside the disk
+   (X, Y, R): n in [a[0], a[1]] (empty: a[0] > a[1]); and in u[0..3] the sub-centres
+   beside the ends of that span (beside px = 0 where it is empty), nu of them, whose side
+   of the circle the arithmetic may not tell: |px^2 + py^2 - R^2| <= eps. */
+LBM_FN void lbm__psm_span(double s, double X, double Y, double R, double eps, double *a, double *u, int *nu) {
+    double py = s - Y, h2 = R * R - py * py, c[4];
+    int k, nc;
+    *nu = 0;
+    if (h2 > 0) {
+        double h = sqrt(h2);
+        a[0] = floor((16 * (X - h) - 1) / 2) + 1; /* the least n with (2n + 1)/16 > X - h */
+        a[1] = ceil((16 * (X + h) - 1) / 2) - 1;  /* the largest n with (2n + 1)/16 < X + h */
+        c[0] = a[0] - 1;
+        c[1] = a[0];
+        c[2] = a[1];
+        c[3] = a[1] + 1;
+        nc = 4;
+    } else {
+        a[0] = 1;
+        a[1] = 0;
+        c[0] = floor((16 * X - 1) / 2);
+        c[1] = c[0] + 1;
+        nc = 2;
+    }
+    for (k = 0; k < nc; ++k) {
+        double px = (2 * c[k] + 1) / 16 - X;
+        if (fabs(px * px + py * py - R * R) <= eps) u[(*nu)++] = c[k];
+    }
+}
+/* Sets the bits of the cells whose sampled fraction of the disk can differ between its
+   place (oX, oY, oR) and (X, Y, R) (centres wrapped, each box narrower than a period):
+   the cells holding a sub-centre that changed sides of the circle, or one the arithmetic
+   may place on either side (within eps, far above the rounding of lbm__disk_rows and
+   lbm__disk_fraction_rows, of the circle, at either place). Every other cell keeps its
+   count of sub-centres inside, so its fraction (count / 64; the exact 0 and 1 tests decide
+   only cells whose sub-centres lie 1/16 or more off the circle) keeps its bits. */
+LBM_FN void lbm__psm_mark_moved(const lbm_grid *g, double oX, double oY, double oR, double X, double Y, double R,
+                                int y0, int y1, uint64_t *bits) {
+    double ylo = (oY - oR < Y - R ? oY - oR : Y - R) - 0.25, yhi = (oY + oR > Y + R ? oY + oR : Y + R) + 0.25;
+    double m, m1 = floor((16 * yhi - 1) / 2), sc = 4 + R + oR + fabs(X) + fabs(Y) + g->nx + g->ny;
+    double eps = 1e-12 * sc * sc;
+    for (m = ceil((16 * ylo - 1) / 2); m <= m1; ++m) {
+        double s = (2 * m + 1) / 16, j = floor((m + 4) / 8), A[2], B[2], u[8], lo[2], hi[2];
+        int nu, nv, k, nr = 0;
+        lbm__psm_span(s, oX, oY, oR, eps, A, u, &nu);
+        lbm__psm_span(s, X, Y, R, eps, B, u + nu, &nv);
+        nu += nv;
+        /* the sub-centres inside at one place and not the other: 0, 1 or 2 ranges of n */
+        if (A[0] > A[1] || B[0] > B[1]) {
+            if (A[0] <= A[1]) { lo[nr] = A[0]; hi[nr++] = A[1]; }
+            if (B[0] <= B[1]) { lo[nr] = B[0]; hi[nr++] = B[1]; }
+        } else if (A[0] > B[1] || B[0] > A[1]) { /* disjoint spans */
+            lo[nr] = A[0]; hi[nr++] = A[1];
+            lo[nr] = B[0]; hi[nr++] = B[1];
+        } else {
+            if (A[0] != B[0]) { lo[nr] = A[0] < B[0] ? A[0] : B[0]; hi[nr++] = (A[0] < B[0] ? B[0] : A[0]) - 1; }
+            if (A[1] != B[1]) { lo[nr] = (A[1] < B[1] ? A[1] : B[1]) + 1; hi[nr++] = A[1] < B[1] ? B[1] : A[1]; }
+        }
+        for (k = 0; k < nr; ++k) lbm__psm_mark_cells(g, j, floor((lo[k] + 4) / 8), floor((hi[k] + 4) / 8), y0, y1, bits);
+        for (k = 0; k < nu; ++k) lbm__psm_mark_cells(g, j, floor((u[k] + 4) / 8), floor((u[k] + 4) / 8), y0, y1, bits);
     }
 }
 
@@ -1965,7 +2062,10 @@ LBM_FN int lbm__psm_touches(const lbm_grid *g, double X, double Y, double R, int
    disk counts as moved when its centre or radius changed by more than the distance over
    which no fraction's bits can change (with g.psm_area = LBM_PSM_AREA_SAMPLED: the gap
    between its circle and the nearest sub-cell centre, capped at 1/16 of a cell, at its
-   last recomputation; LBM_PSM_AREA_EXACT: any change of its bits). track (the caller's,
+   last recomputation; LBM_PSM_AREA_EXACT: any change of its bits); after a move shorter
+   than a cell (|dX| + |dY| + |dR|, sampled, its box narrower than a period) the cells
+   recomputed for it are only those holding a sub-centre that changed sides of its circle
+   or lies within rounding of it. track (the caller's,
    lbm_psm_track_bytes(nx, ny, d->n) bytes, aligned to a double) keeps what that needs
    from call to call: the disks' centres and radii, a byte per cell. A block of zero bytes,
    or one last used with another grid size, periodicity, psm_area, disk count or other
@@ -2053,13 +2153,19 @@ LBM_FN int lbm_psm_update(lbm_grid *g, const lbm_disks *d, unsigned char *type, 
                 }
                 ++cc;
             }
-            /* the cells a moved disk reached where it was and reaches where it is */
+            /* the cells a moved disk reached where it was and reaches where it is (after a
+               short move, only those where a sub-centre changed sides of its circle) */
             for (q = 0; q < d->n; ++q) {
-                double X, Y;
+                double X, Y, R = (double)d->r[q];
                 if (!moved[q]) continue;
-                lbm__psm_mark(g, TX[q], TY[q], TR[q], y0, y1, bits);
                 lbm__psm_centre(g, d, q, &X, &Y);
-                lbm__psm_mark(g, X, Y, (double)d->r[q], y0, y1, bits);
+                if (TC[q] > 0 && fabs(X - TX[q]) + fabs(Y - TY[q]) + fabs(R - TR[q]) <= 1 && lbm__psm_local(g, X, Y, R)) {
+                    /* a short move: only the cells where a sub-centre changed sides */
+                    lbm__psm_mark_moved(g, TX[q], TY[q], TR[q], X, Y, R, y0, y1, bits);
+                    continue;
+                }
+                lbm__psm_mark(g, TX[q], TY[q], TR[q], y0, y1, bits);
+                lbm__psm_mark(g, X, Y, R, y0, y1, bits);
             }
             /* those cells cleared and mapped again from every disk, in the disks' order */
             for (y = y0; y < y1; ++y)

@@ -9,10 +9,13 @@
    some centred on the sub-cell lattice with a radius that puts sub-cell centres exactly
    on their circle), in both psm_area modes: 300 calls (40 with OpenMP), each moving a
    random subset of the disks by a random amount (1e-15 to 3 cells, a radius changed
-   now and then, a disk sent a whole period away, a step and its exact undo), and now
+   now and then, a disk sent a whole period away, a step and its exact undo or an undo
+   within rounding, so that sub-centres lie on or next to a circle), and now
    and then cells turned solid or back to fluid in both copies between calls. After every call type, frac and owner of the updated copy must
    equal those of a copy mapped in full from scratch, bit for bit; the test also counts
-   how many disks the update recomputed (so the skipping path is seen to run). Then the
+   how many disks the update recomputed (so the skipping path is seen to run) and how
+   many of those were short moves (under a cell: only the cells where a sub-centre
+   changed sides recomputed), at least an eighth of them. Then the
    refusals: a missing, short or misaligned block, and a call that fails leaves the
    arrays and the block as they were. */
 #ifndef LBM_TRACK_H
@@ -107,9 +110,10 @@ static void tk_move(lbm_real *X, lbm_real *Y, lbm_real *R, const lbm_real *X0, c
         double u = tk_rand(s), a;
         if (u > share) continue;
         a = scale[(int)(9 * tk_rand(s))];
-        if (tk_rand(s) < 0.05) { /* back exactly where it began */
-            X[q] = X0[q];
-            Y[q] = Y0[q];
+        if (tk_rand(s) < 0.05) { /* back exactly where it began, or within rounding of it (sub-centres on a circle) */
+            double e = tk_rand(s) < 0.5 ? 0 : ldexp(2 * tk_rand(s) - 1, -45);
+            X[q] = (lbm_real)((double)X0[q] + e);
+            Y[q] = (lbm_real)((double)Y0[q] - e);
             continue;
         }
         X[q] = (lbm_real)((double)X[q] + a * (2 * tk_rand(s) - 1));
@@ -132,7 +136,7 @@ static void test_psm_update(void) {
 #endif
     static const int nxs[3] = {141, 41, 77}; /* rows of 3, 1 and 2 words of the block's bits */
     int kind, area, fails = 0, calls = 0;
-    long recomputed = 0, considered = 0;
+    long recomputed = 0, considered = 0, short_moves = 0;
     for (kind = 0; kind < 3; ++kind)
         for (area = 0; area < 2; ++area) {
             int NX = nxs[kind];
@@ -155,8 +159,19 @@ static void test_psm_update(void) {
             d.n = TK_N; d.x = X; d.y = Y; d.r = R; d.fx = fx; d.fy = fy; d.torque = tq;
             for (call = 0; call < CALLS && same && st == LBM_OK; ++call) {
                 unsigned char *moved = (unsigned char *)blk + lbm__track_part(NX, NY, TK_N, LBM__TK_MOVED);
+                const double *TX = blk + lbm__track_part(NX, NY, TK_N, LBM__TK_X) / sizeof(double);
+                const double *TY = blk + lbm__track_part(NX, NY, TK_N, LBM__TK_Y) / sizeof(double);
+                const double *TR = blk + lbm__track_part(NX, NY, TK_N, LBM__TK_R) / sizeof(double);
+                const double *TC = blk + lbm__track_part(NX, NY, TK_N, LBM__TK_CLEAR) / sizeof(double);
+                double shift[TK_N]; /* |dX| + |dY| + |dR| from where each disk was last recomputed, -1: not short */
                 int q;
                 if (call > 0) tk_move(X, Y, R, X0, Y0, R0, NX, NY, &s);
+                for (q = 0; q < TK_N && call > 0; ++q) { /* the moves lbm_psm_update follows sub-centre by sub-centre */
+                    double cx, cy;
+                    lbm__psm_centre(&b.g, &d, q, &cx, &cy);
+                    shift[q] = fabs(cx - TX[q]) + fabs(cy - TY[q]) + fabs((double)R[q] - TR[q]);
+                    if (!(TC[q] > 0 && shift[q] <= 1 && lbm__psm_local(&b.g, cx, cy, (double)R[q]))) shift[q] = -1;
+                }
                 if (call > 0 && tk_rand(&s) < 0.2) { /* the host turns cells solid or back (lbm_cover_cell) */
                     int k;
                     for (k = 0; k < 6; ++k) {
@@ -177,7 +192,7 @@ static void test_psm_update(void) {
 #endif
                 ++calls;
                 if (call > 0)
-                    for (q = 0; q < TK_N; ++q) recomputed += moved[q], ++considered;
+                    for (q = 0; q < TK_N; ++q) recomputed += moved[q], ++considered, short_moves += moved[q] && shift[q] >= 0;
             }
             if (!CHECK(st == LBM_OK && same, "grid kind %d, area %d: call %d: status %d, the update %s the full map",
                        kind, area, call - 1, st, same ? "equals" : "differs from"))
@@ -214,9 +229,11 @@ static void test_psm_update(void) {
         }
     CHECK(lbm_psm_track_bytes(0, 5, 3) == 0 && lbm_psm_track_bytes(5, 5, -1) == 0 && lbm_psm_track_bytes(5, 5, 0) > 0,
           "lbm_psm_track_bytes refuses invalid counts");
-    printf("  lbm_psm_update: %d calls on 6 grids, %s; %ld of %ld disk-calls recomputed (%.0f%%)\n", calls,
-           fails ? "DIFFERS" : "every one equal to lbm_psm_map", recomputed, considered,
-           considered ? 100.0 * (double)recomputed / (double)considered : 0.0);
+    CHECK(short_moves > recomputed / 8, "short moves past the clearance followed sub-centre by sub-centre: %ld of %ld",
+          short_moves, recomputed);
+    printf("  lbm_psm_update: %d calls on 6 grids, %s; %ld of %ld disk-calls past their clearance (%.0f%%), %ld of them "
+           "short moves\n", calls, fails ? "DIFFERS" : "every one equal to lbm_psm_map", recomputed, considered,
+           considered ? 100.0 * (double)recomputed / (double)considered : 0.0, short_moves);
 }
 
 #undef TK_THREADS
