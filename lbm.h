@@ -1989,12 +1989,36 @@ LBM_FN void lbm__psm_span(double s, double X, double Y, double R, double eps, do
    only cells whose sub-centres lie 1/16 or more off the circle) keeps its bits. */
 LBM_FN void lbm__psm_mark_moved(const lbm_grid *g, double oX, double oY, double oR, double X, double Y, double R,
                                 int y0, int y1, uint64_t *bits) {
-    double ylo = (oY - oR < Y - R ? oY - oR : Y - R) - 0.25, yhi = (oY + oR > Y + R ? oY + oR : Y + R) + 0.25;
+    double ylo = (oY - oR < Y - R ? oY - oR : Y - R) - 0.03125, yhi = (oY + oR > Y + R ? oY + oR : Y + R) + 0.03125;
     double m, m1 = floor((16 * yhi - 1) / 2), sc = 4 + R + oR + fabs(X) + fabs(Y) + g->nx + g->ny;
     double eps = 1e-12 * sc * sc;
     for (m = ceil((16 * ylo - 1) / 2); m <= m1; ++m) {
         double s = (2 * m + 1) / 16, j = floor((m + 4) / 8), A[2], B[2], u[8], lo[2], hi[2];
+        double pa = s - oY, pb = s - Y, ha = oR * oR - pa * pa, hb = R * R - pb * pb;
         int nu, nv, k, nr = 0;
+        if (ha > 0 && hb > 0) {
+            /* both circles cross the sub-row: a sub-centre changes sides only between the
+               left crossings or between the right ones; within del = eps / h of a crossing
+               |px^2 + py^2 - R^2| may be <= eps (the arithmetic's side unsure): widened by it */
+            double da, db, del, e0, e1, n0, n1;
+            ha = sqrt(ha);
+            hb = sqrt(hb);
+            da = eps / ha;
+            db = eps / hb;
+            del = da > db ? da : db;
+            if (del < 0.0625) {
+                for (k = 0; k < 2; ++k) {
+                    double xa = k ? oX + ha : oX - ha, xb = k ? X + hb : X - hb;
+                    e0 = (xa < xb ? xa : xb) - del;
+                    e1 = (xa < xb ? xb : xa) + del;
+                    n0 = ceil((16 * e0 - 1) / 2); /* the sub-centres (2n + 1)/16 in [e0, e1] */
+                    n1 = floor((16 * e1 - 1) / 2);
+                    if (n0 <= n1) lbm__psm_mark_cells(g, j, floor((n0 + 4) / 8), floor((n1 + 4) / 8), y0, y1, bits);
+                }
+                continue;
+            }
+        }
+        /* a circle misses the sub-row or just touches it: the spans compared */
         lbm__psm_span(s, oX, oY, oR, eps, A, u, &nu);
         lbm__psm_span(s, X, Y, R, eps, B, u + nu, &nv);
         nu += nv;
