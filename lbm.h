@@ -1205,24 +1205,28 @@ LBM_FN void lbm__pops(const lbm__view *v, size_t c, lbm_real *f) {
 
 /* density of cell c, summed in double in the order of i */
 LBM_FN double lbm__rho(const lbm__view *v, size_t c) {
-    lbm_real f[9];
+    lbm_real *loc[9];
     double r = 0;
     int i;
-    lbm__pops(v, c, f);
-    for (i = 0; i < 9; ++i) r += (double)f[i];
+    lbm__locs(v, c, loc);
+    for (i = 0; i < 9; ++i) r += (double)*loc[i];
     return r;
 }
 
 /* The range of the populations (store.lo, hi, see STABILITY AND FAILED STEPS) widened to
    take n more values in; a NaN makes it unknown. */
 LBM_FN void lbm__widen(lbm_grid *g, const lbm_real *f, int n) {
-    int i;
+    double lo = g->store.lo, hi = g->store.hi; /* locals: the compiler cannot tell f from the range */
+    int i, nan = 0;
     for (i = 0; i < n; ++i) {
         double x = (double)f[i];
-        if (!(x == x)) g->store.cert = 0;
-        if (x < g->store.lo) g->store.lo = x;
-        if (x > g->store.hi) g->store.hi = x;
+        nan |= !(x == x);
+        if (x < lo) lo = x;
+        if (x > hi) hi = x;
     }
+    if (nan) g->store.cert = 0;
+    g->store.lo = lo;
+    g->store.hi = hi;
 }
 
 /* Cell s's fluid-like byte set to `to`, and the populations whose place depends on it
