@@ -4257,11 +4257,15 @@ LBM_FN int lbm_release(lbm_grid *g, const lbm_disks *d, lbm_real reach, const lb
    when there is none; 0 when that is not fluid either), for the disks with active[q]
    != 0 (active NULL: all); the others get 0. Densities are summed in double, the
    background rho0 taken off cell by cell (the excess of a nearly uniform gas keeps
-   its digits). Nothing is written on failure (the checks of lbm_release). */
+   its digits). Nothing is written when the checks of lbm_release fail. A mean that is
+   not finite in lbm_real (rho0 or the densities near the largest real) gives
+   LBM_ERR_NON_FINITE with every excess[q] set to 0 (the output is written in one pass,
+   as lbm_get_stats zeroes its own on failure). */
 LBM_FN int lbm_sample(const lbm_grid *g, const lbm_disks *d, lbm_real reach, lbm_real rho0,
                       const unsigned char *active, lbm_real *excess) {
     lbm__view v;
-    int q, st = lbm__check_coupling(g, d, reach);
+    double big = sizeof(lbm_real) == sizeof(float) ? (double)FLT_MAX : DBL_MAX;
+    int q, bad = 0, st = lbm__check_coupling(g, d, reach);
     if (st) return st;
     if (d->n > 0 && !excess) return LBM_ERR_INVALID_ARGUMENT;
     v = lbm__view_of(g);
@@ -4269,9 +4273,9 @@ LBM_FN int lbm_sample(const lbm_grid *g, const lbm_disks *d, lbm_real reach, lbm
     for (q = 0; q < d->n; ++q)
         if ((!active || active[q]) && (st = lbm__check_disk(d, q)) != LBM_OK) return st;
     /* each disk on its own (threads share the disks; each writes its own excess) */
-    LBM__OMP(omp parallel for schedule(dynamic, 32))
+    LBM__OMP(omp parallel for schedule(dynamic, 32) reduction(| : bad))
     for (q = 0; q < d->n; ++q) {
-        double X = (double)d->x[q], Y = (double)d->y[q], acc = 0, ws = 0, w;
+        double X = (double)d->x[q], Y = (double)d->y[q], acc = 0, ws = 0, w, m;
         size_t count = 0, c;
         lbm__nb it;
         if (active && !active[q]) {
@@ -4289,7 +4293,13 @@ LBM_FN int lbm_sample(const lbm_grid *g, const lbm_disks *d, lbm_real reach, lbm
             ws = 1;
             count = 1;
         }
-        excess[q] = count > 0 && ws > 0 ? (lbm_real)(acc / ws) : 0;
+        m = count > 0 && ws > 0 ? acc / ws : 0;
+        bad |= !(fabs(m) <= big);
+        excess[q] = (lbm_real)m;
+    }
+    if (bad) {
+        for (q = 0; q < d->n; ++q) excess[q] = 0;
+        return LBM_ERR_NON_FINITE;
     }
     return LBM_OK;
 }

@@ -46,7 +46,7 @@
  *     statuses (the step is taken and kept for inspection), dem_prepare after
  *     dem_check passed, cd_advance(CD_EULER) after its first sub-step, the
  *     count-needed outputs of the capacity statuses, lbm_get_stats' zeroed output,
- *     lbm_sample3d's zeroed output on LBM_ERR_NON_FINITE;
+ *     lbm_sample's and lbm_sample3d's zeroed output on LBM_ERR_NON_FINITE;
  *   - an OK step (cd_step, cd_advance, dem_step, lbm_step) leaves a finite state
  *     and finite budgets, and for coaldiff held + released - rounding unchanged
  *     to round-off; an OK read-back or builder writes finite values;
@@ -1424,13 +1424,16 @@ static void lbmz_run(fz_in *in) {
             lbmz_keep(&sn, &z);
             st = lbm_sample(&z.g, &z.d, LBR(reach), LBR(rho0), fz_chance(in, 64) ? NULL : z.active, z.excess);
             fz_note("lbm_sample(reach %.17g, rho0 %.17g) -> %d", reach, rho0, st);
-            if (st == LBM_OK) {
+            if (st == LBM_OK || st == LBM_ERR_NON_FINITE) {
                 fz_snap keep = sn;
-                /* excess is the output: the rest must be as it was */
+                /* excess is the output: the rest must be as it was; finite, and every
+                   excess 0 when a mean is not finite (documented) */
                 int r;
                 for (r = 0; r < keep.k; ++r)
                     if (keep.p[r] == (const void *)z.excess) keep.n[r] = 0;
-                FZ_SAME(&keep, "lbm_sample (OK: only excess written)", st);
+                for (r = 0; r < z.nd && r < z.d.n; ++r)
+                    FZ_ASSERT(fz_finite((double)z.excess[r]) && (st == LBM_OK || z.excess[r] == 0));
+                FZ_SAME(&keep, "lbm_sample (only excess written)", st);
             } else
                 FZ_SAME(&sn, "lbm_sample", st);
             break;
@@ -2142,9 +2145,9 @@ static void lbm3z_run(fz_in *in) {
                 int r;
                 for (r = 0; r < sn.k; ++r) /* excess is the output: the rest must be as it was */
                     if (sn.p[r] == (const void *)z.excess) sn.n[r] = 0;
-                for (i = 0; i < z.ns; ++i) FZ_ASSERT(fz_finite((double)z.excess[i]));
+                for (i = 0; i < z.ns && i < z.s.n; ++i) FZ_ASSERT(fz_finite((double)z.excess[i]));
                 if (st != LBM_OK) /* documented: every excess 0 when a mean is not finite */
-                    for (i = 0; i < z.ns; ++i) FZ_ASSERT(z.excess[i] == 0);
+                    for (i = 0; i < z.ns && i < z.s.n; ++i) FZ_ASSERT(z.excess[i] == 0);
             }
             lbm3z_same(&sn, &z, values, __LINE__, "lbm_sample3d", st);
             break;

@@ -1665,6 +1665,11 @@ static void coupling_sample(void) {
     ex[0] = 7;
     st = lbm_sample(&t.g, &d, 1, 1, NULL, ex);
     CHECK(st == LBM_ERR_NON_FINITE && ex[0] == 7, "an infinite centre: %s, nothing written", lbm_status_message(st));
+    X[1] = 16;
+    st = lbm_sample(&t.g, &d, 1, sizeof(lbm_real) == sizeof(float) ? -(lbm_real)FLT_MAX : -(lbm_real)DBL_MAX, NULL, ex);
+    CHECK(st == LBM_ERR_NON_FINITE && ex[0] == 0 && ex[1] == 0,
+          "a mean beyond the largest real: %s, every excess 0 (%g, %g)", lbm_status_message(st), (double)ex[0],
+          (double)ex[1]);
     tg_free(&t);
 }
 
