@@ -191,6 +191,13 @@ static const char *fz_changed(const fz_snap *s) {
         if (memcmp(s->p[i], s->c[i], s->n[i]) != 0) return s->name[i];
     return NULL;
 }
+/* region p changed (0 when it is not kept) */
+static int fz_region_changed(const fz_snap *s, const void *p) {
+    int i;
+    for (i = 0; i < s->k; ++i)
+        if (s->p[i] == p) return memcmp(s->p[i], s->c[i], s->n[i]) != 0;
+    return 0;
+}
 static void fz_drop(fz_snap *s) {
     int i;
     for (i = 0; i < s->k; ++i) free(s->c[i]);
@@ -1424,7 +1431,8 @@ static void lbmz_run(fz_in *in) {
             lbmz_keep(&sn, &z);
             st = lbm_sample(&z.g, &z.d, LBR(reach), LBR(rho0), fz_chance(in, 64) ? NULL : z.active, z.excess);
             fz_note("lbm_sample(reach %.17g, rho0 %.17g) -> %d", reach, rho0, st);
-            if (st == LBM_OK || st == LBM_ERR_NON_FINITE) {
+            /* a mean that is not finite: every excess 0; a refusal by the checks: nothing written */
+            if (st == LBM_OK || (st == LBM_ERR_NON_FINITE && fz_region_changed(&sn, z.excess))) {
                 fz_snap keep = sn;
                 /* excess is the output: the rest must be as it was; finite, and every
                    excess 0 when a mean is not finite (documented) */
@@ -2141,7 +2149,8 @@ static void lbm3z_run(fz_in *in) {
             lbm3z_keep(&sn, &z, &values);
             st = lbm_sample3d(&z.g, &z.s, LBR(reach), LBR(rho0), fz_chance(in, 64) ? NULL : z.active, z.excess);
             fz_note("lbm_sample3d(reach %.17g, rho0 %.17g) -> %d", reach, rho0, st);
-            if (st == LBM_OK || st == LBM_ERR_NON_FINITE) {
+            /* a mean that is not finite: every excess 0; a refusal by the checks: nothing written */
+            if (st == LBM_OK || (st == LBM_ERR_NON_FINITE && fz_region_changed(&sn, z.excess))) {
                 int r;
                 for (r = 0; r < sn.k; ++r) /* excess is the output: the rest must be as it was */
                     if (sn.p[r] == (const void *)z.excess) sn.n[r] = 0;
