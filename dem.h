@@ -4598,7 +4598,8 @@ DEM_FN int dem_check_unbonded3d(const dem_system3d *s, long *where) { return dem
 
 /* ---- bonds ---- */
 
-/* Rest lengths and frames at the present positions and orientations (after
+/* Rest lengths and frames at the present positions and orientations, every
+   bond intact (broken = 0), as dem_bonds_init in 2D (after
    dem_check_unbonded3d's checks; nothing written on a failure). A bond of
    zero length is DEM_ERR_BAD_BOND. */
 DEM_FN int dem_bonds_init3d(dem_system3d *s) {
@@ -4624,6 +4625,7 @@ DEM_FN int dem_bonds_init3d(dem_system3d *s) {
         dem__q_of3d(&s->p, a, qi); dem__q_of3d(&s->p, c, qj);
         dem__qconj(qi, ci); dem__qconj(qj, cj);
         s->b.rest[k] = (dem_real)d;
+        s->b.broken[k] = 0;
         dem__qrot(ci, n, u); /* the bond direction in i's body frame */
         for (h = 0; h < 3; ++h) fr[h] = (dem_real)u[h];
         dem__qrot(cj, m, u); /* the direction to i in j's body frame */

@@ -1005,7 +1005,8 @@ static void test_extremes(void) {
     }
     /* capacities: a full contact list (nothing changed), a full broken-bond list (all counted) */
     CHECK(lattice_world(&w, DEM_FCC3D, 1, 1, 1, 0, 3) == DEM_OK, "cell");
-    CHECK(dem_bonds_init3d(s) == DEM_OK, "bonds");
+    s->b.broken[0] = 1; /* bonded afresh: intact, as dem_bonds_init in 2D */
+    CHECK(dem_bonds_init3d(s) == DEM_OK && s->b.broken[0] == 0, "bonds, every one intact");
     s->c.n = 0;
     CHECK(dem_prepare3d(s) == DEM_ERR_CAPACITY && s->c.n == 0, "contact capacity");
     world_free(&w);
