@@ -4161,8 +4161,9 @@ DEM_FN int dem__wmode3d(const dem_walls3d *w, int k) { return w->mode ? (int)w->
    Both are built from a rectangular unit cell of 4 spheres (FCC: the cubic
    cell, edge sqrt(2) d; HCP: the orthohexagonal cell d x sqrt(3) d x
    2 sqrt(2/3) d), d = 2 r, so a sphere's index is 4 (cell) + basis and its
-   neighbours lie in the 27 cells around its own: the links are found by a
-   distance test over those (108 candidates per sphere), exact and O(n). */
+   neighbours lie in the 27 cells around its own: a distance test over those
+   (108 candidates per basis sphere) finds the contacts once, and the links
+   are counted from them in O(1) and written in O(n). */
 
 DEM_FN void dem__lattice_cell3d(const dem_lattice3d *L, double *a, double *basis) {
     const double fcc[12] = {0, 0, 0, 0.5, 0.5, 0, 0.5, 0, 0.5, 0, 0.5, 0.5};
@@ -4202,40 +4203,67 @@ DEM_FN void dem__lattice_site3d(const dem_lattice3d *L, const double *a, const d
     x[2] = r + a[2] * ((double)iz + basis[3 * b + 2]);
 }
 
-/* One pass: counts links (li == NULL) or writes them, each i < j, in increasing i. */
-DEM_FN long long dem__lattice_links3d(const dem_lattice3d *L, int *li, int *lj) {
-    double a[3], xi[3], xj[3], d = 2 * (double)L->radius;
-    double basis[12];
-    long long m = 0;
-    int ix, iy, iz, b, dx, dy, dz, b2;
+/* The lattice is the same about every cell, so the contacts of basis sphere
+   b are a fixed list of (dx, dy, dz, b2): the neighbour's cell offset and
+   basis sphere at distance d. Only those with a later index (cell offset
+   (dz, dy, dx) after (0, 0, 0) in that order, or the same cell and b2 > b)
+   are kept, so that each link is listed once with i < j. The list is in the
+   scan order dz, dy, dx, b2; returns its length (at most 27 x 4). */
+DEM_FN int dem__lattice_contacts3d(const dem_lattice3d *L, int b, int (*off)[4]) {
+    double a[3], basis[12], d = 2 * (double)L->radius;
+    int dx, dy, dz, b2, m = 0;
     dem__lattice_cell3d(L, a, basis);
+    for (dz = -1; dz <= 1; ++dz)
+        for (dy = -1; dy <= 1; ++dy)
+            for (dx = -1; dx <= 1; ++dx)
+                for (b2 = 0; b2 < 4; ++b2) {
+                    int later = dz ? dz > 0 : dy ? dy > 0 : dx ? dx > 0 : b2 > b;
+                    double e0 = a[0] * (dx + basis[3 * b2] - basis[3 * b]);
+                    double e1 = a[1] * (dy + basis[3 * b2 + 1] - basis[3 * b + 1]);
+                    double e2 = a[2] * (dz + basis[3 * b2 + 2] - basis[3 * b + 2]);
+                    if (!later || fabs(sqrt(e0 * e0 + e1 * e1 + e2 * e2) - d) > 1e-9 * d) continue;
+                    off[m][0] = dx; off[m][1] = dy; off[m][2] = dz; off[m][3] = b2;
+                    ++m;
+                }
+    return m;
+}
+
+/* The block's links, in closed form: each contact (dx, dy, dz, b2) of each
+   basis sphere joins the cells whose neighbour lies in the block,
+   (nx - |dx|) (ny - |dy|) (nz - |dz|) of them. O(1) at any size. */
+DEM_FN long long dem__lattice_link_count3d(const dem_lattice3d *L) {
+    int off[108][4], b, k, m;
+    long long nl = 0;
+    for (b = 0; b < 4; ++b) {
+        m = dem__lattice_contacts3d(L, b, off);
+        for (k = 0; k < m; ++k) {
+            long long cx = L->nx - abs(off[k][0]), cy = L->ny - abs(off[k][1]), cz = L->nz - abs(off[k][2]);
+            if (cx > 0 && cy > 0 && cz > 0) nl += cx * cy * cz;
+        }
+    }
+    return nl;
+}
+
+/* Writes the links, each i < j, in increasing i (a sphere's own in the
+   contact list's order). */
+DEM_FN void dem__lattice_links3d(const dem_lattice3d *L, int *li, int *lj) {
+    int off[4][108][4], m[4], ix, iy, iz, b, k;
+    long long n = 0;
+    for (b = 0; b < 4; ++b) m[b] = dem__lattice_contacts3d(L, b, off[b]);
     for (iz = 0; iz < L->nz; ++iz)
         for (iy = 0; iy < L->ny; ++iy)
             for (ix = 0; ix < L->nx; ++ix)
                 for (b = 0; b < 4; ++b) {
                     long long i = 4LL * (((long long)iz * L->ny + iy) * L->nx + ix) + b;
-                    dem__lattice_site3d(L, a, basis, ix, iy, iz, b, xi);
-                    for (dz = -1; dz <= 1; ++dz)
-                        for (dy = -1; dy <= 1; ++dy)
-                            for (dx = -1; dx <= 1; ++dx)
-                                for (b2 = 0; b2 < 4; ++b2) {
-                                    int jx = ix + dx, jy = iy + dy, jz = iz + dz;
-                                    long long j;
-                                    double e0, e1, e2, dd;
-                                    if (jx < 0 || jy < 0 || jz < 0 || jx >= L->nx || jy >= L->ny || jz >= L->nz) continue;
-                                    j = 4LL * (((long long)jz * L->ny + jy) * L->nx + jx) + b2;
-                                    if (j <= i) continue;
-                                    dem__lattice_site3d(L, a, basis, jx, jy, jz, b2, xj);
-                                    e0 = xj[0] - xi[0]; e1 = xj[1] - xi[1]; e2 = xj[2] - xi[2];
-                                    dd = sqrt(e0 * e0 + e1 * e1 + e2 * e2);
-                                    if (fabs(dd - d) > 1e-9 * d) continue;
-                                    if (li) { li[m] = (int)i; lj[m] = (int)j; }
-                                    ++m;
-                                }
+                    for (k = 0; k < m[b]; ++k) {
+                        const int *o = off[b][k];
+                        int jx = ix + o[0], jy = iy + o[1], jz = iz + o[2];
+                        if (jx < 0 || jy < 0 || jz < 0 || jx >= L->nx || jy >= L->ny || jz >= L->nz) continue;
+                        li[n] = (int)i;
+                        lj[n] = (int)(4LL * (((long long)jz * L->ny + jy) * L->nx + jx) + o[3]);
+                        ++n;
+                    }
                 }
-    /* the links of one sphere come in cell order, not sorted by j: that is
-       fine, the order documented is increasing i */
-    return m;
 }
 
 /* Spheres and links of a lattice block: 4 nx ny nz spheres. */
@@ -4245,7 +4273,7 @@ DEM_FN int dem_lattice_counts3d(const dem_lattice3d *L, int *n_spheres, int *n_l
     if (!dem__lattice_valid3d(L)) return DEM_ERR_INVALID_ARGUMENT;
     np = 4.0 * (double)L->nx * (double)L->ny * (double)L->nz;
     if (np > (double)INT_MAX) return DEM_ERR_TOO_LARGE;
-    nl = dem__lattice_links3d(L, NULL, NULL);
+    nl = dem__lattice_link_count3d(L);
     if (nl > (long long)INT_MAX) return DEM_ERR_TOO_LARGE;
     if (n_spheres) *n_spheres = (int)np;
     if (n_links) *n_links = (int)nl;

@@ -2375,9 +2375,6 @@ static void dem3z_builders(fz_in *in) {
     cyl.z0 = fz_chance(in, 240) ? 0 : fz_num(in, -5, 5);
     cyl.z1 = fz_num(in, 0, 8);
     if (fz_chance(in, 16)) cyl.radius = fz_num(in, -1e9, 1e9);
-    /* counting is O(spheres of the block): at most ~1e5 of them here, so that a run stays fast */
-    if (r > 0 && cyl.radius > 20 * (double)r && cyl.radius < 1e6 * (double)r) cyl.radius = 20 * (double)r;
-    if (r > 0 && cyl.z1 - cyl.z0 > 40 * (double)r && cyl.z1 - cyl.z0 < 1e6 * (double)r) cyl.z1 = cyl.z0 + 40 * (double)r;
     st = dem_core_lattice3d(fz_int(in, -1, 3), r, &cyl, &L);
     fz_note("dem_core_lattice3d(r %.17g, R %.17g, z %.17g..%.17g) -> %d", (double)r, cyl.radius, cyl.z0, cyl.z1, st);
     if (st != DEM_OK) return;

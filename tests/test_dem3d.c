@@ -187,6 +187,29 @@ static void check_lattice(int type, int nx, int ny, int nz, int has_interior, co
     free(x); free(y); free(z); free(li); free(lj); free(coord); free(adj);
 }
 
+/* A large block's link count, from small ones: each contact offset joins
+   (n - |d|) cells along each axis, so the count is affine in each of nx, ny,
+   nz from 1 up, and the block's count is the trilinear extension of the
+   eight blocks of 1 or 2 cells each way (those agree with the brute-force
+   search above). Counted at once, however large the block. */
+static void check_large_counts(int type, int nx, int ny, int nz, const char *label) {
+    dem_lattice3d L = dem_default_lattice3d();
+    double want = 0;
+    int a, b, c, n = 0, nb = 0;
+    L.type = type; L.radius = (dem_real)0.5;
+    for (a = 1; a <= 2; ++a)
+        for (b = 1; b <= 2; ++b)
+            for (c = 1; c <= 2; ++c) {
+                double w = (a == 2 ? nx - 1.0 : 2.0 - nx) * (b == 2 ? ny - 1.0 : 2.0 - ny) * (c == 2 ? nz - 1.0 : 2.0 - nz);
+                L.nx = a; L.ny = b; L.nz = c;
+                CHECK(dem_lattice_counts3d(&L, &n, &nb) == DEM_OK, "%s: counts of %dx%dx%d", label, a, b, c);
+                want += w * nb;
+            }
+    L.nx = nx; L.ny = ny; L.nz = nz;
+    CHECK(dem_lattice_counts3d(&L, &n, &nb) == DEM_OK && n == 4 * nx * ny * nz && (double)nb == want,
+          "%s: %d spheres, %d links, trilinear %.17g", label, n, nb, want);
+}
+
 static void test_lattices(void) {
     dem_lattice3d L = dem_default_lattice3d();
     int n = 0, nb = 0;
@@ -196,6 +219,9 @@ static void test_lattices(void) {
     check_lattice(DEM_FCC3D, 1, 2, 4, 0, "fcc 1x2x4");
     check_lattice(DEM_HCP3D, 3, 2, 3, 1, "hcp 3x2x3");
     check_lattice(DEM_HCP3D, 1, 1, 1, 0, "hcp 1x1x1");
+    check_lattice(DEM_HCP3D, 2, 2, 2, 0, "hcp 2x2x2");
+    check_lattice(DEM_FCC3D, 2, 1, 2, 0, "fcc 2x1x2");
+    check_lattice(DEM_HCP3D, 2, 1, 1, 0, "hcp 2x1x1");
     /* capacity and invalid specs, nothing written */
     L.nx = L.ny = L.nz = 1;
     CHECK(dem_lattice_counts3d(&L, &n, &nb) == DEM_OK && n == 4 && nb == 6, "fcc cell: %d spheres %d links", n, nb);
@@ -210,6 +236,10 @@ static void test_lattices(void) {
     CHECK(dem_lattice_counts3d(&L, &n, &nb) == DEM_ERR_INVALID_ARGUMENT, "zero cells");
     L.nx = 2000; L.ny = 2000; L.nz = 2000;
     CHECK(dem_lattice_counts3d(&L, &n, &nb) == DEM_ERR_TOO_LARGE, "too many spheres for an int");
+    L.nx = 700; L.ny = 700; L.nz = 700; /* 1.37e9 spheres fit an int, their ~8.2e9 links do not */
+    CHECK(dem_lattice_counts3d(&L, &n, &nb) == DEM_ERR_TOO_LARGE, "too many links for an int");
+    check_large_counts(DEM_FCC3D, 300, 200, 250, "fcc 300x200x250");
+    check_large_counts(DEM_HCP3D, 400, 301, 299, "hcp 400x301x299");
 }
 
 /* ---- the cylindrical core, against the definition ---- */
