@@ -1032,27 +1032,58 @@ DEM_FN int dem__disc_setup(const dem_disc *d, dem__disc_cut *g) {
     return DEM_OK;
 }
 
-/* The run of kept disks of row k (none outside the block). */
+/* The first column of row k in [lo, hi) whose disk keeps (want_in) or
+   leaves the disc, the kept ones being a suffix (want_in) or a prefix of the
+   range; hi when there is none. */
+DEM_FN int dem__disc_bisect(const dem__disc_cut *g, int k, int lo, int hi, int want_in) {
+    while (lo < hi) {
+        int mid = lo + (hi - lo) / 2;
+        if ((dem__disc_r2(g, k, mid) <= g->r2max) == want_in) hi = mid;
+        else lo = mid + 1;
+    }
+    return lo;
+}
+
+/* The run of kept disks of row k (none outside the block). Along a row the
+   centres' x rise with the column and rounding keeps that order, so the
+   squared distance (as computed) does not rise up to the first disk right of
+   the centre (m) and does not fall from there: the kept disks are a suffix
+   of [0, m) and a prefix of [m, n), found by bisection. */
 DEM_FN dem__disc_run dem__disc_run_of(const dem__disc_cut *g, int k, int base) {
     dem__disc_run run;
-    int i, n, last = -1;
+    int n, lo = 0, hi, m, a, b;
     run.lo = 0; run.n = 0; run.base = base;
     if (k < 0 || k >= g->h.rows) return run;
     n = dem__hex_row_count(&g->h, k);
-    for (i = 0; i < n; ++i)
-        if (dem__disc_r2(g, k, i) <= g->r2max) {
-            if (last < 0) run.lo = i;
-            last = i;
-        }
-    run.n = last < 0 ? 0 : last - run.lo + 1;
+    hi = n;
+    while (lo < hi) { /* m: the first column with x >= the centre's */
+        int mid = lo + (hi - lo) / 2;
+        dem_real x, y;
+        dem__hex_site(&g->h, k, mid, &x, &y);
+        if ((double)x >= g->cx) hi = mid;
+        else lo = mid + 1;
+    }
+    m = lo;
+    a = dem__disc_bisect(g, k, 0, m, 1);
+    b = dem__disc_bisect(g, k, m, n, 0); /* one past the kept prefix of [m, n) */
+    if (a < m) { run.lo = a; run.n = b - a; }
+    else if (b > m) { run.lo = m; run.n = b - m; }
     return run;
+}
+
+/* The columns i of run r with i + off in run s. */
+DEM_FN int dem__disc_overlap(const dem__disc_run *r, const dem__disc_run *s, int off) {
+    long long lo = (long long)r->lo + off, hi = (long long)r->lo + r->n + off;
+    if (lo < s->lo) lo = s->lo;
+    if (hi > (long long)s->lo + s->n) hi = (long long)s->lo + s->n;
+    return hi > lo ? (int)(hi - lo) : 0;
 }
 
 DEM_FN int dem__disc_in(const dem__disc_run *run, int i) { return i >= run->lo && i < run->lo + run->n; }
 DEM_FN int dem__disc_index(const dem__disc_run *run, int i) { return run->base + i - run->lo; }
 
-/* One pass over the rows: counts, and with x != NULL positions, lost
-   neighbours (if lost != NULL) and links. */
+/* One pass over the rows: counts (x == NULL: O(rows log columns)), or
+   positions, lost neighbours (if lost != NULL) and links. */
 DEM_FN void dem__disc_pass(const dem__disc_cut *g, dem_real *x, dem_real *y, unsigned char *lost, int *li,
                            int *lj, int *np, int *nl) {
     dem__disc_run below = dem__disc_run_of(g, -1, 0), row = dem__disc_run_of(g, 0, 0), above;
@@ -1062,21 +1093,26 @@ DEM_FN void dem__disc_pass(const dem__disc_cut *g, dem_real *x, dem_real *y, uns
            i - 1, i (even rows) or i, i + 1 (odd rows) */
         int off = k % 2 == 0 ? -1 : 0;
         above = dem__disc_run_of(g, k + 1, row.base + row.n);
+        if (!x) { /* counting: the links of a row in closed form */
+            m += (row.n > 0 ? row.n - 1 : 0) + dem__disc_overlap(&row, &above, off) +
+                 dem__disc_overlap(&row, &above, off + 1);
+            below = row;
+            row = above;
+            continue;
+        }
         for (i = row.lo; i < row.lo + row.n; ++i) {
             int p = dem__disc_index(&row, i), right = dem__disc_in(&row, i + 1);
             int ul = dem__disc_in(&above, i + off), ur = dem__disc_in(&above, i + off + 1);
-            if (x) {
-                dem_real sx, sy;
-                dem__hex_site(&g->h, k, i, &sx, &sy);
-                x[p] = (dem_real)((double)sx - g->cx);
-                y[p] = (dem_real)((double)sy - g->cy);
-                if (lost)
-                    lost[p] = (unsigned char)(6 - right - dem__disc_in(&row, i - 1) - ul - ur -
-                                              dem__disc_in(&below, i + off) - dem__disc_in(&below, i + off + 1));
-                if (right) { li[m] = p; lj[m] = p + 1; }
-                if (ul) { li[m + right] = p; lj[m + right] = dem__disc_index(&above, i + off); }
-                if (ur) { li[m + right + ul] = p; lj[m + right + ul] = dem__disc_index(&above, i + off + 1); }
-            }
+            dem_real sx, sy;
+            dem__hex_site(&g->h, k, i, &sx, &sy);
+            x[p] = (dem_real)((double)sx - g->cx);
+            y[p] = (dem_real)((double)sy - g->cy);
+            if (lost)
+                lost[p] = (unsigned char)(6 - right - dem__disc_in(&row, i - 1) - ul - ur -
+                                          dem__disc_in(&below, i + off) - dem__disc_in(&below, i + off + 1));
+            if (right) { li[m] = p; lj[m] = p + 1; }
+            if (ul) { li[m + right] = p; lj[m + right] = dem__disc_index(&above, i + off); }
+            if (ur) { li[m + right + ul] = p; lj[m + right + ul] = dem__disc_index(&above, i + off + 1); }
             m += right + ul + ur;
         }
         below = row;

@@ -755,9 +755,6 @@ static void demz_builders(fz_in *in) {
         dem_disc d = dem_default_disc();
         d.radius = fz_num(in, 0, 6);
         d.disk_radius = DMR(fz_num(in, 0.5, 2));
-        /* counting is O(disks): at most ~1e5 of them here, so that a run stays fast */
-        if (d.radius > 0 && d.disk_radius > 0 && d.radius / (double)d.disk_radius > 300 && d.radius < 1e6)
-            d.disk_radius = DMR(d.radius / 300);
         st = dem_disc_counts(&d, &np, &nl);
         fz_note("dem_disc_counts(R %.17g, r %.17g) -> %d: %d, %d", d.radius, (double)d.disk_radius, st, np, nl);
         if (st == DEM_OK) FZ_ASSERT(np >= 0 && nl >= 0);

@@ -436,6 +436,14 @@ static void test_disc(void) {
     d.radius = 4e4; /* a block of 1.8e9 disks and 5.5e9 links: more than an int counts */
     CHECK(dem_disc_counts(&d, &np, &nl) == DEM_ERR_TOO_LARGE, "R = 4e4 r");
     CHECK(dem_disc_counts(NULL, &np, &nl) == DEM_ERR_INVALID_ARGUMENT, "NULL spec");
+    /* R = 2e4 r, counted at once: 3.6e8 disks, pi R^2 over a disk's cell 2 sqrt(3) r^2
+       to the rim's share (a relative 2e-4 of rim disks), and 3 links a disk less
+       the rim's missing ones (fewer than 3 per rim disk, pi R / r of them) */
+    d.radius = 2e4; d.disk_radius = 1;
+    st = dem_disc_counts(&d, &np, &nl);
+    CHECK(st == DEM_OK && fabs(np / (3.14159265358979323846 * 4e8 / (2 * sqrt(3.0))) - 1) < 2e-4 && 3.0 * np - nl > 0 &&
+              3.0 * np - nl < 3 * 3.14159265358979323846 * 2e4,
+          "R = 2e4 r: %d, %d disks, %d links", st, np, nl);
     for (i = 0; i < CAP; ++i) untouched &= x[i] == -5 && y[i] == -5;
     CHECK(untouched, "a refused disc build wrote into the buffers");
     /* R^2 would overflow: the cut is made in units of r (10 radii, as at r = 1) */
