@@ -305,6 +305,27 @@ static int cdz_total(const cdz *z, double *total, double *scale) {
     return fz_finite(sc);
 }
 
+/* The most a step of length dt can move through the links and to the environment:
+   dt (sum of conductances) times the spread of the concentrations (the steps keep
+   them within their range and the environment's). Fixed particles count what they
+   give and take, each link's flow once at each end, so a step between reservoirs
+   moves amounts of this size whose sum is 0 only to their round-off. */
+static double cdz_flow_scale(const cdz *z, double dt) {
+    double lo = HUGE_VAL, hi = -HUGE_VAL, g = 0;
+    int i, k;
+    for (i = 0; i < z->s.p.n; ++i) {
+        double c = (double)z->s.p.c[i];
+        lo = c < lo ? c : lo; hi = c > hi ? c : hi;
+        if (z->s.p.role && z->s.p.role[i] == CD_EXPOSED && z->s.p.k_env && z->s.p.c_env) {
+            double ce = (double)z->s.p.c_env[i];
+            lo = ce < lo ? ce : lo; hi = ce > hi ? ce : hi;
+            g += fabs((double)z->s.p.k_env[i]);
+        }
+    }
+    for (k = 0; k < z->s.l.n; ++k) g += fabs(z->s.l.g ? (double)z->s.l.g[k] : (double)z->s.l.g_all);
+    return hi > lo ? 2 * fabs(dt) * g * (hi - lo) : 0;
+}
+
 static void cdz_after_ok_step(const cdz *z, const char *call, int had_total, double total0, double scale0) {
     int i;
     double total1, scale1;
@@ -316,8 +337,9 @@ static void cdz_after_ok_step(const cdz *z, const char *call, int had_total, dou
     FZ_ASSERT(fz_finite(z->s.released));
     FZ_ASSERT(fz_finite(z->s.rounding));
     if (had_total && cdz_total(z, &total1, &scale1)) {
-        /* the budget to round-off of the largest amount involved; float builds keep
-           the amounts in float (rounding tracks what c cannot take up) */
+        /* the budget to round-off of the largest amount involved (held, released,
+           or moved in the step: cdz_flow_scale); float builds keep the amounts in
+           float (rounding tracks what c cannot take up) */
         double eps = sizeof(cd_real) < sizeof(double) ? 1e-5 : 1e-11;
         double sc = scale0 > scale1 ? scale0 : scale1;
         if (!(fabs(total1 - total0) <= eps * sc + 1e-300)) {
@@ -457,6 +479,7 @@ static void cdz_run(fz_in *in) {
             cd_method m = mi < 4 ? (cd_method)mi : (cd_method)(fz_chance(in, 128) ? 4 : -1);
             double dt = cdz_dt(in, z.s.dt_max), total0 = 0, scale0 = 0, dtm = z.s.dt_max;
             int had = cdz_total(&z, &total0, &scale0), finite0 = cdz_state_finite(&z);
+            if (had) scale0 += cdz_flow_scale(&z, dt);
             cdz_keep(&sn, &z, 1);
             z.s.last_iterations = -1;
             st = adv ? cd_advance(&z.s, m, dt) : cd_step(&z.s, m, dt);
