@@ -3534,8 +3534,14 @@ DEM_FN void dem__pack_system(dem_system *s, const dem__pack_layout *L, int n, de
    DEM_ERR_INVALID_ARGUMENT (bad spec, null pointer, a box that is not
    finite, a misaligned work block), DEM_ERR_TOO_LARGE (n above
    (INT_MAX - 64) / 6), DEM_ERR_WORK_SIZE, DEM_ERR_CAPACITY (the insertion or
-   the internal contact list of 6n + 64 overflowed), DEM_ERR_BLOW_UP /
-   DEM_ERR_NON_FINITE (never expected); on a failure x, y, r hold no packing. */
+   the internal contact list of 6n + 64 overflowed), DEM_ERR_BLOW_UP (a step
+   moved a disk too far, or the packing did not settle within 4e6 steps: seen
+   for radius ranges r_max / r_min of 100 and more), DEM_ERR_NON_FINITE (never
+   expected); on a failure x, y, r hold no packing. Cost: at most 1e5 tries per
+   disk of the insertion, each O(disks before it), then at most 4e6 dem_step
+   calls of O(n) (their step, 0.1 of the critical one, shrinks with r_min: a
+   wider range takes more of them; 300 disks, one core, -O2: 1.7 s for radii
+   in [0.5, 1], 7.4 s for [0.1, 1], 44 s to the 4e6 steps for [0.01, 1]). */
 DEM_FN int dem_random_pack(const dem_pack_spec *spec, dem_real *x, dem_real *y, dem_real *r, void *work,
                            size_t work_bytes, double box[4]) {
     dem_system s;

@@ -215,6 +215,11 @@ static void fz_same(fz_snap *s, int line, const char *call, int status) {
 #define FZ_SAME(s, call, st) fz_same((s), __LINE__, (call), (st))
 
 /* exact-length allocations (ASan sees one past); count 0 still gives a pointer */
+/* The longest array a builder's output gets at its exact length (a caller's buffers:
+   the builders are O(their length); longer ones are given short arrays, so that the
+   refusal is what runs): within libFuzzer's default memory limit with the sanitizers. */
+#define FZ_ARRAY_MAX (1 << 21)
+
 static void *fz_alloc(size_t count, size_t size) {
     size_t bytes = count * size > 0 ? count * size : 1;
     void *p = malloc(bytes);
@@ -733,8 +738,8 @@ static void demz_builders(fz_in *in) {
                 h.periodic_x, st, np, nl);
         if (st == DEM_OK) FZ_ASSERT(np >= 0 && nl >= 0);
         {
-            int capn = st == DEM_OK && np <= 200 && fz_chance(in, 200) ? np : fz_int(in, 0, 16);
-            int capl = st == DEM_OK && nl <= 600 && fz_chance(in, 200) ? nl : fz_int(in, 0, 40);
+            int capn = st == DEM_OK && np <= FZ_ARRAY_MAX && fz_chance(in, 200) ? np : fz_int(in, 0, 16);
+            int capl = st == DEM_OK && nl <= FZ_ARRAY_MAX && fz_chance(in, 200) ? nl : fz_int(in, 0, 40);
             dem_real *x = (dem_real *)fz_alloc((size_t)capn, sizeof(dem_real));
             dem_real *y = (dem_real *)fz_alloc((size_t)capn, sizeof(dem_real));
             int *row = (int *)fz_alloc((size_t)capn, sizeof(int));
@@ -759,8 +764,8 @@ static void demz_builders(fz_in *in) {
         fz_note("dem_disc_counts(R %.17g, r %.17g) -> %d: %d, %d", d.radius, (double)d.disk_radius, st, np, nl);
         if (st == DEM_OK) FZ_ASSERT(np >= 0 && nl >= 0);
         {
-            int capn = st == DEM_OK && np <= 400 && fz_chance(in, 200) ? np : fz_int(in, 0, 16);
-            int capl = st == DEM_OK && nl <= 1200 && fz_chance(in, 200) ? nl : fz_int(in, 0, 40);
+            int capn = st == DEM_OK && np <= FZ_ARRAY_MAX && fz_chance(in, 200) ? np : fz_int(in, 0, 16);
+            int capl = st == DEM_OK && nl <= FZ_ARRAY_MAX && fz_chance(in, 200) ? nl : fz_int(in, 0, 40);
             dem_real *x = (dem_real *)fz_alloc((size_t)capn, sizeof(dem_real));
             dem_real *y = (dem_real *)fz_alloc((size_t)capn, sizeof(dem_real));
             unsigned char *lost = (unsigned char *)fz_alloc((size_t)capn, 1);
@@ -803,7 +808,7 @@ static void demz_builders(fz_in *in) {
                     FZ_ASSERT(fz_finite((double)x[k]) && fz_finite((double)y[k]) && fz_finite((double)r[k]) && r[k] > 0);
                 for (k = 0; k < 4; ++k) FZ_ASSERT(fz_finite(box[k]));
             }
-            FZ_ASSERT(st != DEM_ERR_BLOW_UP && st != DEM_ERR_NON_FINITE); /* "never expected" */
+            FZ_ASSERT(st != DEM_ERR_NON_FINITE); /* "never expected" (BLOW_UP is, for a wide radius range) */
             free(x); free(y); free(r);
         }
         free(raw);
@@ -2379,9 +2384,10 @@ static void dem3z_builders(fz_in *in) {
     fz_note("dem_lattice_counts3d -> %d: %d, %d", st, np, nl);
     if (st != DEM_OK) return;
     FZ_ASSERT(np >= 0 && nl >= 0);
-    if (np > 3000 || nl > 20000) return; /* keep a run fast */
-    capn = fz_chance(in, 220) ? np : fz_int(in, 0, 16);
-    capl = fz_chance(in, 220) ? nl : fz_int(in, 0, 40);
+    /* the caller's arrays at their exact lengths when they fit in the fuzzer's memory
+       (FZ_ARRAY_MAX entries; the build and the cut are O(np + nl)), else short ones */
+    capn = fz_chance(in, 220) && np <= FZ_ARRAY_MAX ? np : fz_int(in, 0, 16);
+    capl = fz_chance(in, 220) && nl <= FZ_ARRAY_MAX ? nl : fz_int(in, 0, 40);
     {
         dem_real *x = (dem_real *)fz_alloc((size_t)capn, sizeof(dem_real));
         dem_real *y = (dem_real *)fz_alloc((size_t)capn, sizeof(dem_real));
