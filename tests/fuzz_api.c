@@ -1856,7 +1856,8 @@ static lbm_real *lbm3z_values(const lbm3z *z) {
     size_t c;
     lbm_real *f = (lbm_real *)calloc(z->n * 19 + 1, sizeof *f);
     if (!f) abort();
-    for (c = 0; lbm3z_attached(z) && c < z->n; ++c) lbm_populations3d(&z->g, (long)c, f + 19 * c);
+    if (lbm3z_attached(z))
+        for (c = 0; c < z->n; ++c) lbm_populations3d(&z->g, (long)c, f + 19 * c);
     f[19 * z->n] = (lbm_real)z->g.store.odd;
     return f;
 }
@@ -1919,6 +1920,26 @@ static double lbm3z_fmax(const lbm3z *z) {
         }
     }
     return m;
+}
+/* lbm3z_fmax and lbm3z_state_finite from the populations lbm3z_values read (zeros when
+   the grid is not attached: 0 and 1, as those give), so that a step reads them once */
+static double lbm3z_fmax_of(const lbm3z *z, const lbm_real *values) {
+    double m = 0;
+    size_t k;
+    for (k = 0; k < 19 * z->n; ++k) {
+        double v = fabs((double)values[k]);
+        if (!(v <= m)) m = v;
+    }
+    return m;
+}
+static int lbm3z_finite_of(const lbm3z *z, const lbm_real *values) {
+    size_t c;
+    int i;
+    for (c = 0; c < z->n; ++c)
+        if (lbm3z_fluidlike(z, c))
+            for (i = 0; i < 19; ++i)
+                if (!fz_finite((double)values[19 * c + i])) return 0;
+    return 1;
 }
 /* after an OK call that writes populations: every fluid-like cell's and every budget finite */
 static void lbm3z_finite(const lbm3z *z, int forces) {
@@ -2098,10 +2119,12 @@ static void lbm3z_run(fz_in *in) {
         case 5: {
             int steps = op == 4 ? 1 : fz_int(in, 1, 30), k;
             for (k = 0; k < steps; ++k) {
-                double fmax = lbm3z_fmax(&z);
-                int fin1 = lbm3z_state_finite(&z);
+                double fmax;
+                int fin1;
                 memset(&sn, 0, sizeof sn);
                 lbm3z_keep(&sn, &z, &values);
+                fmax = lbm3z_fmax_of(&z, values);
+                fin1 = lbm3z_finite_of(&z, values);
                 st = lbm_step3d(&z.g);
                 if (st != LBM_OK || fz_tracing) fz_note("lbm_step3d -> %d", st);
                 if (st == LBM_OK) {
@@ -2233,7 +2256,7 @@ static void lbm3z_run(fz_in *in) {
                 if (st != LBM_OK) { lbm3z_same(&sn, &z, values, __LINE__, "lbm_release3d", st); break; }
                 lbm3z_ok(&sn, values);
                 lbm3z_keep(&sn, &z, &values);
-                fin0 = lbm3z_state_finite(&z);
+                fin0 = lbm3z_finite_of(&z, values);
                 st = lbm_step3d(&z.g);
                 if (st != LBM_OK) { lbm3z_same(&sn, &z, values, __LINE__, "lbm_step3d", st); break; }
                 FZ_ASSERT(fin0);
