@@ -5385,12 +5385,22 @@ CD_FN int cd_cells_opening(const cd_cells_spec *s, const cd_cells_out *o, int k,
 /* Below this tau cd_sphere_loss uses the short-time series. */
 #define CD_SPHERE_SHORT_TAU 0.1
 
+/* Of the first nterms terms whose exponent is n^2 pi^2 tau (n = 1, 2, ...), a count
+   beyond which every exponent is above 745 (the terms the sums below skip): the loops
+   start there, O(min(nterms, sqrt(745 / tau) / pi)). */
+CD_FN int cd__sphere_terms_used(double tau, int nterms) {
+    double cut;
+    if (!(tau > 0)) return nterms;
+    cut = sqrt(745 / tau) / CD__CELLS_PI + 2;
+    return cut < nterms ? (int)cut : nterms;
+}
+
 /* Crank 6.20 with the first nterms terms, smallest first. NaN for tau < 0. */
 CD_FN double cd_sphere_loss_terms(double tau, int nterms) {
     double sum = 0;
     int n;
     if (!(tau >= 0)) return (double)NAN;
-    for (n = nterms; n >= 1; --n) {
+    for (n = cd__sphere_terms_used(tau, nterms); n >= 1; --n) {
         double e = (double)n * n * CD__CELLS_PI * CD__CELLS_PI * tau;
         if (e < 745) sum += exp(-e) / ((double)n * n);
     }
@@ -5409,15 +5419,17 @@ CD_FN double cd_sphere_loss_tail(double tau, int nterms) {
 /* ierfc(x) = integral of erfc from x to infinity = e^{-x^2}/sqrt(pi) - x erfc(x). */
 CD_FN double cd__cells_ierfc(double x) { return exp(-x * x) / sqrt(CD__CELLS_PI) - x * erfc(x); }
 
-/* Crank 6.21 with nterms image terms (nterms < 0 counts as 0). NaN for tau < 0,
-   1 for tau = inf. */
+/* Crank 6.21 with nterms image terms (nterms < 0 counts as 0; those with n / sqrt(tau)
+   > 30, where ierfc is 0, are skipped). NaN for tau < 0, 1 for tau = inf. */
 CD_FN double cd_sphere_loss_short(double tau, int nterms) {
-    double s = 0, r;
+    double s = 0, r, cut;
     int n;
     if (!(tau >= 0)) return (double)NAN;
     if (tau == 0) return 0;
     if (tau == HUGE_VAL) return 1;
     r = sqrt(tau);
+    cut = 30 * r + 2;
+    if (cut < nterms) nterms = (int)cut;
     for (n = nterms; n >= 1; --n) s += cd__cells_ierfc(n / r);
     return 6 * r * (1 / sqrt(CD__CELLS_PI) + 2 * s) - 3 * tau;
 }
@@ -5474,7 +5486,7 @@ CD_FN double cd_sphere_profile(double rho, double tau, double c0, double c1, int
     double sum = 0;
     int n, ex;
     if (!(tau >= 0) || !(rho >= 0 && rho <= 1)) return (double)NAN;
-    for (n = nterms; n >= 1; --n) {
+    for (n = cd__sphere_terms_used(tau, nterms); n >= 1; --n) {
         double e = (double)n * n * CD__CELLS_PI * CD__CELLS_PI * tau, sign = n % 2 ? -1.0 : 1.0;
         if (e > 745) continue;
         if (rho > 0) sum += sign / n * sin(n * CD__CELLS_PI * rho) * exp(-e) * 2 / (CD__CELLS_PI * rho);

@@ -1553,6 +1553,18 @@ static void test_sphere(void) {
     CHECK_NEAR(cd_sphere_profile(1, 0.05, 1, 0, 400), 0, 1e-12, "profile at the surface");
     CHECK(isnan(cd_sphere_loss(-1, 1e-10)) && isnan(cd_sphere_profile(1.5, 0.1, 0, 1, 10)), "NaN outside the domain");
     CHECK(cd_sphere_loss(0, 1e-10) == 0, "loss at tau = 0");
+    { /* any number of terms: those that are 0 in double are not visited (2^31 - 1 of them
+         per call take 40 s for the image series, 2 s for the others, at -O2) */
+        static const double taus[] = {0.01, 0.1, 0.5};
+        int k;
+        for (k = 0; k < 3; ++k) {
+            double t = taus[k], a = cd_sphere_loss_terms(t, 2147483647), b = cd_sphere_loss_short(t, 2147483647);
+            double pa = cd_sphere_profile(0.5, t, 0, 1, 2147483647), pb = cd_sphere_profile(0.5, t, 0, 1, 400);
+            CHECK_NEAR(a, b, 1e-14, "6.20 and 6.21 with 2^31 - 1 terms");
+            CHECK_NEAR(a, cd_sphere_loss(t, 1e-16), 1e-15, "6.20 with 2^31 - 1 terms against cd_sphere_loss");
+            CHECK_NEAR(pa, pb, 1e-15, "the profile with 2^31 - 1 terms and with 400");
+        }
+    }
 }
 
 int main(void) {
