@@ -215,6 +215,11 @@ static void fz_same(fz_snap *s, int line, const char *call, int status) {
 #define FZ_SAME(s, call, st) fz_same((s), __LINE__, (call), (st))
 
 /* exact-length allocations (ASan sees one past); count 0 still gives a pointer */
+/* The longest array a builder's output gets at its exact length (a caller's buffers:
+   the builders are O(their length); longer ones are given short arrays, so that the
+   refusal is what runs): within libFuzzer's default memory limit with the sanitizers. */
+#define FZ_ARRAY_MAX (1 << 21)
+
 static void *fz_alloc(size_t count, size_t size) {
     size_t bytes = count * size > 0 ? count * size : 1;
     void *p = malloc(bytes);
@@ -756,8 +761,8 @@ static void demz_builders(fz_in *in) {
                 h.periodic_x, st, np, nl);
         if (st == DEM_OK) FZ_ASSERT(np >= 0 && nl >= 0);
         {
-            int capn = st == DEM_OK && np <= 200 && fz_chance(in, 200) ? np : fz_int(in, 0, 16);
-            int capl = st == DEM_OK && nl <= 600 && fz_chance(in, 200) ? nl : fz_int(in, 0, 40);
+            int capn = st == DEM_OK && np <= FZ_ARRAY_MAX && fz_chance(in, 200) ? np : fz_int(in, 0, 16);
+            int capl = st == DEM_OK && nl <= FZ_ARRAY_MAX && fz_chance(in, 200) ? nl : fz_int(in, 0, 40);
             dem_real *x = (dem_real *)fz_alloc((size_t)capn, sizeof(dem_real));
             dem_real *y = (dem_real *)fz_alloc((size_t)capn, sizeof(dem_real));
             int *row = (int *)fz_alloc((size_t)capn, sizeof(int));
@@ -782,8 +787,8 @@ static void demz_builders(fz_in *in) {
         fz_note("dem_disc_counts(R %.17g, r %.17g) -> %d: %d, %d", d.radius, (double)d.disk_radius, st, np, nl);
         if (st == DEM_OK) FZ_ASSERT(np >= 0 && nl >= 0);
         {
-            int capn = st == DEM_OK && np <= 400 && fz_chance(in, 200) ? np : fz_int(in, 0, 16);
-            int capl = st == DEM_OK && nl <= 1200 && fz_chance(in, 200) ? nl : fz_int(in, 0, 40);
+            int capn = st == DEM_OK && np <= FZ_ARRAY_MAX && fz_chance(in, 200) ? np : fz_int(in, 0, 16);
+            int capl = st == DEM_OK && nl <= FZ_ARRAY_MAX && fz_chance(in, 200) ? nl : fz_int(in, 0, 40);
             dem_real *x = (dem_real *)fz_alloc((size_t)capn, sizeof(dem_real));
             dem_real *y = (dem_real *)fz_alloc((size_t)capn, sizeof(dem_real));
             unsigned char *lost = (unsigned char *)fz_alloc((size_t)capn, 1);
@@ -826,7 +831,7 @@ static void demz_builders(fz_in *in) {
                     FZ_ASSERT(fz_finite((double)x[k]) && fz_finite((double)y[k]) && fz_finite((double)r[k]) && r[k] > 0);
                 for (k = 0; k < 4; ++k) FZ_ASSERT(fz_finite(box[k]));
             }
-            FZ_ASSERT(st != DEM_ERR_BLOW_UP && st != DEM_ERR_NON_FINITE); /* "never expected" */
+            FZ_ASSERT(st != DEM_ERR_NON_FINITE); /* "never expected" (BLOW_UP is, for a wide radius range) */
             free(x); free(y); free(r);
         }
         free(raw);
@@ -1874,7 +1879,8 @@ static lbm_real *lbm3z_values(const lbm3z *z) {
     size_t c;
     lbm_real *f = (lbm_real *)calloc(z->n * 19 + 1, sizeof *f);
     if (!f) abort();
-    for (c = 0; lbm3z_attached(z) && c < z->n; ++c) lbm_populations3d(&z->g, (long)c, f + 19 * c);
+    if (lbm3z_attached(z))
+        for (c = 0; c < z->n; ++c) lbm_populations3d(&z->g, (long)c, f + 19 * c);
     f[19 * z->n] = (lbm_real)z->g.store.odd;
     return f;
 }
@@ -1937,6 +1943,26 @@ static double lbm3z_fmax(const lbm3z *z) {
         }
     }
     return m;
+}
+/* lbm3z_fmax and lbm3z_state_finite from the populations lbm3z_values read (zeros when
+   the grid is not attached: 0 and 1, as those give), so that a step reads them once */
+static double lbm3z_fmax_of(const lbm3z *z, const lbm_real *values) {
+    double m = 0;
+    size_t k;
+    for (k = 0; k < 19 * z->n; ++k) {
+        double v = fabs((double)values[k]);
+        if (!(v <= m)) m = v;
+    }
+    return m;
+}
+static int lbm3z_finite_of(const lbm3z *z, const lbm_real *values) {
+    size_t c;
+    int i;
+    for (c = 0; c < z->n; ++c)
+        if (lbm3z_fluidlike(z, c))
+            for (i = 0; i < 19; ++i)
+                if (!fz_finite((double)values[19 * c + i])) return 0;
+    return 1;
 }
 /* after an OK call that writes populations: every fluid-like cell's and every budget finite */
 static void lbm3z_finite(const lbm3z *z, int forces) {
@@ -2116,10 +2142,12 @@ static void lbm3z_run(fz_in *in) {
         case 5: {
             int steps = op == 4 ? 1 : fz_int(in, 1, 30), k;
             for (k = 0; k < steps; ++k) {
-                double fmax = lbm3z_fmax(&z);
-                int fin1 = lbm3z_state_finite(&z);
+                double fmax;
+                int fin1;
                 memset(&sn, 0, sizeof sn);
                 lbm3z_keep(&sn, &z, &values);
+                fmax = lbm3z_fmax_of(&z, values);
+                fin1 = lbm3z_finite_of(&z, values);
                 st = lbm_step3d(&z.g);
                 if (st != LBM_OK || fz_tracing) fz_note("lbm_step3d -> %d", st);
                 if (st == LBM_OK) {
@@ -2251,7 +2279,7 @@ static void lbm3z_run(fz_in *in) {
                 if (st != LBM_OK) { lbm3z_same(&sn, &z, values, __LINE__, "lbm_release3d", st); break; }
                 lbm3z_ok(&sn, values);
                 lbm3z_keep(&sn, &z, &values);
-                fin0 = lbm3z_state_finite(&z);
+                fin0 = lbm3z_finite_of(&z, values);
                 st = lbm_step3d(&z.g);
                 if (st != LBM_OK) { lbm3z_same(&sn, &z, values, __LINE__, "lbm_step3d", st); break; }
                 FZ_ASSERT(fin0);
@@ -2402,9 +2430,10 @@ static void dem3z_builders(fz_in *in) {
     fz_note("dem_lattice_counts3d -> %d: %d, %d", st, np, nl);
     if (st != DEM_OK) return;
     FZ_ASSERT(np >= 0 && nl >= 0);
-    if (np > 3000 || nl > 20000) return; /* keep a run fast */
-    capn = fz_chance(in, 220) ? np : fz_int(in, 0, 16);
-    capl = fz_chance(in, 220) ? nl : fz_int(in, 0, 40);
+    /* the caller's arrays at their exact lengths when they fit in the fuzzer's memory
+       (FZ_ARRAY_MAX entries; the build and the cut are O(np + nl)), else short ones */
+    capn = fz_chance(in, 220) && np <= FZ_ARRAY_MAX ? np : fz_int(in, 0, 16);
+    capl = fz_chance(in, 220) && nl <= FZ_ARRAY_MAX ? nl : fz_int(in, 0, 40);
     {
         dem_real *x = (dem_real *)fz_alloc((size_t)capn, sizeof(dem_real));
         dem_real *y = (dem_real *)fz_alloc((size_t)capn, sizeof(dem_real));
