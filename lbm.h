@@ -1157,27 +1157,31 @@ LBM_FN lbm_real *lbm__loc(const lbm__view *v, size_t c, int i) {
     return d >= 0 && v->mask[d] ? v->s[i] + d : v->s[lbm_opposite(i)] + c;
 }
 
-/* where the nine populations of cell c are kept (lbm__loc for every i, one division) */
-LBM_FN void lbm__locs(const lbm__view *v, size_t c, lbm_real **loc) {
-    int i, x, y;
+/* where population i of an odd-layout fluid-like cell c off the edges is kept: slot i
+   of c + off (= c + c_i) when that is fluid-like, else slot o (= -i) of c; v, m and c
+   from the caller */
+#define LBM__ODD_AT(i, o, off) (m[c + (off)] ? v->s[i] + (c + (off)) : v->s[o] + c)
+
+/* where the nine populations of cell c = x + nx y are kept (lbm__loc for every i), its
+   coordinates known */
+LBM_FN void lbm__locs_at(const lbm__view *v, size_t c, int x, int y, lbm_real **loc) {
+    int i;
     if (!v->odd || !v->mask[c]) {
         for (i = 0; i < 9; ++i) loc[i] = v->s[i] + c;
         return;
     }
-    x = (int)(c % (size_t)v->nx);
-    y = (int)(c / (size_t)v->nx);
     loc[0] = v->s[0] + c;
     if (x > 0 && x < v->nx - 1 && y > 0 && y < v->ny - 1) { /* no edge in reach: plain offsets */
         size_t nx = (size_t)v->nx;
         const unsigned char *m = v->mask;
-        loc[1] = m[c + 1] ? v->s[1] + (c + 1) : v->s[3] + c;
-        loc[2] = m[c + nx] ? v->s[2] + (c + nx) : v->s[4] + c;
-        loc[3] = m[c - 1] ? v->s[3] + (c - 1) : v->s[1] + c;
-        loc[4] = m[c - nx] ? v->s[4] + (c - nx) : v->s[2] + c;
-        loc[5] = m[c + nx + 1] ? v->s[5] + (c + nx + 1) : v->s[7] + c;
-        loc[6] = m[c + nx - 1] ? v->s[6] + (c + nx - 1) : v->s[8] + c;
-        loc[7] = m[c - nx - 1] ? v->s[7] + (c - nx - 1) : v->s[5] + c;
-        loc[8] = m[c - nx + 1] ? v->s[8] + (c - nx + 1) : v->s[6] + c;
+        loc[1] = LBM__ODD_AT(1, 3, 1);
+        loc[2] = LBM__ODD_AT(2, 4, nx);
+        loc[3] = LBM__ODD_AT(3, 1, -(size_t)1);
+        loc[4] = LBM__ODD_AT(4, 2, -nx);
+        loc[5] = LBM__ODD_AT(5, 7, nx + 1);
+        loc[6] = LBM__ODD_AT(6, 8, nx - 1);
+        loc[7] = LBM__ODD_AT(7, 5, -nx - 1);
+        loc[8] = LBM__ODD_AT(8, 6, -nx + 1);
         return;
     }
     for (i = 1; i < 9; ++i) {
@@ -1193,6 +1197,56 @@ LBM_FN void lbm__locs(const lbm__view *v, size_t c, lbm_real **loc) {
         if (in && v->mask[(size_t)xs + (size_t)v->nx * (size_t)ys]) loc[i] = v->s[i] + ((size_t)xs + (size_t)v->nx * (size_t)ys);
         else loc[i] = v->s[lbm_opposite(i)] + c;
     }
+}
+
+/* lbm__rho of cell c = x + nx y, its coordinates known: off the edges each place is
+   read as it is found (no array of places), summed in the order of i as lbm__rho */
+LBM_FN double lbm__rho_at(const lbm__view *v, size_t c, int x, int y) {
+    lbm_real *loc[9];
+    double r = 0;
+    int i;
+    if (!v->odd || !v->mask[c]) {
+        lbm_real *const *s = v->s;
+        r += (double)s[0][c];
+        r += (double)s[1][c];
+        r += (double)s[2][c];
+        r += (double)s[3][c];
+        r += (double)s[4][c];
+        r += (double)s[5][c];
+        r += (double)s[6][c];
+        r += (double)s[7][c];
+        r += (double)s[8][c];
+        return r;
+    }
+    if (x > 0 && x < v->nx - 1 && y > 0 && y < v->ny - 1) {
+        size_t nx = (size_t)v->nx;
+        const unsigned char *m = v->mask;
+        r += (double)v->s[0][c];
+        r += (double)*LBM__ODD_AT(1, 3, 1);
+        r += (double)*LBM__ODD_AT(2, 4, nx);
+        r += (double)*LBM__ODD_AT(3, 1, -(size_t)1);
+        r += (double)*LBM__ODD_AT(4, 2, -nx);
+        r += (double)*LBM__ODD_AT(5, 7, nx + 1);
+        r += (double)*LBM__ODD_AT(6, 8, nx - 1);
+        r += (double)*LBM__ODD_AT(7, 5, -nx - 1);
+        r += (double)*LBM__ODD_AT(8, 6, -nx + 1);
+        return r;
+    }
+    lbm__locs_at(v, c, x, y, loc);
+    for (i = 0; i < 9; ++i) r += (double)*loc[i];
+    return r;
+}
+#undef LBM__ODD_AT
+
+/* where the nine populations of cell c are kept (lbm__locs_at, one division when the
+   layout is the odd one and c fluid-like) */
+LBM_FN void lbm__locs(const lbm__view *v, size_t c, lbm_real **loc) {
+    int x = 0, y = 0;
+    if (v->odd && v->mask[c]) {
+        x = (int)(c % (size_t)v->nx);
+        y = (int)(c / (size_t)v->nx);
+    }
+    lbm__locs_at(v, c, x, y, loc);
 }
 
 /* the nine populations of cell c in natural order */
@@ -3993,6 +4047,33 @@ LBM_FN void lbm__source_add(lbm_real m, lbm_real *const *f) {
     for (i = 5; i <= 8; ++i) *f[i] += a5;
 }
 
+/* the increments a0, a1, a5 of lbm__source_add added to the nine populations at loc,
+   the range [*lo, *hi] widened by the values they leave (as lbm__widen, in the order of
+   i; written out, so that the places and the range stay in registers) */
+#define LBM__SOURCE_WIDEN1(i, a)                                                           \
+    do {                                                                                   \
+        lbm_real y_ = *loc[i] + (a);                                                       \
+        double x_ = (double)y_;                                                            \
+        *loc[i] = y_;                                                                      \
+        if (x_ < l) l = x_;                                                                \
+        if (x_ > h) h = x_;                                                                \
+    } while (0)
+LBM_FN void lbm__source_widen(lbm_real *const *loc, lbm_real a0, lbm_real a1, lbm_real a5, double *lo, double *hi) {
+    double l = *lo, h = *hi;
+    LBM__SOURCE_WIDEN1(0, a0);
+    LBM__SOURCE_WIDEN1(1, a1);
+    LBM__SOURCE_WIDEN1(2, a1);
+    LBM__SOURCE_WIDEN1(3, a1);
+    LBM__SOURCE_WIDEN1(4, a1);
+    LBM__SOURCE_WIDEN1(5, a5);
+    LBM__SOURCE_WIDEN1(6, a5);
+    LBM__SOURCE_WIDEN1(7, a5);
+    LBM__SOURCE_WIDEN1(8, a5);
+    *lo = l;
+    *hi = h;
+}
+#undef LBM__SOURCE_WIDEN1
+
 /* lbm_add_mass for n (size_t) sources, applied in their order (a cell named twice takes
    both). A result that would not be finite is found before anything changes: surely
    none when the populations named and the sum of |dm| are far below the largest real,
@@ -4001,7 +4082,7 @@ LBM_FN int lbm__add_mass(lbm_grid *g, size_t n, const long *cell, const lbm_real
     lbm__view v;
     lbm_real *loc[9], f[9], *pf[9];
     size_t nc, k, j;
-    double added, sum = 0, top = 0, big = sizeof(lbm_real) == sizeof(float) ? (double)FLT_MAX : DBL_MAX;
+    double added, sum = 0, top = 0, lo, hi, big = sizeof(lbm_real) == sizeof(float) ? (double)FLT_MAX : DBL_MAX;
     int i, known, st = lbm__check_views(g);
     if (st) return st;
     if (n > 0 && (!cell || !dm)) return LBM_ERR_INVALID_ARGUMENT;
@@ -4041,12 +4122,18 @@ LBM_FN int lbm__add_mass(lbm_grid *g, size_t n, const long *cell, const lbm_real
         for (i = 0; i < 9; ++i)
             if (!lbm__finite_r(f[i])) return LBM_ERR_NON_FINITE;
     }
+    /* each source added, and the range widened by the values it leaves (a cell's last
+       source leaves its final values in it; every value is finite, as tested above) */
+    lo = g->store.lo;
+    hi = g->store.hi;
     for (k = 0; k < n; ++k) {
+        lbm_real a0, a1, a5;
         lbm__locs(&v, (size_t)cell[k], loc);
-        lbm__source_add(dm[k], loc);
-        for (i = 0; i < 9; ++i) f[i] = *loc[i];
-        lbm__widen(g, f, 9); /* a cell's last source leaves its final values in the range */
+        lbm__source_parts(dm[k], &a0, &a1, &a5);
+        lbm__source_widen(loc, a0, a1, a5, &lo, &hi);
     }
+    g->store.lo = lo;
+    g->store.hi = hi;
     g->added = added;
     return LBM_OK;
 }
@@ -4063,77 +4150,82 @@ LBM_FN int lbm_add_mass(lbm_grid *g, int n, const long *cell, const lbm_real *dm
 /* ---- coupling particles and gas ------------------------------------------------------ */
 
 /* A walk over the neighbourhood of one disk (see COUPLING PARTICLES AND GAS): the
-   cells of its box, row by row, that are fluid-like, not fully covered, and whose
-   centre lies within R = r + reach of the disk's centre (X, Y: wrapped into the box on
-   periodic axes; the distance taken from the unwrapped index, so the nearest image). */
+   cells of its box, row by row, each row from left to right (as a scan of the whole
+   box would give them), that are fluid-like, not fully covered, and whose centre lies
+   within R = r + reach of the disk's centre (X, Y: wrapped into the box on periodic
+   axes; the distance taken from the unwrapped index, so the nearest image). A user
+   loops over the rows ja..jb of the box, takes each row's run of cells within R
+   (lbm__nb_row) and each cell's weight (lbm__nb_weight). */
 typedef struct lbm__nb {
-    const lbm_grid *g;
+    const unsigned char *type; /* the grid's (NULL: every cell LBM_FLUID) */
+    const lbm_real *frac;      /* psm_frac */
     double X, Y, R;
-    int ia, ib, jb, i, ie, j, empty;
+    int ia, ib, ja, jb, nx, ny;
 } lbm__nb;
 
-/* the columns of row j of the walk: those of the box [ia, ib] within the chord
-   |i - X| <= sqrt(R^2 - dy^2) + 1 (a cell farther out fails the distance test by a
-   margin far beyond rounding; with R > 1e6 the whole box row); an empty range when the
-   row misses the disk */
-LBM_FN void lbm__nb_row(lbm__nb *it) {
-    double dy = it->j - it->Y, h2 = it->R * it->R - dy * dy, w, a, b;
-    it->i = it->ia;
-    it->ie = it->ib;
-    if (!(it->R <= 1e6)) return;
-    if (h2 < 0) {
-        it->ie = it->i - 1;
-        return;
-    }
-    w = sqrt(h2);
-    a = ceil(it->X - w) - 1;
-    b = floor(it->X + w) + 1;
-    if (a > it->ia) it->i = a > it->ib ? it->ib + 1 : (int)a;
-    if (b < it->ib) it->ie = b < it->ia ? it->ia - 1 : (int)b;
+/* the walk of disk (X, Y, R) on grid g: rows ja..jb, none (jb < ja) when the box is empty */
+LBM_FN void lbm__nb_start(lbm__nb *it, const lbm_grid *g, double X, double Y, double R) {
+    int xp = lbm__xperiodic(g), yp = lbm__yperiodic(g);
+    it->type = g->type;
+    it->frac = g->psm_frac;
+    it->X = xp ? lbm__wrap(X, g->nx) : X;
+    it->Y = yp ? lbm__wrap(Y, g->ny) : Y;
+    it->R = R;
+    it->nx = g->nx;
+    it->ny = g->ny;
+    it->ia = it->ja = 0;
+    it->ib = it->jb = -1;
+    if (!lbm__cell_range(it->X, R, g->nx, xp, &it->ia, &it->ib) ||
+        !lbm__cell_range(it->Y, R, g->ny, yp, &it->ja, &it->jb))
+        it->jb = it->ja - 1;
 }
 
-LBM_FN void lbm__nb_start(lbm__nb *it, const lbm_grid *g, double X, double Y, double R) {
-    int ja = 0, jb = -1, ia = 0, ib = -1;
-    it->g = g;
-    it->X = lbm__xperiodic(g) ? lbm__wrap(X, g->nx) : X;
-    it->Y = lbm__yperiodic(g) ? lbm__wrap(Y, g->ny) : Y;
-    it->R = R;
-    it->empty = !lbm__cell_range(it->X, R, g->nx, lbm__xperiodic(g), &ia, &ib) ||
-                !lbm__cell_range(it->Y, R, g->ny, lbm__yperiodic(g), &ja, &jb);
-    it->ia = ia;
-    it->ib = ib;
-    it->jb = jb;
-    it->j = ja;
-    if (!it->empty) lbm__nb_row(it);
+/* cell (i, j) (unwrapped indices) within R: every cell is tested by this one expression */
+LBM_FN int lbm__nb_in(const lbm__nb *it, int i, int j) {
+    double dx = i - it->X, dy = j - it->Y;
+    return !(dx * dx + dy * dy > it->R * it->R);
+}
+
+/* The run [*i0, *i1] (unwrapped columns; *i0 > *i1 when empty) of the box's row j
+   within R. The chord |i - X| <= sqrt(R^2 - dy^2) + 1 holds it (a cell farther out
+   fails the test by a margin far beyond rounding; with R > 1e6 the whole box row is
+   searched), and the test is made only from the chord's ends inwards: dx^2 + dy^2 as
+   computed, each operation rounded monotonically, does not decrease as i moves away
+   from X on either side, so the cells between the first and the last that pass pass
+   too (the same cells as testing each). */
+LBM_FN void lbm__nb_row(const lbm__nb *it, int j, int *i0, int *i1) {
+    double dy = j - it->Y, h2 = it->R * it->R - dy * dy, w, a, b;
+    int lo = it->ia, hi = it->ib;
+    if (it->R <= 1e6) {
+        if (h2 < 0) {
+            *i0 = lo;
+            *i1 = lo - 1;
+            return;
+        }
+        w = sqrt(h2);
+        a = ceil(it->X - w) - 1;
+        b = floor(it->X + w) + 1;
+        if (a > it->ia) lo = a > it->ib ? it->ib + 1 : (int)a;
+        if (b < it->ib) hi = b < it->ia ? it->ia - 1 : (int)b;
+    }
+    while (lo <= hi && !lbm__nb_in(it, lo, j)) ++lo;
+    while (hi > lo && !lbm__nb_in(it, hi, j)) --hi;
+    *i0 = lo;
+    *i1 = hi;
 }
 
 /* an index of a box on an axis of n cells, into [0, n) (boxes span one period at most) */
 LBM_FN int lbm__axis(int i, int n) { return i < 0 ? i + n : i >= n ? i - n : i; }
 
-/* The next cell of the walk and its weight 1 - eps; 0 when there is none. The cells come
-   row by row, each row from left to right, as a scan of the whole box would give them. */
-LBM_FN int lbm__nb_next(lbm__nb *it, size_t *cell, double *w) {
-    const lbm_grid *g = it->g;
-    if (it->empty) return 0;
-    while (it->j <= it->jb) {
-        for (; it->i <= it->ie; ++it->i) {
-            double dx = it->i - it->X, dy = it->j - it->Y, e;
-            size_t c;
-            int t;
-            if (dx * dx + dy * dy > it->R * it->R) continue;
-            c = (size_t)lbm__axis(it->i, g->nx) + (size_t)g->nx * (size_t)lbm__axis(it->j, g->ny);
-            t = lbm__type(g, c);
-            if (!lbm__fluidlike(t)) continue;
-            e = t == LBM_PARTIAL ? (double)g->psm_frac[c] : 0;
-            if (!(e < 1)) continue;
-            *cell = c;
-            *w = 1 - e;
-            ++it->i;
-            return 1;
-        }
-        if (++it->j <= it->jb) lbm__nb_row(it);
-    }
-    return 0;
+/* 1 with *w = 1 - eps when cell c belongs to the walk (fluid-like, not fully covered) */
+LBM_FN int lbm__nb_weight(const lbm__nb *it, size_t c, double *w) {
+    int t = it->type ? (int)it->type[c] : LBM_FLUID;
+    double e;
+    if (!lbm__fluidlike(t)) return 0;
+    e = t == LBM_PARTIAL ? (double)it->frac[c] : 0;
+    if (!(e < 1)) return 0;
+    *w = 1 - e;
+    return 1;
 }
 
 /* The fluid-like cell holding the point (X, Y) (nearest cell centre), if any. */
@@ -4198,14 +4290,20 @@ LBM_FN size_t lbm_release_capacity(const lbm_grid *g, const lbm_disks *d, lbm_re
 LBM_FN int lbm__release_one(const lbm_grid *g, double X, double Y, double R, lbm_real amount, long *cell,
                             lbm_real *dm, size_t cap, size_t *m) {
     size_t count = 0, c, k, k0 = *m;
-    double w, ws = 0;
+    double w = 0, ws = 0;
+    int j, i, i1;
     lbm__nb it;
     lbm__nb_start(&it, g, X, Y, R);
-    while (lbm__nb_next(&it, &c, &w)) {
-        if (*m >= cap) return LBM_ERR_CAPACITY;
-        cell[(*m)++] = (long)c;
-        ws += w;
-        ++count;
+    for (j = it.ja; j <= it.jb; ++j) {
+        size_t row = (size_t)it.nx * (size_t)lbm__axis(j, it.ny);
+        for (lbm__nb_row(&it, j, &i, &i1); i <= i1; ++i) {
+            c = row + (size_t)lbm__axis(i, it.nx);
+            if (!lbm__nb_weight(&it, c, &w)) continue;
+            if (*m >= cap) return LBM_ERR_CAPACITY;
+            cell[(*m)++] = (long)c;
+            ws += w;
+            ++count;
+        }
     }
     if (count == 0) {
         if (!lbm__centre_cell(g, X, Y, &c)) return LBM_ERR_NO_FLUID;
@@ -4216,8 +4314,7 @@ LBM_FN int lbm__release_one(const lbm_grid *g, double X, double Y, double R, lbm
     }
     /* each cell's share, its weight taken again as the walk took it */
     for (k = k0; k < *m; ++k) {
-        c = (size_t)cell[k];
-        w = 1 - (lbm__type(g, c) == LBM_PARTIAL ? (double)g->psm_frac[c] : 0);
+        lbm__nb_weight(&it, (size_t)cell[k], &w);
         dm[k] = (lbm_real)((double)amount * w / ws);
     }
     return LBM_OK;
@@ -4275,18 +4372,26 @@ LBM_FN int lbm_sample(const lbm_grid *g, const lbm_disks *d, lbm_real reach, lbm
     /* each disk on its own (threads share the disks; each writes its own excess) */
     LBM__OMP(omp parallel for schedule(dynamic, 32) reduction(| : bad))
     for (q = 0; q < d->n; ++q) {
-        double X = (double)d->x[q], Y = (double)d->y[q], acc = 0, ws = 0, w, m;
+        double X = (double)d->x[q], Y = (double)d->y[q], acc = 0, ws = 0, w = 0, m;
         size_t count = 0, c;
+        int j, i, i1;
         lbm__nb it;
         if (active && !active[q]) {
             excess[q] = 0;
             continue;
         }
         lbm__nb_start(&it, g, X, Y, (double)d->r[q] + (double)reach);
-        while (lbm__nb_next(&it, &c, &w)) {
-            acc += w * (lbm__rho(&v, c) - (double)rho0);
-            ws += w;
-            ++count;
+        for (j = it.ja; j <= it.jb; ++j) {
+            int y = lbm__axis(j, it.ny);
+            size_t row = (size_t)it.nx * (size_t)y;
+            for (lbm__nb_row(&it, j, &i, &i1); i <= i1; ++i) {
+                int x = lbm__axis(i, it.nx);
+                c = row + (size_t)x;
+                if (!lbm__nb_weight(&it, c, &w)) continue;
+                acc += w * (lbm__rho_at(&v, c, x, y) - (double)rho0);
+                ws += w;
+                ++count;
+            }
         }
         if (count == 0 && lbm__centre_cell(g, X, Y, &c)) {
             acc += 1.0 * (lbm__rho(&v, c) - (double)rho0);
