@@ -53,7 +53,7 @@ $(BUILD)/crush3d_fluid: examples/crush3d_fluid.c examples/crush3d_scene.h exampl
 $(BUILD)/test_packings: tests/test_packings.c tests/check.h examples/cells_scene.h $(HEADERS) $(SUPPORT) | $(BUILD)
 	$(CC) $(CFLAGS) -I. $< -o $@ $(LDFLAGS) $(LDLIBS)
 
-$(BUILD)/test_%: tests/test_%.c tests/check.h tests/cd_test_util.h tests/dem_test_util.h tests/lbm_ref.h tests/lbm_inplace.h tests/lbm_track.h $(HEADERS) $(SUPPORT) | $(BUILD) tests/lbm_ref3d.h tests/lbm_inplace3d.h
+$(BUILD)/test_%: tests/test_%.c tests/check.h tests/cd_test_util.h tests/dem_test_util.h tests/lbm_ref.h tests/lbm_inplace.h tests/lbm_track.h tests/lbm_walk.h $(HEADERS) $(SUPPORT) | $(BUILD) tests/lbm_ref3d.h tests/lbm_inplace3d.h
 	$(CC) $(CFLAGS) -I. $< -o $@ $(LDFLAGS) $(GSL_LIBS) $(LDLIBS)
 
 # dem.h's sub-domains in float: the double test compiled with DEM_REAL float.
@@ -63,7 +63,7 @@ $(BUILD)/test_dem_domain_float: tests/test_dem_domain.c
 $(BUILD)/test_lbm_halo_float: tests/test_lbm_halo.c
 
 # lbm.h's threads: the in-place scenes with 1 and 2 threads, bit for bit.
-$(BUILD)/test_lbm_omp: tests/test_lbm_omp.c tests/check.h tests/lbm_ref.h tests/lbm_inplace.h tests/lbm_track.h lbm.h | $(BUILD) tests/lbm_ref3d.h tests/lbm_inplace3d.h
+$(BUILD)/test_lbm_omp: tests/test_lbm_omp.c tests/check.h tests/lbm_ref.h tests/lbm_inplace.h tests/lbm_track.h tests/lbm_walk.h lbm.h | $(BUILD) tests/lbm_ref3d.h tests/lbm_inplace3d.h
 	$(CC) $(CFLAGS) $(OPENMP_FLAGS) -I. $< -o $@ $(LDFLAGS) $(LDLIBS)
 
 # The MPI examples (examples/mpi_*.c): built with $(MPICC) when it is installed

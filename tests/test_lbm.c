@@ -49,7 +49,10 @@
                      types, bad partial cells, bad initial values and sources, bad labels,
                      edges, counters and work blocks: each its status, nothing written.
      coupling        lbm_release against an independent count of cells and weights,
-                     lbm_sample on a linear density, lbm_cover_cell's mass budget.
+                     lbm_sample on a linear density, lbm_cover_cell's mass budget;
+                     lbm_sample and lbm_release bit for bit against the neighbourhood
+                     walk written out (tests/lbm_walk.h; also in float and with 2
+                     threads).
      inplace         the in-place step against the two-grid step it replaced
                      (tests/lbm_ref.h), bit for bit after every step, on scenes that use
                      every feature (tests/lbm_inplace.h; also run in float by
@@ -66,6 +69,7 @@
 #include "check.h"
 #include "lbm_inplace.h"
 #include "lbm_track.h"
+#include "lbm_walk.h"
 
 #define PI 3.14159265358979323846
 
@@ -1673,243 +1677,6 @@ static void coupling_sample(void) {
     tg_free(&t);
 }
 
-/* The walk of COUPLING PARTICLES AND GAS written out: the cells of disk q's box (as
-   lbm.h bounds it: floor(X - R) - 1 .. ceil(X + R) + 1 on each axis, clipped to the grid
-   on an open axis; on a periodic one the centre wrapped into [0, n) first and the box
-   one period at most, each cell's nearest image), rows from the bottom, each from the
-   left, every cell tested dx^2 + dy^2 <= R^2 and taken when fluid-like with eps < 1.
-   Returns the cells found (cell[], w[]) or the centre cell with weight 1 (0: none). */
-typedef struct walk_grid {
-    int nx, ny, xp, yp;
-    const unsigned char *type;
-    const lbm_real *frac;
-} walk_grid;
-static double walk_wrap(double x, int n) {
-    double r = x - n * floor(x / n);
-    return x >= 0 && x < n ? x : r < n ? r : 0;
-}
-static int walk_range(double x, double r, int n, int per, int *lo, int *hi) {
-    double a = floor(x - r) - 1, b = ceil(x + r) + 1;
-    if (per && !(b - a + 1 <= n)) {
-        a = ceil(x - 0.5 * n);
-        b = a + n - 1;
-    }
-    if (!per) {
-        a = a < 0 ? 0 : a;
-        b = b > n - 1 ? n - 1 : b;
-    }
-    *lo = (int)a;
-    *hi = (int)b;
-    return a <= b;
-}
-static int walk_fluid(const walk_grid *wg, size_t c) {
-    int t = wg->type[c];
-    return t == LBM_FLUID || t == LBM_POROUS || t == LBM_PARTIAL;
-}
-static size_t walk_cells(const walk_grid *wg, double X, double Y, double R, long *cell, double *w) {
-    int i0, i1, j0, j1, i, j;
-    size_t m = 0;
-    double fi, fj;
-    if (wg->xp) X = walk_wrap(X, wg->nx);
-    if (wg->yp) Y = walk_wrap(Y, wg->ny);
-    if (walk_range(X, R, wg->nx, wg->xp, &i0, &i1) && walk_range(Y, R, wg->ny, wg->yp, &j0, &j1))
-        for (j = j0; j <= j1; ++j)
-            for (i = i0; i <= i1; ++i) {
-                double dx = i - X, dy = j - Y, e;
-                size_t c = (size_t)((i + wg->nx) % wg->nx) + (size_t)wg->nx * (size_t)((j + wg->ny) % wg->ny);
-                if (!(dx * dx + dy * dy <= R * R) || !walk_fluid(wg, c)) continue;
-                e = wg->type[c] == LBM_PARTIAL ? (double)wg->frac[c] : 0;
-                if (!(e < 1)) continue;
-                cell[m] = (long)c;
-                w[m++] = 1 - e;
-            }
-    if (m > 0) return m;
-    fi = floor(X + 0.5);
-    fj = floor(Y + 0.5);
-    if (wg->xp && fi >= wg->nx) fi = 0;
-    if (wg->yp && fj >= wg->ny) fj = 0;
-    if (!(fi >= 0 && fi < wg->nx && fj >= 0 && fj < wg->ny)) return 0;
-    cell[0] = (long)fi + (long)wg->nx * (long)fj;
-    w[0] = 1;
-    return walk_fluid(wg, (size_t)cell[0]) ? 1 : 0;
-}
-
-/* One random scene of coupling_walk, built the same way every time for a seed: its
-   grid (open or periodic axes, solid and porous cells, partially covered cells from
-   lbm_psm_map, an uneven gas stepped 1 or 2 times, so either storage layout), the
-   disks (some across an edge, some with cells exactly at r + reach, one wider than the
-   grid). */
-typedef struct walk_scene {
-    tgrid t;
-    int n, nm;
-    lbm_real X[12], Y[12], R[12], fx[12], fy[12], tq[12], amount[12], reach, *frac;
-    int *owner;
-    lbm_disks d, dm;
-} walk_scene;
-static void walk_make(walk_scene *s, unsigned seed) {
-    unsigned rs = seed;
-    int nx, ny, q, k, open;
-    size_t n, c;
-    lbm_real *rho;
-#define WK_RND() (rs = rs * 1103515245u + 12345u, (rs >> 16) & 0x7fffu)
-#define WK_U() ((double)WK_RND() / 32768.0)
-    nx = 4 + (int)(WK_RND() % 33);
-    ny = 4 + (int)(WK_RND() % 33);
-    n = (size_t)nx * (size_t)ny;
-    open = (int)(seed % 3u);
-    tg_make(&s->t, nx, ny, 1);
-    if (open == 1) {
-        s->t.g.left.kind = s->t.g.right.kind = LBM_EDGE_PRESSURE;
-        s->t.g.left.rho = (lbm_real)1.001;
-        s->t.g.right.rho = 1;
-    } else if (open == 2) {
-        s->t.g.bottom.kind = LBM_EDGE_PRESSURE;
-        s->t.g.top.kind = LBM_EDGE_OUTFLOW;
-        s->t.g.bottom.rho = (lbm_real)1.001;
-    }
-    for (c = 0; c < n; ++c) {
-        unsigned r = WK_RND() % 100u;
-        s->t.type[c] = (unsigned char)(r < 12 ? LBM_SOLID : r < 16 ? LBM_POROUS : LBM_FLUID);
-    }
-    lbm_attach(&s->t.g, nx, ny, s->t.type);
-    s->t.g.sigma_all = (lbm_real)0.1;
-    s->n = 1 + (int)(WK_RND() % 12);
-    s->nm = 1 + (int)(WK_RND() % (unsigned)s->n); /* disks 0..nm-1 are mapped (partial cells) */
-    s->reach = (lbm_real)(WK_RND() % 4 == 0 ? 0 : WK_RND() % 3 == 0 ? 1 : 0.5 + 2 * WK_U());
-    for (q = 0; q < s->n; ++q) {
-        k = (int)(WK_RND() % 4);
-        s->X[q] = (lbm_real)(-2 + (nx + 4) * WK_U());
-        s->Y[q] = (lbm_real)(-2 + (ny + 4) * WK_U());
-        s->R[q] = (lbm_real)(4 * WK_U());
-        if (k == 0) { /* on a cell centre, cells exactly at distance r + reach = 5 or 2.5 */
-            s->X[q] = (lbm_real)floor(s->X[q]);
-            s->Y[q] = (lbm_real)floor(s->Y[q]);
-            s->R[q] = (lbm_real)((WK_RND() % 2 ? 5 : 2.5) - (double)s->reach);
-            if (s->R[q] < 0) s->R[q] = 0;
-        } else if (k == 1) { /* on a cell corner */
-            s->X[q] = (lbm_real)(floor(s->X[q]) + 0.5);
-            s->Y[q] = (lbm_real)(floor(s->Y[q]) + 0.5);
-        }
-        s->amount[q] = (lbm_real)(WK_RND() % 5 == 0 ? 0 : 1e-3 * (WK_U() - 0.3));
-    }
-    if (seed % 7u == 3u) s->R[s->n - 1] = (lbm_real)3e6; /* wider than the grid (and than 1e6) */
-    s->frac = (lbm_real *)calloc(n, sizeof(lbm_real));
-    s->owner = (int *)calloc(n, sizeof(int));
-    s->dm = lbm_default_disks();
-    s->dm.n = s->nm;
-    s->dm.x = s->X; s->dm.y = s->Y; s->dm.r = s->R; s->dm.fx = s->fx; s->dm.fy = s->fy; s->dm.torque = s->tq;
-    s->d = s->dm;
-    s->d.n = s->n;
-    lbm_psm_map(&s->t.g, &s->dm, s->t.type, s->frac, s->owner);
-    rho = (lbm_real *)malloc(n * sizeof(lbm_real));
-    for (c = 0; c < n; ++c) rho[c] = (lbm_real)(1 + 0.01 * WK_U());
-    lbm_init_equilibrium(&s->t.g, rho, NULL, NULL);
-    free(rho);
-    for (k = 0; k < 1 + (int)(seed % 2u); ++k) lbm_step(&s->t.g);
-#undef WK_U
-#undef WK_RND
-}
-static void walk_free(walk_scene *s) {
-    free(s->frac);
-    free(s->owner);
-    tg_free(&s->t);
-}
-
-/* lbm_sample and lbm_release against the walk written out above, on 120 random scenes
-   (open and periodic axes, both storage layouts): every excess and, after the release,
-   every population and g.added equal to the last bit to the same sums taken over the
-   written-out cells in their order (lbm_add_mass with the written-out source list). */
-static void coupling_walk(void) {
-    unsigned seed;
-    int bad_sample = 0, bad_release = 0, scenes = 0, q;
-    long cells = 0;
-    for (seed = 1; seed <= 120; ++seed) {
-        walk_scene a, b;
-        walk_grid wg;
-        lbm_real ex[12];
-        long *cell, *rcell, *wcell;
-        lbm_real *dm, *rdm;
-        double *w;
-        size_t cap, m = 0, k, nc;
-        int st, st2;
-        walk_make(&a, seed);
-        walk_make(&b, seed);
-        nc = lbm_cells(a.t.g.nx, a.t.g.ny);
-        wg.nx = a.t.g.nx;
-        wg.ny = a.t.g.ny;
-        wg.xp = a.t.g.left.kind == LBM_EDGE_PERIODIC;
-        wg.yp = a.t.g.bottom.kind == LBM_EDGE_PERIODIC;
-        wg.type = a.t.type;
-        wg.frac = a.frac;
-        cap = lbm_release_capacity(&a.t.g, &a.d, a.reach);
-        cell = (long *)malloc(cap * sizeof(long));
-        rcell = (long *)malloc((cap + nc) * sizeof(long));
-        dm = (lbm_real *)malloc(cap * sizeof(lbm_real));
-        rdm = (lbm_real *)malloc((cap + nc) * sizeof(lbm_real));
-        w = (double *)malloc(nc * sizeof(double));
-        wcell = (long *)malloc(nc * sizeof(long));
-        /* the sample */
-        st = lbm_sample(&a.t.g, &a.d, a.reach, 1, NULL, ex);
-        for (q = 0; q < a.n; ++q) {
-            double R = (double)a.R[q] + (double)a.reach, acc = 0, ws = 0, mean;
-            size_t mq = walk_cells(&wg, (double)a.X[q], (double)a.Y[q], R, wcell, w);
-            for (k = 0; k < mq; ++k) {
-                lbm_real f[9];
-                double rho = 0;
-                int i;
-                lbm_populations(&a.t.g, wcell[k], f);
-                for (i = 0; i < 9; ++i) rho += (double)f[i];
-                acc += w[k] * (rho - 1.0);
-                ws += w[k];
-            }
-            mean = mq > 0 && ws > 0 ? acc / ws : 0;
-            cells += (long)mq;
-            if (st != LBM_OK || ex[q] != (lbm_real)mean) {
-                if (bad_sample++ < 3)
-                    printf("  walk: seed %u disk %d: lbm_sample %s %.17g, written out %.17g\n", seed, q, sname(st),
-                           (double)ex[q], mean);
-            }
-            /* the release's source list, disk by disk (no fluid anywhere near: nothing released) */
-            if (mq == 0) a.amount[q] = b.amount[q] = 0;
-            if (a.amount[q] == 0) continue;
-            for (k = 0, ws = 0; k < mq; ++k) ws += w[k];
-            for (k = 0; k < mq; ++k) {
-                rcell[m + k] = wcell[k];
-                rdm[m + k] = (lbm_real)((double)a.amount[q] * w[k] / ws);
-            }
-            m += mq;
-        }
-        st = lbm_release(&a.t.g, &a.d, a.reach, a.amount, cell, dm, cap);
-        st2 = lbm_add_mass(&b.t.g, (int)m, rcell, rdm);
-        {
-            int same = st == LBM_OK && st2 == LBM_OK && a.t.g.added == b.t.g.added;
-            size_t c;
-            for (c = 0; same && c < nc; ++c) {
-                lbm_real fa[9], fb[9];
-                lbm_populations(&a.t.g, (long)c, fa);
-                lbm_populations(&b.t.g, (long)c, fb);
-                same = memcmp(fa, fb, sizeof fa) == 0;
-            }
-            if (!same && bad_release++ < 3)
-                printf("  walk: seed %u: lbm_release %s / written-out list %s, added %.17g / %.17g\n", seed, sname(st),
-                       sname(st2), a.t.g.added, b.t.g.added);
-        }
-        ++scenes;
-        free(cell);
-        free(rcell);
-        free(dm);
-        free(rdm);
-        free(w);
-        free(wcell);
-        walk_free(&a);
-        walk_free(&b);
-    }
-    printf("  walk: %d random scenes, %ld neighbourhood cells: lbm_sample %d disks off, lbm_release %d scenes off\n",
-           scenes, cells, bad_sample, bad_release);
-    CHECK(bad_sample == 0, "lbm_sample against the written-out walk: %d disks differ", bad_sample);
-    CHECK(bad_release == 0, "lbm_release against the written-out walk: %d scenes differ", bad_release);
-}
-
 /* lbm_cover_cell in a closed box (solid walls) under a body force: cells turned solid
    while the flow runs, their excess over rho0 handed to the neighbour: mass =
    initial + added - removed after every cover and step, to round-off. */
@@ -1951,8 +1718,8 @@ static void coupling_cover(void) {
 static void test_coupling(void) {
     coupling_release();
     coupling_sample();
-    coupling_walk();
     coupling_cover();
+    coupling_walk();
 }
 
 /* The defaults clear the structs first. */

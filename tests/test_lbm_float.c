@@ -10,9 +10,11 @@
 #include "check.h"
 #include "lbm_inplace.h"
 #include "lbm_track.h"
+#include "lbm_walk.h"
 
 int main(void) {
     RUN(test_inplace);
     RUN(test_psm_update);
+    RUN(coupling_walk);
     return check_summary();
 }

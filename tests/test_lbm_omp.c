@@ -11,6 +11,7 @@
 #include "check.h"
 #include "lbm_inplace.h"
 #include "lbm_track.h"
+#include "lbm_walk.h"
 #include "lbm_inplace3d.h"
 
 int main(void) {
@@ -19,6 +20,7 @@ int main(void) {
 #endif
     RUN(test_inplace);
     RUN(test_psm_update);
+    RUN(coupling_walk);
     RUN(test_inplace3d);
     return check_summary();
 }
