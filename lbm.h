@@ -1166,8 +1166,16 @@ LBM_FN lbm_real *lbm__loc(const lbm__view *v, size_t c, int i) {
    coordinates known */
 LBM_FN void lbm__locs_at(const lbm__view *v, size_t c, int x, int y, lbm_real **loc) {
     int i;
-    if (!v->odd || !v->mask[c]) {
-        for (i = 0; i < 9; ++i) loc[i] = v->s[i] + c;
+    if (!v->odd || !v->mask[c]) { /* written out: a loop reloads v->s[i] after each store */
+        loc[0] = v->s[0] + c;
+        loc[1] = v->s[1] + c;
+        loc[2] = v->s[2] + c;
+        loc[3] = v->s[3] + c;
+        loc[4] = v->s[4] + c;
+        loc[5] = v->s[5] + c;
+        loc[6] = v->s[6] + c;
+        loc[7] = v->s[7] + c;
+        loc[8] = v->s[8] + c;
         return;
     }
     loc[0] = v->s[0] + c;
@@ -4192,7 +4200,8 @@ LBM_FN int lbm__nb_in(const lbm__nb *it, int i, int j) {
    searched), and the test is made only from the chord's ends inwards: dx^2 + dy^2 as
    computed, each operation rounded monotonically, does not decrease as i moves away
    from X on either side, so the cells between the first and the last that pass pass
-   too (the same cells as testing each). */
+   too (the same cells as testing each). The chord's ends a, b are rounded towards zero
+   (no call of floor or ceil), which may widen it by a cell, never narrow it. */
 LBM_FN void lbm__nb_row(const lbm__nb *it, int j, int *i0, int *i1) {
     double dy = j - it->Y, h2 = it->R * it->R - dy * dy, w, a, b;
     int lo = it->ia, hi = it->ib;
@@ -4203,10 +4212,10 @@ LBM_FN void lbm__nb_row(const lbm__nb *it, int j, int *i0, int *i1) {
             return;
         }
         w = sqrt(h2);
-        a = ceil(it->X - w) - 1;
-        b = floor(it->X + w) + 1;
-        if (a > it->ia) lo = a > it->ib ? it->ib + 1 : (int)a;
-        if (b < it->ib) hi = b < it->ia ? it->ia - 1 : (int)b;
+        a = it->X - w;
+        b = it->X + w;
+        if (a > it->ia + 1) lo = a > it->ib + 1 ? it->ib + 1 : (int)a - 1;
+        if (b < it->ib - 1) hi = b < it->ia - 1 ? it->ia - 1 : (int)b + 1;
     }
     while (lo <= hi && !lbm__nb_in(it, lo, j)) ++lo;
     while (hi > lo && !lbm__nb_in(it, hi, j)) --hi;
