@@ -49,7 +49,10 @@
                      types, bad partial cells, bad initial values and sources, bad labels,
                      edges, counters and work blocks: each its status, nothing written.
      coupling        lbm_release against an independent count of cells and weights,
-                     lbm_sample on a linear density, lbm_cover_cell's mass budget.
+                     lbm_sample on a linear density, lbm_cover_cell's mass budget;
+                     lbm_sample and lbm_release bit for bit against the neighbourhood
+                     walk written out (tests/lbm_walk.h; also in float and with 2
+                     threads).
      inplace         the in-place step against the two-grid step it replaced
                      (tests/lbm_ref.h), bit for bit after every step, on scenes that use
                      every feature (tests/lbm_inplace.h; also run in float by
@@ -66,6 +69,7 @@
 #include "check.h"
 #include "lbm_inplace.h"
 #include "lbm_track.h"
+#include "lbm_walk.h"
 
 #define PI 3.14159265358979323846
 
@@ -1715,6 +1719,7 @@ static void test_coupling(void) {
     coupling_release();
     coupling_sample();
     coupling_cover();
+    coupling_walk();
 }
 
 /* The defaults clear the structs first. */
