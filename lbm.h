@@ -1825,26 +1825,31 @@ LBM_FN int lbm_psm_map(lbm_grid *g, const lbm_disks *d, unsigned char *type, lbm
 /* lbm_psm_update's block, in this order (each part at a multiple of LBM__ALIGN): a header
    (what the block was last used with), per disk the centre (wrapped) and radius the disk's
    fractions were last computed with and how far it may move from there with every
-   fraction the same (double each), a byte per disk (moved), the type of each cell as the
-   last call left it, and a bit per cell (64-bit words, a row after another; the cells this
-   call recomputes, 0 between calls). */
+   fraction the same (double each), per disk its gaps (LBM__TK_NGAP + 2 doubles: the first
+   sub-row of its clearance, the sub-rows per group, then for each group of sub-rows how far
+   the disk may move with no sub-centre of those sub-rows changing sides; see
+   lbm__psm_clearance), a byte per disk (moved), the type of each cell as the last call left
+   it, and a bit per cell (64-bit words, a row after another; the cells this call
+   recomputes, 0 between calls). */
 typedef struct lbm__track_head {
     unsigned long magic;
     int nx, ny, n, area, xp, yp;
     const void *type, *frac, *owner;
 } lbm__track_head;
 #define LBM__TK_MAGIC 0x6c626d70UL
-enum { LBM__TK_HEAD = 0, LBM__TK_X = 1, LBM__TK_Y = 2, LBM__TK_R = 3, LBM__TK_CLEAR = 4, LBM__TK_MOVED = 5,
-       LBM__TK_CELLS = 6, LBM__TK_BITS = 7, LBM__TK_END = 8 };
+enum { LBM__TK_HEAD = 0, LBM__TK_X = 1, LBM__TK_Y = 2, LBM__TK_R = 3, LBM__TK_CLEAR = 4, LBM__TK_GAP = 5,
+       LBM__TK_MOVED = 6, LBM__TK_CELLS = 7, LBM__TK_BITS = 8, LBM__TK_END = 9 };
+enum { LBM__TK_NGAP = 16 }; /* groups of sub-rows per disk */
 /* byte offset of part k of the block (k = LBM__TK_END: its length); 0 for an invalid grid,
    a count < 0 or a length beyond size_t */
 LBM_FN size_t lbm__track_part(int nx, int ny, int n, int k) {
     size_t cells = lbm_cells(nx, ny), o = 0, len;
     int i;
-    if (cells == 0 || n < 0 || (size_t)n > ((size_t)-1) / 4 / sizeof(double)) return 0;
+    if (cells == 0 || n < 0 || (size_t)n > ((size_t)-1) / 64 / sizeof(double)) return 0;
     for (i = 0; i < k; ++i) {
         len = i == LBM__TK_HEAD    ? lbm__round_up(sizeof(lbm__track_head))
-              : i < LBM__TK_MOVED  ? lbm__round_up((size_t)n * sizeof(double))
+              : i < LBM__TK_GAP    ? lbm__round_up((size_t)n * sizeof(double))
+              : i == LBM__TK_GAP   ? lbm__round_up((size_t)n * (LBM__TK_NGAP + 2) * sizeof(double))
               : i == LBM__TK_MOVED ? lbm__round_up((size_t)n)
               : i == LBM__TK_CELLS ? lbm__round_up(cells)
                                    : lbm__round_up(((size_t)nx + 63) / 64 * 8 * (size_t)ny);
@@ -1854,7 +1859,7 @@ LBM_FN size_t lbm__track_part(int nx, int ny, int n, int k) {
     return o;
 }
 
-/* Bytes of lbm_psm_update's block for an nx x ny grid and n_disks disks (about 33 per
+/* Bytes of lbm_psm_update's block for an nx x ny grid and n_disks disks (about 177 per
    disk and 1 per cell); 0 when nx, ny are invalid (lbm_cells), n_disks < 0, or the size
    would not fit in a size_t. */
 LBM_FN size_t lbm_psm_track_bytes(int nx, int ny, int n_disks) {
@@ -1862,10 +1867,11 @@ LBM_FN size_t lbm_psm_track_bytes(int nx, int ny, int n_disks) {
 }
 
 /* 1 when the sampled map of disk (X, Y, R) (centre wrapped) follows its sub-centres one
-   by one: psm_area sampled, R <= 4096, and its box narrower than a period of each periodic
-   axis (so that every cell it reaches is one image) */
+   by one: psm_area sampled, R <= 4096, |X|, |Y| < 1e9 (sub-rows one apart in its loops),
+   and its box narrower than a period of each periodic axis (so that every cell it reaches
+   is one image) */
 LBM_FN int lbm__psm_local(const lbm_grid *g, double X, double Y, double R) {
-    if (g->psm_area != LBM_PSM_AREA_SAMPLED || !(R <= 4096)) return 0;
+    if (g->psm_area != LBM_PSM_AREA_SAMPLED || !(R <= 4096) || !(fabs(X) < 1e9 && fabs(Y) < 1e9)) return 0;
     if (lbm__xperiodic(g) && !(ceil(X + R) - floor(X - R) + 3 <= g->nx)) return 0;
     if (lbm__yperiodic(g) && !(ceil(Y + R) - floor(Y - R) + 3 <= g->ny)) return 0;
     return 1;
@@ -1881,16 +1887,29 @@ LBM_FN int lbm__psm_local(const lbm_grid *g, double X, double Y, double R) {
    circle's crossings (|px| = h), or beside px = 0 where the row misses the disk, and
    | |P| - R | >= |px^2 + py^2 - R^2| / (2 R + 1/16) wherever it is below 1/16. 0 (the
    fractions compared bit for bit instead) for the exact area, for a disk whose box wraps
-   a whole period of a periodic axis, and for R > 4096. */
-LBM_FN double lbm__psm_clearance(const lbm_grid *g, double X, double Y, double R) {
-    double lo, hi, m, best, den = 2 * R + 0.0625;
+   a whole period of a periodic axis, for R > 4096 and for |X| or |Y| >= 1e9.
+   gap (LBM__TK_NGAP + 2 doubles): gap[0] = the first sub-row m0 of the loop (the sub-row
+   at height (2 m + 1)/16), gap[1] = w, the sub-rows per group, and gap[2 + k] the same
+   bound taken over the sub-rows m0 + k w .. m0 + (k + 1) w - 1 only (each at least the
+   whole disk's; 0 where the whole disk's is): a move shorter than gap[2 + k] changes the
+   side of no sub-centre on those sub-rows (each sub-row's bound is the argument above
+   applied to that sub-row's sub-centres, with the same margin). */
+LBM_FN double lbm__psm_clearance(const lbm_grid *g, double X, double Y, double R, double *gap) {
+    double lo, hi, m, w, best, den = 2 * R + 0.0625, gb[LBM__TK_NGAP], margin;
+    int k, grp, left;
+    for (k = 0; k < LBM__TK_NGAP + 2; ++k) gap[k] = 0;
     if (!lbm__psm_local(g, X, Y, R)) return 0;
     lo = ceil((16 * (Y - R - 0.0625) - 1) / 2);
     hi = floor((16 * (Y + R + 0.0625) - 1) / 2);
+    w = ceil((hi - lo + 1) / LBM__TK_NGAP); /* integers below 2^18: exact */
+    if (w < 1) w = 1;
     best = den / 16;
+    for (k = 0; k < LBM__TK_NGAP; ++k) gb[k] = best;
+    grp = 0;
+    left = (int)w;
     for (m = lo; m <= hi; ++m) {
-        double py = (2 * m + 1) / 16 - Y, h2 = R * R - py * py, xc[2];
-        int k, nc = 1;
+        double py = (2 * m + 1) / 16 - Y, h2 = R * R - py * py, xc[2], rb = gb[grp];
+        int nc = 1;
         xc[0] = X;
         if (h2 > 0) {
             double h = sqrt(h2);
@@ -1901,11 +1920,21 @@ LBM_FN double lbm__psm_clearance(const lbm_grid *g, double X, double Y, double R
         for (k = 0; k < nc; ++k) {
             double x1 = (2 * floor((16 * xc[k] - 1) / 2) + 1) / 16, p1 = x1 - X, p2 = p1 + 0.125;
             double f1 = fabs(p1 * p1 + py * py - R * R), f2 = fabs(p2 * p2 + py * py - R * R);
-            if (f1 < best) best = f1;
-            if (f2 < best) best = f2;
+            if (f1 < rb) rb = f1;
+            if (f2 < rb) rb = f2;
+        }
+        gb[grp] = rb;
+        if (rb < best) best = rb;
+        if (--left == 0 && grp < LBM__TK_NGAP - 1) {
+            ++grp;
+            left = (int)w;
         }
     }
-    return best / den - 1e-11 * (4 + R + fabs(X) + fabs(Y) + g->nx + g->ny);
+    margin = 1e-11 * (4 + R + fabs(X) + fabs(Y) + g->nx + g->ny);
+    gap[0] = lo;
+    gap[1] = w;
+    for (k = 0; k < LBM__TK_NGAP; ++k) gap[2 + k] = gb[k] / den - margin;
+    return best / den - margin;
 }
 
 /* Sets the bits of the cells of rows [y0, y1) that disk (X, Y, R) (centre wrapped) can
@@ -1984,62 +2013,98 @@ LBM_FN void lbm__psm_span(double s, double X, double Y, double R, double eps, do
         if (fabs(px * px + py * py - R * R) <= eps) u[(*nu)++] = c[k];
     }
 }
-/* Sets the bits of the cells whose sampled fraction of the disk can differ between its
-   place (oX, oY, oR) and (X, Y, R) (centres wrapped, each box narrower than a period):
-   the cells holding a sub-centre that changed sides of the circle, or one the arithmetic
-   may place on either side (within eps, far above the rounding of lbm__disk_rows and
-   lbm__disk_fraction_rows, of the circle, at either place). Every other cell keeps its
-   count of sub-centres inside, so its fraction (count / 64; the exact 0 and 1 tests decide
-   only cells whose sub-centres lie 1/16 or more off the circle) keeps its bits. */
-LBM_FN void lbm__psm_mark_moved(const lbm_grid *g, double oX, double oY, double oR, double X, double Y, double R,
-                                int y0, int y1, uint64_t *bits) {
+/* The cells of sub-row m (at height (2m + 1)/16) whose sampled fraction of the disk can
+   differ between its place (oX, oY, oR) and (X, Y, R) (centres wrapped, each box narrower
+   than a period): those holding a sub-centre of the sub-row that changed sides of the
+   circle, or one the arithmetic may place on either side (within eps, far above the
+   rounding of lbm__disk_rows and lbm__disk_fraction_rows, of the circle, at either place).
+   Their bits set in rows [y0, y1) of bits; with bits NULL nothing is set. 1 when there is
+   such a cell (found before clipping to the grid and to the rows), 0 when there is none. */
+LBM_FN int lbm__psm_row_moved(const lbm_grid *g, double m, double oX, double oY, double oR, double X, double Y,
+                              double R, double eps, int y0, int y1, uint64_t *bits) {
+    double s = (2 * m + 1) / 16, j = floor((m + 4) / 8), A[2], B[2], u[8], lo[2], hi[2];
+    double pa = s - oY, pb = s - Y, ha = oR * oR - pa * pa, hb = R * R - pb * pb;
+    int nu, nv, k, nr = 0, any = 0;
+    if (ha > 0 && hb > 0) {
+        /* both circles cross the sub-row: a sub-centre changes sides only between the
+           left crossings or between the right ones; within del = eps / h of a crossing
+           |px^2 + py^2 - R^2| may be <= eps (the arithmetic's side unsure): widened by it */
+        double da, db, del, e0, e1, n0, n1;
+        ha = sqrt(ha);
+        hb = sqrt(hb);
+        da = eps / ha;
+        db = eps / hb;
+        del = da > db ? da : db;
+        if (del < 0.0625) {
+            for (k = 0; k < 2; ++k) {
+                double xa = k ? oX + ha : oX - ha, xb = k ? X + hb : X - hb;
+                e0 = (xa < xb ? xa : xb) - del;
+                e1 = (xa < xb ? xb : xa) + del;
+                n0 = ceil((16 * e0 - 1) / 2); /* the sub-centres (2n + 1)/16 in [e0, e1] */
+                n1 = floor((16 * e1 - 1) / 2);
+                if (n0 <= n1) {
+                    if (!bits) return 1;
+                    lbm__psm_mark_cells(g, j, floor((n0 + 4) / 8), floor((n1 + 4) / 8), y0, y1, bits);
+                    any = 1;
+                }
+            }
+            return any;
+        }
+    }
+    /* a circle misses the sub-row or just touches it: the spans compared */
+    lbm__psm_span(s, oX, oY, oR, eps, A, u, &nu);
+    lbm__psm_span(s, X, Y, R, eps, B, u + nu, &nv);
+    nu += nv;
+    /* the sub-centres inside at one place and not the other: 0, 1 or 2 ranges of n */
+    if (A[0] > A[1] || B[0] > B[1]) {
+        if (A[0] <= A[1]) { lo[nr] = A[0]; hi[nr++] = A[1]; }
+        if (B[0] <= B[1]) { lo[nr] = B[0]; hi[nr++] = B[1]; }
+    } else if (A[0] > B[1] || B[0] > A[1]) { /* disjoint spans */
+        lo[nr] = A[0]; hi[nr++] = A[1];
+        lo[nr] = B[0]; hi[nr++] = B[1];
+    } else {
+        if (A[0] != B[0]) { lo[nr] = A[0] < B[0] ? A[0] : B[0]; hi[nr++] = (A[0] < B[0] ? B[0] : A[0]) - 1; }
+        if (A[1] != B[1]) { lo[nr] = (A[1] < B[1] ? A[1] : B[1]) + 1; hi[nr++] = A[1] < B[1] ? B[1] : A[1]; }
+    }
+    if (!bits) return nr + nu > 0;
+    for (k = 0; k < nr; ++k) lbm__psm_mark_cells(g, j, floor((lo[k] + 4) / 8), floor((hi[k] + 4) / 8), y0, y1, bits);
+    for (k = 0; k < nu; ++k) lbm__psm_mark_cells(g, j, floor((u[k] + 4) / 8), floor((u[k] + 4) / 8), y0, y1, bits);
+    return nr + nu > 0;
+}
+/* Sets the bits (rows [y0, y1)) of the cells whose sampled fraction of the disk can differ
+   between its place (oX, oY, oR) and (X, Y, R) (centres wrapped, each box narrower than a
+   period; lbm__psm_row_moved on every sub-row either circle reaches, within 1/32); with
+   bits NULL sets nothing and stops at the first such cell. 1 when there is one, 0 when
+   every cell keeps its count of sub-centres inside, so its fraction (count / 64; the exact
+   0 and 1 tests decide only cells whose sub-centres lie 1/16 or more off the circle) keeps
+   its bits. gap (lbm__psm_clearance's at (oX, oY, oR)) and dist (|(X - oX, Y - oY)| +
+   |R - oR|, as computed by the caller) skip the sub-rows of each group with dist <
+   gap[2 + k]: there no sub-centre changed sides, by the clearance's bound on the distance
+   from the circle at (oX, oY, oR) to the sub-centres of those sub-rows; that bound is
+   lbm__psm_clearance's own (the same per sub-row test, margin and cap, taken over fewer
+   sub-rows), and its margin (1e-11 (4 + R + |X| + |Y| + nx + ny), above 1e-12 of the
+   arithmetic's scale) covers the rounding of dist (a few ulps of a number below 1/16).
+   Sub-rows outside the groups (the new circle's, beyond the old one's loop) are compared
+   in full. */
+LBM_FN int lbm__psm_mark_moved(const lbm_grid *g, double oX, double oY, double oR, double X, double Y, double R,
+                               const double *gap, double dist, int y0, int y1, uint64_t *bits) {
     double ylo = (oY - oR < Y - R ? oY - oR : Y - R) - 0.03125, yhi = (oY + oR > Y + R ? oY + oR : Y + R) + 0.03125;
     double m, m1 = floor((16 * yhi - 1) / 2), sc = 4 + R + oR + fabs(X) + fabs(Y) + g->nx + g->ny;
-    double eps = 1e-12 * sc * sc;
+    double eps = 1e-12 * sc * sc, m0 = gap[0], w = gap[1];
+    int any = 0;
     for (m = ceil((16 * ylo - 1) / 2); m <= m1; ++m) {
-        double s = (2 * m + 1) / 16, j = floor((m + 4) / 8), A[2], B[2], u[8], lo[2], hi[2];
-        double pa = s - oY, pb = s - Y, ha = oR * oR - pa * pa, hb = R * R - pb * pb;
-        int nu, nv, k, nr = 0;
-        if (ha > 0 && hb > 0) {
-            /* both circles cross the sub-row: a sub-centre changes sides only between the
-               left crossings or between the right ones; within del = eps / h of a crossing
-               |px^2 + py^2 - R^2| may be <= eps (the arithmetic's side unsure): widened by it */
-            double da, db, del, e0, e1, n0, n1;
-            ha = sqrt(ha);
-            hb = sqrt(hb);
-            da = eps / ha;
-            db = eps / hb;
-            del = da > db ? da : db;
-            if (del < 0.0625) {
-                for (k = 0; k < 2; ++k) {
-                    double xa = k ? oX + ha : oX - ha, xb = k ? X + hb : X - hb;
-                    e0 = (xa < xb ? xa : xb) - del;
-                    e1 = (xa < xb ? xb : xa) + del;
-                    n0 = ceil((16 * e0 - 1) / 2); /* the sub-centres (2n + 1)/16 in [e0, e1] */
-                    n1 = floor((16 * e1 - 1) / 2);
-                    if (n0 <= n1) lbm__psm_mark_cells(g, j, floor((n0 + 4) / 8), floor((n1 + 4) / 8), y0, y1, bits);
-                }
-                continue;
-            }
+        double q = w >= 1 ? floor((m - m0) / w) : -1; /* the group of sub-row m (integers: exact) */
+        if (q >= 0 && q < LBM__TK_NGAP && dist < gap[2 + (int)q]) {
+            /* the whole group is clear: skip to its end */
+            m = m0 + (q + 1) * w - 1;
+            continue;
         }
-        /* a circle misses the sub-row or just touches it: the spans compared */
-        lbm__psm_span(s, oX, oY, oR, eps, A, u, &nu);
-        lbm__psm_span(s, X, Y, R, eps, B, u + nu, &nv);
-        nu += nv;
-        /* the sub-centres inside at one place and not the other: 0, 1 or 2 ranges of n */
-        if (A[0] > A[1] || B[0] > B[1]) {
-            if (A[0] <= A[1]) { lo[nr] = A[0]; hi[nr++] = A[1]; }
-            if (B[0] <= B[1]) { lo[nr] = B[0]; hi[nr++] = B[1]; }
-        } else if (A[0] > B[1] || B[0] > A[1]) { /* disjoint spans */
-            lo[nr] = A[0]; hi[nr++] = A[1];
-            lo[nr] = B[0]; hi[nr++] = B[1];
-        } else {
-            if (A[0] != B[0]) { lo[nr] = A[0] < B[0] ? A[0] : B[0]; hi[nr++] = (A[0] < B[0] ? B[0] : A[0]) - 1; }
-            if (A[1] != B[1]) { lo[nr] = (A[1] < B[1] ? A[1] : B[1]) + 1; hi[nr++] = A[1] < B[1] ? B[1] : A[1]; }
+        if (lbm__psm_row_moved(g, m, oX, oY, oR, X, Y, R, eps, y0, y1, bits)) {
+            if (!bits) return 1;
+            any = 1;
         }
-        for (k = 0; k < nr; ++k) lbm__psm_mark_cells(g, j, floor((lo[k] + 4) / 8), floor((hi[k] + 4) / 8), y0, y1, bits);
-        for (k = 0; k < nu; ++k) lbm__psm_mark_cells(g, j, floor((u[k] + 4) / 8), floor((u[k] + 4) / 8), y0, y1, bits);
     }
+    return any;
 }
 
 /* 0 when no cell of rows [y0, y1) that disk (X, Y, R) (centre wrapped) can reach has its
@@ -2108,7 +2173,7 @@ LBM_FN int lbm_psm_update(lbm_grid *g, const lbm_disks *d, unsigned char *type, 
                           void *track, size_t track_bytes) {
     lbm__track_head h, want;
     unsigned char *tb = (unsigned char *)track, *moved, *cellb;
-    double *TX, *TY, *TR, *TC;
+    double *TX, *TY, *TR, *TC, *TG;
     uint64_t *bits;
     size_t need, nc, words;
     int st = lbm__psm_args(g, d, type, frac, owner), b, nb, k;
@@ -2120,6 +2185,7 @@ LBM_FN int lbm_psm_update(lbm_grid *g, const lbm_disks *d, unsigned char *type, 
     TY = (double *)(void *)(tb + lbm__track_part(g->nx, g->ny, d->n, LBM__TK_Y));
     TR = (double *)(void *)(tb + lbm__track_part(g->nx, g->ny, d->n, LBM__TK_R));
     TC = (double *)(void *)(tb + lbm__track_part(g->nx, g->ny, d->n, LBM__TK_CLEAR));
+    TG = (double *)(void *)(tb + lbm__track_part(g->nx, g->ny, d->n, LBM__TK_GAP));
     moved = tb + lbm__track_part(g->nx, g->ny, d->n, LBM__TK_MOVED);
     cellb = tb + lbm__track_part(g->nx, g->ny, d->n, LBM__TK_CELLS);
     bits = (uint64_t *)(void *)(tb + lbm__track_part(g->nx, g->ny, d->n, LBM__TK_BITS));
@@ -2143,17 +2209,23 @@ LBM_FN int lbm_psm_update(lbm_grid *g, const lbm_disks *d, unsigned char *type, 
         memcpy(cellb, type, nc);
         memset(bits, 0, words * 8 * (size_t)g->ny);
     } else {
-        /* the disks that moved beyond their clearance (or at all, where it is 0) */
+        /* the disks that moved beyond their clearance (or at all, where it is 0) and, after a
+           short move, changed the side of a sub-centre; the others keep their reference */
         LBM__OMP(omp parallel for schedule(static))
         for (k = 0; k < d->n; ++k) {
-            double X, Y, R = (double)d->r[k], dx, dy;
+            double X, Y, R = (double)d->r[k], dx, dy, dist;
             lbm__psm_centre(g, d, k, &X, &Y);
             moved[k] = 0;
             if (!memcmp(&X, &TX[k], sizeof X) && !memcmp(&Y, &TY[k], sizeof Y) && !memcmp(&R, &TR[k], sizeof R))
                 continue;
             dx = X - TX[k];
             dy = Y - TY[k];
-            if (TC[k] > 0 && sqrt(dx * dx + dy * dy) + fabs(R - TR[k]) < TC[k]) continue;
+            dist = sqrt(dx * dx + dy * dy) + fabs(R - TR[k]);
+            if (TC[k] > 0 && dist < TC[k]) continue;
+            if (TC[k] > 0 && fabs(dx) + fabs(dy) + fabs(R - TR[k]) <= 1 && lbm__psm_local(g, X, Y, R) &&
+                !lbm__psm_mark_moved(g, TX[k], TY[k], TR[k], X, Y, R, TG + (size_t)k * (LBM__TK_NGAP + 2), dist, 0,
+                                     0, NULL))
+                continue;
             moved[k] = 1;
         }
         nb = lbm__psm_bands(g);
@@ -2184,12 +2256,15 @@ LBM_FN int lbm_psm_update(lbm_grid *g, const lbm_disks *d, unsigned char *type, 
             /* the cells a moved disk reached where it was and reaches where it is (after a
                short move, only those where a sub-centre changed sides of its circle) */
             for (q = 0; q < d->n; ++q) {
-                double X, Y, R = (double)d->r[q];
+                double X, Y, R = (double)d->r[q], dx, dy;
                 if (!moved[q]) continue;
                 lbm__psm_centre(g, d, q, &X, &Y);
-                if (TC[q] > 0 && fabs(X - TX[q]) + fabs(Y - TY[q]) + fabs(R - TR[q]) <= 1 && lbm__psm_local(g, X, Y, R)) {
+                dx = X - TX[q];
+                dy = Y - TY[q];
+                if (TC[q] > 0 && fabs(dx) + fabs(dy) + fabs(R - TR[q]) <= 1 && lbm__psm_local(g, X, Y, R)) {
                     /* a short move: only the cells where a sub-centre changed sides */
-                    lbm__psm_mark_moved(g, TX[q], TY[q], TR[q], X, Y, R, y0, y1, bits);
+                    lbm__psm_mark_moved(g, TX[q], TY[q], TR[q], X, Y, R, TG + (size_t)q * (LBM__TK_NGAP + 2),
+                                        sqrt(dx * dx + dy * dy) + fabs(R - TR[q]), y0, y1, bits);
                     continue;
                 }
                 lbm__psm_mark(g, TX[q], TY[q], TR[q], y0, y1, bits);
@@ -2236,7 +2311,7 @@ LBM_FN int lbm_psm_update(lbm_grid *g, const lbm_disks *d, unsigned char *type, 
         TX[k] = X;
         TY[k] = Y;
         TR[k] = (double)d->r[k];
-        TC[k] = lbm__psm_clearance(g, X, Y, TR[k]);
+        TC[k] = lbm__psm_clearance(g, X, Y, TR[k], TG + (size_t)k * (LBM__TK_NGAP + 2));
     }
     memcpy(tb, &want, sizeof want);
     return LBM_OK;

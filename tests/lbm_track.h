@@ -136,7 +136,7 @@ static void test_psm_update(void) {
 #endif
     static const int nxs[3] = {141, 41, 77}; /* rows of 3, 1 and 2 words of the block's bits */
     int kind, area, fails = 0, calls = 0;
-    long recomputed = 0, considered = 0, short_moves = 0;
+    long recomputed = 0, considered = 0, short_moves = 0, kept = 0;
     for (kind = 0; kind < 3; ++kind)
         for (area = 0; area < 2; ++area) {
             int NX = nxs[kind];
@@ -192,7 +192,15 @@ static void test_psm_update(void) {
 #endif
                 ++calls;
                 if (call > 0)
-                    for (q = 0; q < TK_N; ++q) recomputed += moved[q], ++considered, short_moves += moved[q] && shift[q] >= 0;
+                    for (q = 0; q < TK_N; ++q) {
+                        double cx, cy, dx, dy;
+                        recomputed += moved[q], ++considered, short_moves += moved[q] && shift[q] >= 0;
+                        /* past the clearance, no sub-centre changed sides: the reference kept */
+                        lbm__psm_centre(&b.g, &d, q, &cx, &cy);
+                        dx = cx - TX[q];
+                        dy = cy - TY[q];
+                        kept += !moved[q] && shift[q] >= 0 && !(sqrt(dx * dx + dy * dy) + fabs((double)R[q] - TR[q]) < TC[q]);
+                    }
             }
             if (!CHECK(st == LBM_OK && same, "grid kind %d, area %d: call %d: status %d, the update %s the full map",
                        kind, area, call - 1, st, same ? "equals" : "differs from"))
@@ -231,9 +239,11 @@ static void test_psm_update(void) {
           "lbm_psm_track_bytes refuses invalid counts");
     CHECK(short_moves > recomputed / 8, "short moves past the clearance followed sub-centre by sub-centre: %ld of %ld",
           short_moves, recomputed);
-    printf("  lbm_psm_update: %d calls on 6 grids, %s; %ld of %ld disk-calls past their clearance (%.0f%%), %ld of them "
-           "short moves\n", calls, fails ? "DIFFERS" : "every one equal to lbm_psm_map", recomputed, considered,
-           considered ? 100.0 * (double)recomputed / (double)considered : 0.0, short_moves);
+    CHECK(kept > short_moves / 8, "short moves past the clearance with no sub-centre changing sides: %ld", kept);
+    printf("  lbm_psm_update: %d calls on 6 grids, %s; %ld of %ld disk-calls recomputed (%.0f%%), %ld of them "
+           "short moves; %ld short moves past the clearance changed no sub-centre's side\n", calls,
+           fails ? "DIFFERS" : "every one equal to lbm_psm_map", recomputed, considered,
+           considered ? 100.0 * (double)recomputed / (double)considered : 0.0, short_moves, kept);
 }
 
 #undef TK_THREADS
