@@ -357,10 +357,13 @@
    between its circle and the nearest sub-cell centre (capped at 1/16 of a
    cell), within which no count of sub-centres can change; a disk that went
    past it by less than a cell has recomputed only the cells holding a sub-centre
-   that changed sides of its circle (or lies within rounding of it). Its block (the
-   caller's, lbm_psm_track_bytes(nx, ny, n)) keeps the disks' last centres and
-   radii, the type of every cell and a bit per cell (tests/lbm_track.h: random
-   moves against lbm_psm_map, bit for bit). The collision of a partial cell is
+   that changed sides of its circle (or lies within rounding of it), and one whose
+   move changed no sub-centre's side recomputes nothing and keeps the centre it is
+   compared with (the sub-rows told clear by a gap per group of them, the others
+   by their crossings). Its block (the caller's, lbm_psm_track_bytes(nx, ny, n))
+   keeps the disks' last centres and radii, 16 gaps per disk, the type of every
+   cell and a bit per cell (tests/lbm_track.h: random moves against lbm_psm_map,
+   bit for bit). The collision of a partial cell is
        f_i <- f_i + (1 - B) [BGK/TRT collision with Guo's force] + B Omega_i^s,
        Omega_i^s = f_-i - f_-i^eq(rho, u) + f_i^eq(rho, u_s) - f_i,
        B = eps (tau - 1/2) / ((1 - eps) + (tau - 1/2))   (g.psm_weight = LBM_PSM_B_TAU,
@@ -1829,8 +1832,9 @@ LBM_FN int lbm_psm_map(lbm_grid *g, const lbm_disks *d, unsigned char *type, lbm
    sub-row of its clearance, the sub-rows per group, then for each group of sub-rows how far
    the disk may move with no sub-centre of those sub-rows changing sides; see
    lbm__psm_clearance), a byte per disk (moved), the type of each cell as the last call left
-   it, and a bit per cell (64-bit words, a row after another; the cells this call
-   recomputes, 0 between calls). */
+   it, a bit per cell (64-bit words, a row after another; the cells this call
+   recomputes, 0 between calls), and an int per row (in each band of rows [y0, y1), how
+   many rows y0 .. y hold a bit; set by the call that uses them). */
 typedef struct lbm__track_head {
     unsigned long magic;
     int nx, ny, n, area, xp, yp;
@@ -1838,7 +1842,7 @@ typedef struct lbm__track_head {
 } lbm__track_head;
 #define LBM__TK_MAGIC 0x6c626d70UL
 enum { LBM__TK_HEAD = 0, LBM__TK_X = 1, LBM__TK_Y = 2, LBM__TK_R = 3, LBM__TK_CLEAR = 4, LBM__TK_GAP = 5,
-       LBM__TK_MOVED = 6, LBM__TK_CELLS = 7, LBM__TK_BITS = 8, LBM__TK_END = 9 };
+       LBM__TK_MOVED = 6, LBM__TK_CELLS = 7, LBM__TK_BITS = 8, LBM__TK_ROWS = 9, LBM__TK_END = 10 };
 enum { LBM__TK_NGAP = 16 }; /* groups of sub-rows per disk */
 /* byte offset of part k of the block (k = LBM__TK_END: its length); 0 for an invalid grid,
    a count < 0 or a length beyond size_t */
@@ -1852,7 +1856,8 @@ LBM_FN size_t lbm__track_part(int nx, int ny, int n, int k) {
               : i == LBM__TK_GAP   ? lbm__round_up((size_t)n * (LBM__TK_NGAP + 2) * sizeof(double))
               : i == LBM__TK_MOVED ? lbm__round_up((size_t)n)
               : i == LBM__TK_CELLS ? lbm__round_up(cells)
-                                   : lbm__round_up(((size_t)nx + 63) / 64 * 8 * (size_t)ny);
+              : i == LBM__TK_BITS  ? lbm__round_up(((size_t)nx + 63) / 64 * 8 * (size_t)ny)
+                                   : lbm__round_up((size_t)ny * sizeof(int));
         if (len > ((size_t)-1) - o) return 0;
         o += len;
     }
@@ -1866,14 +1871,22 @@ LBM_FN size_t lbm_psm_track_bytes(int nx, int ny, int n_disks) {
     return lbm__track_part(nx, ny, n_disks, LBM__TK_END);
 }
 
+/* floor(t) for |t| < 2^62 (a conversion, not a library call: the sub-row loops' tests),
+   +0 for -0 */
+LBM_FN double lbm__floor_near(double t) {
+    double f = (double)(long long)t; /* t truncated: exact, t being below 2^62 */
+    return f > t ? f - 1 : f;
+}
+
 /* 1 when the sampled map of disk (X, Y, R) (centre wrapped) follows its sub-centres one
    by one: psm_area sampled, R <= 4096, |X|, |Y| < 1e9 (sub-rows one apart in its loops),
    and its box narrower than a period of each periodic axis (so that every cell it reaches
    is one image) */
 LBM_FN int lbm__psm_local(const lbm_grid *g, double X, double Y, double R) {
     if (g->psm_area != LBM_PSM_AREA_SAMPLED || !(R <= 4096) || !(fabs(X) < 1e9 && fabs(Y) < 1e9)) return 0;
-    if (lbm__xperiodic(g) && !(ceil(X + R) - floor(X - R) + 3 <= g->nx)) return 0;
-    if (lbm__yperiodic(g) && !(ceil(Y + R) - floor(Y - R) + 3 <= g->ny)) return 0;
+    /* ceil(t) = -floor(-t); below 2^62 here */
+    if (lbm__xperiodic(g) && !(-lbm__floor_near(-(X + R)) - lbm__floor_near(X - R) + 3 <= g->nx)) return 0;
+    if (lbm__yperiodic(g) && !(-lbm__floor_near(-(Y + R)) - lbm__floor_near(Y - R) + 3 <= g->ny)) return 0;
     return 1;
 }
 
@@ -1918,7 +1931,7 @@ LBM_FN double lbm__psm_clearance(const lbm_grid *g, double X, double Y, double R
             nc = 2;
         }
         for (k = 0; k < nc; ++k) {
-            double x1 = (2 * floor((16 * xc[k] - 1) / 2) + 1) / 16, p1 = x1 - X, p2 = p1 + 0.125;
+            double x1 = (2 * lbm__floor_near((16 * xc[k] - 1) / 2) + 1) / 16, p1 = x1 - X, p2 = p1 + 0.125;
             double f1 = fabs(p1 * p1 + py * py - R * R), f2 = fabs(p2 * p2 + py * py - R * R);
             if (f1 < rb) rb = f1;
             if (f2 < rb) rb = f2;
@@ -2022,14 +2035,14 @@ LBM_FN void lbm__psm_span(double s, double X, double Y, double R, double eps, do
    such a cell (found before clipping to the grid and to the rows), 0 when there is none. */
 LBM_FN int lbm__psm_row_moved(const lbm_grid *g, double m, double oX, double oY, double oR, double X, double Y,
                               double R, double eps, int y0, int y1, uint64_t *bits) {
-    double s = (2 * m + 1) / 16, j = floor((m + 4) / 8), A[2], B[2], u[8], lo[2], hi[2];
+    double s = (2 * m + 1) / 16, j, A[2], B[2], u[8], lo[2], hi[2];
     double pa = s - oY, pb = s - Y, ha = oR * oR - pa * pa, hb = R * R - pb * pb;
     int nu, nv, k, nr = 0, any = 0;
     if (ha > 0 && hb > 0) {
         /* both circles cross the sub-row: a sub-centre changes sides only between the
            left crossings or between the right ones; within del = eps / h of a crossing
            |px^2 + py^2 - R^2| may be <= eps (the arithmetic's side unsure): widened by it */
-        double da, db, del, e0, e1, n0, n1;
+        double da, db, del, e0, e1, n0, n1, t0;
         ha = sqrt(ha);
         hb = sqrt(hb);
         da = eps / ha;
@@ -2040,10 +2053,15 @@ LBM_FN int lbm__psm_row_moved(const lbm_grid *g, double m, double oX, double oY,
                 double xa = k ? oX + ha : oX - ha, xb = k ? X + hb : X - hb;
                 e0 = (xa < xb ? xa : xb) - del;
                 e1 = (xa < xb ? xb : xa) + del;
-                n0 = ceil((16 * e0 - 1) / 2); /* the sub-centres (2n + 1)/16 in [e0, e1] */
-                n1 = floor((16 * e1 - 1) / 2);
-                if (n0 <= n1) {
+                /* the sub-centres (2n + 1)/16 in [e0, e1]: n0 = ceil(t0) .. n1 = floor(t1), not
+                   empty when n1 >= t0 (n1 an integer) */
+                t0 = (16 * e0 - 1) / 2;
+                n1 = lbm__floor_near((16 * e1 - 1) / 2);
+                if (n1 >= t0) {
                     if (!bits) return 1;
+                    n0 = ceil(t0);
+                    n1 = floor((16 * e1 - 1) / 2);
+                    j = floor((m + 4) / 8);
                     lbm__psm_mark_cells(g, j, floor((n0 + 4) / 8), floor((n1 + 4) / 8), y0, y1, bits);
                     any = 1;
                 }
@@ -2067,6 +2085,7 @@ LBM_FN int lbm__psm_row_moved(const lbm_grid *g, double m, double oX, double oY,
         if (A[1] != B[1]) { lo[nr] = (A[1] < B[1] ? A[1] : B[1]) + 1; hi[nr++] = A[1] < B[1] ? B[1] : A[1]; }
     }
     if (!bits) return nr + nu > 0;
+    j = floor((m + 4) / 8);
     for (k = 0; k < nr; ++k) lbm__psm_mark_cells(g, j, floor((lo[k] + 4) / 8), floor((hi[k] + 4) / 8), y0, y1, bits);
     for (k = 0; k < nu; ++k) lbm__psm_mark_cells(g, j, floor((u[k] + 4) / 8), floor((u[k] + 4) / 8), y0, y1, bits);
     return nr + nu > 0;
@@ -2087,21 +2106,33 @@ LBM_FN int lbm__psm_row_moved(const lbm_grid *g, double m, double oX, double oY,
    Sub-rows outside the groups (the new circle's, beyond the old one's loop) are compared
    in full. */
 LBM_FN int lbm__psm_mark_moved(const lbm_grid *g, double oX, double oY, double oR, double X, double Y, double R,
-                               const double *gap, double dist, int y0, int y1, uint64_t *bits) {
+                               const double *gap, double dist, int y0, int y1, uint64_t *bits, int *rows) {
     double ylo = (oY - oR < Y - R ? oY - oR : Y - R) - 0.03125, yhi = (oY + oR > Y + R ? oY + oR : Y + R) + 0.03125;
     double m, m1 = floor((16 * yhi - 1) / 2), sc = 4 + R + oR + fabs(X) + fabs(Y) + g->nx + g->ny;
-    double eps = 1e-12 * sc * sc, m0 = gap[0], w = gap[1];
-    int any = 0;
-    for (m = ceil((16 * ylo - 1) / 2); m <= m1; ++m) {
-        double q = w >= 1 ? floor((m - m0) / w) : -1; /* the group of sub-row m (integers: exact) */
-        if (q >= 0 && q < LBM__TK_NGAP && dist < gap[2 + (int)q]) {
+    double eps = 1e-12 * sc * sc, m0 = gap[0];
+    int any = 0, w = (int)gap[1], q, left;
+    m = ceil((16 * ylo - 1) / 2);
+    /* sub-row m is row m - m0 of gap's loop, in group q (left rows of it from m on); the
+       rows below m0 and groups past the last are compared in full (m - m0 is within a few
+       rows of the disk's height: an int) */
+    if (w < 1) { q = LBM__TK_NGAP; left = 1; }
+    else if (m < m0) { q = -1; left = (int)(m0 - m); }
+    else { q = (int)(m - m0) / w; left = w - (int)(m - m0) % w; }
+    for (; m <= m1; ++m) {
+        if (q >= 0 && q < LBM__TK_NGAP && dist < gap[2 + q]) {
             /* the whole group is clear: skip to its end */
-            m = m0 + (q + 1) * w - 1;
-            continue;
+            m += left - 1;
+            left = 0;
+        } else {
+            if (rows) ++*rows;
+            if (lbm__psm_row_moved(g, m, oX, oY, oR, X, Y, R, eps, y0, y1, bits)) {
+                if (!bits) return 1;
+                any = 1;
+            }
         }
-        if (lbm__psm_row_moved(g, m, oX, oY, oR, X, Y, R, eps, y0, y1, bits)) {
-            if (!bits) return 1;
-            any = 1;
+        if (--left <= 0) {
+            ++q;
+            left = w < 1 ? 1 : w;
         }
     }
     return any;
@@ -2110,8 +2141,15 @@ LBM_FN int lbm__psm_mark_moved(const lbm_grid *g, double oX, double oY, double o
 /* 0 when no cell of rows [y0, y1) that disk (X, Y, R) (centre wrapped) can reach has its
    bit set: a box of whole cells around the disk, a cell wider than the cells lbm__psm_disk
    visits on each side, taken without floor (1 for a disk too far out or too large for it). */
+LBM_FN int lbm__psm_rows_any(const int *rows, int a, int b, int y0, int y1) {
+    if (a < y0) a = y0;
+    if (b > y1 - 1) b = y1 - 1;
+    return a <= b && rows[b] - (a > y0 ? rows[a - 1] : 0) > 0;
+}
+/* rows (lbm_psm_update's block: the count of rows holding a bit, per band) first tells
+   whether any row of the disk's box holds one */
 LBM_FN int lbm__psm_touches(const lbm_grid *g, double X, double Y, double R, int y0, int y1, const uint64_t *bits,
-                            size_t words) {
+                            size_t words, const int *rows) {
     int i0, i1, j0, j1, j, yj, nr = 1, lo[2] = {0, 0}, hi[2] = {0, 0};
     if (!(R < 1e6 && fabs(X) < 1e8 && fabs(Y) < 1e8)) return 1;
     i0 = (int)(X - R - 0.5) - 1; /* truncation: at most floor + 1 below, at least ceil above */
@@ -2141,6 +2179,10 @@ LBM_FN int lbm__psm_touches(const lbm_grid *g, double X, double Y, double R, int
         if (j1 > g->ny - 1) j1 = g->ny - 1;
     }
     yj = ((j0 % g->ny) + g->ny) % g->ny;
+    if (yj + (j1 - j0) < g->ny ? !lbm__psm_rows_any(rows, yj, yj + (j1 - j0), y0, y1)
+                               : !lbm__psm_rows_any(rows, yj, g->ny - 1, y0, y1) &&
+                                     !lbm__psm_rows_any(rows, 0, yj + (j1 - j0) - g->ny, y0, y1))
+        return 0;
     for (j = j0; j <= j1; ++j, yj = yj + 1 == g->ny ? 0 : yj + 1) {
         const uint64_t *row = bits + words * (size_t)yj;
         if (yj < y0 || yj >= y1) continue;
@@ -2158,9 +2200,13 @@ LBM_FN int lbm__psm_touches(const lbm_grid *g, double X, double Y, double R, int
    last recomputation; LBM_PSM_AREA_EXACT: any change of its bits); after a move shorter
    than a cell (|dX| + |dY| + |dR|, sampled, its box narrower than a period) the cells
    recomputed for it are only those holding a sub-centre that changed sides of its circle
-   or lies within rounding of it. track (the caller's,
-   lbm_psm_track_bytes(nx, ny, d->n) bytes, aligned to a double) keeps what that needs
-   from call to call: the disks' centres and radii, a byte per cell. A block of zero bytes,
+   or lies within rounding of it, and where there is none it keeps the centre and radius
+   it is compared with (its sub-rows are taken in 16 groups, each with the gap its disk
+   may move with no sub-centre of the group changing sides; the crossings of the old and
+   new circles are compared only on the groups the move does not clear). track (the
+   caller's, lbm_psm_track_bytes(nx, ny, d->n) bytes, aligned to a double) keeps what
+   that needs from call to call: the disks' centres, radii, clearances and gaps (22 doubles per
+   disk), a byte per cell. A block of zero bytes,
    or one last used with another grid size, periodicity, psm_area, disk count or other
    type / frac / owner arrays, makes the call a full lbm_psm_map (and fills the block).
    Between calls the host may change type (cells turned solid or back) but nothing else
@@ -2175,6 +2221,7 @@ LBM_FN int lbm_psm_update(lbm_grid *g, const lbm_disks *d, unsigned char *type, 
     unsigned char *tb = (unsigned char *)track, *moved, *cellb;
     double *TX, *TY, *TR, *TC, *TG;
     uint64_t *bits;
+    int *rowc;
     size_t need, nc, words;
     int st = lbm__psm_args(g, d, type, frac, owner), b, nb, k;
     if (st) return st;
@@ -2189,6 +2236,7 @@ LBM_FN int lbm_psm_update(lbm_grid *g, const lbm_disks *d, unsigned char *type, 
     moved = tb + lbm__track_part(g->nx, g->ny, d->n, LBM__TK_MOVED);
     cellb = tb + lbm__track_part(g->nx, g->ny, d->n, LBM__TK_CELLS);
     bits = (uint64_t *)(void *)(tb + lbm__track_part(g->nx, g->ny, d->n, LBM__TK_BITS));
+    rowc = (int *)(void *)(tb + lbm__track_part(g->nx, g->ny, d->n, LBM__TK_ROWS));
     nc = lbm_cells(g->nx, g->ny);
     words = ((size_t)g->nx + 63) / 64;
     memset(&want, 0, sizeof want);
@@ -2222,10 +2270,17 @@ LBM_FN int lbm_psm_update(lbm_grid *g, const lbm_disks *d, unsigned char *type, 
             dy = Y - TY[k];
             dist = sqrt(dx * dx + dy * dy) + fabs(R - TR[k]);
             if (TC[k] > 0 && dist < TC[k]) continue;
-            if (TC[k] > 0 && fabs(dx) + fabs(dy) + fabs(R - TR[k]) <= 1 && lbm__psm_local(g, X, Y, R) &&
-                !lbm__psm_mark_moved(g, TX[k], TY[k], TR[k], X, Y, R, TG + (size_t)k * (LBM__TK_NGAP + 2), dist, 0,
-                                     0, NULL))
-                continue;
+            if (TC[k] > 0 && fabs(dx) + fabs(dy) + fabs(R - TR[k]) <= 1 && lbm__psm_local(g, X, Y, R)) {
+                int rows = 0;
+                if (!lbm__psm_mark_moved(g, TX[k], TY[k], TR[k], X, Y, R, TG + (size_t)k * (LBM__TK_NGAP + 2), dist, 0,
+                                         0, NULL, &rows)) {
+#ifndef LBM__TK_REBASE
+#define LBM__TK_REBASE 8
+#endif
+                    if (rows > LBM__TK_REBASE) moved[k] = 2;
+                    continue;
+                }
+            }
             moved[k] = 1;
         }
         nb = lbm__psm_bands(g);
@@ -2257,21 +2312,22 @@ LBM_FN int lbm_psm_update(lbm_grid *g, const lbm_disks *d, unsigned char *type, 
                short move, only those where a sub-centre changed sides of its circle) */
             for (q = 0; q < d->n; ++q) {
                 double X, Y, R = (double)d->r[q], dx, dy;
-                if (!moved[q]) continue;
+                if (moved[q] != 1) continue;
                 lbm__psm_centre(g, d, q, &X, &Y);
                 dx = X - TX[q];
                 dy = Y - TY[q];
                 if (TC[q] > 0 && fabs(dx) + fabs(dy) + fabs(R - TR[q]) <= 1 && lbm__psm_local(g, X, Y, R)) {
                     /* a short move: only the cells where a sub-centre changed sides */
                     lbm__psm_mark_moved(g, TX[q], TY[q], TR[q], X, Y, R, TG + (size_t)q * (LBM__TK_NGAP + 2),
-                                        sqrt(dx * dx + dy * dy) + fabs(R - TR[q]), y0, y1, bits);
+                                        sqrt(dx * dx + dy * dy) + fabs(R - TR[q]), y0, y1, bits, NULL);
                     continue;
                 }
                 lbm__psm_mark(g, TX[q], TY[q], TR[q], y0, y1, bits);
                 lbm__psm_mark(g, X, Y, R, y0, y1, bits);
             }
             /* those cells cleared and mapped again from every disk, in the disks' order */
-            for (y = y0; y < y1; ++y)
+            for (y = y0; y < y1; ++y) {
+                int row = 0;
                 for (w = 0; w < words; ++w) {
                     uint64_t m = bits[words * (size_t)y + w];
                     for (x = (int)(64 * w); m; m >>= 1, ++x) {
@@ -2280,13 +2336,15 @@ LBM_FN int lbm_psm_update(lbm_grid *g, const lbm_disks *d, unsigned char *type, 
                         if (type[cc] == LBM_PARTIAL) type[cc] = LBM_FLUID;
                         frac[cc] = 0;
                         owner[cc] = -1;
-                        any = 1;
+                        any = row = 1;
                     }
                 }
+                rowc[y] = (y > y0 ? rowc[y - 1] : 0) + row; /* the rows y0 .. y holding a bit */
+            }
             for (q = 0; any && q < d->n; ++q) {
                 double X, Y, R = (double)d->r[q];
                 lbm__psm_centre(g, d, q, &X, &Y);
-                if (lbm__psm_touches(g, X, Y, R, y0, y1, bits, words))
+                if (lbm__psm_touches(g, X, Y, R, y0, y1, bits, words, rowc))
                     lbm__psm_disk(g, q, X, Y, R, y0, y1, type, frac, owner, bits);
             }
             /* the types as this call leaves them, the bits cleared for the next call */

@@ -194,12 +194,14 @@ static void test_psm_update(void) {
                 if (call > 0)
                     for (q = 0; q < TK_N; ++q) {
                         double cx, cy, dx, dy;
-                        recomputed += moved[q], ++considered, short_moves += moved[q] && shift[q] >= 0;
-                        /* past the clearance, no sub-centre changed sides: the reference kept */
+                        recomputed += moved[q] == 1, ++considered, short_moves += moved[q] == 1 && shift[q] >= 0;
+                        /* past the clearance, no sub-centre changed sides: nothing recomputed, the
+                           reference kept (or moved to the new place, moved[q] 2) */
                         lbm__psm_centre(&b.g, &d, q, &cx, &cy);
                         dx = cx - TX[q];
                         dy = cy - TY[q];
-                        kept += !moved[q] && shift[q] >= 0 && !(sqrt(dx * dx + dy * dy) + fabs((double)R[q] - TR[q]) < TC[q]);
+                        kept += moved[q] == 2 || (!moved[q] && shift[q] >= 0 &&
+                                                  !(sqrt(dx * dx + dy * dy) + fabs((double)R[q] - TR[q]) < TC[q]));
                     }
             }
             if (!CHECK(st == LBM_OK && same, "grid kind %d, area %d: call %d: status %d, the update %s the full map",
@@ -235,6 +237,28 @@ static void test_psm_update(void) {
             tk_free(&b);
             free(blk);
         }
+    { /* a disk far beyond an open edge (1e17 cells: sub-rows there are not one apart) ends the call */
+        tk_grid a, b;
+        lbm_real X[1] = {5}, Y[1] = {(lbm_real)1e17}, R[1] = {2};
+        lbm_disks d = lbm_default_disks();
+        size_t tb = lbm_psm_track_bytes(41, 29, 1);
+        double *blk = (double *)calloc(tb / sizeof(double) + 1, sizeof(double));
+        int k, ok;
+        memset(&a, 0, sizeof a);
+        memset(&b, 0, sizeof b);
+        ok = blk && tk_make(&a, 41, 29, 2, 0) && tk_make(&b, 41, 29, 2, 0);
+        d.n = 1; d.x = X; d.y = Y; d.r = R;
+        for (k = 0; ok && k < 3; ++k) { /* the full map, a move, then the disk 1e17 cells along the periodic x axis */
+            if (k == 1) Y[0] = (lbm_real)(1e17 + 1e3);
+            if (k == 2) { X[0] = (lbm_real)-1e17; Y[0] = 14; }
+            ok = lbm_psm_map(&a.g, &d, a.type, a.frac, a.owner) == LBM_OK &&
+                 lbm_psm_update(&b.g, &d, b.type, b.frac, b.owner, blk, tb) == LBM_OK && tk_same(&a, &b, 41 * 29);
+        }
+        CHECK(ok, "a disk 1e17 cells away: the update returns and equals the map");
+        tk_free(&a);
+        tk_free(&b);
+        free(blk);
+    }
     CHECK(lbm_psm_track_bytes(0, 5, 3) == 0 && lbm_psm_track_bytes(5, 5, -1) == 0 && lbm_psm_track_bytes(5, 5, 0) > 0,
           "lbm_psm_track_bytes refuses invalid counts");
     CHECK(short_moves > recomputed / 8, "short moves past the clearance followed sub-centre by sub-centre: %ld of %ld",
