@@ -1828,10 +1828,10 @@ LBM_FN int lbm_psm_map(lbm_grid *g, const lbm_disks *d, unsigned char *type, lbm
 /* lbm_psm_update's block, in this order (each part at a multiple of LBM__ALIGN): a header
    (what the block was last used with), per disk the centre (wrapped) and radius the disk's
    fractions were last computed with and how far it may move from there with every
-   fraction the same (double each), per disk its gaps (LBM__TK_NGAP + 2 doubles: the first
-   sub-row of its clearance, the sub-rows per group, then for each group of sub-rows how far
-   the disk may move with no sub-centre of those sub-rows changing sides; see
-   lbm__psm_clearance), a byte per disk (moved), the type of each cell as the last call left
+   fraction the same (double each), per disk its gaps (LBM__TK_GAPLEN doubles: the first
+   sub-row of its clearance, the sub-rows per group, the least gap but one and the group of
+   the least, then for each group of sub-rows how far the disk may move with no sub-centre
+   of those sub-rows changing sides; see lbm__psm_clearance), a byte per disk (moved), the type of each cell as the last call left
    it, a bit per cell (64-bit words, a row after another; the cells this call
    recomputes, 0 between calls), and an int per row (in each band of rows [y0, y1), how
    many rows y0 .. y hold a bit; set by the call that uses them). */
@@ -1843,7 +1843,11 @@ typedef struct lbm__track_head {
 #define LBM__TK_MAGIC 0x6c626d70UL
 enum { LBM__TK_HEAD = 0, LBM__TK_X = 1, LBM__TK_Y = 2, LBM__TK_R = 3, LBM__TK_CLEAR = 4, LBM__TK_GAP = 5,
        LBM__TK_MOVED = 6, LBM__TK_CELLS = 7, LBM__TK_BITS = 8, LBM__TK_ROWS = 9, LBM__TK_END = 10 };
-enum { LBM__TK_NGAP = 16 }; /* groups of sub-rows per disk */
+#ifndef LBM__TK_NGAPS
+#define LBM__TK_NGAPS 40
+#endif
+/* groups of sub-rows per disk (one sub-row each up to R ~ 2.4), doubles of its gaps */
+enum { LBM__TK_NGAP = LBM__TK_NGAPS, LBM__TK_GAPLEN = LBM__TK_NGAPS + 4 };
 /* byte offset of part k of the block (k = LBM__TK_END: its length); 0 for an invalid grid,
    a count < 0 or a length beyond size_t */
 LBM_FN size_t lbm__track_part(int nx, int ny, int n, int k) {
@@ -1853,7 +1857,7 @@ LBM_FN size_t lbm__track_part(int nx, int ny, int n, int k) {
     for (i = 0; i < k; ++i) {
         len = i == LBM__TK_HEAD    ? lbm__round_up(sizeof(lbm__track_head))
               : i < LBM__TK_GAP    ? lbm__round_up((size_t)n * sizeof(double))
-              : i == LBM__TK_GAP   ? lbm__round_up((size_t)n * (LBM__TK_NGAP + 2) * sizeof(double))
+              : i == LBM__TK_GAP   ? lbm__round_up((size_t)n * LBM__TK_GAPLEN * sizeof(double))
               : i == LBM__TK_MOVED ? lbm__round_up((size_t)n)
               : i == LBM__TK_CELLS ? lbm__round_up(cells)
               : i == LBM__TK_BITS  ? lbm__round_up(((size_t)nx + 63) / 64 * 8 * (size_t)ny)
@@ -1901,20 +1905,21 @@ LBM_FN int lbm__psm_local(const lbm_grid *g, double X, double Y, double R) {
    | |P| - R | >= |px^2 + py^2 - R^2| / (2 R + 1/16) wherever it is below 1/16. 0 (the
    fractions compared bit for bit instead) for the exact area, for a disk whose box wraps
    a whole period of a periodic axis, for R > 4096 and for |X| or |Y| >= 1e9.
-   gap (LBM__TK_NGAP + 2 doubles): gap[0] = the first sub-row m0 of the loop (the sub-row
-   at height (2 m + 1)/16), gap[1] = w, the sub-rows per group, and gap[2 + k] the same
-   bound taken over the sub-rows m0 + k w .. m0 + (k + 1) w - 1 only (each at least the
-   whole disk's; 0 where the whole disk's is): a move shorter than gap[2 + k] changes the
-   side of no sub-centre on those sub-rows (each sub-row's bound is the argument above
-   applied to that sub-row's sub-centres, with the same margin). */
+   gap (LBM__TK_GAPLEN doubles): gap[0] = the first sub-row m0 of the loop (the sub-row
+   at height (2 m + 1)/16), gap[1] = w, the sub-rows per group, gap[4 + k] the same bound
+   taken over the sub-rows m0 + k w .. m0 + (k + 1) w - 1 only (each at least the whole
+   disk's; 0 where the whole disk's is), gap[3] the first group k with the least gap[4 + k]
+   and gap[2] the least gap[4 + k] of the other groups: a move shorter than gap[4 + k]
+   changes the side of no sub-centre on those sub-rows (each sub-row's bound is the
+   argument above applied to that sub-row's sub-centres, with the same margin). */
 LBM_FN double lbm__psm_clearance(const lbm_grid *g, double X, double Y, double R, double *gap) {
     double lo, hi, m, w, best, den = 2 * R + 0.0625, gb[LBM__TK_NGAP], margin;
     int k, grp, left;
-    for (k = 0; k < LBM__TK_NGAP + 2; ++k) gap[k] = 0;
+    for (k = 0; k < LBM__TK_GAPLEN; ++k) gap[k] = 0;
     if (!lbm__psm_local(g, X, Y, R)) return 0;
     lo = ceil((16 * (Y - R - 0.0625) - 1) / 2);
     hi = floor((16 * (Y + R + 0.0625) - 1) / 2);
-    w = ceil((hi - lo + 1) / LBM__TK_NGAP); /* integers below 2^18: exact */
+    w = ceil((hi - lo + 1) / (double)LBM__TK_NGAP); /* rows below 2^18: the right integer */
     if (w < 1) w = 1;
     best = den / 16;
     for (k = 0; k < LBM__TK_NGAP; ++k) gb[k] = best;
@@ -1944,9 +1949,17 @@ LBM_FN double lbm__psm_clearance(const lbm_grid *g, double X, double Y, double R
         }
     }
     margin = 1e-11 * (4 + R + fabs(X) + fabs(Y) + g->nx + g->ny);
+    grp = 0;
     gap[0] = lo;
     gap[1] = w;
-    for (k = 0; k < LBM__TK_NGAP; ++k) gap[2 + k] = gb[k] / den - margin;
+    for (k = 0; k < LBM__TK_NGAP; ++k) {
+        gap[4 + k] = gb[k] / den - margin;
+        if (gap[4 + k] < gap[4 + grp]) grp = k; /* grp: the group of the least gap */
+    }
+    gap[3] = grp;
+    gap[2] = 1; /* above every gap (each at most 1/16) */
+    for (k = 0; k < LBM__TK_NGAP; ++k)
+        if (k != grp && gap[4 + k] < gap[2]) gap[2] = gap[4 + k];
     return best / den - margin;
 }
 
@@ -2042,12 +2055,10 @@ LBM_FN int lbm__psm_row_moved(const lbm_grid *g, double m, double oX, double oY,
         /* both circles cross the sub-row: a sub-centre changes sides only between the
            left crossings or between the right ones; within del = eps / h of a crossing
            |px^2 + py^2 - R^2| may be <= eps (the arithmetic's side unsure): widened by it */
-        double da, db, del, e0, e1, n0, n1, t0;
+        double del, e0, e1, n0, n1, t0;
         ha = sqrt(ha);
         hb = sqrt(hb);
-        da = eps / ha;
-        db = eps / hb;
-        del = da > db ? da : db;
+        del = eps / (ha < hb ? ha : hb); /* max(eps / ha, eps / hb): the division is monotonic */
         if (del < 0.0625) {
             for (k = 0; k < 2; ++k) {
                 double xa = k ? oX + ha : oX - ha, xb = k ? X + hb : X - hb;
@@ -2098,8 +2109,9 @@ LBM_FN int lbm__psm_row_moved(const lbm_grid *g, double m, double oX, double oY,
    0 and 1 tests decide only cells whose sub-centres lie 1/16 or more off the circle) keeps
    its bits. gap (lbm__psm_clearance's at (oX, oY, oR)) and dist (|(X - oX, Y - oY)| +
    |R - oR|, as computed by the caller) skip the sub-rows of each group with dist <
-   gap[2 + k]: there no sub-centre changed sides, by the clearance's bound on the distance
-   from the circle at (oX, oY, oR) to the sub-centres of those sub-rows; that bound is
+   gap[4 + k] (of every group but gap[3] when dist < gap[2]): there no sub-centre changed
+   sides, by the clearance's bound on the distance from the circle at (oX, oY, oR) to the
+   sub-centres of those sub-rows; that bound is
    lbm__psm_clearance's own (the same per sub-row test, margin and cap, taken over fewer
    sub-rows), and its margin (1e-11 (4 + R + |X| + |Y| + nx + ny), above 1e-12 of the
    arithmetic's scale) covers the rounding of dist (a few ulps of a number below 1/16).
@@ -2108,18 +2120,34 @@ LBM_FN int lbm__psm_row_moved(const lbm_grid *g, double m, double oX, double oY,
 LBM_FN int lbm__psm_mark_moved(const lbm_grid *g, double oX, double oY, double oR, double X, double Y, double R,
                                const double *gap, double dist, int y0, int y1, uint64_t *bits, int *rows) {
     double ylo = (oY - oR < Y - R ? oY - oR : Y - R) - 0.03125, yhi = (oY + oR > Y + R ? oY + oR : Y + R) + 0.03125;
-    double m, m1 = floor((16 * yhi - 1) / 2), sc = 4 + R + oR + fabs(X) + fabs(Y) + g->nx + g->ny;
+    double m, m1 = lbm__floor_near((16 * yhi - 1) / 2), sc = 4 + R + oR + fabs(X) + fabs(Y) + g->nx + g->ny;
     double eps = 1e-12 * sc * sc, m0 = gap[0];
     int any = 0, w = (int)gap[1], q, left;
-    m = ceil((16 * ylo - 1) / 2);
+    m = -lbm__floor_near(-((16 * ylo - 1) / 2)); /* ceil (|Y| < 1e9: lbm__psm_local) */
     /* sub-row m is row m - m0 of gap's loop, in group q (left rows of it from m on); the
        rows below m0 and groups past the last are compared in full (m - m0 is within a few
        rows of the disk's height: an int) */
+    if (w >= 1 && dist < gap[2]) {
+        /* every group but gap[3] is clear: the sub-rows below the groups, gap[3]'s and those
+           past the groups compared */
+        double ga = m0 + gap[3] * w, gz = ga + w - 1, past = m0 + LBM__TK_NGAP * (double)w;
+        for (; m <= m1; ++m) {
+            if (m >= m0 && m < ga) m = ga; /* the groups before gap[3] skipped */
+            else if (m > gz && m < past) m = past; /* and those after it */
+            if (m > m1) break;
+            if (rows) ++*rows;
+            if (lbm__psm_row_moved(g, m, oX, oY, oR, X, Y, R, eps, y0, y1, bits)) {
+                if (!bits) return 1;
+                any = 1;
+            }
+        }
+        return any;
+    }
     if (w < 1) { q = LBM__TK_NGAP; left = 1; }
     else if (m < m0) { q = -1; left = (int)(m0 - m); }
     else { q = (int)(m - m0) / w; left = w - (int)(m - m0) % w; }
     for (; m <= m1; ++m) {
-        if (q >= 0 && q < LBM__TK_NGAP && dist < gap[2 + q]) {
+        if (q >= 0 && q < LBM__TK_NGAP && dist < gap[4 + q]) {
             /* the whole group is clear: skip to its end */
             m += left - 1;
             left = 0;
@@ -2272,7 +2300,7 @@ LBM_FN int lbm_psm_update(lbm_grid *g, const lbm_disks *d, unsigned char *type, 
             if (TC[k] > 0 && dist < TC[k]) continue;
             if (TC[k] > 0 && fabs(dx) + fabs(dy) + fabs(R - TR[k]) <= 1 && lbm__psm_local(g, X, Y, R)) {
                 int rows = 0;
-                if (!lbm__psm_mark_moved(g, TX[k], TY[k], TR[k], X, Y, R, TG + (size_t)k * (LBM__TK_NGAP + 2), dist, 0,
+                if (!lbm__psm_mark_moved(g, TX[k], TY[k], TR[k], X, Y, R, TG + (size_t)k * LBM__TK_GAPLEN, dist, 0,
                                          0, NULL, &rows)) {
 #ifndef LBM__TK_REBASE
 #define LBM__TK_REBASE 8
@@ -2318,7 +2346,7 @@ LBM_FN int lbm_psm_update(lbm_grid *g, const lbm_disks *d, unsigned char *type, 
                 dy = Y - TY[q];
                 if (TC[q] > 0 && fabs(dx) + fabs(dy) + fabs(R - TR[q]) <= 1 && lbm__psm_local(g, X, Y, R)) {
                     /* a short move: only the cells where a sub-centre changed sides */
-                    lbm__psm_mark_moved(g, TX[q], TY[q], TR[q], X, Y, R, TG + (size_t)q * (LBM__TK_NGAP + 2),
+                    lbm__psm_mark_moved(g, TX[q], TY[q], TR[q], X, Y, R, TG + (size_t)q * LBM__TK_GAPLEN,
                                         sqrt(dx * dx + dy * dy) + fabs(R - TR[q]), y0, y1, bits, NULL);
                     continue;
                 }
@@ -2369,7 +2397,7 @@ LBM_FN int lbm_psm_update(lbm_grid *g, const lbm_disks *d, unsigned char *type, 
         TX[k] = X;
         TY[k] = Y;
         TR[k] = (double)d->r[k];
-        TC[k] = lbm__psm_clearance(g, X, Y, TR[k], TG + (size_t)k * (LBM__TK_NGAP + 2));
+        TC[k] = lbm__psm_clearance(g, X, Y, TR[k], TG + (size_t)k * LBM__TK_GAPLEN);
     }
     memcpy(tb, &want, sizeof want);
     return LBM_OK;
