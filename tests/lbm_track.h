@@ -8,7 +8,7 @@
    and up to 4.5, two larger than half the grid, some whole periods away from the grid,
    some centred on the sub-cell lattice with a radius that puts sub-cell centres exactly
    on their circle), in both psm_area modes: 300 calls (40 with OpenMP), each moving a
-   random subset of the disks by a random amount (1e-15 to 3 cells, a radius changed
+   random subset of the disks by a random amount (1e-15 to 3 cells, 1e-2 and 2e-2 among them: about the gaps of single sub-rows; a radius changed
    now and then, a disk sent a whole period away, a step and its exact undo or an undo
    within rounding, so that sub-centres lie on or next to a circle), and now
    and then cells turned solid or back to fluid in both copies between calls. After every call type, frac and owner of the updated copy must
@@ -103,13 +103,13 @@ static void tk_disks(lbm_real *X, lbm_real *Y, lbm_real *R, int nx, int ny, unsi
 /* one random move of a random subset */
 static void tk_move(lbm_real *X, lbm_real *Y, lbm_real *R, const lbm_real *X0, const lbm_real *Y0,
                     const lbm_real *R0, int nx, int ny, unsigned long *s) {
-    static const double scale[] = {1e-15, 1e-9, 1e-6, 3e-5, 3e-4, 3e-3, 0.05, 0.6, 3};
+    static const double scale[] = {1e-15, 1e-9, 1e-6, 3e-5, 3e-4, 3e-3, 0.01, 0.02, 0.05, 0.6, 3};
     double share = tk_rand(s);
     int q;
     for (q = 0; q < TK_N; ++q) {
         double u = tk_rand(s), a;
         if (u > share) continue;
-        a = scale[(int)(9 * tk_rand(s))];
+        a = scale[(int)(11 * tk_rand(s))];
         if (tk_rand(s) < 0.05) { /* back exactly where it began, or within rounding of it (sub-centres on a circle) */
             double e = tk_rand(s) < 0.5 ? 0 : ldexp(2 * tk_rand(s) - 1, -45);
             X[q] = (lbm_real)((double)X0[q] + e);
@@ -126,6 +126,47 @@ static void tk_move(lbm_real *X, lbm_real *Y, lbm_real *R, const lbm_real *X0, c
         if (Y[q] < -2 * ny || Y[q] > 3 * ny) Y[q] = Y0[q];
         if (!(R[q] >= 0) || R[q] > 1.5 * R0[q] + 1) R[q] = R0[q];
     }
+}
+
+/* lbm__psm_clearance's gaps against the distance from the circle to every sub-centre of
+   each group's sub-rows, by brute force (hypot): each group's gap at most the least such
+   distance (capped at 1/16), the sub-rows just outside the groups 1/16 or more away, the
+   clearance at most every gap, gap[3] the group of the least and gap[2] at most every
+   other group's. Returns the number of disks that fail. */
+static int tk_gaps(const lbm_grid *g, unsigned long *s) {
+    int t, bad = 0;
+    for (t = 0; t < 400; ++t) {
+        double X = 20 + 100 * tk_rand(s), Y = 8 + 13 * tk_rand(s), R = 0.2 + 4.3 * tk_rand(s), gap[LBM__TK_GAPLEN];
+        double tc, m, m0, w, worst = 1;
+        int k, ok = 1;
+        if (t % 5 == 0) { /* centres on the sub-cell lattice: sub-centres on the circle */
+            X = (2 * floor(8 * X) + 1) / 16;
+            Y = (2 * floor(8 * Y) + 1) / 16;
+        }
+        tc = lbm__psm_clearance(g, X, Y, R, gap);
+        m0 = gap[0];
+        w = gap[1];
+        if (!(w >= 1)) { ++bad; continue; }
+        for (k = 0; k < LBM__TK_NGAP; ++k) {
+            ok &= tc <= gap[4 + k] && gap[4 + (int)gap[3]] <= gap[4 + k];
+            if (k != (int)gap[3]) ok &= gap[2] <= gap[4 + k];
+        }
+        for (m = m0 - 3; m < m0 + LBM__TK_NGAP * w + 3; ++m) {
+            double py = (2 * m + 1) / 16 - Y, n, least = 1.0 / 16;
+            for (n = floor(8 * (X - R) - 2); n <= 8 * (X + R) + 2; ++n) {
+                double dd = fabs(hypot((2 * n + 1) / 16 - X, py) - R);
+                if (dd < least) least = dd;
+            }
+            k = (int)floor((m - m0) / w);
+            if (k >= 0 && k < LBM__TK_NGAP) ok &= gap[4 + k] <= least + 1e-13;
+            else if (fabs(py) > R + 0.0625) ok &= least >= 1.0 / 16;
+            else ok = 0; /* a sub-row of the disk outside the groups */
+            if (least < worst) worst = least;
+        }
+        ok &= tc <= worst + 1e-13;
+        bad += !ok;
+    }
+    return bad;
 }
 
 static void test_psm_update(void) {
@@ -258,6 +299,18 @@ static void test_psm_update(void) {
         tk_free(&a);
         tk_free(&b);
         free(blk);
+    }
+    {
+        tk_grid a;
+        unsigned long s = 4242u;
+        memset(&a, 0, sizeof a);
+        if (tk_make(&a, 141, 29, 0, LBM_PSM_AREA_SAMPLED)) {
+            int bad = tk_gaps(&a.g, &s);
+            CHECK(bad == 0, "the gaps of a disk's groups of sub-rows bound the distance to their sub-centres: %d of 400 "
+                            "disks wrong", bad);
+        } else
+            CHECK(0, "allocation");
+        tk_free(&a);
     }
     CHECK(lbm_psm_track_bytes(0, 5, 3) == 0 && lbm_psm_track_bytes(5, 5, -1) == 0 && lbm_psm_track_bytes(5, 5, 0) > 0,
           "lbm_psm_track_bytes refuses invalid counts");
