@@ -1843,11 +1843,10 @@ typedef struct lbm__track_head {
 #define LBM__TK_MAGIC 0x6c626d70UL
 enum { LBM__TK_HEAD = 0, LBM__TK_X = 1, LBM__TK_Y = 2, LBM__TK_R = 3, LBM__TK_CLEAR = 4, LBM__TK_GAP = 5,
        LBM__TK_MOVED = 6, LBM__TK_CELLS = 7, LBM__TK_BITS = 8, LBM__TK_ROWS = 9, LBM__TK_END = 10 };
-#ifndef LBM__TK_NGAPS
-#define LBM__TK_NGAPS 40
-#endif
-/* groups of sub-rows per disk (one sub-row each up to R ~ 2.4), doubles of its gaps */
-enum { LBM__TK_NGAP = LBM__TK_NGAPS, LBM__TK_GAPLEN = LBM__TK_NGAPS + 4 };
+/* groups of sub-rows per disk (one sub-row each up to R ~ 2.4), doubles of its gaps, and
+   the sub-rows a short move may compare with no sub-centre changing sides before the
+   disk's reference is moved to where it is (its clearance and gaps taken afresh there) */
+enum { LBM__TK_NGAP = 40, LBM__TK_GAPLEN = 44, LBM__TK_REBASE = 8 };
 /* byte offset of part k of the block (k = LBM__TK_END: its length); 0 for an invalid grid,
    a count < 0 or a length beyond size_t */
 LBM_FN size_t lbm__track_part(int nx, int ny, int n, int k) {
@@ -2302,9 +2301,10 @@ LBM_FN int lbm_psm_update(lbm_grid *g, const lbm_disks *d, unsigned char *type, 
                 int rows = 0;
                 if (!lbm__psm_mark_moved(g, TX[k], TY[k], TR[k], X, Y, R, TG + (size_t)k * LBM__TK_GAPLEN, dist, 0,
                                          0, NULL, &rows)) {
-#ifndef LBM__TK_REBASE
-#define LBM__TK_REBASE 8
-#endif
+                    /* no sub-centre changed sides: nothing to recompute, the fractions at its
+                       reference being those here to the bit; the reference kept (the next call
+                       compares from it again), or moved here (2: a new clearance and gaps)
+                       when the comparison took more than a few sub-rows */
                     if (rows > LBM__TK_REBASE) moved[k] = 2;
                     continue;
                 }
@@ -2388,7 +2388,8 @@ LBM_FN int lbm_psm_update(lbm_grid *g, const lbm_disks *d, unsigned char *type, 
         g->psm_frac = frac;
         g->psm_owner = owner;
     }
-    /* the moved disks' centres, radii and clearances, for the next call */
+    /* the centres, radii, clearances and gaps of the disks recomputed (moved 1) or with a
+       new reference (2), for the next call */
     LBM__OMP(omp parallel for schedule(static))
     for (k = 0; k < d->n; ++k) {
         double X, Y;
