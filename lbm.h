@@ -2100,6 +2100,19 @@ LBM_FN int lbm__psm_row_moved(const lbm_grid *g, double m, double oX, double oY,
     for (k = 0; k < nu; ++k) lbm__psm_mark_cells(g, j, floor((u[k] + 4) / 8), floor((u[k] + 4) / 8), y0, y1, bits);
     return nr + nu > 0;
 }
+/* lbm__psm_row_moved on sub-rows ma .. mb (counted in rows when not NULL; *any = 1 when one
+   has a cell to recompute); 1 when bits is NULL and one has (the rest not looked at). */
+LBM_FN int lbm__psm_rows_moved(const lbm_grid *g, double ma, double mb, double oX, double oY, double oR, double X,
+                               double Y, double R, double eps, int y0, int y1, uint64_t *bits, int *rows, int *any) {
+    for (; ma <= mb; ++ma) {
+        if (rows) ++*rows;
+        if (lbm__psm_row_moved(g, ma, oX, oY, oR, X, Y, R, eps, y0, y1, bits)) {
+            *any = 1;
+            if (!bits) return 1;
+        }
+    }
+    return 0;
+}
 /* Sets the bits (rows [y0, y1)) of the cells whose sampled fraction of the disk can differ
    between its place (oX, oY, oR) and (X, Y, R) (centres wrapped, each box narrower than a
    period; lbm__psm_row_moved on every sub-row either circle reaches, within 1/32); with
@@ -2120,48 +2133,29 @@ LBM_FN int lbm__psm_mark_moved(const lbm_grid *g, double oX, double oY, double o
                                const double *gap, double dist, int y0, int y1, uint64_t *bits, int *rows) {
     double ylo = (oY - oR < Y - R ? oY - oR : Y - R) - 0.03125, yhi = (oY + oR > Y + R ? oY + oR : Y + R) + 0.03125;
     double m, m1 = lbm__floor_near((16 * yhi - 1) / 2), sc = 4 + R + oR + fabs(X) + fabs(Y) + g->nx + g->ny;
-    double eps = 1e-12 * sc * sc, m0 = gap[0];
-    int any = 0, w = (int)gap[1], q, left;
+    double eps = 1e-12 * sc * sc, m0 = gap[0], past;
+    int any = 0, w = (int)gap[1], q;
     m = -lbm__floor_near(-((16 * ylo - 1) / 2)); /* ceil (|Y| < 1e9: lbm__psm_local) */
-    /* sub-row m is row m - m0 of gap's loop, in group q (left rows of it from m on); the
-       rows below m0 and groups past the last are compared in full (m - m0 is within a few
-       rows of the disk's height: an int) */
-    if (w >= 1 && dist < gap[2]) {
-        /* every group but gap[3] is clear: the sub-rows below the groups, gap[3]'s and those
-           past the groups compared */
-        double ga = m0 + gap[3] * w, gz = ga + w - 1, past = m0 + LBM__TK_NGAP * (double)w;
-        for (; m <= m1; ++m) {
-            if (m >= m0 && m < ga) m = ga; /* the groups before gap[3] skipped */
-            else if (m > gz && m < past) m = past; /* and those after it */
-            if (m > m1) break;
-            if (rows) ++*rows;
-            if (lbm__psm_row_moved(g, m, oX, oY, oR, X, Y, R, eps, y0, y1, bits)) {
-                if (!bits) return 1;
-                any = 1;
-            }
+    if (w < 1) return lbm__psm_rows_moved(g, m, m1, oX, oY, oR, X, Y, R, eps, y0, y1, bits, rows, &any) || any;
+    /* sub-row m is row m - m0 of gap's loop, in group (m - m0) / w; the sub-rows below
+       the groups and past them are compared in full */
+    past = m0 + LBM__TK_NGAP * (double)w;
+    if (lbm__psm_rows_moved(g, m, m1 < m0 - 1 ? m1 : m0 - 1, oX, oY, oR, X, Y, R, eps, y0, y1, bits, rows, &any))
+        return 1;
+    if (dist < gap[2]) { /* every group but gap[3] is clear: its sub-rows alone */
+        double ga = m0 + gap[3] * w, gz = ga + w - 1;
+        if (lbm__psm_rows_moved(g, m > ga ? m : ga, m1 < gz ? m1 : gz, oX, oY, oR, X, Y, R, eps, y0, y1, bits, rows,
+                                &any))
+            return 1;
+    } else
+        for (q = m > m0 ? (int)((m - m0) / w) : 0; q < LBM__TK_NGAP && m0 + q * (double)w <= m1; ++q) {
+            double ga = m0 + q * (double)w, gz = ga + w - 1;
+            if (dist < gap[4 + q]) continue; /* the group is clear */
+            if (lbm__psm_rows_moved(g, m > ga ? m : ga, m1 < gz ? m1 : gz, oX, oY, oR, X, Y, R, eps, y0, y1, bits,
+                                    rows, &any))
+                return 1;
         }
-        return any;
-    }
-    if (w < 1) { q = LBM__TK_NGAP; left = 1; }
-    else if (m < m0) { q = -1; left = (int)(m0 - m); }
-    else { q = (int)(m - m0) / w; left = w - (int)(m - m0) % w; }
-    for (; m <= m1; ++m) {
-        if (q >= 0 && q < LBM__TK_NGAP && dist < gap[4 + q]) {
-            /* the whole group is clear: skip to its end */
-            m += left - 1;
-            left = 0;
-        } else {
-            if (rows) ++*rows;
-            if (lbm__psm_row_moved(g, m, oX, oY, oR, X, Y, R, eps, y0, y1, bits)) {
-                if (!bits) return 1;
-                any = 1;
-            }
-        }
-        if (--left <= 0) {
-            ++q;
-            left = w < 1 ? 1 : w;
-        }
-    }
+    if (lbm__psm_rows_moved(g, m > past ? m : past, m1, oX, oY, oR, X, Y, R, eps, y0, y1, bits, rows, &any)) return 1;
     return any;
 }
 
