@@ -2139,7 +2139,7 @@ LBM_FN int lbm__psm_mark_moved(const lbm_grid *g, double oX, double oY, double o
     if (w < 1) return lbm__psm_rows_moved(g, m, m1, oX, oY, oR, X, Y, R, eps, y0, y1, bits, rows, &any) || any;
     /* sub-row m is row m - m0 of gap's loop, in group (m - m0) / w; the sub-rows below
        the groups and past them are compared in full */
-    past = m0 + LBM__TK_NGAP * (double)w;
+    past = m0 + (double)LBM__TK_NGAP * w;
     if (lbm__psm_rows_moved(g, m, m1 < m0 - 1 ? m1 : m0 - 1, oX, oY, oR, X, Y, R, eps, y0, y1, bits, rows, &any))
         return 1;
     if (dist < gap[2]) { /* every group but gap[3] is clear: its sub-rows alone */

@@ -151,7 +151,7 @@ static int tk_gaps(const lbm_grid *g, unsigned long *s) {
             ok &= tc <= gap[4 + k] && gap[4 + (int)gap[3]] <= gap[4 + k];
             if (k != (int)gap[3]) ok &= gap[2] <= gap[4 + k];
         }
-        for (m = m0 - 3; m < m0 + LBM__TK_NGAP * w + 3; ++m) {
+        for (m = m0 - 3; m < m0 + (double)LBM__TK_NGAP * w + 3; ++m) {
             double py = (2 * m + 1) / 16 - Y, n, least = 1.0 / 16;
             for (n = floor(8 * (X - R) - 2); n <= 8 * (X + R) + 2; ++n) {
                 double dd = fabs(hypot((2 * n + 1) / 16 - X, py) - R);
