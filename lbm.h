@@ -361,7 +361,7 @@
    move changed no sub-centre's side recomputes nothing and keeps the centre it is
    compared with (the sub-rows told clear by a gap per group of them, the others
    by their crossings). Its block (the caller's, lbm_psm_track_bytes(nx, ny, n))
-   keeps the disks' last centres and radii, 16 gaps per disk, the type of every
+   keeps the disks' last centres and radii, 40 gaps per disk, the type of every
    cell and a bit per cell (tests/lbm_track.h: random moves against lbm_psm_map,
    bit for bit). The collision of a partial cell is
        f_i <- f_i + (1 - B) [BGK/TRT collision with Guo's force] + B Omega_i^s,
@@ -1867,8 +1867,8 @@ LBM_FN size_t lbm__track_part(int nx, int ny, int n, int k) {
     return o;
 }
 
-/* Bytes of lbm_psm_update's block for an nx x ny grid and n_disks disks (about 177 per
-   disk and 1 per cell); 0 when nx, ny are invalid (lbm_cells), n_disks < 0, or the size
+/* Bytes of lbm_psm_update's block for an nx x ny grid and n_disks disks (about 385 per
+   disk, 1 per cell and 4 per row); 0 when nx, ny are invalid (lbm_cells), n_disks < 0, or the size
    would not fit in a size_t. */
 LBM_FN size_t lbm_psm_track_bytes(int nx, int ny, int n_disks) {
     return lbm__track_part(nx, ny, n_disks, LBM__TK_END);
@@ -2222,11 +2222,11 @@ LBM_FN int lbm__psm_touches(const lbm_grid *g, double X, double Y, double R, int
    than a cell (|dX| + |dY| + |dR|, sampled, its box narrower than a period) the cells
    recomputed for it are only those holding a sub-centre that changed sides of its circle
    or lies within rounding of it, and where there is none it keeps the centre and radius
-   it is compared with (its sub-rows are taken in 16 groups, each with the gap its disk
+   it is compared with (its sub-rows are taken in 40 groups, each with the gap its disk
    may move with no sub-centre of the group changing sides; the crossings of the old and
    new circles are compared only on the groups the move does not clear). track (the
    caller's, lbm_psm_track_bytes(nx, ny, d->n) bytes, aligned to a double) keeps what
-   that needs from call to call: the disks' centres, radii, clearances and gaps (22 doubles per
+   that needs from call to call: the disks' centres, radii, clearances and gaps (48 doubles per
    disk), a byte per cell. A block of zero bytes,
    or one last used with another grid size, periodicity, psm_area, disk count or other
    type / frac / owner arrays, makes the call a full lbm_psm_map (and fills the block).
