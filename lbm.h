@@ -357,10 +357,13 @@
    between its circle and the nearest sub-cell centre (capped at 1/16 of a
    cell), within which no count of sub-centres can change; a disk that went
    past it by less than a cell has recomputed only the cells holding a sub-centre
-   that changed sides of its circle (or lies within rounding of it). Its block (the
-   caller's, lbm_psm_track_bytes(nx, ny, n)) keeps the disks' last centres and
-   radii, the type of every cell and a bit per cell (tests/lbm_track.h: random
-   moves against lbm_psm_map, bit for bit). The collision of a partial cell is
+   that changed sides of its circle (or lies within rounding of it), and one whose
+   move changed no sub-centre's side recomputes nothing and keeps the centre it is
+   compared with (the sub-rows told clear by a gap per group of them, the others
+   by their crossings). Its block (the caller's, lbm_psm_track_bytes(nx, ny, n))
+   keeps the disks' last centres and radii, 40 gaps per disk, the type of every
+   cell and a bit per cell (tests/lbm_track.h: random moves against lbm_psm_map,
+   bit for bit). The collision of a partial cell is
        f_i <- f_i + (1 - B) [BGK/TRT collision with Guo's force] + B Omega_i^s,
        Omega_i^s = f_-i - f_-i^eq(rho, u) + f_i^eq(rho, u_s) - f_i,
        B = eps (tau - 1/2) / ((1 - eps) + (tau - 1/2))   (g.psm_weight = LBM_PSM_B_TAU,
@@ -1887,49 +1890,68 @@ LBM_FN int lbm_psm_map(lbm_grid *g, const lbm_disks *d, unsigned char *type, lbm
 /* lbm_psm_update's block, in this order (each part at a multiple of LBM__ALIGN): a header
    (what the block was last used with), per disk the centre (wrapped) and radius the disk's
    fractions were last computed with and how far it may move from there with every
-   fraction the same (double each), a byte per disk (moved), the type of each cell as the
-   last call left it, and a bit per cell (64-bit words, a row after another; the cells this
-   call recomputes, 0 between calls). */
+   fraction the same (double each), per disk its gaps (LBM__TK_GAPLEN doubles: the first
+   sub-row of its clearance, the sub-rows per group, the least gap but one and the group of
+   the least, then for each group of sub-rows how far the disk may move with no sub-centre
+   of those sub-rows changing sides; see lbm__psm_clearance), a byte per disk (moved), the type of each cell as the last call left
+   it, a bit per cell (64-bit words, a row after another; the cells this call
+   recomputes, 0 between calls), and an int per row (in each band of rows [y0, y1), how
+   many rows y0 .. y hold a bit; set by the call that uses them). */
 typedef struct lbm__track_head {
     unsigned long magic;
     int nx, ny, n, area, xp, yp;
     const void *type, *frac, *owner;
 } lbm__track_head;
 #define LBM__TK_MAGIC 0x6c626d70UL
-enum { LBM__TK_HEAD = 0, LBM__TK_X = 1, LBM__TK_Y = 2, LBM__TK_R = 3, LBM__TK_CLEAR = 4, LBM__TK_MOVED = 5,
-       LBM__TK_CELLS = 6, LBM__TK_BITS = 7, LBM__TK_END = 8 };
+enum { LBM__TK_HEAD = 0, LBM__TK_X = 1, LBM__TK_Y = 2, LBM__TK_R = 3, LBM__TK_CLEAR = 4, LBM__TK_GAP = 5,
+       LBM__TK_MOVED = 6, LBM__TK_CELLS = 7, LBM__TK_BITS = 8, LBM__TK_ROWS = 9, LBM__TK_END = 10 };
+/* groups of sub-rows per disk (one sub-row each up to R ~ 2.4), doubles of its gaps, and
+   the sub-rows a short move may compare with no sub-centre changing sides before the
+   disk's reference is moved to where it is (its clearance and gaps taken afresh there) */
+enum { LBM__TK_NGAP = 40, LBM__TK_GAPLEN = 44, LBM__TK_REBASE = 8 };
 /* byte offset of part k of the block (k = LBM__TK_END: its length); 0 for an invalid grid,
    a count < 0 or a length beyond size_t */
 LBM_FN size_t lbm__track_part(int nx, int ny, int n, int k) {
     size_t cells = lbm_cells(nx, ny), o = 0, len;
     int i;
-    if (cells == 0 || n < 0 || (size_t)n > ((size_t)-1) / 4 / sizeof(double)) return 0;
+    if (cells == 0 || n < 0 || (size_t)n > ((size_t)-1) / 64 / sizeof(double)) return 0;
     for (i = 0; i < k; ++i) {
         len = i == LBM__TK_HEAD    ? lbm__round_up(sizeof(lbm__track_head))
-              : i < LBM__TK_MOVED  ? lbm__round_up((size_t)n * sizeof(double))
+              : i < LBM__TK_GAP    ? lbm__round_up((size_t)n * sizeof(double))
+              : i == LBM__TK_GAP   ? lbm__round_up((size_t)n * LBM__TK_GAPLEN * sizeof(double))
               : i == LBM__TK_MOVED ? lbm__round_up((size_t)n)
               : i == LBM__TK_CELLS ? lbm__round_up(cells)
-                                   : lbm__round_up(((size_t)nx + 63) / 64 * 8 * (size_t)ny);
+              : i == LBM__TK_BITS  ? lbm__round_up(((size_t)nx + 63) / 64 * 8 * (size_t)ny)
+                                   : lbm__round_up((size_t)ny * sizeof(int));
         if (len > ((size_t)-1) - o) return 0;
         o += len;
     }
     return o;
 }
 
-/* Bytes of lbm_psm_update's block for an nx x ny grid and n_disks disks (about 33 per
-   disk and 1 per cell); 0 when nx, ny are invalid (lbm_cells), n_disks < 0, or the size
+/* Bytes of lbm_psm_update's block for an nx x ny grid and n_disks disks (about 385 per
+   disk, 1 per cell and 4 per row); 0 when nx, ny are invalid (lbm_cells), n_disks < 0, or the size
    would not fit in a size_t. */
 LBM_FN size_t lbm_psm_track_bytes(int nx, int ny, int n_disks) {
     return lbm__track_part(nx, ny, n_disks, LBM__TK_END);
 }
 
+/* floor(t) for |t| < 2^62 (a conversion, not a library call: the sub-row loops' tests),
+   +0 for -0 */
+LBM_FN double lbm__floor_near(double t) {
+    double f = (double)(long long)t; /* t truncated: exact, t being below 2^62 */
+    return f > t ? f - 1 : f;
+}
+
 /* 1 when the sampled map of disk (X, Y, R) (centre wrapped) follows its sub-centres one
-   by one: psm_area sampled, R <= 4096, and its box narrower than a period of each periodic
-   axis (so that every cell it reaches is one image) */
+   by one: psm_area sampled, R <= 4096, |X|, |Y| < 1e9 (sub-rows one apart in its loops),
+   and its box narrower than a period of each periodic axis (so that every cell it reaches
+   is one image) */
 LBM_FN int lbm__psm_local(const lbm_grid *g, double X, double Y, double R) {
-    if (g->psm_area != LBM_PSM_AREA_SAMPLED || !(R <= 4096)) return 0;
-    if (lbm__xperiodic(g) && !(ceil(X + R) - floor(X - R) + 3 <= g->nx)) return 0;
-    if (lbm__yperiodic(g) && !(ceil(Y + R) - floor(Y - R) + 3 <= g->ny)) return 0;
+    if (g->psm_area != LBM_PSM_AREA_SAMPLED || !(R <= 4096) || !(fabs(X) < 1e9 && fabs(Y) < 1e9)) return 0;
+    /* ceil(t) = -floor(-t); below 2^62 here */
+    if (lbm__xperiodic(g) && !(-lbm__floor_near(-(X + R)) - lbm__floor_near(X - R) + 3 <= g->nx)) return 0;
+    if (lbm__yperiodic(g) && !(-lbm__floor_near(-(Y + R)) - lbm__floor_near(Y - R) + 3 <= g->ny)) return 0;
     return 1;
 }
 
@@ -1943,16 +1965,30 @@ LBM_FN int lbm__psm_local(const lbm_grid *g, double X, double Y, double R) {
    circle's crossings (|px| = h), or beside px = 0 where the row misses the disk, and
    | |P| - R | >= |px^2 + py^2 - R^2| / (2 R + 1/16) wherever it is below 1/16. 0 (the
    fractions compared bit for bit instead) for the exact area, for a disk whose box wraps
-   a whole period of a periodic axis, and for R > 4096. */
-LBM_FN double lbm__psm_clearance(const lbm_grid *g, double X, double Y, double R) {
-    double lo, hi, m, best, den = 2 * R + 0.0625;
+   a whole period of a periodic axis, for R > 4096 and for |X| or |Y| >= 1e9.
+   gap (LBM__TK_GAPLEN doubles): gap[0] = the first sub-row m0 of the loop (the sub-row
+   at height (2 m + 1)/16), gap[1] = w, the sub-rows per group, gap[4 + k] the same bound
+   taken over the sub-rows m0 + k w .. m0 + (k + 1) w - 1 only (each at least the whole
+   disk's; 0 where the whole disk's is), gap[3] the first group k with the least gap[4 + k]
+   and gap[2] the least gap[4 + k] of the other groups: a move shorter than gap[4 + k]
+   changes the side of no sub-centre on those sub-rows (each sub-row's bound is the
+   argument above applied to that sub-row's sub-centres, with the same margin). */
+LBM_FN double lbm__psm_clearance(const lbm_grid *g, double X, double Y, double R, double *gap) {
+    double lo, hi, m, w, best, den = 2 * R + 0.0625, gb[LBM__TK_NGAP], margin;
+    int k, grp, left;
+    for (k = 0; k < LBM__TK_GAPLEN; ++k) gap[k] = 0;
     if (!lbm__psm_local(g, X, Y, R)) return 0;
     lo = ceil((16 * (Y - R - 0.0625) - 1) / 2);
     hi = floor((16 * (Y + R + 0.0625) - 1) / 2);
+    w = ceil((hi - lo + 1) / (double)LBM__TK_NGAP); /* rows below 2^18: the right integer */
+    if (w < 1) w = 1;
     best = den / 16;
+    for (k = 0; k < LBM__TK_NGAP; ++k) gb[k] = best;
+    grp = 0;
+    left = (int)w;
     for (m = lo; m <= hi; ++m) {
-        double py = (2 * m + 1) / 16 - Y, h2 = R * R - py * py, xc[2];
-        int k, nc = 1;
+        double py = (2 * m + 1) / 16 - Y, h2 = R * R - py * py, xc[2], rb = gb[grp];
+        int nc = 1;
         xc[0] = X;
         if (h2 > 0) {
             double h = sqrt(h2);
@@ -1961,13 +1997,31 @@ LBM_FN double lbm__psm_clearance(const lbm_grid *g, double X, double Y, double R
             nc = 2;
         }
         for (k = 0; k < nc; ++k) {
-            double x1 = (2 * floor((16 * xc[k] - 1) / 2) + 1) / 16, p1 = x1 - X, p2 = p1 + 0.125;
+            double x1 = (2 * lbm__floor_near((16 * xc[k] - 1) / 2) + 1) / 16, p1 = x1 - X, p2 = p1 + 0.125;
             double f1 = fabs(p1 * p1 + py * py - R * R), f2 = fabs(p2 * p2 + py * py - R * R);
-            if (f1 < best) best = f1;
-            if (f2 < best) best = f2;
+            if (f1 < rb) rb = f1;
+            if (f2 < rb) rb = f2;
+        }
+        gb[grp] = rb;
+        if (rb < best) best = rb;
+        if (--left == 0 && grp < LBM__TK_NGAP - 1) {
+            ++grp;
+            left = (int)w;
         }
     }
-    return best / den - 1e-11 * (4 + R + fabs(X) + fabs(Y) + g->nx + g->ny);
+    margin = 1e-11 * (4 + R + fabs(X) + fabs(Y) + g->nx + g->ny);
+    grp = 0;
+    gap[0] = lo;
+    gap[1] = w;
+    for (k = 0; k < LBM__TK_NGAP; ++k) {
+        gap[4 + k] = gb[k] / den - margin;
+        if (gap[4 + k] < gap[4 + grp]) grp = k; /* grp: the group of the least gap */
+    }
+    gap[3] = grp;
+    gap[2] = 1; /* above every gap (each at most 1/16) */
+    for (k = 0; k < LBM__TK_NGAP; ++k)
+        if (k != grp && gap[4 + k] < gap[2]) gap[2] = gap[4 + k];
+    return best / den - margin;
 }
 
 /* Sets the bits of the cells of rows [y0, y1) that disk (X, Y, R) (centre wrapped) can
@@ -2046,69 +2100,139 @@ LBM_FN void lbm__psm_span(double s, double X, double Y, double R, double eps, do
         if (fabs(px * px + py * py - R * R) <= eps) u[(*nu)++] = c[k];
     }
 }
-/* Sets the bits of the cells whose sampled fraction of the disk can differ between its
-   place (oX, oY, oR) and (X, Y, R) (centres wrapped, each box narrower than a period):
-   the cells holding a sub-centre that changed sides of the circle, or one the arithmetic
-   may place on either side (within eps, far above the rounding of lbm__disk_rows and
-   lbm__disk_fraction_rows, of the circle, at either place). Every other cell keeps its
-   count of sub-centres inside, so its fraction (count / 64; the exact 0 and 1 tests decide
-   only cells whose sub-centres lie 1/16 or more off the circle) keeps its bits. */
-LBM_FN void lbm__psm_mark_moved(const lbm_grid *g, double oX, double oY, double oR, double X, double Y, double R,
-                                int y0, int y1, uint64_t *bits) {
-    double ylo = (oY - oR < Y - R ? oY - oR : Y - R) - 0.03125, yhi = (oY + oR > Y + R ? oY + oR : Y + R) + 0.03125;
-    double m, m1 = floor((16 * yhi - 1) / 2), sc = 4 + R + oR + fabs(X) + fabs(Y) + g->nx + g->ny;
-    double eps = 1e-12 * sc * sc;
-    for (m = ceil((16 * ylo - 1) / 2); m <= m1; ++m) {
-        double s = (2 * m + 1) / 16, j = floor((m + 4) / 8), A[2], B[2], u[8], lo[2], hi[2];
-        double pa = s - oY, pb = s - Y, ha = oR * oR - pa * pa, hb = R * R - pb * pb;
-        int nu, nv, k, nr = 0;
-        if (ha > 0 && hb > 0) {
-            /* both circles cross the sub-row: a sub-centre changes sides only between the
-               left crossings or between the right ones; within del = eps / h of a crossing
-               |px^2 + py^2 - R^2| may be <= eps (the arithmetic's side unsure): widened by it */
-            double da, db, del, e0, e1, n0, n1;
-            ha = sqrt(ha);
-            hb = sqrt(hb);
-            da = eps / ha;
-            db = eps / hb;
-            del = da > db ? da : db;
-            if (del < 0.0625) {
-                for (k = 0; k < 2; ++k) {
-                    double xa = k ? oX + ha : oX - ha, xb = k ? X + hb : X - hb;
-                    e0 = (xa < xb ? xa : xb) - del;
-                    e1 = (xa < xb ? xb : xa) + del;
-                    n0 = ceil((16 * e0 - 1) / 2); /* the sub-centres (2n + 1)/16 in [e0, e1] */
+/* The cells of sub-row m (at height (2m + 1)/16) whose sampled fraction of the disk can
+   differ between its place (oX, oY, oR) and (X, Y, R) (centres wrapped, each box narrower
+   than a period): those holding a sub-centre of the sub-row that changed sides of the
+   circle, or one the arithmetic may place on either side (within eps, far above the
+   rounding of lbm__disk_rows and lbm__disk_fraction_rows, of the circle, at either place).
+   Their bits set in rows [y0, y1) of bits; with bits NULL nothing is set. 1 when there is
+   such a cell (found before clipping to the grid and to the rows), 0 when there is none. */
+LBM_FN int lbm__psm_row_moved(const lbm_grid *g, double m, double oX, double oY, double oR, double X, double Y,
+                              double R, double eps, int y0, int y1, uint64_t *bits) {
+    double s = (2 * m + 1) / 16, j, A[2], B[2], u[8], lo[2], hi[2];
+    double pa = s - oY, pb = s - Y, ha = oR * oR - pa * pa, hb = R * R - pb * pb;
+    int nu, nv, k, nr = 0, any = 0;
+    if (ha > 0 && hb > 0) {
+        /* both circles cross the sub-row: a sub-centre changes sides only between the
+           left crossings or between the right ones; within del = eps / h of a crossing
+           |px^2 + py^2 - R^2| may be <= eps (the arithmetic's side unsure): widened by it */
+        double del, e0, e1, n0, n1, t0;
+        ha = sqrt(ha);
+        hb = sqrt(hb);
+        del = eps / (ha < hb ? ha : hb); /* max(eps / ha, eps / hb): the division is monotonic */
+        if (del < 0.0625) {
+            for (k = 0; k < 2; ++k) {
+                double xa = k ? oX + ha : oX - ha, xb = k ? X + hb : X - hb;
+                e0 = (xa < xb ? xa : xb) - del;
+                e1 = (xa < xb ? xb : xa) + del;
+                /* the sub-centres (2n + 1)/16 in [e0, e1]: n0 = ceil(t0) .. n1 = floor(t1), not
+                   empty when n1 >= t0 (n1 an integer) */
+                t0 = (16 * e0 - 1) / 2;
+                n1 = lbm__floor_near((16 * e1 - 1) / 2);
+                if (n1 >= t0) {
+                    if (!bits) return 1;
+                    n0 = ceil(t0);
                     n1 = floor((16 * e1 - 1) / 2);
-                    if (n0 <= n1) lbm__psm_mark_cells(g, j, floor((n0 + 4) / 8), floor((n1 + 4) / 8), y0, y1, bits);
+                    j = floor((m + 4) / 8);
+                    lbm__psm_mark_cells(g, j, floor((n0 + 4) / 8), floor((n1 + 4) / 8), y0, y1, bits);
+                    any = 1;
                 }
-                continue;
             }
+            return any;
         }
-        /* a circle misses the sub-row or just touches it: the spans compared */
-        lbm__psm_span(s, oX, oY, oR, eps, A, u, &nu);
-        lbm__psm_span(s, X, Y, R, eps, B, u + nu, &nv);
-        nu += nv;
-        /* the sub-centres inside at one place and not the other: 0, 1 or 2 ranges of n */
-        if (A[0] > A[1] || B[0] > B[1]) {
-            if (A[0] <= A[1]) { lo[nr] = A[0]; hi[nr++] = A[1]; }
-            if (B[0] <= B[1]) { lo[nr] = B[0]; hi[nr++] = B[1]; }
-        } else if (A[0] > B[1] || B[0] > A[1]) { /* disjoint spans */
-            lo[nr] = A[0]; hi[nr++] = A[1];
-            lo[nr] = B[0]; hi[nr++] = B[1];
-        } else {
-            if (A[0] != B[0]) { lo[nr] = A[0] < B[0] ? A[0] : B[0]; hi[nr++] = (A[0] < B[0] ? B[0] : A[0]) - 1; }
-            if (A[1] != B[1]) { lo[nr] = (A[1] < B[1] ? A[1] : B[1]) + 1; hi[nr++] = A[1] < B[1] ? B[1] : A[1]; }
-        }
-        for (k = 0; k < nr; ++k) lbm__psm_mark_cells(g, j, floor((lo[k] + 4) / 8), floor((hi[k] + 4) / 8), y0, y1, bits);
-        for (k = 0; k < nu; ++k) lbm__psm_mark_cells(g, j, floor((u[k] + 4) / 8), floor((u[k] + 4) / 8), y0, y1, bits);
     }
+    /* a circle misses the sub-row or just touches it: the spans compared */
+    lbm__psm_span(s, oX, oY, oR, eps, A, u, &nu);
+    lbm__psm_span(s, X, Y, R, eps, B, u + nu, &nv);
+    nu += nv;
+    /* the sub-centres inside at one place and not the other: 0, 1 or 2 ranges of n */
+    if (A[0] > A[1] || B[0] > B[1]) {
+        if (A[0] <= A[1]) { lo[nr] = A[0]; hi[nr++] = A[1]; }
+        if (B[0] <= B[1]) { lo[nr] = B[0]; hi[nr++] = B[1]; }
+    } else if (A[0] > B[1] || B[0] > A[1]) { /* disjoint spans */
+        lo[nr] = A[0]; hi[nr++] = A[1];
+        lo[nr] = B[0]; hi[nr++] = B[1];
+    } else {
+        if (A[0] != B[0]) { lo[nr] = A[0] < B[0] ? A[0] : B[0]; hi[nr++] = (A[0] < B[0] ? B[0] : A[0]) - 1; }
+        if (A[1] != B[1]) { lo[nr] = (A[1] < B[1] ? A[1] : B[1]) + 1; hi[nr++] = A[1] < B[1] ? B[1] : A[1]; }
+    }
+    if (!bits) return nr + nu > 0;
+    j = floor((m + 4) / 8);
+    for (k = 0; k < nr; ++k) lbm__psm_mark_cells(g, j, floor((lo[k] + 4) / 8), floor((hi[k] + 4) / 8), y0, y1, bits);
+    for (k = 0; k < nu; ++k) lbm__psm_mark_cells(g, j, floor((u[k] + 4) / 8), floor((u[k] + 4) / 8), y0, y1, bits);
+    return nr + nu > 0;
+}
+/* lbm__psm_row_moved on sub-rows ma .. mb (counted in rows when not NULL; *any = 1 when one
+   has a cell to recompute); 1 when bits is NULL and one has (the rest not looked at). */
+LBM_FN int lbm__psm_rows_moved(const lbm_grid *g, double ma, double mb, double oX, double oY, double oR, double X,
+                               double Y, double R, double eps, int y0, int y1, uint64_t *bits, int *rows, int *any) {
+    for (; ma <= mb; ++ma) {
+        if (rows) ++*rows;
+        if (lbm__psm_row_moved(g, ma, oX, oY, oR, X, Y, R, eps, y0, y1, bits)) {
+            *any = 1;
+            if (!bits) return 1;
+        }
+    }
+    return 0;
+}
+/* Sets the bits (rows [y0, y1)) of the cells whose sampled fraction of the disk can differ
+   between its place (oX, oY, oR) and (X, Y, R) (centres wrapped, each box narrower than a
+   period; lbm__psm_row_moved on every sub-row either circle reaches, within 1/32); with
+   bits NULL sets nothing and stops at the first such cell. 1 when there is one, 0 when
+   every cell keeps its count of sub-centres inside, so its fraction (count / 64; the exact
+   0 and 1 tests decide only cells whose sub-centres lie 1/16 or more off the circle) keeps
+   its bits. gap (lbm__psm_clearance's at (oX, oY, oR)) and dist (|(X - oX, Y - oY)| +
+   |R - oR|, as computed by the caller) skip the sub-rows of each group with dist <
+   gap[4 + k] (of every group but gap[3] when dist < gap[2]): there no sub-centre changed
+   sides, by the clearance's bound on the distance from the circle at (oX, oY, oR) to the
+   sub-centres of those sub-rows; that bound is
+   lbm__psm_clearance's own (the same per sub-row test, margin and cap, taken over fewer
+   sub-rows), and its margin (1e-11 (4 + R + |X| + |Y| + nx + ny), above 1e-12 of the
+   arithmetic's scale) covers the rounding of dist (a few ulps of a number below 1/16).
+   Sub-rows outside the groups (the new circle's, beyond the old one's loop) are compared
+   in full. */
+LBM_FN int lbm__psm_mark_moved(const lbm_grid *g, double oX, double oY, double oR, double X, double Y, double R,
+                               const double *gap, double dist, int y0, int y1, uint64_t *bits, int *rows) {
+    double ylo = (oY - oR < Y - R ? oY - oR : Y - R) - 0.03125, yhi = (oY + oR > Y + R ? oY + oR : Y + R) + 0.03125;
+    double m, m1 = lbm__floor_near((16 * yhi - 1) / 2), sc = 4 + R + oR + fabs(X) + fabs(Y) + g->nx + g->ny;
+    double eps = 1e-12 * sc * sc, m0 = gap[0], past;
+    int any = 0, w = (int)gap[1], q;
+    m = -lbm__floor_near(-((16 * ylo - 1) / 2)); /* ceil (|Y| < 1e9: lbm__psm_local) */
+    if (w < 1) return lbm__psm_rows_moved(g, m, m1, oX, oY, oR, X, Y, R, eps, y0, y1, bits, rows, &any) || any;
+    /* sub-row m is row m - m0 of gap's loop, in group (m - m0) / w; the sub-rows below
+       the groups and past them are compared in full */
+    past = m0 + (double)LBM__TK_NGAP * w;
+    if (lbm__psm_rows_moved(g, m, m1 < m0 - 1 ? m1 : m0 - 1, oX, oY, oR, X, Y, R, eps, y0, y1, bits, rows, &any))
+        return 1;
+    if (dist < gap[2]) { /* every group but gap[3] is clear: its sub-rows alone */
+        double ga = m0 + gap[3] * w, gz = ga + w - 1;
+        if (lbm__psm_rows_moved(g, m > ga ? m : ga, m1 < gz ? m1 : gz, oX, oY, oR, X, Y, R, eps, y0, y1, bits, rows,
+                                &any))
+            return 1;
+    } else
+        for (q = m > m0 ? (int)((m - m0) / w) : 0; q < LBM__TK_NGAP && m0 + q * (double)w <= m1; ++q) {
+            double ga = m0 + q * (double)w, gz = ga + w - 1;
+            if (dist < gap[4 + q]) continue; /* the group is clear */
+            if (lbm__psm_rows_moved(g, m > ga ? m : ga, m1 < gz ? m1 : gz, oX, oY, oR, X, Y, R, eps, y0, y1, bits,
+                                    rows, &any))
+                return 1;
+        }
+    if (lbm__psm_rows_moved(g, m > past ? m : past, m1, oX, oY, oR, X, Y, R, eps, y0, y1, bits, rows, &any)) return 1;
+    return any;
 }
 
 /* 0 when no cell of rows [y0, y1) that disk (X, Y, R) (centre wrapped) can reach has its
    bit set: a box of whole cells around the disk, a cell wider than the cells lbm__psm_disk
    visits on each side, taken without floor (1 for a disk too far out or too large for it). */
+LBM_FN int lbm__psm_rows_any(const int *rows, int a, int b, int y0, int y1) {
+    if (a < y0) a = y0;
+    if (b > y1 - 1) b = y1 - 1;
+    return a <= b && rows[b] - (a > y0 ? rows[a - 1] : 0) > 0;
+}
+/* rows (lbm_psm_update's block: the count of rows holding a bit, per band) first tells
+   whether any row of the disk's box holds one */
 LBM_FN int lbm__psm_touches(const lbm_grid *g, double X, double Y, double R, int y0, int y1, const uint64_t *bits,
-                            size_t words) {
+                            size_t words, const int *rows) {
     int i0, i1, j0, j1, j, yj, nr = 1, lo[2] = {0, 0}, hi[2] = {0, 0};
     if (!(R < 1e6 && fabs(X) < 1e8 && fabs(Y) < 1e8)) return 1;
     i0 = (int)(X - R - 0.5) - 1; /* truncation: at most floor + 1 below, at least ceil above */
@@ -2138,6 +2262,10 @@ LBM_FN int lbm__psm_touches(const lbm_grid *g, double X, double Y, double R, int
         if (j1 > g->ny - 1) j1 = g->ny - 1;
     }
     yj = ((j0 % g->ny) + g->ny) % g->ny;
+    if (yj + (j1 - j0) < g->ny ? !lbm__psm_rows_any(rows, yj, yj + (j1 - j0), y0, y1)
+                               : !lbm__psm_rows_any(rows, yj, g->ny - 1, y0, y1) &&
+                                     !lbm__psm_rows_any(rows, 0, yj + (j1 - j0) - g->ny, y0, y1))
+        return 0;
     for (j = j0; j <= j1; ++j, yj = yj + 1 == g->ny ? 0 : yj + 1) {
         const uint64_t *row = bits + words * (size_t)yj;
         if (yj < y0 || yj >= y1) continue;
@@ -2155,9 +2283,13 @@ LBM_FN int lbm__psm_touches(const lbm_grid *g, double X, double Y, double R, int
    last recomputation; LBM_PSM_AREA_EXACT: any change of its bits); after a move shorter
    than a cell (|dX| + |dY| + |dR|, sampled, its box narrower than a period) the cells
    recomputed for it are only those holding a sub-centre that changed sides of its circle
-   or lies within rounding of it. track (the caller's,
-   lbm_psm_track_bytes(nx, ny, d->n) bytes, aligned to a double) keeps what that needs
-   from call to call: the disks' centres and radii, a byte per cell. A block of zero bytes,
+   or lies within rounding of it, and where there is none it keeps the centre and radius
+   it is compared with (its sub-rows are taken in 40 groups, each with the gap its disk
+   may move with no sub-centre of the group changing sides; the crossings of the old and
+   new circles are compared only on the groups the move does not clear). track (the
+   caller's, lbm_psm_track_bytes(nx, ny, d->n) bytes, aligned to a double) keeps what
+   that needs from call to call: the disks' centres, radii, clearances and gaps (48 doubles per
+   disk), a byte per cell. A block of zero bytes,
    or one last used with another grid size, periodicity, psm_area, disk count or other
    type / frac / owner arrays, makes the call a full lbm_psm_map (and fills the block).
    Between calls the host may change type (cells turned solid or back) but nothing else
@@ -2170,8 +2302,9 @@ LBM_FN int lbm_psm_update(lbm_grid *g, const lbm_disks *d, unsigned char *type, 
                           void *track, size_t track_bytes) {
     lbm__track_head h, want;
     unsigned char *tb = (unsigned char *)track, *moved, *cellb;
-    double *TX, *TY, *TR, *TC;
+    double *TX, *TY, *TR, *TC, *TG;
     uint64_t *bits;
+    int *rowc;
     size_t need, nc, words;
     int st = lbm__psm_args(g, d, type, frac, owner), b, nb, k;
     if (st) return st;
@@ -2182,9 +2315,11 @@ LBM_FN int lbm_psm_update(lbm_grid *g, const lbm_disks *d, unsigned char *type, 
     TY = (double *)(void *)(tb + lbm__track_part(g->nx, g->ny, d->n, LBM__TK_Y));
     TR = (double *)(void *)(tb + lbm__track_part(g->nx, g->ny, d->n, LBM__TK_R));
     TC = (double *)(void *)(tb + lbm__track_part(g->nx, g->ny, d->n, LBM__TK_CLEAR));
+    TG = (double *)(void *)(tb + lbm__track_part(g->nx, g->ny, d->n, LBM__TK_GAP));
     moved = tb + lbm__track_part(g->nx, g->ny, d->n, LBM__TK_MOVED);
     cellb = tb + lbm__track_part(g->nx, g->ny, d->n, LBM__TK_CELLS);
     bits = (uint64_t *)(void *)(tb + lbm__track_part(g->nx, g->ny, d->n, LBM__TK_BITS));
+    rowc = (int *)(void *)(tb + lbm__track_part(g->nx, g->ny, d->n, LBM__TK_ROWS));
     nc = lbm_cells(g->nx, g->ny);
     words = ((size_t)g->nx + 63) / 64;
     memset(&want, 0, sizeof want);
@@ -2205,17 +2340,31 @@ LBM_FN int lbm_psm_update(lbm_grid *g, const lbm_disks *d, unsigned char *type, 
         memcpy(cellb, type, nc);
         memset(bits, 0, words * 8 * (size_t)g->ny);
     } else {
-        /* the disks that moved beyond their clearance (or at all, where it is 0) */
+        /* the disks that moved beyond their clearance (or at all, where it is 0) and, after a
+           short move, changed the side of a sub-centre; the others keep their reference */
         LBM__OMP(omp parallel for schedule(static))
         for (k = 0; k < d->n; ++k) {
-            double X, Y, R = (double)d->r[k], dx, dy;
+            double X, Y, R = (double)d->r[k], dx, dy, dist;
             lbm__psm_centre(g, d, k, &X, &Y);
             moved[k] = 0;
             if (!memcmp(&X, &TX[k], sizeof X) && !memcmp(&Y, &TY[k], sizeof Y) && !memcmp(&R, &TR[k], sizeof R))
                 continue;
             dx = X - TX[k];
             dy = Y - TY[k];
-            if (TC[k] > 0 && sqrt(dx * dx + dy * dy) + fabs(R - TR[k]) < TC[k]) continue;
+            dist = sqrt(dx * dx + dy * dy) + fabs(R - TR[k]);
+            if (TC[k] > 0 && dist < TC[k]) continue;
+            if (TC[k] > 0 && fabs(dx) + fabs(dy) + fabs(R - TR[k]) <= 1 && lbm__psm_local(g, X, Y, R)) {
+                int rows = 0;
+                if (!lbm__psm_mark_moved(g, TX[k], TY[k], TR[k], X, Y, R, TG + (size_t)k * LBM__TK_GAPLEN, dist, 0,
+                                         0, NULL, &rows)) {
+                    /* no sub-centre changed sides: nothing to recompute, the fractions at its
+                       reference being those here to the bit; the reference kept (the next call
+                       compares from it again), or moved here (2: a new clearance and gaps)
+                       when the comparison took more than a few sub-rows */
+                    if (rows > LBM__TK_REBASE) moved[k] = 2;
+                    continue;
+                }
+            }
             moved[k] = 1;
         }
         nb = lbm__psm_bands(g);
@@ -2246,19 +2395,23 @@ LBM_FN int lbm_psm_update(lbm_grid *g, const lbm_disks *d, unsigned char *type, 
             /* the cells a moved disk reached where it was and reaches where it is (after a
                short move, only those where a sub-centre changed sides of its circle) */
             for (q = 0; q < d->n; ++q) {
-                double X, Y, R = (double)d->r[q];
-                if (!moved[q]) continue;
+                double X, Y, R = (double)d->r[q], dx, dy;
+                if (moved[q] != 1) continue;
                 lbm__psm_centre(g, d, q, &X, &Y);
-                if (TC[q] > 0 && fabs(X - TX[q]) + fabs(Y - TY[q]) + fabs(R - TR[q]) <= 1 && lbm__psm_local(g, X, Y, R)) {
+                dx = X - TX[q];
+                dy = Y - TY[q];
+                if (TC[q] > 0 && fabs(dx) + fabs(dy) + fabs(R - TR[q]) <= 1 && lbm__psm_local(g, X, Y, R)) {
                     /* a short move: only the cells where a sub-centre changed sides */
-                    lbm__psm_mark_moved(g, TX[q], TY[q], TR[q], X, Y, R, y0, y1, bits);
+                    lbm__psm_mark_moved(g, TX[q], TY[q], TR[q], X, Y, R, TG + (size_t)q * LBM__TK_GAPLEN,
+                                        sqrt(dx * dx + dy * dy) + fabs(R - TR[q]), y0, y1, bits, NULL);
                     continue;
                 }
                 lbm__psm_mark(g, TX[q], TY[q], TR[q], y0, y1, bits);
                 lbm__psm_mark(g, X, Y, R, y0, y1, bits);
             }
             /* those cells cleared and mapped again from every disk, in the disks' order */
-            for (y = y0; y < y1; ++y)
+            for (y = y0; y < y1; ++y) {
+                int row = 0;
                 for (w = 0; w < words; ++w) {
                     uint64_t m = bits[words * (size_t)y + w];
                     for (x = (int)(64 * w); m; m >>= 1, ++x) {
@@ -2267,13 +2420,15 @@ LBM_FN int lbm_psm_update(lbm_grid *g, const lbm_disks *d, unsigned char *type, 
                         if (type[cc] == LBM_PARTIAL) type[cc] = LBM_FLUID;
                         frac[cc] = 0;
                         owner[cc] = -1;
-                        any = 1;
+                        any = row = 1;
                     }
                 }
+                rowc[y] = (y > y0 ? rowc[y - 1] : 0) + row; /* the rows y0 .. y holding a bit */
+            }
             for (q = 0; any && q < d->n; ++q) {
                 double X, Y, R = (double)d->r[q];
                 lbm__psm_centre(g, d, q, &X, &Y);
-                if (lbm__psm_touches(g, X, Y, R, y0, y1, bits, words))
+                if (lbm__psm_touches(g, X, Y, R, y0, y1, bits, words, rowc))
                     lbm__psm_disk(g, q, X, Y, R, y0, y1, type, frac, owner, bits);
             }
             /* the types as this call leaves them, the bits cleared for the next call */
@@ -2289,7 +2444,8 @@ LBM_FN int lbm_psm_update(lbm_grid *g, const lbm_disks *d, unsigned char *type, 
         g->psm_frac = frac;
         g->psm_owner = owner;
     }
-    /* the moved disks' centres, radii and clearances, for the next call */
+    /* the centres, radii, clearances and gaps of the disks recomputed (moved 1) or with a
+       new reference (2), for the next call */
     LBM__OMP(omp parallel for schedule(static))
     for (k = 0; k < d->n; ++k) {
         double X, Y;
@@ -2298,7 +2454,7 @@ LBM_FN int lbm_psm_update(lbm_grid *g, const lbm_disks *d, unsigned char *type, 
         TX[k] = X;
         TY[k] = Y;
         TR[k] = (double)d->r[k];
-        TC[k] = lbm__psm_clearance(g, X, Y, TR[k]);
+        TC[k] = lbm__psm_clearance(g, X, Y, TR[k], TG + (size_t)k * LBM__TK_GAPLEN);
     }
     memcpy(tb, &want, sizeof want);
     return LBM_OK;
