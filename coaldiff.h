@@ -261,7 +261,9 @@
    the links' offsets allow it. Each particle sums its own row in the order
    and grouping of the link list, so the rows give the link list's bits;
    a step whose views no longer match the rows (other arrays or counts)
-   reads the link list. cd_advance takes its Euler sub-steps up to
+   reads the link list. The rows also hold each particle's 1 / measure: new
+   values in the same measure array take effect at the next cd_prepare, as
+   the stability limit does. cd_advance takes its Euler sub-steps up to
    CD_EULER_DEPTH at a time in one pass (a wavefront over the particle order:
    while sub-step 1 updates a chunk of particles, sub-step s updates the
    chunk (s - 1) band particles behind it, reading sub-step s - 1's values

@@ -265,6 +265,7 @@ typedef struct cdz {
     void *raw;
     cd_system s;
     cd_exposure e;
+    int measures_changed;       /* m[] since the last cd_prepare: the link rows keep 1/measure from it */
 } cdz;
 
 static void cdz_work(cdz *z, fz_in *in) {
@@ -464,6 +465,7 @@ static void cdz_run(fz_in *in) {
             fz_note("cd_prepare -> %d, dt_max %.17g", st, z.s.dt_max);
             if (st == CD_OK) {
                 FZ_ASSERT(z.s.dt_max > 0); /* and not NaN */
+                z.measures_changed = 0;
                 fz_drop(&sn);
             } else
                 FZ_SAME(&sn, "cd_prepare", st);
@@ -483,7 +485,9 @@ static void cdz_run(fz_in *in) {
             int adv = op == 4, mi = fz_pick(in, 5);
             cd_method m = mi < 4 ? (cd_method)mi : (cd_method)(fz_chance(in, 128) ? 4 : -1);
             double dt = cdz_dt(in, z.s.dt_max), total0 = 0, scale0 = 0, dtm = z.s.dt_max;
-            int had = cdz_total(&z, &total0, &scale0), finite0 = cdz_state_finite(&z);
+            /* the budget holds for the measures cd_prepare saw (the header's
+               THE LINK KERNEL: measures changed since need cd_prepare) */
+            int had = !z.measures_changed && cdz_total(&z, &total0, &scale0), finite0 = cdz_state_finite(&z);
             if (had) scale0 += cdz_flow_scale(&z, dt);
             cdz_keep(&sn, &z, 1);
             z.s.last_iterations = -1;
@@ -527,7 +531,7 @@ static void cdz_run(fz_in *in) {
             fz_note("cd host change %d at %d/%d: %.17g", what, i2, k2, v);
             switch (what) {
             case 0: if (z.n) z.c[i2] = CDR(v); break;
-            case 1: if (z.n) z.m[i2] = CDR(v); break;
+            case 1: if (z.n) z.m[i2] = CDR(v); z.measures_changed = 1; break;
             case 2: if (z.n) z.role[i2] = (unsigned char)fz_u8(in); break;
             case 3: if (z.n) z.kenv[i2] = CDR(v); break;
             case 4: if (z.n) z.cenv[i2] = CDR(v); break;

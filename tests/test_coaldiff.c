@@ -1066,6 +1066,47 @@ static size_t rows_copy_used(const cd_system *s) {
    own copy, 2 links reals); every other link with i and j swapped (mixed
    sides in the runs). The budgets agree too, and stay within round-off of
    the initial content. */
+/* The link rows keep 1 / measure from cd_prepare: a new value in the same
+   measure array takes effect at the next cd_prepare (THE LINK KERNEL). Before
+   it, a step equals, bit for bit, the step of a twin whose measure did not
+   change; after it, the step keeps the budget sum m c with the new measures. */
+typedef struct tri_sys { cd_real c[3], m[3], g[3]; int li[3], lj[3]; cd_system s; void *w; } tri_sys;
+static void tri_init(tri_sys *t) {
+    static const int li[3] = {0, 1, 2}, lj[3] = {1, 2, 0};
+    int k;
+    memset(t, 0, sizeof *t);
+    for (k = 0; k < 3; ++k) {
+        t->c[k] = (cd_real)(0.3 + 0.4 * k); t->m[k] = (cd_real)(0.5 + 0.25 * k); t->g[k] = 2;
+        t->li[k] = li[k]; t->lj[k] = lj[k];
+    }
+    t->s = cd_default_system();
+    t->s.p.n = 3; t->s.p.c = t->c; t->s.p.measure = t->m;
+    t->s.l.n = 3; t->s.l.i = t->li; t->s.l.j = t->lj; t->s.l.g = t->g;
+    t->s.work_bytes = cd_work_bytes(&t->s, CD_EULER);
+    t->w = calloc(1, t->s.work_bytes + 64);
+    t->s.work = t->w;
+}
+static double tri_held(const tri_sys *t) {
+    return (double)t->m[0] * (double)t->c[0] + (double)t->m[1] * (double)t->c[1] + (double)t->m[2] * (double)t->c[2];
+}
+static void test_measures_after_prepare(void) {
+    tri_sys a, b;
+    double dt, h0;
+    tri_init(&a); tri_init(&b);
+    CHECK(cd_prepare(&a.s) == CD_OK && cd_prepare(&b.s) == CD_OK, "prepare");
+    dt = 0.5 * a.s.dt_max;
+    a.m[1] = (cd_real)0.6; /* b keeps 0.75 */
+    CHECK(cd_step(&a.s, CD_EULER, dt) == CD_OK && cd_step(&b.s, CD_EULER, dt) == CD_OK, "steps");
+    CHECK(memcmp(a.c, b.c, sizeof a.c) == 0, "before cd_prepare the step uses the prepared measures");
+    CHECK(cd_prepare(&a.s) == CD_OK, "prepare again");
+    h0 = tri_held(&a);
+    CHECK(cd_step(&a.s, CD_EULER, 0.5 * a.s.dt_max) == CD_OK, "step after prepare");
+    CHECK(fabs(tri_held(&a) - h0) <= 4 * DBL_EPSILON * h0 || sizeof(cd_real) < sizeof(double),
+          "after cd_prepare the budget holds with the new measures: %.17g -> %.17g", h0, tri_held(&a));
+    CHECK(memcmp(a.c, b.c, sizeof a.c) != 0, "and the step differs from the twin's");
+    free(a.w); free(b.w);
+}
+
 static void test_rows_same_bits(void) {
     static const cd_method methods[2] = {CD_EULER, CD_RKL2};
     int variant, m;
@@ -1317,6 +1358,7 @@ int main(void) {
     RUN(test_statuses);
     RUN(test_edge_cases);
     RUN(test_rows_same_bits);
+    RUN(test_measures_after_prepare);
     RUN(test_open_rows_same_bits);
     RUN(test_exposure);
     return check_summary();
