@@ -531,7 +531,7 @@ static void cdz_run(fz_in *in) {
             fz_note("cd host change %d at %d/%d: %.17g", what, i2, k2, v);
             switch (what) {
             case 0: if (z.n) z.c[i2] = CDR(v); break;
-            case 1: if (z.n) z.m[i2] = CDR(v); z.measures_changed = 1; break;
+            case 1: if (z.n) { z.m[i2] = CDR(v); z.measures_changed = 1; } break;
             case 2: if (z.n) z.role[i2] = (unsigned char)fz_u8(in); break;
             case 3: if (z.n) z.kenv[i2] = CDR(v); break;
             case 4: if (z.n) z.cenv[i2] = CDR(v); break;
