@@ -1902,23 +1902,38 @@ typedef struct lbm__track_head {
     int nx, ny, n, area, xp, yp;
     const void *type, *frac, *owner;
 } lbm__track_head;
-#define LBM__TK_MAGIC 0x6c626d70UL
-enum { LBM__TK_HEAD = 0, LBM__TK_X = 1, LBM__TK_Y = 2, LBM__TK_R = 3, LBM__TK_CLEAR = 4, LBM__TK_GAP = 5,
-       LBM__TK_MOVED = 6, LBM__TK_CELLS = 7, LBM__TK_BITS = 8, LBM__TK_ROWS = 9, LBM__TK_END = 10 };
-/* groups of sub-rows per disk (one sub-row each up to R ~ 2.4), doubles of its gaps, and
-   the sub-rows a short move may compare with no sub-centre changing sides before the
-   disk's reference is moved to where it is (its clearance and gaps taken afresh there) */
-enum { LBM__TK_NGAP = 40, LBM__TK_GAPLEN = 44, LBM__TK_REBASE = 8 };
+#define LBM__TK_MAGIC 0x6c626d71UL
+enum { LBM__TK_HEAD = 0, LBM__TK_X = 1, LBM__TK_Y = 2, LBM__TK_R = 3, LBM__TK_CLEAR = 4, LBM__TK_FAR = 5,
+       LBM__TK_GAP = 6, LBM__TK_NEAR = 7, LBM__TK_MOVED = 8, LBM__TK_CELLS = 9, LBM__TK_BITS = 10, LBM__TK_ROWS = 11,
+       LBM__TK_END = 12 };
+/* groups of sub-rows per disk (one sub-row each up to R ~ 2.4), the sub-centres a disk keeps
+   in its list of those nearest its circle, and the doubles of its gaps and list */
+enum { LBM__TK_NGAP = 40, LBM__TK_GAPLEN = 4 + LBM__TK_NGAP, LBM__TK_NNEAR = 12 };
+/* A disk's list of the sub-centres nearest its circle at its reference (lbm__near_store):
+   the sub-centre ((2 (n0 + dn) + 1)/16, (2 (m0 + dm) + 1)/16), nearest first, with its own
+   bound (how far the disk may move with it on the same side, rounded down to a float;
+   +infinity past the list's end) and its side at the reference (-1 inside, +1 outside, 0
+   within the map's unsure band). Sixteen bytes a sub-centre, so that the few a step
+   tests share a cache line. */
+typedef struct lbm__near_entry {
+    float bound;
+    int32_t dn, dm, side;
+} lbm__near_entry;
+typedef struct lbm__near_block {
+    double n0, m0;
+    lbm__near_entry e[LBM__TK_NNEAR];
+} lbm__near_block;
 /* byte offset of part k of the block (k = LBM__TK_END: its length); 0 for an invalid grid,
    a count < 0 or a length beyond size_t */
 LBM_FN size_t lbm__track_part(int nx, int ny, int n, int k) {
     size_t cells = lbm_cells(nx, ny), o = 0, len;
     int i;
-    if (cells == 0 || n < 0 || (size_t)n > ((size_t)-1) / 64 / sizeof(double)) return 0;
+    if (cells == 0 || n < 0 || (size_t)n > ((size_t)-1) / 128 / sizeof(double)) return 0;
     for (i = 0; i < k; ++i) {
         len = i == LBM__TK_HEAD    ? lbm__round_up(sizeof(lbm__track_head))
               : i < LBM__TK_GAP    ? lbm__round_up((size_t)n * sizeof(double))
               : i == LBM__TK_GAP   ? lbm__round_up((size_t)n * LBM__TK_GAPLEN * sizeof(double))
+              : i == LBM__TK_NEAR  ? lbm__round_up((size_t)n * sizeof(lbm__near_block))
               : i == LBM__TK_MOVED ? lbm__round_up((size_t)n)
               : i == LBM__TK_CELLS ? lbm__round_up(cells)
               : i == LBM__TK_BITS  ? lbm__round_up(((size_t)nx + 63) / 64 * 8 * (size_t)ny)
@@ -1955,6 +1970,76 @@ LBM_FN int lbm__psm_local(const lbm_grid *g, double X, double Y, double R) {
     return 1;
 }
 
+/* The sub-centres nearest a disk's circle, while lbm__psm_clearance gathers them: the
+   LBM__TK_NNEAR + 1 smallest |f| = |px^2 + py^2 - R^2| seen, ascending, each with f and its
+   sub-indices (n, m) (the sub-centre ((2n + 1)/16, (2m + 1)/16)). */
+typedef struct lbm__nearpt {
+    double af, f, n, m;
+} lbm__nearpt;
+typedef struct lbm__nearlist {
+    lbm__nearpt p[LBM__TK_NNEAR + 1];
+    int count;
+    double limit; /* |f| from which nothing enters: the last kept once full, else the cap */
+} lbm__nearlist;
+/* sub-centre (n, m) with value f kept when among the smallest (each sub-centre is offered once) */
+LBM_FN void lbm__near_offer(lbm__nearlist *L, double f, double n, double m) {
+    double af = fabs(f);
+    int i = L->count < LBM__TK_NNEAR + 1 ? L->count++ : LBM__TK_NNEAR;
+    for (; i > 0 && L->p[i - 1].af > af; --i) L->p[i] = L->p[i - 1];
+    L->p[i].af = af;
+    L->p[i].f = f;
+    L->p[i].n = n;
+    L->p[i].m = m;
+    if (L->count == LBM__TK_NNEAR + 1) L->limit = L->p[LBM__TK_NNEAR].af;
+}
+/* The sub-centres of sub-row m (py = its height - Y) from sub-index n on, a step dn (+1 or
+   -1) at a time, offered to the list until one's |f| reaches the list's limit: along the
+   row |f| = |px^2 - h^2| grows away from each crossing px = +-h (and from px = 0 where the
+   row misses the circle), so past that one every sub-centre of the walk's stretch is at
+   least as far. half: the walk stays where px <= 0 (half > 0), px > 0 (half < 0) or
+   anywhere (0): a crossing's two walks keep to its side of px = 0, between the crossings
+   |f| growing towards px = 0, so that no sub-centre is offered twice (a walk that starts on
+   the other side steps on to its own). Returns the first
+   sub-centre's |f| (whether or not its side keeps it). */
+LBM_FN double lbm__near_walk(lbm__nearlist *L, double X, double py, double R, double m, double n, double dn, int half) {
+    double first = -1;
+    for (;; n += dn) {
+        double px = (2 * n + 1) / 16 - X, f = px * px + py * py - R * R;
+        if (first < 0) first = fabs(f);
+        if ((half > 0 && px > 0) || (half < 0 && !(px > 0))) {
+            if ((half > 0) == (dn < 0)) continue; /* not yet on its side (rounding at a tangent row) */
+            break;
+        }
+        if (!(fabs(f) < L->limit)) break;
+        lbm__near_offer(L, f, n, m);
+    }
+    return first;
+}
+/* The list as the block keeps it (lbm__near_block); *far: the distance the disk may move
+   with no sub-centre outside the list changing sides (the clearance's bound at the smallest
+   |f| left out, or at the cap). eps: the map's unsure band at the reference. */
+LBM_FN void lbm__near_store(const lbm__nearlist *L, double den, double margin, double eps, double X, double Y,
+                            lbm__near_block *nb, double *far) {
+    int i, k = L->count < LBM__TK_NNEAR ? L->count : LBM__TK_NNEAR;
+    *far = L->limit / den - margin;
+    nb->n0 = floor(8 * X);
+    nb->m0 = floor(8 * Y);
+    for (i = 0; i < LBM__TK_NNEAR; ++i) {
+        lbm__near_entry *e = nb->e + i;
+        double b = L->p[i].af / den - margin;
+        if (i >= k) {
+            e->bound = HUGE_VALF;
+            e->dn = e->dm = e->side = 0;
+            continue;
+        }
+        e->bound = (float)b;
+        if ((double)e->bound > b) e->bound = nextafterf(e->bound, -HUGE_VALF);
+        e->dn = (int32_t)(L->p[i].n - nb->n0);
+        e->dm = (int32_t)(L->p[i].m - nb->m0);
+        e->side = L->p[i].f < -eps ? -1 : L->p[i].f > eps ? 1 : 0;
+    }
+}
+
 /* How far the disk (X, Y, R) may move (|(dX, dY)| + |dR|) with every fraction of the
    sampled map the same bits: a lower bound, less a margin far above the rounding of the
    map's arithmetic, of the distance from its circle to the nearest sub-cell centre (the
@@ -1972,12 +2057,20 @@ LBM_FN int lbm__psm_local(const lbm_grid *g, double X, double Y, double R) {
    disk's; 0 where the whole disk's is), gap[3] the first group k with the least gap[4 + k]
    and gap[2] the least gap[4 + k] of the other groups: a move shorter than gap[4 + k]
    changes the side of no sub-centre on those sub-rows (each sub-row's bound is the
-   argument above applied to that sub-row's sub-centres, with the same margin). */
-LBM_FN double lbm__psm_clearance(const lbm_grid *g, double X, double Y, double R, double *gap) {
-    double lo, hi, m, w, best, den = 2 * R + 0.0625, gb[LBM__TK_NGAP], margin;
+   argument above applied to that sub-row's sub-centres, with the same margin);
+   nb and far (unless NULL): the LBM__TK_NNEAR sub-centres nearest the circle and the bound
+   for the rest (lbm__near_store), each sub-row walked from its crossings outwards and
+   inwards (lbm__near_walk). */
+LBM_FN double lbm__psm_clearance(const lbm_grid *g, double X, double Y, double R, double *gap, lbm__near_block *nb,
+                                 double *far) {
+    double lo, hi, m, w, best, den = 2 * R + 0.0625, gb[LBM__TK_NGAP], margin, sc;
     int k, grp, left;
+    lbm__nearlist L;
     for (k = 0; k < LBM__TK_GAPLEN; ++k) gap[k] = 0;
+    if (far) *far = 0;
     if (!lbm__psm_local(g, X, Y, R)) return 0;
+    L.count = 0;
+    L.limit = den / 16; /* the cap */
     lo = ceil((16 * (Y - R - 0.0625) - 1) / 2);
     hi = floor((16 * (Y + R + 0.0625) - 1) / 2);
     w = ceil((hi - lo + 1) / (double)LBM__TK_NGAP); /* rows below 2^18: the right integer */
@@ -1997,8 +2090,11 @@ LBM_FN double lbm__psm_clearance(const lbm_grid *g, double X, double Y, double R
             nc = 2;
         }
         for (k = 0; k < nc; ++k) {
-            double x1 = (2 * lbm__floor_near((16 * xc[k] - 1) / 2) + 1) / 16, p1 = x1 - X, p2 = p1 + 0.125;
-            double f1 = fabs(p1 * p1 + py * py - R * R), f2 = fabs(p2 * p2 + py * py - R * R);
+            /* the sub-centres beside the crossing (or px = 0), and the list walked from them:
+               leftwards from the one left of it, rightwards from the one right of it */
+            double n1 = lbm__floor_near((16 * xc[k] - 1) / 2), half = nc == 2 ? (k == 0 ? 1 : -1) : 0;
+            double f1 = lbm__near_walk(&L, X, py, R, m, n1, -1, (int)half);
+            double f2 = lbm__near_walk(&L, X, py, R, m, n1 + 1, 1, (int)half);
             if (f1 < rb) rb = f1;
             if (f2 < rb) rb = f2;
         }
@@ -2010,6 +2106,8 @@ LBM_FN double lbm__psm_clearance(const lbm_grid *g, double X, double Y, double R
         }
     }
     margin = 1e-11 * (4 + R + fabs(X) + fabs(Y) + g->nx + g->ny);
+    sc = 4 + 2 * R + fabs(X) + fabs(Y) + g->nx + g->ny;
+    if (nb && far) lbm__near_store(&L, den, margin, 1e-12 * sc * sc, X, Y, nb, far);
     grp = 0;
     gap[0] = lo;
     gap[1] = w;
@@ -2175,6 +2273,40 @@ LBM_FN int lbm__psm_rows_moved(const lbm_grid *g, double ma, double mb, double o
     }
     return 0;
 }
+/* A disk's reference moved by dist (|(dX, dY)| + |dR|, below its far bound) to (X, Y, R),
+   where its fractions are now (only sub-centres of its list changed sides, and their cells
+   were recomputed): every sub-centre off the list lies at least far - dist from the circle
+   there, each group's sub-centres at least gap - dist, and each listed one's own bound is
+   taken afresh (and the list sorted again). Returns the new clearance (the least bound);
+   the far bound shrinks with each such move until a move past it takes the clearance,
+   gaps and list afresh (lbm__psm_clearance). */
+LBM_FN double lbm__psm_rebase(const lbm_grid *g, double X, double Y, double R, double dist, double *gap,
+                              lbm__near_block *nb, double *far) {
+    double den = 2 * R + 0.0625, margin = 1e-11 * (4 + R + fabs(X) + fabs(Y) + g->nx + g->ny);
+    double sc = 4 + 2 * R + fabs(X) + fabs(Y) + g->nx + g->ny, eps = 1e-12 * sc * sc, least;
+    int i, j, k;
+    *far -= dist;
+    gap[2] -= dist;
+    for (k = 0; k < LBM__TK_NGAP; ++k) gap[4 + k] -= dist;
+    least = *far;
+    for (i = 0; i < LBM__TK_NNEAR && nb->e[i].bound != HUGE_VALF; ++i) {
+        lbm__near_entry e = nb->e[i];
+        double px = (2 * (nb->n0 + e.dn) + 1) / 16 - X, py = (2 * (nb->m0 + e.dm) + 1) / 16 - Y;
+        double f = px * px + py * py - R * R, b = (fabs(f) < den / 16 ? fabs(f) / den : 0.0625) - margin;
+        if (b < least) least = b;
+        e.bound = (float)b;
+        if ((double)e.bound > b) e.bound = nextafterf(e.bound, -HUGE_VALF);
+        e.side = f < -eps ? -1 : f > eps ? 1 : 0;
+        for (j = i; j > 0 && nb->e[j - 1].bound > e.bound; --j) nb->e[j] = nb->e[j - 1];
+        nb->e[j] = e;
+    }
+    return least;
+}
+/* the unsure band of the map's arithmetic for a disk compared between radius oR and (X, Y, R) */
+LBM_FN double lbm__psm_eps(const lbm_grid *g, double oR, double X, double Y, double R) {
+    double sc = 4 + R + oR + fabs(X) + fabs(Y) + g->nx + g->ny;
+    return 1e-12 * sc * sc;
+}
 /* Sets the bits (rows [y0, y1)) of the cells whose sampled fraction of the disk can differ
    between its place (oX, oY, oR) and (X, Y, R) (centres wrapped, each box narrower than a
    period; lbm__psm_row_moved on every sub-row either circle reaches, within 1/32); with
@@ -2194,8 +2326,7 @@ LBM_FN int lbm__psm_rows_moved(const lbm_grid *g, double ma, double mb, double o
 LBM_FN int lbm__psm_mark_moved(const lbm_grid *g, double oX, double oY, double oR, double X, double Y, double R,
                                const double *gap, double dist, int y0, int y1, uint64_t *bits, int *rows) {
     double ylo = (oY - oR < Y - R ? oY - oR : Y - R) - 0.03125, yhi = (oY + oR > Y + R ? oY + oR : Y + R) + 0.03125;
-    double m, m1 = lbm__floor_near((16 * yhi - 1) / 2), sc = 4 + R + oR + fabs(X) + fabs(Y) + g->nx + g->ny;
-    double eps = 1e-12 * sc * sc, m0 = gap[0], past;
+    double m, m1 = lbm__floor_near((16 * yhi - 1) / 2), eps = lbm__psm_eps(g, oR, X, Y, R), m0 = gap[0], past;
     int any = 0, w = (int)gap[1], q;
     m = -lbm__floor_near(-((16 * ylo - 1) / 2)); /* ceil (|Y| < 1e9: lbm__psm_local) */
     if (w < 1) return lbm__psm_rows_moved(g, m, m1, oX, oY, oR, X, Y, R, eps, y0, y1, bits, rows, &any) || any;
@@ -2221,6 +2352,31 @@ LBM_FN int lbm__psm_mark_moved(const lbm_grid *g, double oX, double oY, double o
     return any;
 }
 
+/* After a move of dist (|(dX, dY)| + |dR|) below its far bound from the disk's reference, only a
+   sub-centre of its list (lbm__near_store) can have changed sides of its circle, and only one
+   whose own bound is at most dist: each such one is tested where the disk is now, (X, Y, R),
+   with the map's unsure band (|px^2 + py^2 - R^2| <= eps: lbm__psm_mark_moved's eps) counted
+   as a change, as is a sub-centre unsure at the reference. Sets the bits (rows [y0, y1)) of
+   the cells holding one that changed; with bits NULL stops at the first. 1 when there is one. */
+LBM_FN int lbm__psm_near_moved(const lbm_grid *g, const lbm__near_block *nb, double X, double Y, double R,
+                               double dist, double eps, int y0, int y1, uint64_t *bits) {
+    int i, any = 0;
+    for (i = 0; i < LBM__TK_NNEAR; ++i) {
+        const lbm__near_entry *e = nb->e + i;
+        double n, m, px, py, f;
+        if ((double)e->bound > dist) break; /* nearest first: the rest are clear */
+        n = nb->n0 + e->dn;
+        m = nb->m0 + e->dm;
+        px = (2 * n + 1) / 16 - X;
+        py = (2 * m + 1) / 16 - Y;
+        f = px * px + py * py - R * R;
+        if (e->side != 0 && fabs(f) > eps && (f < 0) == (e->side < 0)) continue;
+        if (!bits) return 1;
+        lbm__psm_mark_cells(g, floor((m + 4) / 8), floor((n + 4) / 8), floor((n + 4) / 8), y0, y1, bits);
+        any = 1;
+    }
+    return any;
+}
 /* 0 when no cell of rows [y0, y1) that disk (X, Y, R) (centre wrapped) can reach has its
    bit set: a box of whole cells around the disk, a cell wider than the cells lbm__psm_disk
    visits on each side, taken without floor (1 for a disk too far out or too large for it). */
@@ -2302,7 +2458,8 @@ LBM_FN int lbm_psm_update(lbm_grid *g, const lbm_disks *d, unsigned char *type, 
                           void *track, size_t track_bytes) {
     lbm__track_head h, want;
     unsigned char *tb = (unsigned char *)track, *moved, *cellb;
-    double *TX, *TY, *TR, *TC, *TG;
+    double *TX, *TY, *TR, *TC, *TG, *TF;
+    lbm__near_block *NB;
     uint64_t *bits;
     int *rowc;
     size_t need, nc, words;
@@ -2316,6 +2473,8 @@ LBM_FN int lbm_psm_update(lbm_grid *g, const lbm_disks *d, unsigned char *type, 
     TR = (double *)(void *)(tb + lbm__track_part(g->nx, g->ny, d->n, LBM__TK_R));
     TC = (double *)(void *)(tb + lbm__track_part(g->nx, g->ny, d->n, LBM__TK_CLEAR));
     TG = (double *)(void *)(tb + lbm__track_part(g->nx, g->ny, d->n, LBM__TK_GAP));
+    TF = (double *)(void *)(tb + lbm__track_part(g->nx, g->ny, d->n, LBM__TK_FAR));
+    NB = (lbm__near_block *)(void *)(tb + lbm__track_part(g->nx, g->ny, d->n, LBM__TK_NEAR));
     moved = tb + lbm__track_part(g->nx, g->ny, d->n, LBM__TK_MOVED);
     cellb = tb + lbm__track_part(g->nx, g->ny, d->n, LBM__TK_CELLS);
     bits = (uint64_t *)(void *)(tb + lbm__track_part(g->nx, g->ny, d->n, LBM__TK_BITS));
@@ -2353,15 +2512,21 @@ LBM_FN int lbm_psm_update(lbm_grid *g, const lbm_disks *d, unsigned char *type, 
             dy = Y - TY[k];
             dist = sqrt(dx * dx + dy * dy) + fabs(R - TR[k]);
             if (TC[k] > 0 && dist < TC[k]) continue;
+            if (TC[k] > 0 && dist < TF[k] && lbm__psm_local(g, X, Y, R)) {
+                /* only sub-centres of its list can have changed sides: none did, so nothing to
+                   recompute and the reference kept; else (3) the cells of those that did */
+                if (lbm__psm_near_moved(g, NB + k, X, Y, R, dist, lbm__psm_eps(g, TR[k], X, Y, R), 0, 0, NULL))
+                    moved[k] = 3;
+                continue;
+            }
             if (TC[k] > 0 && fabs(dx) + fabs(dy) + fabs(R - TR[k]) <= 1 && lbm__psm_local(g, X, Y, R)) {
                 int rows = 0;
                 if (!lbm__psm_mark_moved(g, TX[k], TY[k], TR[k], X, Y, R, TG + (size_t)k * LBM__TK_GAPLEN, dist, 0,
                                          0, NULL, &rows)) {
                     /* no sub-centre changed sides: nothing to recompute, the fractions at its
-                       reference being those here to the bit; the reference kept (the next call
-                       compares from it again), or moved here (2: a new clearance and gaps)
-                       when the comparison took more than a few sub-rows */
-                    if (rows > LBM__TK_REBASE) moved[k] = 2;
+                       reference being those here to the bit; the reference moved here (2: a
+                       new clearance, gaps and list) */
+                    moved[k] = 2;
                     continue;
                 }
             }
@@ -2396,10 +2561,16 @@ LBM_FN int lbm_psm_update(lbm_grid *g, const lbm_disks *d, unsigned char *type, 
                short move, only those where a sub-centre changed sides of its circle) */
             for (q = 0; q < d->n; ++q) {
                 double X, Y, R = (double)d->r[q], dx, dy;
-                if (moved[q] != 1) continue;
+                if (moved[q] != 1 && moved[q] != 3) continue;
                 lbm__psm_centre(g, d, q, &X, &Y);
                 dx = X - TX[q];
                 dy = Y - TY[q];
+                if (moved[q] == 3) { /* only the cells of its listed sub-centres that changed sides */
+                    lbm__psm_near_moved(g, NB + q, X, Y, R,
+                                        sqrt(dx * dx + dy * dy) + fabs(R - TR[q]), lbm__psm_eps(g, TR[q], X, Y, R), y0,
+                                        y1, bits);
+                    continue;
+                }
                 if (TC[q] > 0 && fabs(dx) + fabs(dy) + fabs(R - TR[q]) <= 1 && lbm__psm_local(g, X, Y, R)) {
                     /* a short move: only the cells where a sub-centre changed sides */
                     lbm__psm_mark_moved(g, TX[q], TY[q], TR[q], X, Y, R, TG + (size_t)q * LBM__TK_GAPLEN,
@@ -2444,17 +2615,26 @@ LBM_FN int lbm_psm_update(lbm_grid *g, const lbm_disks *d, unsigned char *type, 
         g->psm_frac = frac;
         g->psm_owner = owner;
     }
-    /* the centres, radii, clearances and gaps of the disks recomputed (moved 1) or with a
-       new reference (2), for the next call */
+#ifdef LBM_NEAR_STATS
+    { static long calls, cnt[4]; for (k = 0; k < d->n; ++k) cnt[moved[k] & 3]++; if (++calls % 500 == 0) fprintf(stderr, "stats %ld: %ld %ld %ld %ld\n", calls, cnt[0], cnt[1], cnt[2], cnt[3]); }
+#endif
+    /* the disks recomputed (moved 1) or with a new reference (2) take their clearance, gaps
+       and list afresh where they are; those whose listed sub-centres alone changed sides (3)
+       carry theirs over (lbm__psm_rebase) */
     LBM__OMP(omp parallel for schedule(static))
     for (k = 0; k < d->n; ++k) {
-        double X, Y;
+        double X, Y, R = (double)d->r[k];
         if (!moved[k]) continue;
         lbm__psm_centre(g, d, k, &X, &Y);
+        if (moved[k] == 3) {
+            double dx = X - TX[k], dy = Y - TY[k];
+            TC[k] = lbm__psm_rebase(g, X, Y, R, sqrt(dx * dx + dy * dy) + fabs(R - TR[k]),
+                                    TG + (size_t)k * LBM__TK_GAPLEN, NB + k, TF + k);
+        } else
+            TC[k] = lbm__psm_clearance(g, X, Y, R, TG + (size_t)k * LBM__TK_GAPLEN, NB + k, TF + k);
         TX[k] = X;
         TY[k] = Y;
-        TR[k] = (double)d->r[k];
-        TC[k] = lbm__psm_clearance(g, X, Y, TR[k], TG + (size_t)k * LBM__TK_GAPLEN);
+        TR[k] = R;
     }
     memcpy(tb, &want, sizeof want);
     return LBM_OK;

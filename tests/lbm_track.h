@@ -143,7 +143,7 @@ static int tk_gaps(const lbm_grid *g, unsigned long *s) {
             X = (2 * floor(8 * X) + 1) / 16;
             Y = (2 * floor(8 * Y) + 1) / 16;
         }
-        tc = lbm__psm_clearance(g, X, Y, R, gap);
+        tc = lbm__psm_clearance(g, X, Y, R, gap, NULL, NULL);
         m0 = gap[0];
         w = gap[1];
         if (!(w >= 1)) { ++bad; continue; }
@@ -169,6 +169,48 @@ static int tk_gaps(const lbm_grid *g, unsigned long *s) {
     return bad;
 }
 
+/* lbm__psm_clearance's list of the sub-centres nearest the circle against every sub-centre
+   by brute force (hypot): the list nearest first, each entry's bound at most its distance,
+   its side that of the circle where the sub-centre lies 1e-9 or more off it, the bound for
+   the rest (far) at most the distance of every sub-centre left out (capped at 1/16),
+   and a list shorter than LBM__TK_NNEAR only when nothing else lies below the cap.
+   Returns the number of disks that fail. */
+static int tk_near(const lbm_grid *g, unsigned long *s) {
+    int t, bad = 0;
+    for (t = 0; t < 400; ++t) {
+        double X = 20 + 100 * tk_rand(s), Y = 8 + 13 * tk_rand(s), R = 0.2 + 4.3 * tk_rand(s), gap[LBM__TK_GAPLEN];
+        double m, n, below = 0, far = -1;
+        lbm__near_block nb;
+        int k = 0, i, ok = 1;
+        if (t % 5 == 0) { /* centres on the sub-cell lattice: sub-centres on the circle */
+            X = (2 * floor(8 * X) + 1) / 16;
+            Y = (2 * floor(8 * Y) + 1) / 16;
+        }
+        if (t % 7 == 0) R = (2 * floor(8 * R) + 1) / 16 + 0.0625; /* radii through sub-centres */
+        lbm__psm_clearance(g, X, Y, R, gap, &nb, &far);
+        while (k < LBM__TK_NNEAR && nb.e[k].bound != HUGE_VALF) ++k;
+        ok &= far > 0 && far <= 1.0 / 16;
+        for (i = k; i < LBM__TK_NNEAR; ++i) ok &= nb.e[i].bound == HUGE_VALF;
+        for (i = 0; ok && i < k; ++i) {
+            const lbm__near_entry *e = nb.e + i;
+            double dd = hypot((2 * (nb.n0 + e->dn) + 1) / 16 - X, (2 * (nb.m0 + e->dm) + 1) / 16 - Y) - R;
+            ok &= e->bound <= fabs(dd) + 1e-13 && e->bound <= far && (i == 0 || nb.e[i - 1].bound <= e->bound);
+            if (fabs(dd) >= 1e-9) ok &= e->side == (dd < 0 ? -1 : 1);
+        }
+        for (m = floor(8 * (Y - R) - 2); ok && m <= 8 * (Y + R) + 2; ++m)
+            for (n = floor(8 * (X - R) - 2); n <= 8 * (X + R) + 2; ++n) {
+                double dd = fabs(hypot((2 * n + 1) / 16 - X, (2 * m + 1) / 16 - Y) - R);
+                int listed = 0;
+                for (i = 0; i < k; ++i) listed |= nb.n0 + nb.e[i].dn == n && nb.m0 + nb.e[i].dm == m;
+                below += dd < 1.0 / 16 - 1e-9;
+                if (!listed) ok &= far <= (dd < 1.0 / 16 ? dd : 1.0 / 16) + 1e-13;
+            }
+        if (k < LBM__TK_NNEAR) ok &= below <= k;
+        bad += !ok;
+    }
+    return bad;
+}
+
 static void test_psm_update(void) {
 #ifdef _OPENMP
     enum { NY = 29, CALLS = 40 }; /* every call starts threads: fewer calls */
@@ -177,7 +219,7 @@ static void test_psm_update(void) {
 #endif
     static const int nxs[3] = {141, 41, 77}; /* rows of 3, 1 and 2 words of the block's bits */
     int kind, area, fails = 0, calls = 0;
-    long recomputed = 0, considered = 0, short_moves = 0, kept = 0;
+    long recomputed = 0, considered = 0, short_moves = 0, kept = 0, listed = 0, listed_kept = 0;
     for (kind = 0; kind < 3; ++kind)
         for (area = 0; area < 2; ++area) {
             int NX = nxs[kind];
@@ -235,7 +277,8 @@ static void test_psm_update(void) {
                 if (call > 0)
                     for (q = 0; q < TK_N; ++q) {
                         double cx, cy, dx, dy;
-                        recomputed += moved[q] == 1, ++considered, short_moves += moved[q] == 1 && shift[q] >= 0;
+                        recomputed += moved[q] == 1 || moved[q] == 3, ++considered;
+                        short_moves += (moved[q] == 1 || moved[q] == 3) && shift[q] >= 0;
                         /* past the clearance, no sub-centre changed sides: nothing recomputed, the
                            reference kept (or moved to the new place, moved[q] 2) */
                         lbm__psm_centre(&b.g, &d, q, &cx, &cy);
@@ -243,6 +286,9 @@ static void test_psm_update(void) {
                         dy = cy - TY[q];
                         kept += moved[q] == 2 || (!moved[q] && shift[q] >= 0 &&
                                                   !(sqrt(dx * dx + dy * dy) + fabs((double)R[q] - TR[q]) < TC[q]));
+                        /* moves the list decided: cells of its sub-centres marked (3), or none (0) */
+                        listed += moved[q] == 3;
+                        listed_kept += !moved[q] && shift[q] >= 0 && !(sqrt(dx * dx + dy * dy) + fabs((double)R[q] - TR[q]) < TC[q]);
                     }
             }
             if (!CHECK(st == LBM_OK && same, "grid kind %d, area %d: call %d: status %d, the update %s the full map",
@@ -308,6 +354,9 @@ static void test_psm_update(void) {
             int bad = tk_gaps(&a.g, &s);
             CHECK(bad == 0, "the gaps of a disk's groups of sub-rows bound the distance to their sub-centres: %d of 400 "
                             "disks wrong", bad);
+            bad = tk_near(&a.g, &s);
+            CHECK(bad == 0, "a disk's list of the sub-centres nearest its circle, and the bound for the rest: %d of 400 "
+                            "disks wrong", bad);
         } else
             CHECK(0, "allocation");
         tk_free(&a);
@@ -317,6 +366,8 @@ static void test_psm_update(void) {
     CHECK(short_moves > recomputed / 8, "short moves past the clearance followed sub-centre by sub-centre: %ld of %ld",
           short_moves, recomputed);
     CHECK(kept > short_moves / 8, "short moves past the clearance with no sub-centre changing sides: %ld", kept);
+    CHECK(listed > 0 && listed_kept > 0, "moves decided by the list of nearest sub-centres: %ld with cells to recompute, "
+                                         "%ld with none", listed, listed_kept);
     printf("  lbm_psm_update: %d calls on 6 grids, %s; %ld of %ld disk-calls recomputed (%.0f%%), %ld of them "
            "short moves; %ld short moves past the clearance changed no sub-centre's side\n", calls,
            fails ? "DIFFERS" : "every one equal to lbm_psm_map", recomputed, considered,
