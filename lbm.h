@@ -359,11 +359,12 @@
    past it by less than a cell has recomputed only the cells holding a sub-centre
    that changed sides of its circle (or lies within rounding of it), and one whose
    move changed no sub-centre's side recomputes nothing and keeps the centre it is
-   compared with (the sub-rows told clear by a gap per group of them, the others
-   by their crossings). Its block (the caller's, lbm_psm_track_bytes(nx, ny, n))
-   keeps the disks' last centres and radii, 40 gaps per disk, the type of every
-   cell and a bit per cell (tests/lbm_track.h: random moves against lbm_psm_map,
-   bit for bit). The collision of a partial cell is
+   compared with (a short move tests only the 12 sub-centres nearest the circle,
+   while it is shorter than the distance to every other one; past that, the sub-rows
+   told clear by a gap per group of them, the others by their crossings). Its block
+   (the caller's, lbm_psm_track_bytes(nx, ny, n)) keeps the disks' last centres and
+   radii, 40 gaps and 12 nearest sub-centres per disk, the type of every cell and a
+   bit per cell (tests/lbm_track.h: random moves against lbm_psm_map, bit for bit). The collision of a partial cell is
        f_i <- f_i + (1 - B) [BGK/TRT collision with Guo's force] + B Omega_i^s,
        Omega_i^s = f_-i - f_-i^eq(rho, u) + f_i^eq(rho, u_s) - f_i,
        B = eps (tau - 1/2) / ((1 - eps) + (tau - 1/2))   (g.psm_weight = LBM_PSM_B_TAU,
@@ -1890,10 +1891,12 @@ LBM_FN int lbm_psm_map(lbm_grid *g, const lbm_disks *d, unsigned char *type, lbm
 /* lbm_psm_update's block, in this order (each part at a multiple of LBM__ALIGN): a header
    (what the block was last used with), per disk the centre (wrapped) and radius the disk's
    fractions were last computed with and how far it may move from there with every
-   fraction the same (double each), per disk its gaps (LBM__TK_GAPLEN doubles: the first
-   sub-row of its clearance, the sub-rows per group, the least gap but one and the group of
-   the least, then for each group of sub-rows how far the disk may move with no sub-centre
-   of those sub-rows changing sides; see lbm__psm_clearance), a byte per disk (moved), the type of each cell as the last call left
+   fraction the same, and how far with no sub-centre off its list changing sides (double
+   each), per disk its gaps (LBM__TK_GAPLEN doubles: the first sub-row of its clearance, the
+   sub-rows per group, the least gap but one and the group of the least, then for each group
+   of sub-rows how far the disk may move with no sub-centre of those sub-rows changing
+   sides; see lbm__psm_clearance), per disk its list of nearest sub-centres
+   (lbm__near_block), a byte per disk (moved), the type of each cell as the last call left
    it, a bit per cell (64-bit words, a row after another; the cells this call
    recomputes, 0 between calls), and an int per row (in each band of rows [y0, y1), how
    many rows y0 .. y hold a bit; set by the call that uses them). */
@@ -1944,7 +1947,7 @@ LBM_FN size_t lbm__track_part(int nx, int ny, int n, int k) {
     return o;
 }
 
-/* Bytes of lbm_psm_update's block for an nx x ny grid and n_disks disks (about 385 per
+/* Bytes of lbm_psm_update's block for an nx x ny grid and n_disks disks (about 600 per
    disk, 1 per cell and 4 per row); 0 when nx, ny are invalid (lbm_cells), n_disks < 0, or the size
    would not fit in a size_t. */
 LBM_FN size_t lbm_psm_track_bytes(int nx, int ny, int n_disks) {
@@ -2417,6 +2420,21 @@ LBM_FN int lbm__psm_touches(const lbm_grid *g, double X, double Y, double R, int
         if (j0 < 0) j0 = 0;
         if (j1 > g->ny - 1) j1 = g->ny - 1;
     }
+    if (!lbm__yperiodic(g)) { /* rows j0 .. j1 of the band, each the box's one or two words ORed first */
+        int wl = lo[0] >> 6, wh = hi[0] >> 6;
+        if (j0 < y0) j0 = y0;
+        if (j1 > y1 - 1) j1 = y1 - 1;
+        if (!lbm__psm_rows_any(rows, j0, j1, y0, y1)) return 0;
+        if (nr == 1 && wh - wl <= 1) {
+            uint64_t al = 0, ah = 0, ml = ~(uint64_t)0 << (lo[0] & 63), mh = ~(uint64_t)0 >> (63 - (hi[0] & 63));
+            const uint64_t *row = bits + words * (size_t)j0;
+            for (j = j0; j <= j1; ++j, row += words) {
+                al |= row[wl];
+                ah |= row[wh];
+            }
+            return wl == wh ? (al & ml & mh) != 0 : ((al & ml) | (ah & mh)) != 0;
+        }
+    }
     yj = ((j0 % g->ny) + g->ny) % g->ny;
     if (yj + (j1 - j0) < g->ny ? !lbm__psm_rows_any(rows, yj, yj + (j1 - j0), y0, y1)
                                : !lbm__psm_rows_any(rows, yj, g->ny - 1, y0, y1) &&
@@ -2440,12 +2458,15 @@ LBM_FN int lbm__psm_touches(const lbm_grid *g, double X, double Y, double R, int
    than a cell (|dX| + |dY| + |dR|, sampled, its box narrower than a period) the cells
    recomputed for it are only those holding a sub-centre that changed sides of its circle
    or lies within rounding of it, and where there is none it keeps the centre and radius
-   it is compared with (its sub-rows are taken in 40 groups, each with the gap its disk
-   may move with no sub-centre of the group changing sides; the crossings of the old and
-   new circles are compared only on the groups the move does not clear). track (the
-   caller's, lbm_psm_track_bytes(nx, ny, d->n) bytes, aligned to a double) keeps what
-   that needs from call to call: the disks' centres, radii, clearances and gaps (48 doubles per
-   disk), a byte per cell. A block of zero bytes,
+   it is compared with. Each disk keeps the 12 sub-centres nearest its circle and the
+   distance to the nearest of the others: a move shorter than that tests those 12 alone
+   (moving the reference where it is when one changed sides, the bounds carried over less
+   the move); past it, its sub-rows are taken in 40 groups, each with the gap its disk may
+   move with no sub-centre of the group changing sides, and the crossings of the old and new
+   circles are compared only on the groups the move does not clear. track (the caller's,
+   lbm_psm_track_bytes(nx, ny, d->n) bytes, aligned to a double) keeps what that needs from
+   call to call: the disks' centres, radii, clearances, gaps and nearest sub-centres (about
+   600 bytes per disk), a byte per cell. A block of zero bytes,
    or one last used with another grid size, periodicity, psm_area, disk count or other
    type / frac / owner arrays, makes the call a full lbm_psm_map (and fills the block).
    Between calls the host may change type (cells turned solid or back) but nothing else
@@ -2520,9 +2541,8 @@ LBM_FN int lbm_psm_update(lbm_grid *g, const lbm_disks *d, unsigned char *type, 
                 continue;
             }
             if (TC[k] > 0 && fabs(dx) + fabs(dy) + fabs(R - TR[k]) <= 1 && lbm__psm_local(g, X, Y, R)) {
-                int rows = 0;
                 if (!lbm__psm_mark_moved(g, TX[k], TY[k], TR[k], X, Y, R, TG + (size_t)k * LBM__TK_GAPLEN, dist, 0,
-                                         0, NULL, &rows)) {
+                                         0, NULL, NULL)) {
                     /* no sub-centre changed sides: nothing to recompute, the fractions at its
                        reference being those here to the bit; the reference moved here (2: a
                        new clearance, gaps and list) */
@@ -2615,9 +2635,6 @@ LBM_FN int lbm_psm_update(lbm_grid *g, const lbm_disks *d, unsigned char *type, 
         g->psm_frac = frac;
         g->psm_owner = owner;
     }
-#ifdef LBM_NEAR_STATS
-    { static long calls, cnt[4]; for (k = 0; k < d->n; ++k) cnt[moved[k] & 3]++; if (++calls % 500 == 0) fprintf(stderr, "stats %ld: %ld %ld %ld %ld\n", calls, cnt[0], cnt[1], cnt[2], cnt[3]); }
-#endif
     /* the disks recomputed (moved 1) or with a new reference (2) take their clearance, gaps
        and list afresh where they are; those whose listed sub-centres alone changed sides (3)
        carry theirs over (lbm__psm_rebase) */
