@@ -2420,26 +2420,26 @@ LBM_FN int lbm__psm_touches(const lbm_grid *g, double X, double Y, double R, int
         if (j0 < 0) j0 = 0;
         if (j1 > g->ny - 1) j1 = g->ny - 1;
     }
-    if (!lbm__yperiodic(g)) { /* rows j0 .. j1 of the band, each the box's one or two words ORed first */
-        int wl = lo[0] >> 6, wh = hi[0] >> 6;
-        if (j0 < y0) j0 = y0;
-        if (j1 > y1 - 1) j1 = y1 - 1;
-        if (!lbm__psm_rows_any(rows, j0, j1, y0, y1)) return 0;
-        if (nr == 1 && wh - wl <= 1) {
-            uint64_t al = 0, ah = 0, ml = ~(uint64_t)0 << (lo[0] & 63), mh = ~(uint64_t)0 >> (63 - (hi[0] & 63));
-            const uint64_t *row = bits + words * (size_t)j0;
-            for (j = j0; j <= j1; ++j, row += words) {
-                al |= row[wl];
-                ah |= row[wh];
-            }
-            return wl == wh ? (al & ml & mh) != 0 : ((al & ml) | (ah & mh)) != 0;
-        }
+    yj = j0; /* j0 wrapped: a division only for a box far off the grid */
+    if (yj < 0 || yj >= g->ny) {
+        yj %= g->ny;
+        if (yj < 0) yj += g->ny;
     }
-    yj = ((j0 % g->ny) + g->ny) % g->ny;
     if (yj + (j1 - j0) < g->ny ? !lbm__psm_rows_any(rows, yj, yj + (j1 - j0), y0, y1)
                                : !lbm__psm_rows_any(rows, yj, g->ny - 1, y0, y1) &&
                                      !lbm__psm_rows_any(rows, 0, yj + (j1 - j0) - g->ny, y0, y1))
         return 0;
+    if (nr == 1 && (hi[0] >> 6) - (lo[0] >> 6) <= 1) { /* the box's one or two words of each row ORed first */
+        int wl = lo[0] >> 6, wh = hi[0] >> 6;
+        uint64_t al = 0, ah = 0, ml = ~(uint64_t)0 << (lo[0] & 63), mh = ~(uint64_t)0 >> (63 - (hi[0] & 63));
+        for (j = j0; j <= j1; ++j, yj = yj + 1 == g->ny ? 0 : yj + 1) {
+            const uint64_t *row = bits + words * (size_t)yj;
+            if (yj < y0 || yj >= y1) continue;
+            al |= row[wl];
+            ah |= row[wh];
+        }
+        return wl == wh ? (al & ml & mh) != 0 : ((al & ml) | (ah & mh)) != 0;
+    }
     for (j = j0; j <= j1; ++j, yj = yj + 1 == g->ny ? 0 : yj + 1) {
         const uint64_t *row = bits + words * (size_t)yj;
         if (yj < y0 || yj >= y1) continue;

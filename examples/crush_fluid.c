@@ -284,16 +284,16 @@ static int fluid_plates(fluid *fl, double y_lo, double y_hi) {
     int i, j, st;
     for (j = 0; j < fl->ny; ++j) {
         double yc = fl->ylo + j * fl->dx;
-        int solid = j == 0 || j == fl->ny - 1 || yc < y_lo || yc > y_hi;
+        if (!(j == 0 || j == fl->ny - 1 || yc < y_lo || yc > y_hi)) continue; /* a row inside the plates */
         for (i = 0; i < fl->nx; ++i) {
             size_t c = (size_t)i + (size_t)fl->nx * (size_t)j;
-            if (solid && fl->type[c] != LBM_SOLID) {
+            if (fl->type[c] != LBM_SOLID) {
                 int step = yc < 0.5 * (y_lo + y_hi) ? 1 : -1, jn = j + step;
                 long cn = (long)i + (long)fl->nx * jn;
                 if (fl->ibb && fl->type[cn] == LBM_SOLID) cn = fluid_inward(fl, i, j, step);
                 if ((st = lbm_cover_cell(&fl->g, fl->type, (long)c, cn, (lbm_real)fl->rho0)) != LBM_OK) return st;
                 fl->ambient_removed += fl->rho0;
-            } else if (solid && fl->ibb && fl->owner[c] >= 0) {
+            } else if (fl->ibb && fl->owner[c] >= 0) {
                 fl->owner[c] = -1; /* a disk's cell beyond the plate line: the plate's from now on */
             }
         }
