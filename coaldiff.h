@@ -699,7 +699,8 @@ typedef struct cd__rows {
     unsigned long magic;         /* CD__ROWS_MAGIC once built */
     const int *li, *lj;
     const cd_real *g, *measure;
-    int n, nl, band, nruns, nent, pad;
+    int n, nl, band, nruns, nent;
+    int list;                    /* the runs are short: the kernels read the link list (cd__rows_kernel) */
     size_t runs, off, cont, gc, gof, inv, bmap, end;
 } cd__rows;
 #define CD__ROWS_MAGIC 0xcd0d1ff5UL
@@ -1134,8 +1135,24 @@ CD_FN void cd__rows_entries(const cd_system *s, int *start, int *ent) {
     start[0] = 0;
 }
 
+/* The rows pay for themselves in their vector loops: runs in the short form
+   of at least CD__RUN_MIN particles. Anywhere else a particle sums its row
+   one entry at a time, each link twice (once per side) and each run's
+   entries checked where it is used, which costs about three times the link
+   list's instructions per link (a random packing: runs of one particle).
+   The rows are short (1: the link list) unless such runs hold at least half
+   of the entries. */
+#define CD__RUN_MIN (4 * CD__W)
+CD_FN int cd__rows_short(const cd__run *runs, int nruns, int nent) {
+    double vec = 0;
+    int q;
+    for (q = 0; q < nruns; ++q)
+        if (runs[q].short_form && runs[q].len >= CD__RUN_MIN) vec += (double)runs[q].d * runs[q].len;
+    return !(2 * vec >= (double)nent);
+}
+
 /* The runs: one per change of pattern, with their entries and the band
-   (the largest |j - i|). */
+   (the largest |j - i|), and whether they are short. */
 CD_FN void cd__rows_runs(const cd_system *s, cd__rows *r, const int *start, const int *ent) {
     char *base = (char *)s->work;
     cd__run *runs = (cd__run *)(void *)(base + r->runs);
@@ -1165,6 +1182,7 @@ CD_FN void cd__rows_runs(const cd_system *s, cd__rows *r, const int *start, cons
         r->nent += q->d;
         r->nruns++;
     }
+    r->list = cd__rows_short(runs, r->nruns, r->nent);
 }
 
 /* The conductance copy. Each link's conductance is read from both of its
@@ -1332,6 +1350,18 @@ CD_FN const cd__rows *cd__rows_of(const cd_system *s) {
         return NULL;
     if (r->nruns < 1 || r->nruns > r->n || r->nent < 0 || r->nent > 2 * r->nl || r->band < 0) return NULL;
     return r;
+}
+
+/* The link kernels (the Euler step, the rates of the other methods) take
+   the rows r unless they are short and the step runs on one thread: the
+   link list gives the same bits with fewer instructions there (the rows
+   still split the work among several threads). */
+CD_FN int cd__rows_kernel(const cd__rows *r) {
+    if (!r) return 0;
+#if defined(_OPENMP)
+    if (omp_get_max_threads() > 1) return 1;
+#endif
+    return !r->list;
 }
 
 /* Computes s->dt_max: the limit rounded down to a cd_real value, and builds
@@ -1593,6 +1623,7 @@ typedef struct cd__apply_ctx {
     cd_real *CD_RESTRICT w;
     const unsigned char *CD_RESTRICT role;
     const cd_real *CD_RESTRICT measure;
+    const cd_real *CD_RESTRICT inv;      /* the rows' 1 / measure, or NULL: from measure */
     const cd_real *CD_RESTRICT k_env;
     const cd_real *CD_RESTRICT c_env;
     cd_real measure_all, inv_all, dt;
@@ -1615,7 +1646,7 @@ CD_FN double cd__apply_one(const cd__apply_ctx *x, int i, cd__apply_sums *t) {
     int r = x->role ? (int)x->role[i] : (int)CD_FREE;
     cd_real dn = x->w[i], old = x->c[i];
     cd_real m = x->measure ? x->measure[i] : x->measure_all;
-    cd_real inv = x->measure ? 1 / m : x->inv_all; /* uniform: a multiply, not a divide */
+    cd_real inv = x->inv ? x->inv[i] : x->measure ? 1 / m : x->inv_all; /* uniform: a multiply, not a divide */
     if (i >= x->own) return CD__NARROW ? (double)(old - old) : (double)old; /* a ghost */
     if (r != CD_FREE) {
         cd_real out;
@@ -1677,17 +1708,18 @@ CD_FN int cd__euler_add_each(cd_system *s, const cd_real *w, cd_real dt) {
 
 /* Applies the amounts w to the concentrations by role, in place, and adds
    the amount released (into fixed particles and to the environment) and the
-   rounding gain to the budgets. The gains sum per block of CD__BLOCK
+   rounding gain to the budgets (1 / measure from inv when it is not NULL,
+   the rows' copy, as the rows' step takes it). The gains sum per block of CD__BLOCK
    particles in four partial sums (the block's last n mod 4 into the first),
    then the blocks in order, as the rows' step does. When a result is not
    finite (or a role or an environment array is at fault) it puts the old
    concentrations back and changes nothing. */
-CD_FN int cd__apply_amounts(cd_system *s, cd_real *w, cd_real dt) {
+CD_FN int cd__apply_amounts(cd_system *s, cd_real *w, cd_real dt, const cd_real *inv) {
     cd__apply_ctx x;
     cd__apply_sums t;
     double sum = 0, released, rounding = s->rounding;
     int b, n = s->p.n, st;
-    x.c = s->p.c; x.w = w; x.role = s->p.role; x.measure = s->p.measure;
+    x.c = s->p.c; x.w = w; x.role = s->p.role; x.measure = s->p.measure; x.inv = s->p.measure ? inv : NULL;
     x.k_env = s->p.k_env; x.c_env = s->p.c_env;
     x.measure_all = s->p.measure_all; x.inv_all = 1 / s->p.measure_all; x.dt = dt;
     x.own = cd__own(&s->p);
@@ -2120,11 +2152,12 @@ CD_FN int cd_step_euler(cd_system *s, double dt) {
     int st = cd__step_guard(s, dt);
     if (st == CD_OK) st = cd__work_status(s, CD_EULER);
     if (st || s->p.n == 0) return st;
-    if ((r = cd__rows_of(s)) != NULL) return cd__euler_rows(s, r, (cd_real)dt);
+    if ((r = cd__rows_of(s)) != NULL && cd__rows_kernel(r)) return cd__euler_rows(s, r, (cd_real)dt);
     w = cd__reals(s, 0);
     memset(w, 0, sizeof(cd_real) * (size_t)s->p.n);
     st = cd__link_amounts(&s->l, s->p.n, s->p.c, w, (cd_real)dt);
-    return st ? st : cd__apply_amounts(s, w, (cd_real)dt);
+    if (st) return st;
+    return cd__apply_amounts(s, w, (cd_real)dt, r ? (const cd_real *)(const void *)((const char *)s->work + r->inv) : NULL);
 }
 
 /* ---- several explicit steps per pass (cd_advance) ------------------------------------
@@ -2278,14 +2311,14 @@ CD_FN void cd__zero(cd_real *dst, int n) {
 
 /* out[i] = the amount particle i receives per unit time at the state y, the
    sum over its links of g (y_j - y_i): from the rows when the block holds
-   them for the present views (the blocks in parallel), else from the link
-   list. */
+   them for the present views and they are not short (cd__rows_kernel; the
+   blocks in parallel), else from the link list. */
 CD_FN int cd__amounts(const cd_system *s, const cd_real *y, cd_real *out) {
     const cd__rows *r = cd__rows_of(s);
     cd__part *pt = cd__parts(s);
     cd__pass x;
     int b, nb = cd__blocks(s->p.n), st = CD_OK;
-    if (!r) {
+    if (!cd__rows_kernel(r)) {
         cd__zero(out, s->p.n);
         return cd__link_amounts(&s->l, s->p.n, y, out, 1);
     }
@@ -2888,7 +2921,7 @@ CD_FN int cd_advance(cd_system *s, cd_method method, double dt) {
     h = cd__not_above((cd_real)h_exact, s->dt_max);
     for (k = 0; k < n;) {
         const cd__rows *r = plain > 0 ? NULL : cd__rows_of(s);
-        int ring = 0, depth = r ? cd__deep_plan(s, r, n - k, &ring) : 0;
+        int ring = 0, depth = cd__rows_kernel(r) ? cd__deep_plan(s, r, n - k, &ring) : 0;
         if (depth >= 2) { /* several sub-steps in one pass; after a fault, one at a time */
             if (cd__deep(s, r, h, depth, ring) == CD_OK) {
                 k += depth;

@@ -1042,6 +1042,13 @@ static int hex_rule_off(const sheet *sh, double dp) {
 }
 
 
+/* Whether the steps read the rows cd_prepare built (0) or the link list (1),
+   as its header records it; -1 without rows for the present views. */
+static int rows_list(const cd_system *s) {
+    const cd__rows *r = cd__rows_of(s);
+    return r ? r->list : -1;
+}
+
 /* The largest place of the conductance copy any entry of the rows reads + 1. */
 static size_t rows_copy_used(const cd_system *s) {
     const cd__rows *r = (const cd__rows *)s->work;
@@ -1140,6 +1147,8 @@ static void test_rows_same_bits(void) {
             if (variant == 1)
                 CHECK(rows_copy_used(&sh[0].s) == 2 * (size_t)sh[0].nl, "duplicate: %zu reals for %d links",
                       rows_copy_used(&sh[0].s), sh[0].nl);
+            if (variant == 2) ((cd__rows *)sh[0].s.work)->list = 0; /* mixed sides: short runs, the rows forced */
+            CHECK(rows_list(&sh[0].s) == 0, "variant %d: the steps read the rows", variant);
             ((cd__rows *)sh[1].s.work)->magic = 0;
             for (step = 0; step < 5; ++step)
                 for (v = 0; v < 2; ++v)
@@ -1155,6 +1164,138 @@ static void test_rows_same_bits(void) {
             sheet_free(&sh[0]);
             sheet_free(&sh[1]);
         }
+}
+
+/* A random 3D packing: n points uniform in the unit cube, a link between every
+   two closer than rc (about 10 per point), listed by first particle as the
+   packers list them; a conductance per link and a measure per particle (or
+   neither: uniform), the points below z = 0.05 fixed. */
+typedef struct rnd_pack {
+    int n, nl;
+    double *x;
+    int *li, *lj;
+    cd_real *c, *m, *g;
+    unsigned char *role;
+    cd_system s;
+} rnd_pack;
+static void rnd_init(rnd_pack *p, int n, int per_link) {
+    const double rc = cbrt(10.0 / (n * 4.18879));
+    int a, b, cap = 16 * n;
+    memset(p, 0, sizeof *p);
+    p->n = n;
+    p->x = malloc(sizeof(double) * 3 * (size_t)n);
+    p->li = malloc(sizeof(int) * (size_t)cap);
+    p->lj = malloc(sizeof(int) * (size_t)cap);
+    p->g = malloc(sizeof(cd_real) * (size_t)cap);
+    p->c = malloc(sizeof(cd_real) * (size_t)n);
+    p->m = malloc(sizeof(cd_real) * (size_t)n);
+    p->role = malloc((size_t)n);
+    lcg_state = 2718u;
+    for (a = 0; a < 3 * n; ++a) p->x[a] = lcg_uniform();
+    for (a = 0; a < n; ++a)
+        for (b = a + 1; b < n; ++b) {
+            double dx = p->x[3 * a] - p->x[3 * b], dy = p->x[3 * a + 1] - p->x[3 * b + 1], dz = p->x[3 * a + 2] - p->x[3 * b + 2];
+            if (dx * dx + dy * dy + dz * dz < rc * rc && p->nl < cap) {
+                p->li[p->nl] = a; p->lj[p->nl] = b;
+                p->g[p->nl] = (cd_real)(0.5 + lcg_uniform());
+                p->nl++;
+            }
+        }
+    for (a = 0; a < n; ++a) {
+        p->c[a] = (cd_real)(0.2 + 0.6 * lcg_uniform());
+        p->m[a] = (cd_real)(0.9 + 0.2 * lcg_uniform());
+        p->role[a] = p->x[3 * a + 2] < 0.05 ? CD_FIXED : CD_FREE;
+    }
+    p->s = cd_default_system();
+    p->s.p.n = n; p->s.p.c = p->c; p->s.p.role = p->role;
+    p->s.p.measure = per_link ? p->m : NULL;
+    p->s.l.n = p->nl; p->s.l.i = p->li; p->s.l.j = p->lj;
+    p->s.l.g = per_link ? p->g : NULL;
+    work_for(&p->s);
+}
+static void rnd_free(rnd_pack *p) {
+    free(p->x); free(p->li); free(p->lj); free(p->g); free(p->c); free(p->m); free(p->role); free(p->s.work);
+}
+
+/* cd_prepare's layout choice (THE LINK KERNEL): the hexagonal sheets' long runs
+   keep the rows; a random 3D packing (runs of one particle) and a sheet whose
+   particles are numbered at random take the link list. */
+static void test_rows_choice(void) {
+    sheet sh;
+    rnd_pack p;
+    int *perm, k, st;
+    sheet_init(&sh, 68, 30, 0, 1.0, 6.0, 0.5, 0.2, 0.6);
+    st = cd_prepare(&sh.s);
+    CHECK(st == CD_OK && rows_list(&sh.s) == 0, "the paper's sheet: rows (%d)", rows_list(&sh.s));
+    sh.s.l.g = sh.g;
+    st = cd_prepare(&sh.s);
+    CHECK(st == CD_OK && rows_list(&sh.s) == 0, "per link: rows (%d)", rows_list(&sh.s));
+    perm = malloc(sizeof(int) * (size_t)sh.np);
+    for (k = 0; k < sh.np; ++k) perm[k] = k;
+    lcg_state = 31u;
+    for (k = sh.np - 1; k > 0; --k) {
+        int j = (int)(lcg_uniform() * (k + 1)), t = perm[k];
+        perm[k] = perm[j < k ? j : k];
+        perm[j < k ? j : k] = t;
+    }
+    for (k = 0; k < sh.nl; ++k) { sh.li[k] = perm[sh.li[k]]; sh.lj[k] = perm[sh.lj[k]]; }
+    st = cd_prepare(&sh.s);
+    CHECK(st == CD_OK && rows_list(&sh.s) == 1, "numbered at random: the list (%d)", rows_list(&sh.s));
+    free(perm);
+    sheet_free(&sh);
+    sheet_init(&sh, 12, 40, 1, 1.0, 6.0, 0.5, 0.2, 0.6);
+    st = cd_prepare(&sh.s);
+    CHECK(st == CD_OK && rows_list(&sh.s) == 0, "12 x 40 periodic: rows (%d)", rows_list(&sh.s));
+    sheet_free(&sh);
+    rnd_init(&p, 3000, 1);
+    st = cd_prepare(&p.s);
+    CHECK(st == CD_OK && rows_list(&p.s) == 1, "random 3D packing: the list (%d)", rows_list(&p.s));
+    rnd_free(&p);
+}
+
+/* On a random 3D packing the layout cd_prepare chose (the list), the rows it
+   built (forced: its header's choice cleared) and the link list (the header
+   marked stale) step to the same bits: Euler steps, cd_advance, RKL2 and
+   backward Euler, per link and uniform; 5000 points (two blocks). Then a new
+   measure after cd_prepare: the chosen layout keeps the prepared 1 / measure,
+   as the rows do (THE LINK KERNEL), and so differs from the stale list, which
+   reads the new one. */
+static void test_short_rows_same_bits(void) {
+    int per_link, v, k, ok = 1, same = 1;
+    for (per_link = 0; per_link < 2; ++per_link) {
+        rnd_pack p[3];
+        for (v = 0; v < 3; ++v) {
+            rnd_init(&p[v], 5000, per_link);
+            ok &= cd_prepare(&p[v].s) == CD_OK;
+        }
+        CHECK(ok && rows_list(&p[0].s) == 1, "per link %d: prepare, the list chosen", per_link);
+        ((cd__rows *)p[1].s.work)->list = 0;
+        ((cd__rows *)p[2].s.work)->magic = 0;
+        for (k = 0; k < 12; ++k) {
+            static const cd_method meth[4] = {CD_EULER, CD_EULER, CD_RKL2, CD_BACKWARD_EULER};
+            for (v = 0; v < 3; ++v) {
+                double dt = k % 4 == 1 ? 0 : (k % 4 == 0 ? 1 : 3) * p[v].s.dt_max;
+                ok &= (k % 4 == 1 ? cd_advance(&p[v].s, CD_EULER, 4.5 * p[v].s.dt_max)
+                                  : cd_step(&p[v].s, meth[k % 4], dt)) == CD_OK;
+            }
+            for (v = 1; v < 3; ++v)
+                same &= memcmp(p[0].c, p[v].c, sizeof(cd_real) * (size_t)p[0].n) == 0 &&
+                        p[0].s.released == p[v].s.released && p[0].s.rounding == p[v].s.rounding;
+        }
+        CHECK(ok, "per link %d: steps", per_link);
+        CHECK(same, "per link %d: the chosen layout, the rows and the list differ", per_link);
+        if (per_link) {
+            for (v = 0; v < 3; ++v) {
+                p[v].m[17] = (cd_real)1.5;
+                ok &= cd_step(&p[v].s, CD_EULER, p[v].s.dt_max) == CD_OK;
+            }
+            CHECK(ok && memcmp(p[0].c, p[1].c, sizeof(cd_real) * (size_t)p[0].n) == 0,
+                  "a new measure before cd_prepare: the chosen layout as the rows");
+            CHECK(memcmp(p[0].c, p[2].c, sizeof(cd_real) * (size_t)p[0].n) != 0,
+                  "a new measure before cd_prepare: the stale list reads it");
+        }
+        for (v = 0; v < 3; ++v) rnd_free(&p[v]);
+    }
 }
 
 /* cd_open_links keeps the link rows cd_prepare built, its opened links' g set
@@ -1173,7 +1314,7 @@ static void test_open_rows_same_bits(void) {
         sheet sh[2];
         cd_exposure e[2];
         cd_real *oi = NULL, *oj = NULL;
-        int v, k, round, ok = 1, same = 1, list[5];
+        int v, k, round, ok = 1, same = 1, rows_read = 1, list[5];
         double held0;
         for (v = 0; v < 2; ++v) {
             sheet_init(&sh[v], 12, 40, 1, 1.0, 6.0, 0.5, 0.2, 0.6);
@@ -1209,6 +1350,8 @@ static void test_open_rows_same_bits(void) {
                 int opened = -1;
                 ok &= cd_open_links(&sh[v].s, &e[v], list, 5, &opened) == CD_OK && opened > 0;
                 if (v == 1) ((cd__rows *)sh[1].s.work)->magic = 0;
+                if (v == 0 && variant == 2 && rows_list(&sh[0].s) == 1) ((cd__rows *)sh[0].s.work)->list = 0;
+                if (v == 0) rows_read &= rows_list(&sh[0].s) == 0;
                 ok &= cd_advance(&sh[v].s, CD_EULER, 2.5 * sh[v].s.dt_max) == CD_OK;
                 ok &= cd_step(&sh[v].s, CD_EULER, sh[v].s.dt_max) == CD_OK;
             }
@@ -1217,6 +1360,7 @@ static void test_open_rows_same_bits(void) {
                     sh[0].s.dt_max == sh[1].s.dt_max;
         }
         CHECK(ok, "variant %d: openings and steps", variant);
+        CHECK(rows_read, "variant %d: the steps read the rows", variant);
         CHECK(same, "variant %d: after cd_open_links the rows' steps differ from the link list's", variant);
         CHECK(fabs(held_of(&sh[0].s) + sh[0].s.released - sh[0].s.rounding - held0) <=
                   (sizeof(cd_real) < sizeof(double) ? 1e-6 : 1e-13) * held0,
@@ -1357,7 +1501,9 @@ int main(void) {
     RUN(test_calibration);
     RUN(test_statuses);
     RUN(test_edge_cases);
+    RUN(test_rows_choice);
     RUN(test_rows_same_bits);
+    RUN(test_short_rows_same_bits);
     RUN(test_measures_after_prepare);
     RUN(test_open_rows_same_bits);
     RUN(test_exposure);
