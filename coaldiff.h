@@ -261,9 +261,15 @@
    the links' offsets allow it. Each particle sums its own row in the order
    and grouping of the link list, so the rows give the link list's bits;
    a step whose views no longer match the rows (other arrays or counts)
-   reads the link list. The rows also hold each particle's 1 / measure: new
-   values in the same measure array take effect at the next cd_prepare, as
-   the stability limit does. cd_advance takes its Euler sub-steps up to
+   reads the link list. Where the runs are short (fewer than half of the
+   links' entries in runs that the vector loops take: a random packing,
+   whose runs are one particle long) the steps on one thread read the link
+   list instead, with the same bits and about a third of the rows'
+   instructions per link; cd_prepare decides it from the links, and several
+   threads still share the rows. The rows also hold each particle's
+   1 / measure (either way): new values in the same measure array take
+   effect at the next cd_prepare, as the stability limit does. cd_advance
+   takes its Euler sub-steps (on rows that are not short) up to
    CD_EULER_DEPTH at a time in one pass (a wavefront over the particle order:
    while sub-step 1 updates a chunk of particles, sub-step s updates the
    chunk (s - 1) band particles behind it, reading sub-step s - 1's values

@@ -10,7 +10,8 @@
    For each, cd_advance(&s, CD_EULER, dt) with dt covering K = 2 .. 9 sub-steps
    against K calls of cd_step(&t, CD_EULER, h) on a copy, through the rows and
    through the link list (a copy whose rows are marked stale: cd__link_amounts,
-   the kernel the rows reproduce), h the sub-step cd_advance
+   the kernel the rows reproduce; the other two step through the rows even
+   where cd_prepare chose the link list for short runs), h the sub-step cd_advance
    documents (dt / K, lowered to the largest real value not above dt_max): the
    concentrations, released and rounding must be equal bit for bit, and
    last_iterations K. A fault (the amount released overflowing after a few
@@ -178,6 +179,8 @@ static void one_case(const sys *y, int perlink, int K, double frac, int calls, i
                    cd_prepare(&l) == CD_OK, "%s: set-up", what))
         goto done;
     ((cd__rows *)l.work)->magic = 0; /* l's rows stale: its steps read the link list */
+    ((cd__rows *)a.work)->list = 0;  /* a and b step through the rows, short or not */
+    ((cd__rows *)b.work)->list = 0;
     total0 = held_of(&a);
     dt = K * frac * a.dt_max;
     for (call = 0; call < calls && st_a == CD_OK; ++call) {

@@ -427,13 +427,16 @@ static void test_settings(void) {
 /* ---- what the hot steps index ------------------------------------------------------------ */
 
 /* After cd_prepare a role or an environment array changes: the steps refuse
-   with the state as it was. A link index changed in place is not seen: the
-   steps use the link rows cd_prepare built (the same step as before the
-   change; the next cd_prepare refuses the index). Link arrays replaced by
-   others are: the rows no longer match, the steps read the link list and
-   refuse. Either way no access out of bounds. */
+   with the state as it was. A link index changed in place is not seen where
+   the steps use the link rows cd_prepare built (rows forced: the same step
+   as before the change; the next cd_prepare refuses the index), and refused
+   where they read the link list (the layout cd_prepare chooses for the
+   chain's short runs). Link arrays replaced by others are: the rows no
+   longer match, the steps read the link list and refuse. Either way no
+   access out of bounds. */
 static void test_changed_after_prepare(void) {
-    int m, fault;
+    int m, fault, rows;
+    for (rows = 0; rows < 2; ++rows)
     for (m = 0; m < 4; ++m)
         for (fault = 0; fault < 6; ++fault) {
             tiny t, u;
@@ -442,6 +445,9 @@ static void test_changed_after_prepare(void) {
             tiny_chain(&t, 6);
             tiny_chain(&u, 6);
             CHECK(cd_prepare(&t.s) == CD_OK && cd_prepare(&u.s) == CD_OK, "prepare");
+            CHECK(cd__rows_of(&t.s) && cd__rows_of(&t.s)->list == 1, "the chain's short runs: the link list");
+            if (rows) ((cd__rows *)t.s.work)->list = ((cd__rows *)u.s.work)->list = 0;
+            if (fault < 2 && !rows) expect = CD_ERR_INDEX_RANGE;
             if (fault == 0) t.lj[2] = 6;
             else if (fault == 1) t.li[0] = -1;
             else if (fault == 2) { t.role[3] = 9; expect = CD_ERR_BAD_ROLE; }
@@ -455,8 +461,8 @@ static void test_changed_after_prepare(void) {
             take(&k, &t);
             st = cd_step(&t.s, METHODS[m], 0.5 * t.s.dt_max);
             if (expect != CD_OK) {
-                CHECK(st == expect && same(&k, &t), "%s, fault %d: %s, expected %s", NAMES[m], fault,
-                      cd_status_message(st), cd_status_message(expect));
+                CHECK(st == expect && same(&k, &t), "%s, %s, fault %d: %s, expected %s", NAMES[m],
+                      rows ? "rows" : "list", fault, cd_status_message(st), cd_status_message(expect));
                 continue;
             }
             CHECK(st == CD_OK && cd_step(&u.s, METHODS[m], 0.5 * u.s.dt_max) == CD_OK &&
@@ -482,6 +488,7 @@ static void test_rows_corrupted(void) {
             int st;
             tiny_chain(&t, 6);
             CHECK(cd_prepare(&t.s) == CD_OK, "prepare");
+            ((cd__rows *)t.s.work)->list = 0; /* the rows, although their runs are short */
             r = (const cd__rows *)t.s.work;
             if (fault == 0) ((int *)(void *)((char *)t.s.work + r->off))[0] = 1000000;
             else if (fault == 1) ((cd__run *)(void *)((char *)t.s.work + r->runs))[0].len = 1000;
