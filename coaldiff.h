@@ -2154,6 +2154,7 @@ CD_FN int cd__euler_rows(cd_system *s, const cd__rows *r, cd_real dt) {
 /* One explicit Euler step of size dt <= s->dt_max. */
 CD_FN int cd_step_euler(cd_system *s, double dt) {
     const cd__rows *r;
+    const cd_real *inv;
     cd_real *w;
     int st = cd__step_guard(s, dt);
     if (st == CD_OK) st = cd__work_status(s, CD_EULER);
@@ -2163,7 +2164,8 @@ CD_FN int cd_step_euler(cd_system *s, double dt) {
     memset(w, 0, sizeof(cd_real) * (size_t)s->p.n);
     st = cd__link_amounts(&s->l, s->p.n, s->p.c, w, (cd_real)dt);
     if (st) return st;
-    return cd__apply_amounts(s, w, (cd_real)dt, r ? (const cd_real *)(const void *)((const char *)s->work + r->inv) : NULL);
+    inv = r ? (const cd_real *)(const void *)((const char *)s->work + r->inv) : NULL; /* the rows' 1 / measure */
+    return cd__apply_amounts(s, w, (cd_real)dt, inv);
 }
 
 /* ---- several explicit steps per pass (cd_advance) ------------------------------------

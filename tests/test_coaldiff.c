@@ -1194,7 +1194,8 @@ static void rnd_init(rnd_pack *p, int n, int per_link) {
     for (a = 0; a < 3 * n; ++a) p->x[a] = lcg_uniform();
     for (a = 0; a < n; ++a)
         for (b = a + 1; b < n; ++b) {
-            double dx = p->x[3 * a] - p->x[3 * b], dy = p->x[3 * a + 1] - p->x[3 * b + 1], dz = p->x[3 * a + 2] - p->x[3 * b + 2];
+            double dx = p->x[3 * a] - p->x[3 * b], dy = p->x[3 * a + 1] - p->x[3 * b + 1];
+            double dz = p->x[3 * a + 2] - p->x[3 * b + 2];
             if (dx * dx + dy * dy + dz * dz < rc * rc && p->nl < cap) {
                 p->li[p->nl] = a; p->lj[p->nl] = b;
                 p->g[p->nl] = (cd_real)(0.5 + lcg_uniform());

@@ -436,42 +436,43 @@ static void test_settings(void) {
    access out of bounds. */
 static void test_changed_after_prepare(void) {
     int m, fault, rows;
-    for (rows = 0; rows < 2; ++rows)
-    for (m = 0; m < 4; ++m)
-        for (fault = 0; fault < 6; ++fault) {
-            tiny t, u;
-            copy k;
-            int st, expect = CD_OK, lj2[2 * TN];
-            tiny_chain(&t, 6);
-            tiny_chain(&u, 6);
-            CHECK(cd_prepare(&t.s) == CD_OK && cd_prepare(&u.s) == CD_OK, "prepare");
-            CHECK(cd__rows_of(&t.s) && cd__rows_of(&t.s)->list == 1, "the chain's short runs: the link list");
-            if (rows) ((cd__rows *)t.s.work)->list = ((cd__rows *)u.s.work)->list = 0;
-            if (fault < 2 && !rows) expect = CD_ERR_INDEX_RANGE;
-            if (fault == 0) t.lj[2] = 6;
-            else if (fault == 1) t.li[0] = -1;
-            else if (fault == 2) { t.role[3] = 9; expect = CD_ERR_BAD_ROLE; }
-            else if (fault == 3) { t.role[3] = CD_EXPOSED; t.s.p.c_env = NULL; expect = CD_ERR_NO_ENVIRONMENT; }
-            else {
-                memcpy(lj2, t.lj, sizeof lj2);
-                lj2[2] = fault == 4 ? 6 : -1;
-                t.s.l.j = lj2;
-                expect = CD_ERR_INDEX_RANGE;
+    for (rows = 0; rows < 2; ++rows) {
+        for (m = 0; m < 4; ++m)
+            for (fault = 0; fault < 6; ++fault) {
+                tiny t, u;
+                copy k;
+                int st, expect = CD_OK, lj2[2 * TN];
+                tiny_chain(&t, 6);
+                tiny_chain(&u, 6);
+                CHECK(cd_prepare(&t.s) == CD_OK && cd_prepare(&u.s) == CD_OK, "prepare");
+                CHECK(cd__rows_of(&t.s) && cd__rows_of(&t.s)->list == 1, "the chain's short runs: the link list");
+                if (rows) ((cd__rows *)t.s.work)->list = ((cd__rows *)u.s.work)->list = 0;
+                if (fault < 2 && !rows) expect = CD_ERR_INDEX_RANGE;
+                if (fault == 0) t.lj[2] = 6;
+                else if (fault == 1) t.li[0] = -1;
+                else if (fault == 2) { t.role[3] = 9; expect = CD_ERR_BAD_ROLE; }
+                else if (fault == 3) { t.role[3] = CD_EXPOSED; t.s.p.c_env = NULL; expect = CD_ERR_NO_ENVIRONMENT; }
+                else {
+                    memcpy(lj2, t.lj, sizeof lj2);
+                    lj2[2] = fault == 4 ? 6 : -1;
+                    t.s.l.j = lj2;
+                    expect = CD_ERR_INDEX_RANGE;
+                }
+                take(&k, &t);
+                st = cd_step(&t.s, METHODS[m], 0.5 * t.s.dt_max);
+                if (expect != CD_OK) {
+                    CHECK(st == expect && same(&k, &t), "%s, %s, fault %d: %s, expected %s", NAMES[m],
+                          rows ? "rows" : "list", fault, cd_status_message(st), cd_status_message(expect));
+                    continue;
+                }
+                CHECK(st == CD_OK && cd_step(&u.s, METHODS[m], 0.5 * u.s.dt_max) == CD_OK &&
+                          memcmp(t.c, u.c, sizeof t.c) == 0 && memcmp(t.each, u.each, sizeof t.each) == 0 &&
+                          t.s.released == u.s.released,
+                      "%s, fault %d: %s, not the step of the links as prepared", NAMES[m], fault, cd_status_message(st));
+                CHECK(cd_prepare(&t.s) == CD_ERR_INDEX_RANGE, "%s, fault %d: the next cd_prepare refuses it", NAMES[m],
+                      fault);
             }
-            take(&k, &t);
-            st = cd_step(&t.s, METHODS[m], 0.5 * t.s.dt_max);
-            if (expect != CD_OK) {
-                CHECK(st == expect && same(&k, &t), "%s, %s, fault %d: %s, expected %s", NAMES[m],
-                      rows ? "rows" : "list", fault, cd_status_message(st), cd_status_message(expect));
-                continue;
-            }
-            CHECK(st == CD_OK && cd_step(&u.s, METHODS[m], 0.5 * u.s.dt_max) == CD_OK &&
-                      memcmp(t.c, u.c, sizeof t.c) == 0 && memcmp(t.each, u.each, sizeof t.each) == 0 &&
-                      t.s.released == u.s.released,
-                  "%s, fault %d: %s, not the step of the links as prepared", NAMES[m], fault, cd_status_message(st));
-            CHECK(cd_prepare(&t.s) == CD_ERR_INDEX_RANGE, "%s, fault %d: the next cd_prepare refuses it", NAMES[m],
-                  fault);
-        }
+    }
 }
 
 /* The link rows in the work block changed between calls (a neighbour beyond
