@@ -211,6 +211,67 @@ static int tk_near(const lbm_grid *g, unsigned long *s) {
     return bad;
 }
 
+/* Disks drifting as in a crushed sample: each call moves every disk by its own small
+   velocity (1e-5 to 3e-4 cells, a few by 1e-3), for 600 calls on a grid periodic in y:
+   long chains of moves decided by the list (its bounds carried over from move to move
+   until a move passes the far bound), every call equal to lbm_psm_map. */
+static void test_psm_update_drift(void) {
+    enum { NX = 61, NY = 37, N = 40, CALLS = 600 };
+    tk_grid a, b;
+    lbm_real X[N], Y[N], R[N];
+    double vx[N], vy[N];
+    lbm_disks d = lbm_default_disks();
+    unsigned long s = 777u;
+    size_t tb = lbm_psm_track_bytes(NX, NY, N);
+    double *blk = (double *)calloc(tb / sizeof(double) + 1, sizeof(double));
+    long listed = 0, chained = 0;
+    int q, call, same = 1, st = LBM_OK;
+    unsigned char *moved, prev[N];
+    memset(&a, 0, sizeof a);
+    memset(&b, 0, sizeof b);
+    if (!blk || !tk_make(&a, NX, NY, 1, LBM_PSM_AREA_SAMPLED) || !tk_make(&b, NX, NY, 1, LBM_PSM_AREA_SAMPLED)) {
+        CHECK(0, "allocation");
+        free(blk);
+        tk_free(&a);
+        tk_free(&b);
+        return;
+    }
+    moved = (unsigned char *)blk + lbm__track_part(NX, NY, N, LBM__TK_MOVED);
+    for (q = 0; q < N; ++q) {
+        double sp = q % 10 == 0 ? 1e-3 : 1e-5 * pow(30, tk_rand(&s)), an = 6.283185307179586 * tk_rand(&s);
+        X[q] = (lbm_real)(4 + (NX - 8) * tk_rand(&s));
+        Y[q] = (lbm_real)(NY * tk_rand(&s));
+        R[q] = (lbm_real)(0.8 + 2.4 * tk_rand(&s));
+        vx[q] = sp * cos(an);
+        vy[q] = sp * sin(an);
+        prev[q] = 0;
+    }
+    d.n = N; d.x = X; d.y = Y; d.r = R;
+    for (call = 0; call < CALLS && same && st == LBM_OK; ++call) {
+        for (q = 0; q < N && call > 0; ++q) {
+            X[q] = (lbm_real)((double)X[q] + vx[q]);
+            Y[q] = (lbm_real)((double)Y[q] + vy[q]);
+        }
+        st = lbm_psm_map(&a.g, &d, a.type, a.frac, a.owner);
+        if (st == LBM_OK) st = lbm_psm_update(&b.g, &d, b.type, b.frac, b.owner, blk, tb);
+        same = tk_same(&a, &b, (size_t)NX * NY);
+        for (q = 0; q < N && call > 0; ++q) {
+            listed += moved[q] == 3;
+            chained += moved[q] == 3 && prev[q] == 3; /* two in a row: the second from bounds carried over */
+            if (moved[q]) prev[q] = moved[q];
+        }
+    }
+    CHECK(st == LBM_OK && same, "drifting disks: call %d: status %d, the update %s the full map", call - 1, st,
+          same ? "equals" : "differs from");
+    CHECK(listed > 100 && chained > 10, "drifting disks: %ld moves decided by the list with cells to recompute, %ld "
+                                        "of them right after another", listed, chained);
+    printf("  lbm_psm_update, drifting disks: %d calls equal to lbm_psm_map; %ld list moves, %ld chained\n", call,
+           listed, chained);
+    tk_free(&a);
+    tk_free(&b);
+    free(blk);
+}
+
 static void test_psm_update(void) {
 #ifdef _OPENMP
     enum { NY = 29, CALLS = 40 }; /* every call starts threads: fewer calls */

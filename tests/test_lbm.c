@@ -1902,5 +1902,6 @@ int main(void) {
     RUN(test_coupling);
     RUN(test_inplace);
     RUN(test_psm_update);
+    RUN(test_psm_update_drift);
     return check_summary();
 }

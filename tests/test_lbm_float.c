@@ -15,6 +15,7 @@
 int main(void) {
     RUN(test_inplace);
     RUN(test_psm_update);
+    RUN(test_psm_update_drift);
     RUN(coupling_walk);
     return check_summary();
 }

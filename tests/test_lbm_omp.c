@@ -20,6 +20,7 @@ int main(void) {
 #endif
     RUN(test_inplace);
     RUN(test_psm_update);
+    RUN(test_psm_update_drift);
     RUN(coupling_walk);
     RUN(test_inplace3d);
     return check_summary();
