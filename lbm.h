@@ -4236,22 +4236,73 @@ LBM_FN void lbm__source_widen(lbm_real *const *loc, lbm_real a0, lbm_real a1, lb
     *lo = l;
     *hi = h;
 }
+/* lbm__source_widen at the places of cell c = x + nx y (lbm__locs_at), each place used
+   as it is found: the natural layout or a cell the layout takes as non-fluid-like, and
+   an odd-layout cell off the edges, without an array of places */
+#define LBM__SOURCE_WIDEN_P(p, a)                                                          \
+    do {                                                                                   \
+        lbm_real *p_ = (p);                                                                \
+        lbm_real y_ = *p_ + (a);                                                           \
+        double x_ = (double)y_;                                                            \
+        *p_ = y_;                                                                          \
+        if (x_ < l) l = x_;                                                                \
+        if (x_ > h) h = x_;                                                                \
+    } while (0)
+#define LBM__ODD_P(i, o, off) (m[c + (off)] ? s[i] + (c + (off)) : s[o] + c)
+LBM_FN void lbm__source_widen_at(const lbm__view *v, size_t c, int x, int y, lbm_real a0, lbm_real a1, lbm_real a5,
+                                 double *lo, double *hi) {
+    lbm_real *loc[9];
+    lbm_real *const *s = v->s;
+    const unsigned char *m = v->mask;
+    double l = *lo, h = *hi;
+    if (!v->odd || !m[c]) {
+        LBM__SOURCE_WIDEN_P(s[0] + c, a0);
+        LBM__SOURCE_WIDEN_P(s[1] + c, a1);
+        LBM__SOURCE_WIDEN_P(s[2] + c, a1);
+        LBM__SOURCE_WIDEN_P(s[3] + c, a1);
+        LBM__SOURCE_WIDEN_P(s[4] + c, a1);
+        LBM__SOURCE_WIDEN_P(s[5] + c, a5);
+        LBM__SOURCE_WIDEN_P(s[6] + c, a5);
+        LBM__SOURCE_WIDEN_P(s[7] + c, a5);
+        LBM__SOURCE_WIDEN_P(s[8] + c, a5);
+    } else if (x > 0 && x < v->nx - 1 && y > 0 && y < v->ny - 1) {
+        size_t nx = (size_t)v->nx;
+        LBM__SOURCE_WIDEN_P(s[0] + c, a0);
+        LBM__SOURCE_WIDEN_P(LBM__ODD_P(1, 3, 1), a1);
+        LBM__SOURCE_WIDEN_P(LBM__ODD_P(2, 4, nx), a1);
+        LBM__SOURCE_WIDEN_P(LBM__ODD_P(3, 1, -(size_t)1), a1);
+        LBM__SOURCE_WIDEN_P(LBM__ODD_P(4, 2, -nx), a1);
+        LBM__SOURCE_WIDEN_P(LBM__ODD_P(5, 7, nx + 1), a5);
+        LBM__SOURCE_WIDEN_P(LBM__ODD_P(6, 8, nx - 1), a5);
+        LBM__SOURCE_WIDEN_P(LBM__ODD_P(7, 5, -nx - 1), a5);
+        LBM__SOURCE_WIDEN_P(LBM__ODD_P(8, 6, -nx + 1), a5);
+    } else {
+        lbm__locs_at(v, c, x, y, loc);
+        lbm__source_widen(loc, a0, a1, a5, &l, &h);
+    }
+    *lo = l;
+    *hi = h;
+}
+#undef LBM__ODD_P
+#undef LBM__SOURCE_WIDEN_P
 #undef LBM__SOURCE_WIDEN1
 
 /* lbm_add_mass for n (size_t) sources, applied in their order (a cell named twice takes
    both). A result that would not be finite is found before anything changes: surely
    none when the populations named and the sum of |dm| are far below the largest real,
-   else each cell's sources are tried on a copy first. */
-LBM_FN int lbm__add_mass(lbm_grid *g, size_t n, const long *cell, const lbm_real *dm) {
+   else each cell's sources are tried on a copy first. walked: the cells are lbm_release's
+   (in range and fluid-like by construction), and an amount that is not finite is
+   found by the budget g->added it leaves (the same status, nothing changed). */
+LBM_FN int lbm__add_mass(lbm_grid *g, size_t n, const long *cell, const lbm_real *dm, int walked) {
     lbm__view v;
     lbm_real *loc[9], f[9], *pf[9];
-    size_t nc, k, j;
+    size_t nc, k, j, pc = 0;
     double added, sum = 0, top = 0, lo, hi, big = sizeof(lbm_real) == sizeof(float) ? (double)FLT_MAX : DBL_MAX;
-    int i, known, st = lbm__check_views(g);
+    int i, known, px = 0, py = 0, st = lbm__check_views(g);
     if (st) return st;
     if (n > 0 && (!cell || !dm)) return LBM_ERR_INVALID_ARGUMENT;
     nc = lbm_cells(g->nx, g->ny);
-    for (k = 0; k < n; ++k) {
+    for (k = 0; !walked && k < n; ++k) {
         if (cell[k] < 0 || (size_t)cell[k] >= nc || !lbm__fluidlike(lbm__type(g, (size_t)cell[k])))
             return LBM_ERR_INVALID_ARGUMENT;
         if (!lbm__finite_r(dm[k])) return LBM_ERR_NON_FINITE;
@@ -4291,10 +4342,18 @@ LBM_FN int lbm__add_mass(lbm_grid *g, size_t n, const long *cell, const lbm_real
     lo = g->store.lo;
     hi = g->store.hi;
     for (k = 0; k < n; ++k) {
+        size_t c = (size_t)cell[k];
         lbm_real a0, a1, a5;
-        lbm__locs(&v, (size_t)cell[k], loc);
+        /* the coordinates from the previous source's when c is that cell or the next in
+           its row (a source list runs along rows), else by one division */
+        if (k > 0 && c == pc + 1 && px + 1 < v.nx) ++px;
+        else if (!(k > 0 && c == pc)) {
+            px = (int)(c % (size_t)v.nx);
+            py = (int)(c / (size_t)v.nx);
+        }
+        pc = c;
         lbm__source_parts(dm[k], &a0, &a1, &a5);
-        lbm__source_widen(loc, a0, a1, a5, &lo, &hi);
+        lbm__source_widen_at(&v, c, px, py, a0, a1, a5, &lo, &hi);
     }
     g->store.lo = lo;
     g->store.hi = hi;
@@ -4308,7 +4367,7 @@ LBM_FN int lbm__add_mass(lbm_grid *g, size_t n, const long *cell, const lbm_real
    the populations and g->added are unchanged. */
 LBM_FN int lbm_add_mass(lbm_grid *g, int n, const long *cell, const lbm_real *dm) {
     if (n < 0) return LBM_ERR_INVALID_ARGUMENT;
-    return lbm__add_mass(g, (size_t)n, cell, dm);
+    return lbm__add_mass(g, (size_t)n, cell, dm, 0);
 }
 
 /* ---- coupling particles and gas ------------------------------------------------------ */
@@ -4356,8 +4415,18 @@ LBM_FN int lbm__nb_in(const lbm__nb *it, int i, int j) {
    searched), and the test is made only from the chord's ends inwards: dx^2 + dy^2 as
    computed, each operation rounded monotonically, does not decrease as i moves away
    from X on either side, so the cells between the first and the last that pass pass
-   too (the same cells as testing each). The chord's ends a, b are rounded towards zero
-   (no call of floor or ceil), which may widen it by a cell, never narrow it. */
+   too (the same cells as testing each). The search starts at floor(a) and ceil(b) of the
+   chord's ends a, b (a cell a whole cell beyond either is out by a margin of 2 sqrt(h2)
+   + 1 in dx^2, far beyond rounding). */
+/* floor and ceil of a double within the range of int, without a call */
+LBM_FN int lbm__floor_int(double a) {
+    int i = (int)a;
+    return (double)i > a ? i - 1 : i;
+}
+LBM_FN int lbm__ceil_int(double a) {
+    int i = (int)a;
+    return (double)i < a ? i + 1 : i;
+}
 LBM_FN void lbm__nb_row(const lbm__nb *it, int j, int *i0, int *i1) {
     double dy = j - it->Y, h2 = it->R * it->R - dy * dy, w, a, b;
     int lo = it->ia, hi = it->ib;
@@ -4370,8 +4439,8 @@ LBM_FN void lbm__nb_row(const lbm__nb *it, int j, int *i0, int *i1) {
         w = sqrt(h2);
         a = it->X - w;
         b = it->X + w;
-        if (a > it->ia + 1) lo = a > it->ib + 1 ? it->ib + 1 : (int)a - 1;
-        if (b < it->ib - 1) hi = b < it->ia - 1 ? it->ia - 1 : (int)b + 1;
+        if (a > it->ia + 1) lo = a > it->ib + 1 ? it->ib + 1 : lbm__floor_int(a);
+        if (b < it->ib - 1) hi = b < it->ia - 1 ? it->ia - 1 : lbm__ceil_int(b);
     }
     while (lo <= hi && !lbm__nb_in(it, lo, j)) ++lo;
     while (hi > lo && !lbm__nb_in(it, hi, j)) --hi;
@@ -4386,8 +4455,12 @@ LBM_FN int lbm__axis(int i, int n) { return i < 0 ? i + n : i >= n ? i - n : i; 
 LBM_FN int lbm__nb_weight(const lbm__nb *it, size_t c, double *w) {
     int t = it->type ? (int)it->type[c] : LBM_FLUID;
     double e;
-    if (!lbm__fluidlike(t)) return 0;
-    e = t == LBM_PARTIAL ? (double)it->frac[c] : 0;
+    if (t == LBM_FLUID || t == LBM_POROUS) { /* eps = 0 */
+        *w = 1;
+        return 1;
+    }
+    if (t != LBM_PARTIAL) return 0;
+    e = (double)it->frac[c];
     if (!(e < 1)) return 0;
     *w = 1 - e;
     return 1;
@@ -4454,22 +4527,26 @@ LBM_FN size_t lbm_release_capacity(const lbm_grid *g, const lbm_disks *d, lbm_re
    cell. Returns a status. */
 LBM_FN int lbm__release_one(const lbm_grid *g, double X, double Y, double R, lbm_real amount, long *cell,
                             lbm_real *dm, size_t cap, size_t *m) {
-    size_t count = 0, c, k, k0 = *m;
+    size_t count = 0, c, k, k0 = *m, mm = *m;
     double w = 0, ws = 0;
-    int j, i, i1;
+    int j, i, i1, xo;
     lbm__nb it;
     lbm__nb_start(&it, g, X, Y, R);
+    xo = it.ia < 0 || it.ib >= it.nx; /* the box's columns wrap */
     for (j = it.ja; j <= it.jb; ++j) {
         size_t row = (size_t)it.nx * (size_t)lbm__axis(j, it.ny);
         for (lbm__nb_row(&it, j, &i, &i1); i <= i1; ++i) {
-            c = row + (size_t)lbm__axis(i, it.nx);
+            c = row + (size_t)(xo ? lbm__axis(i, it.nx) : i);
             if (!lbm__nb_weight(&it, c, &w)) continue;
-            if (*m >= cap) return LBM_ERR_CAPACITY;
-            cell[(*m)++] = (long)c;
+            if (mm >= cap) return LBM_ERR_CAPACITY;
+            /* the weight kept in dm when lbm_real holds it exactly */
+            if (sizeof(lbm_real) == sizeof(double)) dm[mm] = (lbm_real)w;
+            cell[mm++] = (long)c;
             ws += w;
             ++count;
         }
     }
+    *m = mm;
     if (count == 0) {
         if (!lbm__centre_cell(g, X, Y, &c)) return LBM_ERR_NO_FLUID;
         if (*m >= cap) return LBM_ERR_CAPACITY;
@@ -4477,9 +4554,10 @@ LBM_FN int lbm__release_one(const lbm_grid *g, double X, double Y, double R, lbm
         dm[(*m)++] = amount;
         return LBM_OK;
     }
-    /* each cell's share, its weight taken again as the walk took it */
-    for (k = k0; k < *m; ++k) {
-        lbm__nb_weight(&it, (size_t)cell[k], &w);
+    /* each cell's share, its weight as the walk took it (kept in dm, or taken again) */
+    for (k = k0; k < mm; ++k) {
+        if (sizeof(lbm_real) == sizeof(double)) w = (double)dm[k];
+        else lbm__nb_weight(&it, (size_t)cell[k], &w);
         dm[k] = (lbm_real)((double)amount * w / ws);
     }
     return LBM_OK;
@@ -4511,7 +4589,7 @@ LBM_FN int lbm_release(lbm_grid *g, const lbm_disks *d, lbm_real reach, const lb
                               cap, &m);
         if (st) return st;
     }
-    return lbm__add_mass(g, m, cell, dm);
+    return lbm__add_mass(g, m, cell, dm, 1);
 }
 
 /* The gas next to each disk: excess[q] = the weighted mean of rho - rho0 over disk
@@ -4539,18 +4617,19 @@ LBM_FN int lbm_sample(const lbm_grid *g, const lbm_disks *d, lbm_real reach, lbm
     for (q = 0; q < d->n; ++q) {
         double X = (double)d->x[q], Y = (double)d->y[q], acc = 0, ws = 0, w = 0, m;
         size_t count = 0, c;
-        int j, i, i1;
+        int j, i, i1, xo;
         lbm__nb it;
         if (active && !active[q]) {
             excess[q] = 0;
             continue;
         }
         lbm__nb_start(&it, g, X, Y, (double)d->r[q] + (double)reach);
+        xo = it.ia < 0 || it.ib >= it.nx; /* the box's columns wrap */
         for (j = it.ja; j <= it.jb; ++j) {
             int y = lbm__axis(j, it.ny);
             size_t row = (size_t)it.nx * (size_t)y;
             for (lbm__nb_row(&it, j, &i, &i1); i <= i1; ++i) {
-                int x = lbm__axis(i, it.nx);
+                int x = xo ? lbm__axis(i, it.nx) : i;
                 c = row + (size_t)x;
                 if (!lbm__nb_weight(&it, c, &w)) continue;
                 acc += w * (lbm__rho_at(&v, c, x, y) - (double)rho0);
@@ -4598,7 +4677,7 @@ LBM_FN int lbm_cover_cell(lbm_grid *g, unsigned char *type, long cell, long to, 
     removed = g->removed + rho;
     ex = (lbm_real)(rho - (double)drop);
     if (!lbm__finite(removed)) return LBM_ERR_NON_FINITE;
-    st = lbm__add_mass(g, 1, &to, &ex);
+    st = lbm__add_mass(g, 1, &to, &ex, 0);
     if (st) return st;
     /* the cell's populations become 0 and the layout takes it as solid from now on */
     lbm__relayout(&v, (size_t)cell, 0, 1);

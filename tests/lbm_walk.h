@@ -10,7 +10,9 @@
    one now and then wider than the grid and than 1e6), a random reach. Each excess of
    lbm_sample must equal the weighted mean taken here over the written-out cells in
    their order, and the grid after lbm_release must equal, population by population
-   and in g.added, a copy given the written-out source list through lbm_add_mass. */
+   and in g.added, a copy given the written-out source list through lbm_add_mass; and
+   lbm_add_mass itself against the sources added one by one to the populations read
+   before (coupling_add_list). */
 #ifndef LBM_WALK_H
 #define LBM_WALK_H
 
@@ -254,6 +256,73 @@ static void coupling_walk(void) {
            scenes, cells, bad_sample, bad_release);
     CHECK(bad_sample == 0, "lbm_sample against the written-out walk: %d disks differ", bad_sample);
     CHECK(bad_release == 0, "lbm_release against the written-out walk: %d scenes differ", bad_release);
+}
+
+/* lbm_add_mass against the sources added here one by one, on the scenes of
+   coupling_walk (both storage layouts, open and periodic axes, solid and porous cells):
+   random source lists made of runs along rows (some across a row's end into the next
+   row, some naming a cell twice in a row, some single cells anywhere, the grid's first
+   and last cells), each cell's nine populations read before (lbm_populations) and the
+   rest equilibrium w_i dm of each of its sources added to them in the list's order;
+   every population of every cell and g.added must equal that to the last bit. */
+static void coupling_add_list(void) {
+    unsigned seed;
+    int bad = 0, lists = 0;
+    long sources = 0;
+    for (seed = 1; seed <= 120; ++seed) {
+        walk_scene a;
+        unsigned rs = seed * 2654435761u;
+        size_t nc, c, k, m = 0;
+        long cell[400];
+        lbm_real dm[400], *want;
+        double added;
+        int st, same, i;
+        walk_make(&a, seed);
+        nc = lbm_cells(a.g.nx, a.g.ny);
+#define AL_RND() (rs = rs * 1103515245u + 12345u, (rs >> 16) & 0x7fffu)
+        while (m < 300) { /* a run of 1..2 nx cells from a random fluid-like cell */
+            long c0 = (long)(AL_RND() % (unsigned)nc), len = 1 + (long)(AL_RND() % (unsigned)(2 * a.g.nx)), r;
+            if (AL_RND() % 8 == 0) c0 = AL_RND() % 2 ? 0 : (long)nc - 1;
+            for (r = 0; r < len && m < 300; ++r) {
+                long cc = (c0 + r) % (long)nc;
+                if (a.type[cc] != LBM_FLUID && a.type[cc] != LBM_POROUS && a.type[cc] != LBM_PARTIAL) continue;
+                cell[m] = cc;
+                dm[m++] = (lbm_real)(1e-3 * ((double)(AL_RND() % 1000) / 1000.0 - 0.4));
+                if (AL_RND() % 9 == 0 && m < 300) { /* the same cell again */
+                    cell[m] = cc;
+                    dm[m++] = (lbm_real)(2e-4 * ((double)(AL_RND() % 1000) / 1000.0));
+                }
+            }
+        }
+#undef AL_RND
+        want = (lbm_real *)malloc(9 * nc * sizeof(lbm_real));
+        for (c = 0; c < nc; ++c) lbm_populations(&a.g, (long)c, want + 9 * c);
+        added = a.g.added;
+        for (k = 0; k < m; ++k) { /* w_i dm: dm/9 on the axes, dm/36 on the diagonals, the rest at i = 0 */
+            lbm_real a1 = dm[k] * (lbm_real)(1.0 / 9.0), a5 = dm[k] * (lbm_real)(1.0 / 36.0), a0 = dm[k] - (4 * a1 + 4 * a5);
+            lbm_real *f = want + 9 * (size_t)cell[k];
+            f[0] += a0;
+            for (i = 1; i <= 4; ++i) f[i] += a1;
+            for (i = 5; i <= 8; ++i) f[i] += a5;
+            added += (double)a0 + 4.0 * (double)a1 + 4.0 * (double)a5;
+        }
+        st = lbm_add_mass(&a.g, (int)m, cell, dm);
+        same = st == LBM_OK && a.g.added == added;
+        for (c = 0; same && c < nc; ++c) {
+            lbm_real f[9];
+            lbm_populations(&a.g, (long)c, f);
+            same = memcmp(f, want + 9 * c, sizeof f) == 0;
+        }
+        if (!same && bad++ < 3)
+            printf("  add list: seed %u: lbm_add_mass %s, cell %ld off, added %.17g / %.17g\n", seed, lbm_status_message(st),
+                   (long)c - 1, a.g.added, added);
+        ++lists;
+        sources += (long)m;
+        free(want);
+        walk_free(&a);
+    }
+    printf("  add list: %d source lists, %ld sources: %d off\n", lists, sources, bad);
+    CHECK(bad == 0, "lbm_add_mass against the sources added one by one: %d lists differ", bad);
 }
 
 #endif

@@ -1720,6 +1720,7 @@ static void test_coupling(void) {
     coupling_sample();
     coupling_cover();
     coupling_walk();
+    coupling_add_list();
 }
 
 /* The defaults clear the structs first. */

@@ -16,5 +16,6 @@ int main(void) {
     RUN(test_inplace);
     RUN(test_psm_update);
     RUN(coupling_walk);
+    RUN(coupling_add_list);
     return check_summary();
 }

@@ -21,6 +21,7 @@ int main(void) {
     RUN(test_inplace);
     RUN(test_psm_update);
     RUN(coupling_walk);
+    RUN(coupling_add_list);
     RUN(test_inplace3d);
     return check_summary();
 }
