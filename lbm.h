@@ -4416,19 +4416,10 @@ LBM_FN int lbm__nb_in(const lbm__nb *it, int i, int j) {
    computed, each operation rounded monotonically, does not decrease as i moves away
    from X on either side, so the cells between the first and the last that pass pass
    too (the same cells as testing each). The search starts at floor(a) and ceil(b) of the
-   chord's ends a, b (a cell a whole cell beyond either is out by a margin of 2 sqrt(h2)
-   + 1 in dx^2, far beyond rounding). */
-/* floor and ceil of a double within the range of int, without a call */
-LBM_FN int lbm__floor_int(double a) {
-    int i = (int)a;
-    return (double)i > a ? i - 1 : i;
-}
-LBM_FN int lbm__ceil_int(double a) {
-    int i = (int)a;
-    return (double)i < a ? i + 1 : i;
-}
+   chord's ends a, b, clamped to the box (a cell a whole cell beyond either is out by a
+   margin of 2 sqrt(h2) + 1 in dx^2, far beyond rounding). */
 LBM_FN void lbm__nb_row(const lbm__nb *it, int j, int *i0, int *i1) {
-    double dy = j - it->Y, h2 = it->R * it->R - dy * dy, w, a, b;
+    double dy = j - it->Y, h2 = it->R * it->R - dy * dy, w;
     int lo = it->ia, hi = it->ib;
     if (it->R <= 1e6) {
         if (h2 < 0) {
@@ -4437,10 +4428,12 @@ LBM_FN void lbm__nb_row(const lbm__nb *it, int j, int *i0, int *i1) {
             return;
         }
         w = sqrt(h2);
-        a = it->X - w;
-        b = it->X + w;
-        if (a > it->ia + 1) lo = a > it->ib + 1 ? it->ib + 1 : lbm__floor_int(a);
-        if (b < it->ib - 1) hi = b < it->ia - 1 ? it->ia - 1 : lbm__ceil_int(b);
+        lo = (int)(it->X - w); /* floor(a), a within the box's reach of int */
+        lo -= lo > it->X - w;
+        hi = (int)(it->X + w); /* ceil(b) */
+        hi += hi < it->X + w;
+        lo = lo < it->ia ? it->ia : lo > it->ib + 1 ? it->ib + 1 : lo;
+        hi = hi > it->ib ? it->ib : hi < it->ia - 1 ? it->ia - 1 : hi;
     }
     while (lo <= hi && !lbm__nb_in(it, lo, j)) ++lo;
     while (hi > lo && !lbm__nb_in(it, hi, j)) --hi;
