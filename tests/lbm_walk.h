@@ -262,9 +262,10 @@ static void coupling_walk(void) {
    coupling_walk (both storage layouts, open and periodic axes, solid and porous cells):
    random source lists made of runs along rows (some across a row's end into the next
    row, some naming a cell twice in a row, some single cells anywhere, the grid's first
-   and last cells), each cell's nine populations read before (lbm_populations) and the
-   rest equilibrium w_i dm of each of its sources added to them in the list's order;
-   every population of every cell and g.added must equal that to the last bit. */
+   and last cells; a third of the amounts equal to the one before, some +0 and -0),
+   each cell's nine populations read before (lbm_populations) and the rest equilibrium
+   w_i dm of each of its sources added to them in the list's order; every population of
+   every cell and g.added must equal that to the last bit. */
 static void coupling_add_list(void) {
     unsigned seed;
     int bad = 0, lists = 0;
@@ -286,8 +287,12 @@ static void coupling_add_list(void) {
             for (r = 0; r < len && m < 300; ++r) {
                 long cc = (c0 + r) % (long)nc;
                 if (a.type[cc] != LBM_FLUID && a.type[cc] != LBM_POROUS && a.type[cc] != LBM_PARTIAL) continue;
+                unsigned pick = AL_RND() % 12u;
                 cell[m] = cc;
-                dm[m++] = (lbm_real)(1e-3 * ((double)(AL_RND() % 1000) / 1000.0 - 0.4));
+                if (pick < 4 && m > 0) dm[m] = dm[m - 1]; /* the previous amount again (a shared weight) */
+                else if (pick == 4) dm[m] = (lbm_real)(AL_RND() % 2 ? 0.0 : -0.0);
+                else dm[m] = (lbm_real)(1e-3 * ((double)(AL_RND() % 1000) / 1000.0 - 0.4));
+                ++m;
                 if (AL_RND() % 9 == 0 && m < 300) { /* the same cell again */
                     cell[m] = cc;
                     dm[m++] = (lbm_real)(2e-4 * ((double)(AL_RND() % 1000) / 1000.0));
