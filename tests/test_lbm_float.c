@@ -17,5 +17,6 @@ int main(void) {
     RUN(test_psm_update);
     RUN(test_psm_update_drift);
     RUN(coupling_walk);
+    RUN(coupling_add_list);
     return check_summary();
 }

@@ -22,6 +22,7 @@ int main(void) {
     RUN(test_psm_update);
     RUN(test_psm_update_drift);
     RUN(coupling_walk);
+    RUN(coupling_add_list);
     RUN(test_inplace3d);
     return check_summary();
 }
