@@ -1973,11 +1973,28 @@ LBM_FN int lbm__psm_local(const lbm_grid *g, double X, double Y, double R) {
     return 1;
 }
 
+/* the unsure band of the map's arithmetic for a disk compared between radius oR and (X, Y, R) */
+LBM_FN double lbm__psm_eps(const lbm_grid *g, double oR, double X, double Y, double R) {
+    double sc = 4 + R + oR + fabs(X) + fabs(Y) + g->nx + g->ny;
+    return 1e-12 * sc * sc;
+}
+/* the margin the clearance's bounds keep below the distances (far above the map's rounding) */
+LBM_FN double lbm__psm_margin(const lbm_grid *g, double X, double Y, double R) {
+    return 1e-11 * (4 + R + fabs(X) + fabs(Y) + g->nx + g->ny);
+}
+/* bound b as a float no larger than b */
+LBM_FN float lbm__float_below(double b) {
+    float f = (float)b;
+    return (double)f > b ? nextafterf(f, -HUGE_VALF) : f;
+}
+/* the side of a sub-centre with value f = px^2 + py^2 - R^2: -1 inside, +1 outside, 0 within eps */
+LBM_FN int32_t lbm__psm_side(double f, double eps) { return f < -eps ? -1 : f > eps ? 1 : 0; }
+
 /* The sub-centres nearest a disk's circle, while lbm__psm_clearance gathers them: the
    LBM__TK_NNEAR + 1 smallest |f| = |px^2 + py^2 - R^2| seen, ascending, each with f and its
    sub-indices (n, m) (the sub-centre ((2n + 1)/16, (2m + 1)/16)). */
 typedef struct lbm__nearpt {
-    double af, f, n, m;
+    double f, n, m;
 } lbm__nearpt;
 typedef struct lbm__nearlist {
     lbm__nearpt p[LBM__TK_NNEAR + 1];
@@ -1988,12 +2005,11 @@ typedef struct lbm__nearlist {
 LBM_FN void lbm__near_offer(lbm__nearlist *L, double f, double n, double m) {
     double af = fabs(f);
     int i = L->count < LBM__TK_NNEAR + 1 ? L->count++ : LBM__TK_NNEAR;
-    for (; i > 0 && L->p[i - 1].af > af; --i) L->p[i] = L->p[i - 1];
-    L->p[i].af = af;
+    for (; i > 0 && fabs(L->p[i - 1].f) > af; --i) L->p[i] = L->p[i - 1];
     L->p[i].f = f;
     L->p[i].n = n;
     L->p[i].m = m;
-    if (L->count == LBM__TK_NNEAR + 1) L->limit = L->p[LBM__TK_NNEAR].af;
+    if (L->count == LBM__TK_NNEAR + 1) L->limit = fabs(L->p[LBM__TK_NNEAR].f);
 }
 /* The sub-centres of sub-row m (py = its height - Y) from sub-index n on, a step dn (+1 or
    -1) at a time, offered to the list until one's |f| reaches the list's limit: along the
@@ -2029,17 +2045,15 @@ LBM_FN void lbm__near_store(const lbm__nearlist *L, double den, double margin, d
     nb->m0 = floor(8 * Y);
     for (i = 0; i < LBM__TK_NNEAR; ++i) {
         lbm__near_entry *e = nb->e + i;
-        double b = L->p[i].af / den - margin;
         if (i >= k) {
             e->bound = HUGE_VALF;
             e->dn = e->dm = e->side = 0;
             continue;
         }
-        e->bound = (float)b;
-        if ((double)e->bound > b) e->bound = nextafterf(e->bound, -HUGE_VALF);
+        e->bound = lbm__float_below(fabs(L->p[i].f) / den - margin);
         e->dn = (int32_t)(L->p[i].n - nb->n0);
         e->dm = (int32_t)(L->p[i].m - nb->m0);
-        e->side = L->p[i].f < -eps ? -1 : L->p[i].f > eps ? 1 : 0;
+        e->side = lbm__psm_side(L->p[i].f, eps);
     }
 }
 
@@ -2066,7 +2080,7 @@ LBM_FN void lbm__near_store(const lbm__nearlist *L, double den, double margin, d
    inwards (lbm__near_walk). */
 LBM_FN double lbm__psm_clearance(const lbm_grid *g, double X, double Y, double R, double *gap, lbm__near_block *nb,
                                  double *far) {
-    double lo, hi, m, w, best, den = 2 * R + 0.0625, gb[LBM__TK_NGAP], margin, sc;
+    double lo, hi, m, w, best, den = 2 * R + 0.0625, gb[LBM__TK_NGAP], margin;
     int k, grp, left;
     lbm__nearlist L;
     for (k = 0; k < LBM__TK_GAPLEN; ++k) gap[k] = 0;
@@ -2108,9 +2122,8 @@ LBM_FN double lbm__psm_clearance(const lbm_grid *g, double X, double Y, double R
             left = (int)w;
         }
     }
-    margin = 1e-11 * (4 + R + fabs(X) + fabs(Y) + g->nx + g->ny);
-    sc = 4 + 2 * R + fabs(X) + fabs(Y) + g->nx + g->ny;
-    if (nb && far) lbm__near_store(&L, den, margin, 1e-12 * sc * sc, X, Y, nb, far);
+    margin = lbm__psm_margin(g, X, Y, R);
+    if (nb && far) lbm__near_store(&L, den, margin, lbm__psm_eps(g, R, X, Y, R), X, Y, nb, far);
     grp = 0;
     gap[0] = lo;
     gap[1] = w;
@@ -2263,12 +2276,11 @@ LBM_FN int lbm__psm_row_moved(const lbm_grid *g, double m, double oX, double oY,
     for (k = 0; k < nu; ++k) lbm__psm_mark_cells(g, j, floor((u[k] + 4) / 8), floor((u[k] + 4) / 8), y0, y1, bits);
     return nr + nu > 0;
 }
-/* lbm__psm_row_moved on sub-rows ma .. mb (counted in rows when not NULL; *any = 1 when one
-   has a cell to recompute); 1 when bits is NULL and one has (the rest not looked at). */
+/* lbm__psm_row_moved on sub-rows ma .. mb (*any = 1 when one has a cell to recompute); 1
+   when bits is NULL and one has (the rest not looked at). */
 LBM_FN int lbm__psm_rows_moved(const lbm_grid *g, double ma, double mb, double oX, double oY, double oR, double X,
-                               double Y, double R, double eps, int y0, int y1, uint64_t *bits, int *rows, int *any) {
+                               double Y, double R, double eps, int y0, int y1, uint64_t *bits, int *any) {
     for (; ma <= mb; ++ma) {
-        if (rows) ++*rows;
         if (lbm__psm_row_moved(g, ma, oX, oY, oR, X, Y, R, eps, y0, y1, bits)) {
             *any = 1;
             if (!bits) return 1;
@@ -2285,8 +2297,7 @@ LBM_FN int lbm__psm_rows_moved(const lbm_grid *g, double ma, double mb, double o
    gaps and list afresh (lbm__psm_clearance). */
 LBM_FN double lbm__psm_rebase(const lbm_grid *g, double X, double Y, double R, double dist, double *gap,
                               lbm__near_block *nb, double *far) {
-    double den = 2 * R + 0.0625, margin = 1e-11 * (4 + R + fabs(X) + fabs(Y) + g->nx + g->ny);
-    double sc = 4 + 2 * R + fabs(X) + fabs(Y) + g->nx + g->ny, eps = 1e-12 * sc * sc, least;
+    double den = 2 * R + 0.0625, margin = lbm__psm_margin(g, X, Y, R), eps = lbm__psm_eps(g, R, X, Y, R), least;
     int i, j, k;
     *far -= dist;
     gap[2] -= dist;
@@ -2297,18 +2308,12 @@ LBM_FN double lbm__psm_rebase(const lbm_grid *g, double X, double Y, double R, d
         double px = (2 * (nb->n0 + e.dn) + 1) / 16 - X, py = (2 * (nb->m0 + e.dm) + 1) / 16 - Y;
         double f = px * px + py * py - R * R, b = (fabs(f) < den / 16 ? fabs(f) / den : 0.0625) - margin;
         if (b < least) least = b;
-        e.bound = (float)b;
-        if ((double)e.bound > b) e.bound = nextafterf(e.bound, -HUGE_VALF);
-        e.side = f < -eps ? -1 : f > eps ? 1 : 0;
+        e.bound = lbm__float_below(b);
+        e.side = lbm__psm_side(f, eps);
         for (j = i; j > 0 && nb->e[j - 1].bound > e.bound; --j) nb->e[j] = nb->e[j - 1];
         nb->e[j] = e;
     }
     return least;
-}
-/* the unsure band of the map's arithmetic for a disk compared between radius oR and (X, Y, R) */
-LBM_FN double lbm__psm_eps(const lbm_grid *g, double oR, double X, double Y, double R) {
-    double sc = 4 + R + oR + fabs(X) + fabs(Y) + g->nx + g->ny;
-    return 1e-12 * sc * sc;
 }
 /* Sets the bits (rows [y0, y1)) of the cells whose sampled fraction of the disk can differ
    between its place (oX, oY, oR) and (X, Y, R) (centres wrapped, each box narrower than a
@@ -2327,20 +2332,20 @@ LBM_FN double lbm__psm_eps(const lbm_grid *g, double oR, double X, double Y, dou
    Sub-rows outside the groups (the new circle's, beyond the old one's loop) are compared
    in full. */
 LBM_FN int lbm__psm_mark_moved(const lbm_grid *g, double oX, double oY, double oR, double X, double Y, double R,
-                               const double *gap, double dist, int y0, int y1, uint64_t *bits, int *rows) {
+                               const double *gap, double dist, int y0, int y1, uint64_t *bits) {
     double ylo = (oY - oR < Y - R ? oY - oR : Y - R) - 0.03125, yhi = (oY + oR > Y + R ? oY + oR : Y + R) + 0.03125;
     double m, m1 = lbm__floor_near((16 * yhi - 1) / 2), eps = lbm__psm_eps(g, oR, X, Y, R), m0 = gap[0], past;
     int any = 0, w = (int)gap[1], q;
     m = -lbm__floor_near(-((16 * ylo - 1) / 2)); /* ceil (|Y| < 1e9: lbm__psm_local) */
-    if (w < 1) return lbm__psm_rows_moved(g, m, m1, oX, oY, oR, X, Y, R, eps, y0, y1, bits, rows, &any) || any;
+    if (w < 1) return lbm__psm_rows_moved(g, m, m1, oX, oY, oR, X, Y, R, eps, y0, y1, bits, &any) || any;
     /* sub-row m is row m - m0 of gap's loop, in group (m - m0) / w; the sub-rows below
        the groups and past them are compared in full */
     past = m0 + (double)LBM__TK_NGAP * w;
-    if (lbm__psm_rows_moved(g, m, m1 < m0 - 1 ? m1 : m0 - 1, oX, oY, oR, X, Y, R, eps, y0, y1, bits, rows, &any))
+    if (lbm__psm_rows_moved(g, m, m1 < m0 - 1 ? m1 : m0 - 1, oX, oY, oR, X, Y, R, eps, y0, y1, bits, &any))
         return 1;
     if (dist < gap[2]) { /* every group but gap[3] is clear: its sub-rows alone */
         double ga = m0 + gap[3] * w, gz = ga + w - 1;
-        if (lbm__psm_rows_moved(g, m > ga ? m : ga, m1 < gz ? m1 : gz, oX, oY, oR, X, Y, R, eps, y0, y1, bits, rows,
+        if (lbm__psm_rows_moved(g, m > ga ? m : ga, m1 < gz ? m1 : gz, oX, oY, oR, X, Y, R, eps, y0, y1, bits,
                                 &any))
             return 1;
     } else
@@ -2348,10 +2353,10 @@ LBM_FN int lbm__psm_mark_moved(const lbm_grid *g, double oX, double oY, double o
             double ga = m0 + q * (double)w, gz = ga + w - 1;
             if (dist < gap[4 + q]) continue; /* the group is clear */
             if (lbm__psm_rows_moved(g, m > ga ? m : ga, m1 < gz ? m1 : gz, oX, oY, oR, X, Y, R, eps, y0, y1, bits,
-                                    rows, &any))
+                                    &any))
                 return 1;
         }
-    if (lbm__psm_rows_moved(g, m > past ? m : past, m1, oX, oY, oR, X, Y, R, eps, y0, y1, bits, rows, &any)) return 1;
+    if (lbm__psm_rows_moved(g, m > past ? m : past, m1, oX, oY, oR, X, Y, R, eps, y0, y1, bits, &any)) return 1;
     return any;
 }
 
@@ -2542,7 +2547,7 @@ LBM_FN int lbm_psm_update(lbm_grid *g, const lbm_disks *d, unsigned char *type, 
             }
             if (TC[k] > 0 && fabs(dx) + fabs(dy) + fabs(R - TR[k]) <= 1 && lbm__psm_local(g, X, Y, R)) {
                 if (!lbm__psm_mark_moved(g, TX[k], TY[k], TR[k], X, Y, R, TG + (size_t)k * LBM__TK_GAPLEN, dist, 0,
-                                         0, NULL, NULL)) {
+                                         0, NULL)) {
                     /* no sub-centre changed sides: nothing to recompute, the fractions at its
                        reference being those here to the bit; the reference moved here (2: a
                        new clearance, gaps and list) */
@@ -2594,7 +2599,7 @@ LBM_FN int lbm_psm_update(lbm_grid *g, const lbm_disks *d, unsigned char *type, 
                 if (TC[q] > 0 && fabs(dx) + fabs(dy) + fabs(R - TR[q]) <= 1 && lbm__psm_local(g, X, Y, R)) {
                     /* a short move: only the cells where a sub-centre changed sides */
                     lbm__psm_mark_moved(g, TX[q], TY[q], TR[q], X, Y, R, TG + (size_t)q * LBM__TK_GAPLEN,
-                                        sqrt(dx * dx + dy * dy) + fabs(R - TR[q]), y0, y1, bits, NULL);
+                                        sqrt(dx * dx + dy * dy) + fabs(R - TR[q]), y0, y1, bits);
                     continue;
                 }
                 lbm__psm_mark(g, TX[q], TY[q], TR[q], y0, y1, bits);
