@@ -4162,6 +4162,29 @@ LBM_FN double lbm__ibb_refill(lbm_grid *g, lbm__view *v, size_t c, const lbm_dis
     return m;
 }
 
+/* 1 when the refill of cell c at disk q's surface velocity there (lbm__ibb_refill) has a
+   finite equilibrium at a density of order 1: |ux| + |uy| below the square root of a ninth
+   of the largest lbm_real (0 for a disk that moved far off a closed axis while spinning) */
+LBM_FN int lbm__ibb_refill_ok(const lbm_grid *g, size_t c, const lbm_disks *d, int q) {
+    double ux, uy, a, top = sizeof(lbm_real) < sizeof(double) ? (double)FLT_MAX : DBL_MAX;
+    int x = (int)(c % (size_t)g->nx), y = (int)(c / (size_t)g->nx);
+    if (q < 0 || q >= d->n) return 1;
+    lbm__ibb_wall_u(d, q, lbm__ibb_off(x, (double)d->x[q], g->nx, lbm__xperiodic(g)),
+                    lbm__ibb_off(y, (double)d->y[q], g->ny, lbm__yperiodic(g)), &ux, &uy);
+    a = fabs(ux) + fabs(uy);
+    return a * a < top / 9;
+}
+/* 1 when the centre of cell c lies inside a disk (lbm_ibb_map's test, nearest image) */
+LBM_FN int lbm__ibb_covered(const lbm_grid *g, size_t c, const lbm_disks *d) {
+    int q, x = (int)(c % (size_t)g->nx), y = (int)(c / (size_t)g->nx);
+    for (q = 0; q < d->n; ++q) {
+        double ox = lbm__ibb_off(x, (double)d->x[q], g->nx, lbm__xperiodic(g));
+        double oy = lbm__ibb_off(y, (double)d->y[q], g->ny, lbm__yperiodic(g)), R = (double)d->r[q];
+        if (ox * ox + oy * oy < R * R) return 1;
+    }
+    return 0;
+}
+
 /* The disks drawn on the grid for interpolated bounce-back, and the links cut (call it
    before every lbm_step when the disks move, once when they are fixed; set g->ibb = b).
    owner (one int per cell, all -1 before the first call, kept by the caller between calls)
@@ -4173,10 +4196,15 @@ LBM_FN double lbm__ibb_refill(lbm_grid *g, lbm__view *v, size_t c, const lbm_dis
    equilibrium is the one that cannot overshoot). Both masses go to g->ibb_mass. Cells of
    other types under a disk are left as they are and take no part in it. Then b gets every
    link x_f -> x_f + c_i from a fluid-like cell outside a disk into a cell it owns, with the
-   wall fraction q = lbm_ibb_fraction (ordered by disk, then cell, then direction), b->disks = d.
+   wall fraction q = lbm_ibb_fraction, b->disks = d; ordered by disk, then by the rows and
+   columns of the disk's box from its lowest and leftmost (on a periodic axis the box of the
+   wrapped centre, which continues across the edge: there the order is not that of the cell
+   indices), then by direction.
    Checked first, nothing changed on failure: LBM_ERR_INVALID_ARGUMENT (NULL pointers, type not
    g->type, an owner < -1 or an owned cell that is not LBM_SOLID, a radius <= 0 or > nx + ny),
-   LBM_ERR_NON_FINITE (a disk's numbers), LBM_ERR_CAPACITY (b->cap < lbm_ibb_capacity(g, d)),
+   LBM_ERR_NON_FINITE (a disk's numbers, or a cell to refill whose disk's surface velocity
+   there is too large for a finite equilibrium: a disk moved far off a closed axis while
+   spinning), LBM_ERR_CAPACITY (b->cap < lbm_ibb_capacity(g, d)),
    LBM_ERR_BAD_CELL_TYPE, LBM_ERR_WORK_SIZE. */
 LBM_FN int lbm_ibb_map(lbm_grid *g, const lbm_disks *d, unsigned char *type, int *owner, lbm_ibb *b) {
     size_t n, c, need;
@@ -4195,6 +4223,9 @@ LBM_FN int lbm_ibb_map(lbm_grid *g, const lbm_disks *d, unsigned char *type, int
     n = lbm_cells(g->nx, g->ny);
     for (c = 0; c < n; ++c)
         if (owner[c] < -1 || (owner[c] >= 0 && type[c] != LBM_SOLID)) return LBM_ERR_INVALID_ARGUMENT;
+    for (c = 0; c < n; ++c) /* the refills finite (the disk's test only where it fails) */
+        if (owner[c] >= 0 && !lbm__ibb_refill_ok(g, c, d, owner[c]) && !lbm__ibb_covered(g, c, d))
+            return LBM_ERR_NON_FINITE;
     xp = lbm__xperiodic(g);
     yp = lbm__yperiodic(g);
     v = lbm__view_of(g);

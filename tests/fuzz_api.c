@@ -1119,6 +1119,17 @@ typedef struct lbmz {
     void *raw;
     lbm_grid g;
     lbm_disks d;
+    /* lbm_psm_update: its block (traw + toff, tlen bytes) and a second frac / owner pair
+       (alt: the update is given those) */
+    unsigned char *traw;
+    size_t toff, tlen;
+    lbm_real *frac2;
+    int *owner2;
+    int alt;
+    /* lbm_ibb_map: its links (arrays of icap entries) and its owner per cell */
+    lbm_ibb ibb;
+    size_t icap;
+    int *iowner;
 } lbmz;
 
 /* the nine populations of cell c into f (NULL: only whether they can be read); 1 when read */
@@ -1143,6 +1154,7 @@ static void lbmz_keep(fz_snap *sn, const lbmz *z) {
     fz_keep(sn, "removed", &z->g.removed, sizeof z->g.removed);
     fz_keep(sn, "wall_force", z->g.wall_force, sizeof z->g.wall_force);
     fz_keep(sn, "steps", &z->g.steps, sizeof z->g.steps);
+    fz_keep(sn, "ibb_mass", &z->g.ibb_mass, sizeof z->g.ibb_mass);
     fz_keep(sn, "type", z->type, z->n);
     fz_keep(sn, "frac", z->frac, bytes);
     fz_keep(sn, "owner", z->owner, z->n * sizeof(int));
@@ -1178,15 +1190,15 @@ static void lbmz_keep_step(fz_snap *sn, const lbmz *z, lbm_real **values) {
     fz_drop(&all);
     *values = lbmz_values(z);
 }
-static void lbmz_same_step(fz_snap *sn, const lbmz *z, lbm_real *values, int line, int st) {
+static void lbmz_same_step(fz_snap *sn, const lbmz *z, lbm_real *values, int line, const char *call, int st) {
     lbm_real *now = lbmz_values(z);
     if (memcmp(values, now, (z->n * 9 + 1) * sizeof *now) != 0) {
-        char msg[120];
-        snprintf(msg, sizeof msg, "lbm_step returned %d but changed the populations (as lbm_populations reads them)", st);
+        char msg[160];
+        snprintf(msg, sizeof msg, "%s returned %d but changed the populations (as lbm_populations reads them)", call, st);
         fz_fail(line, msg);
     }
     free(now);
-    fz_same(sn, line, "lbm_step", st);
+    fz_same(sn, line, call, st);
 }
 
 static int lbmz_attached(const lbmz *z) {
@@ -1267,7 +1279,428 @@ static void lbmz_edge(fz_in *in, lbm_edge *e, const lbm_real *prof) {
     if (fz_chance(in, 32)) { e->ux_profile = prof; e->uy_profile = prof; }
 }
 
-static void lbmz_run(fz_in *in) {
+/* ---- lbm_psm_update and lbm_ibb_map ------------------------------------------------ */
+
+/* lbm_psm_update's block kept from call to call (as a host keeps it): z->traw + z->toff,
+   z->tlen bytes (toff 0 or 8: aligned to a double either way). A new block: the old one
+   freed, the new one at exactly its length, zero-filled, or filled with other bytes (a
+   header that matches nothing: the call maps in full). */
+static void lbmz_track_new(lbmz *z, fz_in *in) {
+    size_t need = lbm_psm_track_bytes(z->g.nx, z->g.ny, z->d.n), len = need;
+    int fill = fz_chance(in, 200) ? 0 : fz_chance(in, 128) ? 0xff : (int)fz_u8(in);
+    if (fz_chance(in, 32)) len = need + (size_t)fz_pick(in, 64);
+    else if (fz_chance(in, 8) && need > 0) len = need - 1 - (size_t)fz_pick(in, need > 64 ? 64 : (int)need);
+    free(z->traw);
+    z->toff = fz_chance(in, 192) ? 0 : 8;
+    z->tlen = len;
+    z->traw = (unsigned char *)malloc(z->toff + len + 1);
+    if (!z->traw) abort();
+    memset(z->traw, fill, z->toff + len + 1);
+    fz_note("lbm_psm_update block: %zu bytes (%zu needed) at offset %zu, filled with %d", len, need, z->toff, fill);
+}
+/* the block zeroed: what the host does after lbm_psm_map, or after it wrote frac or owner */
+static void lbmz_track_zero(lbmz *z) {
+    if (z->traw) memset(z->traw, 0, z->toff + z->tlen + 1);
+}
+
+/* lbm_psm_map from scratch, on copies of the types the call was given (the same disks and
+   grid), against what lbm_psm_update left: type, frac and owner equal byte for byte;
+   the cells past the grid (a grid attached smaller than the arrays) untouched */
+static void lbmz_psm_oracle(const lbmz *z, const unsigned char *type0, const lbm_real *frac0, const int *owner0,
+                            const unsigned char *type, const lbm_real *frac, const int *owner) {
+    size_t gn = lbm_cells(z->g.nx, z->g.ny), c, bad = 0;
+    unsigned char *t = (unsigned char *)fz_alloc(z->n, 1);
+    lbm_real *f = (lbm_real *)fz_alloc(z->n, sizeof(lbm_real));
+    int *o = (int *)fz_alloc(z->n, sizeof(int)), st;
+    lbm_grid g2 = z->g;
+    memcpy(t, type0, z->n);
+    g2.type = t;
+    st = lbm_psm_map(&g2, &z->d, t, f, o);
+    if (st != LBM_OK) {
+        fz_note("lbm_psm_map on the copies -> %d", st);
+        FZ_ASSERT(st == LBM_OK); /* the same arguments as the update's, which passed */
+    }
+    FZ_ASSERT(gn <= z->n);
+    for (c = 0; c < gn; ++c)
+        if (t[c] != type[c] || memcmp(f + c, frac + c, sizeof *f) || o[c] != owner[c]) {
+            if (bad++ < 8)
+                fz_note("cell %zu (%zu, %zu): update type %d frac %.17g owner %d, map type %d frac %.17g owner %d", c,
+                        c % (size_t)z->g.nx, c / (size_t)z->g.nx, type[c], (double)frac[c], owner[c], t[c],
+                        (double)f[c], o[c]);
+        }
+    if (bad) fz_fail(__LINE__, "lbm_psm_update differs from lbm_psm_map from scratch");
+    FZ_ASSERT(memcmp(type + gn, type0 + gn, z->n - gn) == 0);
+    FZ_ASSERT(memcmp(frac + gn, frac0 + gn, (z->n - gn) * sizeof *frac) == 0);
+    FZ_ASSERT(memcmp(owner + gn, owner0 + gn, (z->n - gn) * sizeof *owner) == 0);
+    free(t);
+    free(f);
+    free(o);
+}
+
+/* One lbm_psm_update: with the kept block most of the time, else a faulty one (missing,
+   short, misaligned: refused). OK: equal to lbm_psm_map from scratch (lbmz_psm_oracle), the
+   grid's views set; refused: nothing of the caller's changed, the block included. */
+static void lbmz_update(lbmz *z, fz_in *in) {
+    lbm_real *frac = z->alt ? z->frac2 : z->frac;
+    int *owner = z->alt ? z->owner2 : z->owner;
+    unsigned char *blk = z->traw ? z->traw + z->toff : NULL, *type0;
+    size_t len = z->tlen, need = lbm_psm_track_bytes(z->g.nx, z->g.ny, z->d.n);
+    lbm_real *frac0;
+    int *owner0, v = fz_u8(in) < 236 ? 0 : 1 + fz_pick(in, 3), st;
+    fz_snap sn;
+    memset(&sn, 0, sizeof sn);
+    if (v == 1) blk = NULL;
+    if (v == 2) len = need > 0 ? need - 1 - (size_t)fz_pick(in, need > 16 ? 16 : (int)need) : 0;
+    if (v == 3 && blk) { blk += 1 + fz_pick(in, 7); len = len > 8 ? len - 8 : 0; }
+    type0 = (unsigned char *)fz_alloc(z->n, 1);
+    frac0 = (lbm_real *)fz_alloc(z->n, sizeof(lbm_real));
+    owner0 = (int *)fz_alloc(z->n, sizeof(int));
+    memcpy(type0, z->type, z->n);
+    memcpy(frac0, frac, z->n * sizeof *frac);
+    memcpy(owner0, owner, z->n * sizeof *owner);
+    lbmz_keep(&sn, z);
+    fz_keep(&sn, "frac2", z->frac2, z->n * sizeof(lbm_real));
+    fz_keep(&sn, "owner2", z->owner2, z->n * sizeof(int));
+    fz_keep(&sn, "the block", z->traw, z->traw ? z->toff + z->tlen + 1 : 0);
+    fz_keep(&sn, "g.disks", &z->g.disks, sizeof z->g.disks);
+    fz_keep(&sn, "g.psm_frac", &z->g.psm_frac, sizeof z->g.psm_frac);
+    fz_keep(&sn, "g.psm_owner", &z->g.psm_owner, sizeof z->g.psm_owner);
+    st = lbm_psm_update(&z->g, &z->d, z->g.type ? z->type : NULL, frac, owner, blk, len);
+    if (st == LBM_OK) {
+        int q, cnt[4] = {0, 0, 0, 0};
+        FZ_ASSERT(blk && len >= need && need > 0 && ((uintptr_t)blk % sizeof(double)) == 0);
+        FZ_ASSERT(z->g.disks == &z->d && z->g.psm_frac == frac && z->g.psm_owner == owner);
+        for (q = 0; q < z->d.n; ++q) {
+            unsigned mv = blk[lbm__track_part(z->g.nx, z->g.ny, z->d.n, LBM__TK_MOVED) + (size_t)q];
+            if (mv < 4) cnt[mv]++;
+        }
+        fz_note("lbm_psm_update(%s, %zu of %zu bytes, area %d, periodic %d %d, %d x %d, %d disks) -> 0; disks "
+                "kept %d, recomputed %d, moved here %d, by the list %d",
+                z->alt ? "frac2" : "frac", len, need, z->g.psm_area, lbm__xperiodic(&z->g), lbm__yperiodic(&z->g),
+                z->g.nx, z->g.ny, z->d.n, cnt[0], cnt[1], cnt[2], cnt[3]);
+        lbmz_psm_oracle(z, type0, frac0, owner0, z->type, frac, owner);
+        fz_drop(&sn);
+    } else {
+        fz_note("lbm_psm_update(variant %d, %zu of %zu bytes) -> %d", v, len, need, st);
+        FZ_SAME(&sn, "lbm_psm_update", st);
+    }
+    free(type0);
+    free(frac0);
+    free(owner0);
+}
+
+/* the next lbm_real up or down from v */
+static lbm_real lbmz_ulp(lbm_real v, int up) {
+    if (sizeof(lbm_real) < sizeof(double)) return (lbm_real)nextafterf((float)v, up ? HUGE_VALF : -HUGE_VALF);
+    if (sizeof(lbm_real) == sizeof(double)) return (lbm_real)nextafter((double)v, up ? HUGE_VAL : -HUGE_VAL);
+    return (lbm_real)nextafterl((long double)v, up ? HUGE_VALL : -HUGE_VALL);
+}
+
+/* the sub-cell centre ((2m + 1)/16 on each axis) nearest t */
+static double lbmz_subcentre(double t) { return (2 * floor(8 * t) + 1) / 16; }
+
+/* The fuzzer moves the disks between updates: mostly by 1e-6 .. 1/16 of a cell (where
+   the clearance and the nearest sub-centres decide), or so that a sub-centre lies on or
+   within rounding of a circle, or a box right at a period's locality threshold
+   (ceil(X + R) - floor(X - R) + 3 = n: lbm__psm_local), else far, by whole periods, by
+   an ulp, or a new radius. */
+static void lbmz_move(lbmz *z, fz_in *in) {
+    int kind = fz_pick(in, 20), one = fz_chance(in, 160), k0 = z->nd ? fz_pick(in, z->nd) : 0, k;
+    for (k = 0; k < z->nd; ++k) {
+        double X = (double)z->dx[k], Y = (double)z->dy[k], R = (double)z->dr[k], a, th;
+        static const double nudge[] = {0, 0, 1e-15, -1e-15, 1e-12, -1e-12, 1e-9, -1e-9, 4e-7, -4e-7};
+        if (one && k != k0) continue;
+        if (kind < 9) { /* a tiny move: 1e-6 .. 1/16 of a cell, log-uniform, now and then with the radius */
+            a = 1e-6 * pow(62500.0, (double)fz_u16(in) / 65535.0);
+            th = 6.283185307179586 * (double)fz_u16(in) / 65536.0;
+            X += a * cos(th);
+            Y += a * sin(th);
+            if (fz_chance(in, 32)) R += a * ((double)fz_u8(in) / 128.0 - 1);
+        } else if (kind < 12) { /* a sub-centre on the circle (or within a nudge of it) */
+            double e = nudge[fz_pick(in, 10)], sx, sy, ddx, ddy, dd;
+            th = 6.283185307179586 * (double)fz_u16(in) / 65536.0;
+            sx = lbmz_subcentre(X + R * cos(th));
+            sy = lbmz_subcentre(Y + R * sin(th));
+            ddx = sx - X;
+            ddy = sy - Y;
+            dd = sqrt(ddx * ddx + ddy * ddy);
+            if (kind == 9 || !(dd > 0)) R = dd + e; /* the radius through it */
+            else { /* the centre moved so that the circle passes through it */
+                X = sx - (R + e) * ddx / dd;
+                Y = sy - (R + e) * ddy / dd;
+            }
+        } else if (kind < 14) { /* a box at the locality threshold of x (12) or y (13) */
+            int n = kind == 12 ? z->g.nx : z->g.ny, lo = fz_int(in, -2, n + 2);
+            double e = nudge[fz_pick(in, 10)], e2 = fz_chance(in, 128) ? e : nudge[fz_pick(in, 10)];
+            if (n >= 4) {
+                /* X - R = lo + e, X + R = lo + n - 3 - e2: ceil - floor + 3 = n (or one more) */
+                R = (n - 3 - e - e2) / 2;
+                if (kind == 12) X = lo + e + R;
+                else Y = lo + e + R;
+            }
+        } else if (kind == 14) { /* far */
+            X = fz_num(in, -1, z->g.nx + 1);
+            Y = fz_num(in, -1, z->g.ny + 1);
+        } else if (kind == 15) { /* whole periods */
+            X += z->g.nx * fz_int(in, -3, 3);
+            Y += z->g.ny * fz_int(in, -3, 3);
+        } else if (kind == 16) { /* an ulp of the real type */
+            if (fz_chance(in, 128)) z->dx[k] = lbmz_ulp(z->dx[k], fz_chance(in, 128));
+            else z->dr[k] = lbmz_ulp(z->dr[k], fz_chance(in, 128));
+            continue;
+        } else if (kind == 17) { /* a new radius */
+            R = fz_chance(in, 200) ? fz_num(in, 0, 3) : R * (1 + fz_num(in, -1e-3, 1e-3));
+        } else { /* a move of up to a cell */
+            X += fz_num(in, -1, 1);
+            Y += fz_num(in, -1, 1);
+        }
+        z->dx[k] = LBR(X);
+        z->dy[k] = LBR(Y);
+        z->dr[k] = LBR(R);
+    }
+}
+
+/* lbm_ibb_map's arrays at exactly cap entries (save 2 cap), the links kept so far copied over */
+static void lbmz_ibb_alloc(lbmz *z, long cap) {
+    lbm_ibb o = z->ibb;
+    size_t m = (size_t)(cap > 0 ? cap : 0), keep = (size_t)(o.n > 0 ? o.n : 0);
+    if (keep > m) keep = m;
+    if (keep > z->icap) keep = z->icap;
+    z->ibb.cell = (long *)fz_alloc(m, sizeof(long));
+    z->ibb.dir = (unsigned char *)fz_alloc(m, 1);
+    z->ibb.q = (lbm_real *)fz_alloc(m, sizeof(lbm_real));
+    z->ibb.disk = (int *)fz_alloc(m, sizeof(int));
+    z->ibb.save = (lbm_real *)fz_alloc(2 * m, sizeof(lbm_real));
+    if (o.cell) {
+        memcpy(z->ibb.cell, o.cell, keep * sizeof(long));
+        memcpy(z->ibb.dir, o.dir, keep);
+        memcpy(z->ibb.q, o.q, keep * sizeof(lbm_real));
+        memcpy(z->ibb.disk, o.disk, keep * sizeof(int));
+    }
+    free(o.cell); free(o.dir); free(o.q); free(o.disk); free(o.save);
+    z->icap = m;
+    z->ibb.cap = cap;
+    if (z->ibb.n > (long)keep) z->ibb.n = (long)keep;
+}
+
+/* offset r of a cell from a centre on an axis of n cells, the nearest image when periodic */
+static double lbmz_near(double r, int n, int periodic) {
+    if (!periodic) return r;
+    if (!(fabs(r) <= n)) r = fmod(r, (double)n);
+    if (r > 0.5 * n) r -= n;
+    else if (r < -0.5 * n) r += n;
+    return r;
+}
+/* the cell beside c along direction i (-1 beyond a non-periodic edge) */
+static long lbmz_beside(const lbm_grid *g, long c, int i) {
+    int x = (int)(c % g->nx) + lbm_cx(i), y = (int)(c / g->nx) + lbm_cy(i);
+    if (x < 0 || x >= g->nx) {
+        if (!lbm__xperiodic(g)) return -1;
+        x = (x + g->nx) % g->nx;
+    }
+    if (y < 0 || y >= g->ny) {
+        if (!lbm__yperiodic(g)) return -1;
+        y = (y + g->ny) % g->ny;
+    }
+    return (long)x + (long)g->nx * (long)y;
+}
+/* where cell c lies in disk q's box (lbm_ibb_map's order: row, then column, from the box's
+   lowest row and leftmost column, floor(X - r) - 2 of the wrapped centre on a periodic axis) */
+static double lbmz_box_key(const lbmz *z, long c, int q) {
+    double x = (double)(c % z->g.nx), y = (double)(c / z->g.nx), X = (double)z->dx[q], Y = (double)z->dy[q];
+    double R = (double)z->dr[q], nx = z->g.nx, ny = z->g.ny;
+    if (lbm__xperiodic(&z->g)) {
+        X = fmod(X, nx);
+        if (X < 0) X += nx;
+        if (!(X < nx)) X = 0;
+        x = fmod(x - (floor(X - R) - 2), nx);
+        if (x < 0) x += nx;
+    }
+    if (lbm__yperiodic(&z->g)) {
+        Y = fmod(Y, ny);
+        if (Y < 0) Y += ny;
+        if (!(Y < ny)) Y = 0;
+        y = fmod(y - (floor(Y - R) - 2), ny);
+        if (y < 0) y += ny;
+    }
+    return y * nx + x;
+}
+/* |cell c - centre of disk q| - r (nearest images), and the offsets */
+static double lbmz_gap(const lbmz *z, long c, int q, double *ox, double *oy) {
+    *ox = lbmz_near((double)(c % z->g.nx) - (double)z->dx[q], z->g.nx, lbm__xperiodic(&z->g));
+    *oy = lbmz_near((double)(c / z->g.nx) - (double)z->dy[q], z->g.ny, lbm__yperiodic(&z->g));
+    return sqrt(*ox * *ox + *oy * *oy) - (double)z->dr[q];
+}
+static double lbmz_sum_mass(const lbmz *z, double *abs_sum) {
+    double m = 0, a = 0;
+    size_t c;
+    int i;
+    for (c = 0; lbmz_attached(z) && c < z->n; ++c) {
+        lbm_real f[9];
+        if (!lbmz_fluidlike(z, c) || !lbmz_pops(z, c, f)) continue;
+        for (i = 0; i < 9; ++i) { m += (double)f[i]; a += fabs((double)f[i]); }
+    }
+    *abs_sum = a;
+    return m;
+}
+
+/* After an OK lbm_ibb_map (INTERPOLATED BOUNCE-BACK, its doc block): a cell it owns is
+   LBM_SOLID with its centre inside its disk, the first disk that covers it; no LBM_FLUID
+   cell has its centre inside a disk; cells of other types and unowned are left alone; each
+   link goes from a fluid-like cell to a cell its disk owns, with q in [0, 1] putting the wall
+   on the circle, the list ordered by disk, cell, direction; and (disks narrower than half a
+   period) every cut link from a fluid-like cell outside the disk is listed. Tolerances:
+   centres within tol of a circle are not judged. */
+static void lbmz_ibb_oracle(const lbmz *z, const unsigned char *type0, const int *iowner0) {
+    const lbm_ibb *b = &z->ibb;
+    size_t gn = lbm_cells(z->g.nx, z->g.ny);
+    long c, k;
+    int q, i, xp = lbm__xperiodic(&z->g), yp = lbm__yperiodic(&z->g);
+    double tol = 1e-9 * (z->g.nx + z->g.ny + 8), tolq = (sizeof(lbm_real) < sizeof(double) ? 1e-5 : 1e-9) * (z->g.nx + z->g.ny + 8);
+    FZ_ASSERT(b->n >= 0 && b->n <= b->cap && b->disks == &z->d);
+    for (c = 0; c < (long)gn; ++c) {
+        int o = z->iowner[c];
+        double ox, oy;
+        FZ_ASSERT(o >= -1 && o < z->d.n);
+        if (o >= 0) {
+            FZ_ASSERT(z->type[c] == LBM_SOLID);
+            FZ_ASSERT(lbmz_gap(z, c, o, &ox, &oy) < tol);
+            for (q = 0; q < o; ++q) FZ_ASSERT(!(lbmz_gap(z, c, q, &ox, &oy) < -tol));
+        } else {
+            if (z->type[c] == LBM_FLUID)
+                for (q = 0; q < z->d.n; ++q) FZ_ASSERT(!(lbmz_gap(z, c, q, &ox, &oy) < -tol));
+            if (iowner0[c] == -1) FZ_ASSERT(z->type[c] == type0[c]);
+            else FZ_ASSERT(z->type[c] == LBM_FLUID);
+        }
+        if (iowner0[c] == -1 && o >= 0) FZ_ASSERT(type0[c] == LBM_FLUID);
+    }
+    for (k = 0; k < b->n; ++k) {
+        long cc = b->cell[k], s;
+        int d = b->dir[k], w = b->disk[k];
+        double px, py, qq = (double)b->q[k], ox, oy;
+        FZ_ASSERT(cc >= 0 && cc < (long)gn && d >= 1 && d <= 8 && w >= 0 && w < z->d.n);
+        FZ_ASSERT(lbmz_fluidlike(z, (size_t)cc) && qq >= 0 && qq <= 1);
+        s = lbmz_beside(&z->g, cc, d);
+        FZ_ASSERT(s >= 0 && z->iowner[s] == w);
+        if (k > 0 && !(b->disk[k - 1] < w || (b->disk[k - 1] == w && (lbmz_box_key(z, b->cell[k - 1], w) < lbmz_box_key(z, cc, w) ||
+                                                                     (b->cell[k - 1] == cc && b->dir[k - 1] < d))))) {
+            fz_note("link %ld: disk %d cell %ld dir %d after disk %d cell %ld dir %d (disk at %.17g, %.17g, r %.17g; "
+                    "periodic %d %d)", k, w, cc, d, b->disk[k - 1], b->cell[k - 1], b->dir[k - 1], (double)z->dx[w],
+                    (double)z->dy[w], (double)z->dr[w], xp, yp);
+            fz_fail(__LINE__, "lbm_ibb_map's links ordered by disk, then row and column of its box, then direction");
+        }
+        lbmz_gap(z, s, w, &ox, &oy); /* the wall at q: on the circle of the image holding the solid cell */
+        px = ox - lbm_cx(d) + qq * lbm_cx(d);
+        py = oy - lbm_cy(d) + qq * lbm_cy(d);
+        if (!(fabs(sqrt(px * px + py * py) - (double)z->dr[w]) <= tolq)) {
+            fz_note("link %ld: cell %ld dir %d disk %d q %.17g: the wall %.17g from the centre, r %.17g", k, cc, d, w, qq,
+                    sqrt(px * px + py * py), (double)z->dr[w]);
+            FZ_ASSERT(fabs(sqrt(px * px + py * py) - (double)z->dr[w]) <= tolq);
+        }
+    }
+    for (c = 0; c < (long)gn; ++c) { /* every link cut, for disks narrower than half a period */
+        if (!lbmz_fluidlike(z, (size_t)c)) continue;
+        for (i = 1; i < 9; ++i) {
+            long s = lbmz_beside(&z->g, c, i), found = 0;
+            double ox, oy, R, gs;
+            int w;
+            if (s < 0 || (w = z->iowner[s]) < 0) continue;
+            R = (double)z->dr[w];
+            if ((xp && !(R + 2 < 0.5 * z->g.nx)) || (yp && !(R + 2 < 0.5 * z->g.ny))) continue;
+            gs = lbmz_gap(z, s, w, &ox, &oy);
+            if (!(gs < -tol) || !(lbmz_gap(z, c, w, &ox, &oy) > tol)) continue;
+            for (k = 0; k < b->n && !found; ++k) found = b->cell[k] == c && b->dir[k] == i && b->disk[k] == w;
+            if (!found) {
+                fz_note("cell %ld dir %d into disk %d's cell %ld: no link", c, i, w, s);
+                FZ_ASSERT(found);
+            }
+        }
+    }
+}
+
+/* One lbm_ibb_map (its own owner array, the grid's types): the links' arrays at lbm_ibb_
+   capacity entries most of the time, else short or missing; refused: nothing changed (the
+   populations as lbm_populations reads them); OK: lbmz_ibb_oracle, the populations and
+   ibb_mass finite, and the mass of the fluid-like cells changed by what ibb_mass took. */
+static void lbmz_ibb(lbmz *z, fz_in *in) {
+    size_t need = lbm_ibb_capacity(&z->g, &z->d);
+    long cap = (long)need;
+    int v = fz_u8(in) < 224 ? 0 : 1 + fz_pick(in, 4), st, fin0 = lbmz_state_finite(z), drop = -1;
+    unsigned char *type0 = (unsigned char *)fz_alloc(z->n, 1);
+    int *iowner0 = (int *)fz_alloc(z->n, sizeof(int));
+    double mass0 = 0, abs0 = 0, ibb0 = z->g.ibb_mass, fmax = lbmz_fmax(z);
+    lbm_real *values;
+    void *hold = NULL;
+    fz_snap sn;
+    memset(&sn, 0, sizeof sn);
+    if (v == 1) cap = need > 0 ? (long)need - 1 - fz_pick(in, 8) : -1;
+    if (v == 2) cap = (long)need + fz_pick(in, 16);
+    if (cap != z->ibb.cap || !z->ibb.cell) lbmz_ibb_alloc(z, cap);
+    if (v == 3) { /* an array missing */
+        drop = fz_pick(in, 5);
+        if (drop == 0) { hold = z->ibb.cell; z->ibb.cell = NULL; }
+        if (drop == 1) { hold = z->ibb.dir; z->ibb.dir = NULL; }
+        if (drop == 2) { hold = z->ibb.q; z->ibb.q = NULL; }
+        if (drop == 3) { hold = z->ibb.disk; z->ibb.disk = NULL; }
+        if (drop == 4) { hold = z->ibb.save; z->ibb.save = NULL; }
+    }
+    if (v == 4 && z->n) z->iowner[fz_pick(in, (int)(z->n < 256 ? z->n : 256))] = fz_index(in, z->nd + 1) - 1;
+    z->ibb.order = fz_chance(in, 248) ? 1 + fz_pick(in, 2) : fz_int(in, -1, 3);
+    memcpy(type0, z->type, z->n);
+    memcpy(iowner0, z->iowner, z->n * sizeof(int));
+    if (fin0 && fmax < 1e100) mass0 = lbmz_sum_mass(z, &abs0);
+    lbmz_keep_step(&sn, z, &values);
+    fz_keep(&sn, "ibb owner", z->iowner, z->n * sizeof(int));
+    fz_keep(&sn, "ibb", &z->ibb, sizeof z->ibb);
+    fz_keep(&sn, "ibb cell", z->ibb.cell, z->icap * sizeof(long));
+    fz_keep(&sn, "ibb dir", z->ibb.dir, z->icap);
+    fz_keep(&sn, "ibb q", z->ibb.q, z->icap * sizeof(lbm_real));
+    fz_keep(&sn, "ibb disk", z->ibb.disk, z->icap * sizeof(int));
+    fz_keep(&sn, "ibb save", z->ibb.save, 2 * z->icap * sizeof(lbm_real));
+    fz_keep(&sn, "ibb_mass", &z->g.ibb_mass, sizeof z->g.ibb_mass);
+    st = lbm_ibb_map(&z->g, &z->d, z->g.type ? z->type : NULL, z->iowner, &z->ibb);
+    fz_note("lbm_ibb_map(cap %ld of %zu, variant %d) -> %d: %ld links", z->ibb.cap, need, v, st, z->ibb.n);
+    if (st == LBM_OK) {
+        FZ_ASSERT(v != 1 && v != 3 && (size_t)z->ibb.cap >= need);
+        if (lbm_cells(z->g.nx, z->g.ny) == z->n) lbmz_ibb_oracle(z, type0, iowner0);
+        if (!fz_finite(z->g.ibb_mass)) fz_note("ibb_mass %g from %g; populations finite %d, largest %g", z->g.ibb_mass, ibb0, fin0, fmax);
+        FZ_ASSERT(fz_finite(z->g.ibb_mass));
+        if (fin0) lbmz_finite(z, 0);
+        if (fin0 && fmax < 1e100) { /* the masses covered and refilled: in ibb_mass (to round-off of its size) */
+            double abs1, mass1 = lbmz_sum_mass(z, &abs1), tolm = (sizeof(lbm_real) < sizeof(double) ? 1e-6 : 1e-12);
+            double dm = mass1 - mass0, di = z->g.ibb_mass - ibb0;
+            if (!(fabs(dm - di) <= tolm * (abs0 + abs1 + fabs(ibb0) + 1))) {
+                size_t c;
+                fz_note("fluid mass changed by %.17g, ibb_mass by %.17g (from %.17g)", dm, di, ibb0);
+                for (c = 0; c < z->n; ++c) {
+                    lbm_real f[9];
+                    int i;
+                    double m = 0;
+                    if (lbmz_pops(z, c, f)) for (i = 0; i < 9; ++i) m += (double)f[i];
+                    if (type0[c] != z->type[c] || iowner0[c] != z->iowner[c])
+                        fz_note("cell %zu: type %d -> %d, owner %d -> %d, mass now %.17g", c, type0[c], z->type[c],
+                                iowner0[c], z->iowner[c], m);
+                }
+                FZ_ASSERT(fabs(dm - di) <= tolm * (abs0 + abs1 + fabs(ibb0) + 1));
+            }
+        }
+        fz_drop(&sn);
+        free(values);
+        if (fz_chance(in, 128)) z->g.ibb = &z->ibb;
+    } else {
+        lbmz_same_step(&sn, z, values, __LINE__, "lbm_ibb_map", st);
+        free(values);
+    }
+    if (drop == 0) z->ibb.cell = (long *)hold;
+    if (drop == 1) z->ibb.dir = (unsigned char *)hold;
+    if (drop == 2) z->ibb.q = (lbm_real *)hold;
+    if (drop == 3) z->ibb.disk = (int *)hold;
+    if (drop == 4) z->ibb.save = (lbm_real *)hold;
+    free(type0);
+    free(iowner0);
+}
+
+static void lbmz_run(fz_in *in, int ext) {
     lbmz z;
     int i, ops, flags;
     size_t c;
@@ -1287,6 +1720,8 @@ static void lbmz_run(fz_in *in) {
     LZ_ALLOC(z.dvx, z.nd, lbm_real); LZ_ALLOC(z.dvy, z.nd, lbm_real); LZ_ALLOC(z.dom, z.nd, lbm_real);
     LZ_ALLOC(z.dfx, z.nd, lbm_real); LZ_ALLOC(z.dfy, z.nd, lbm_real); LZ_ALLOC(z.dtq, z.nd, lbm_real);
     LZ_ALLOC(z.amount, z.nd, lbm_real); LZ_ALLOC(z.excess, z.nd, lbm_real); LZ_ALLOC(z.active, z.nd, unsigned char);
+    LZ_ALLOC(z.frac2, z.n, lbm_real); LZ_ALLOC(z.owner2, z.n, int); LZ_ALLOC(z.iowner, z.n, int);
+    for (c = 0; c < z.n; ++c) z.iowner[c] = -1;
     {
         int mixed = fz_chance(in, 128);
         for (c = 0; c < z.n; ++c) {
@@ -1348,7 +1783,7 @@ static void lbmz_run(fz_in *in) {
 
     for (ops = 0; ops < 32 && fz_more(in); ++ops) {
         fz_snap sn;
-        int op = fz_pick(in, 14), st, fin0 = 1;
+        int op = fz_pick(in, ext ? 18 : 14), st, fin0 = 1;
         long where = -7;
         memset(&sn, 0, sizeof sn);
         switch (op) {
@@ -1391,6 +1826,7 @@ static void lbmz_run(fz_in *in) {
             st = lbm_psm_map(&z.g, &z.d, ty, z.frac, z.owner);
             fz_note("lbm_psm_map -> %d", st);
             if (st == LBM_OK) {
+                if (!z.alt) lbmz_track_zero(&z); /* lbm_psm_update's block zeroed after a map (its doc) */
                 for (c = 0; c < z.n; ++c) {
                     FZ_ASSERT(z.frac[c] >= 0 && z.frac[c] <= 1);
                     if (z.type[c] == LBM_PARTIAL) FZ_ASSERT(z.owner[c] >= 0 && z.owner[c] < z.d.n && z.frac[c] > 0);
@@ -1417,7 +1853,7 @@ static void lbmz_run(fz_in *in) {
                     fz_drop(&sn);
                     free(values);
                 } else {
-                    lbmz_same_step(&sn, &z, values, __LINE__, st);
+                    lbmz_same_step(&sn, &z, values, __LINE__, "lbm_step", st);
                     free(values);
                     break;
                 }
@@ -1547,7 +1983,11 @@ static void lbmz_run(fz_in *in) {
             case 18: z.obstacle[cc] = fz_index(in, z.nobs); break;
             case 19: if (z.nd) z.amount[k] = LBR(fz_num(in, -1, 1)); break;
             case 20: z.g.n_obstacles = fz_int(in, -1, z.nobs); break;
-            default: z.frac[cc] = LBR(fz_num(in, 0, 1)); z.owner[cc] = fz_index(in, z.nd); break;
+            default:
+                z.frac[cc] = LBR(fz_num(in, 0, 1));
+                z.owner[cc] = fz_index(in, z.nd);
+                if (!z.alt) lbmz_track_zero(&z); /* lbm_psm_update's block zeroed after frac / owner written */
+                break;
             }
             break;
         }
@@ -1573,9 +2013,88 @@ static void lbmz_run(fz_in *in) {
             }
             break;
         }
+        case 14: { /* the disks moved between lbm_psm_update calls; the host changing types between */
+            int calls = fz_int(in, 1, 16), k;
+            if (!z.traw) lbmz_track_new(&z, in);
+            for (k = 0; k < calls && fz_more(in); ++k) {
+                int h = fz_pick(in, 16);
+                if (h < 12) lbmz_move(&z, in);
+                else if (h == 12 && z.n) { /* the host writes a type */
+                    static const unsigned char ty[] = {LBM_FLUID, LBM_SOLID, LBM_FLUID, LBM_SOLID, LBM_POROUS, LBM_PARTIAL, LBM_MOVING_WALL, 9};
+                    size_t cc = (size_t)fz_pick(in, (int)(z.n < 256 ? z.n : 256));
+                    z.type[cc] = ty[fz_pick(in, 8)];
+                    fz_note("lbm host: type %d at %zu", z.type[cc], cc);
+                } else if (h == 13 && z.n) { /* lbm_cover_cell */
+                    long cell = (long)fz_pick(in, (int)(z.n < 256 ? z.n : 256)), to = (long)fz_pick(in, (int)(z.n < 256 ? z.n : 256));
+                    fin0 = lbmz_state_finite(&z);
+                    memset(&sn, 0, sizeof sn);
+                    lbmz_keep(&sn, &z);
+                    st = lbm_cover_cell(&z.g, z.type, cell, to, LBR(fz_num(in, 0, 1)));
+                    fz_note("lbm_cover_cell(%ld, %ld) -> %d", cell, to, st);
+                    if (st == LBM_OK) { if (fin0) lbmz_finite(&z, 0); fz_drop(&sn); }
+                    else FZ_SAME(&sn, "lbm_cover_cell", st);
+                }
+                lbmz_update(&z, in);
+            }
+            break;
+        }
+        case 15: { /* the host changes what the update is used with, then calls it */
+            int what = fz_pick(in, 10);
+            if (!z.traw) lbmz_track_new(&z, in);
+            switch (what) {
+            case 0: lbmz_track_new(&z, in); break;
+            case 1: z.alt = !z.alt; break; /* the other frac / owner arrays */
+            case 2: z.g.psm_area = fz_chance(in, 248) ? !z.g.psm_area : fz_int(in, -1, 3); break;
+            case 3: z.g.left.kind = z.g.right.kind = z.g.left.kind == LBM_EDGE_PERIODIC ? LBM_EDGE_PRESSURE : LBM_EDGE_PERIODIC; break;
+            case 4: z.g.bottom.kind = z.g.top.kind = z.g.bottom.kind == LBM_EDGE_PERIODIC ? LBM_EDGE_PRESSURE : LBM_EDGE_PERIODIC; break;
+            case 5: z.d.n = fz_chance(in, 240) ? fz_int(in, 0, z.nd) : -1; break;
+            case 6: { /* attached again at a size the arrays hold (or back at their own) */
+                int nx2 = fz_chance(in, 96) ? z.nx : fz_int(in, 1, z.nx), ny2 = fz_chance(in, 96) ? z.ny : fz_int(in, 1, z.ny);
+                lbm_grid before = z.g;
+                st = lbm_attach(&z.g, nx2, ny2, z.g.type);
+                fz_note("lbm_attach(%d x %d of %d x %d) -> %d", nx2, ny2, z.nx, z.ny, st);
+                if (st != LBM_OK) FZ_ASSERT(memcmp(&before, &z.g, sizeof before) == 0);
+                else fz_note("lbm_init_uniform(1, 0, 0) -> %d", lbm_init_uniform(&z.g, 1, 0, 0));
+                break;
+            }
+            case 7: lbmz_track_zero(&z); break;
+            default: break;
+            }
+            fz_note("lbm psm host change %d: area %d, periodic %d %d, %d disks, %s", what, z.g.psm_area,
+                    lbm__xperiodic(&z.g), lbm__yperiodic(&z.g), z.d.n, z.alt ? "frac2" : "frac");
+            lbmz_update(&z, in);
+            break;
+        }
+        case 16: lbmz_ibb(&z, in); break;
+        case 17: { /* disks moving through the gas: lbm_ibb_map, a step, a move */
+            int calls = fz_int(in, 1, 12), k;
+            for (k = 0; k < calls && fz_more(in); ++k) {
+                lbmz_ibb(&z, in);
+                if (z.g.ibb == &z.ibb) {
+                    double fmax = lbmz_fmax(&z);
+                    int fin1 = lbmz_state_finite(&z);
+                    lbm_real *values;
+                    memset(&sn, 0, sizeof sn);
+                    lbmz_keep_step(&sn, &z, &values);
+                    st = lbm_step(&z.g);
+                    fz_note("lbm_step (links) -> %d", st);
+                    if (st == LBM_OK) {
+                        FZ_ASSERT(fin1);
+                        if (fmax < 0.01 * (sizeof(lbm_real) < sizeof(double) ? FLT_MAX : DBL_MAX)) lbmz_finite(&z, 1);
+                        fz_drop(&sn);
+                    } else
+                        lbmz_same_step(&sn, &z, values, __LINE__, "lbm_step", st);
+                    free(values);
+                }
+                lbmz_move(&z, in);
+                if (fz_chance(in, 16)) z.g.ibb = NULL;
+            }
+            break;
+        }
         default: { /* the normal path: map, release, step, sample */
             int steps = fz_int(in, 1, 30), k;
             st = lbm_psm_map(&z.g, &z.d, z.type, z.frac, z.owner);
+            if (st == LBM_OK && !z.alt) lbmz_track_zero(&z);
             for (k = 0; st == LBM_OK && k < steps; ++k) {
                 double fmax = lbmz_fmax(&z);
                 lbm_real *values;
@@ -1587,7 +2106,7 @@ static void lbmz_run(fz_in *in) {
                 lbmz_keep_step(&sn, &z, &values);
                 fin0 = lbmz_state_finite(&z);
                 st = lbm_step(&z.g);
-                if (st != LBM_OK) { lbmz_same_step(&sn, &z, values, __LINE__, st); free(values); break; }
+                if (st != LBM_OK) { lbmz_same_step(&sn, &z, values, __LINE__, "lbm_step", st); free(values); break; }
                 free(values);
                 FZ_ASSERT(fin0);
                 if (fmax < 0.01 * (sizeof(lbm_real) < sizeof(double) ? FLT_MAX : DBL_MAX)) lbmz_finite(&z, 1);
@@ -1602,6 +2121,8 @@ static void lbmz_run(fz_in *in) {
     free(z.oux); free(z.ouy); free(z.prof_x); free(z.dx); free(z.dy); free(z.dr); free(z.dvx); free(z.dvy);
     free(z.dom); free(z.dfx); free(z.dfy); free(z.dtq); free(z.amount); free(z.excess); free(z.active);
     free(z.cell); free(z.dm); free(z.raw);
+    free(z.frac2); free(z.owner2); free(z.iowner); free(z.traw);
+    free(z.ibb.cell); free(z.ibb.dir); free(z.ibb.q); free(z.ibb.disk); free(z.ibb.save);
 }
 
 /* =====================================================================================
@@ -2754,16 +3275,18 @@ static void dem3z_run(fz_in *in) {
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
     fz_in in;
+    unsigned part;
     if (fz_tracing < 0) fz_tracing = getenv("FUZZ_API_TRACE") != NULL;
     in.d = data;
     in.n = size;
     in.k = 0;
     fz_log_len = 0;
     fz_log[0] = '\0';
-    switch (fz_pick(&in, 7)) {
+    part = fz_u8(&in);
+    switch (part % 7) {
     case 0: cdz_run(&in); break;
     case 1: demz_run(&in); break;
-    case 2: lbmz_run(&in); break;
+    case 2: lbmz_run(&in, part >= 128); break;
     case 3: cells_run(&in); break;
     case 4: analytic_run(&in); break;
     case 5: lbm3z_run(&in); break;

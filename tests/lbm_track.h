@@ -272,6 +272,94 @@ static void test_psm_update_drift(void) {
     free(blk);
 }
 
+/* lbm_psm_update's first test (a move shorter than the clearance: nothing recomputed, the
+   reference kept) does not ask lbm__psm_local at the new place. On grids periodic on both
+   axes, periods 5 to 12 on one axis, one disk is put with its box right at that axis's
+   locality threshold (ceil(X + R) - floor(X - R) + 3 = the period, X - R and X + R integers
+   or a few 1e-6 inside them), then moved by a few 1e-6 across it (the box a cell or two
+   wider than lbm__psm_local allows: the map takes each cell's image nearest the centre),
+   by less than its clearance, and back; at each place the update must equal lbm_psm_map
+   bit for bit (the cells within R + 1/2 of the centre, the only ones the disk reaches, are
+   the same cells either way, the period being 2R + 3 or more before the move). */
+static void test_psm_update_threshold(void) {
+    enum { NL = 29, TRIALS = 200 };
+    int axis, n, trial, same = 1, st = LBM_OK;
+    long crossed = 0, skipped = 0;
+    unsigned long s = 2024u;
+    for (axis = 0; axis < 2; ++axis)
+        for (n = 5; n <= 12 && same && st == LBM_OK; ++n) {
+            int NX = axis == 0 ? n : NL, NY = axis == 0 ? NL : n;
+            tk_grid a, b;
+            lbm_real X[1], Y[1], R[1];
+            lbm_disks d = lbm_default_disks();
+            size_t tb = lbm_psm_track_bytes(NX, NY, 1);
+            double *blk = (double *)calloc(tb / sizeof(double) + 1, sizeof(double));
+            const double *TC = blk + lbm__track_part(NX, NY, 1, LBM__TK_CLEAR) / sizeof(double);
+            const unsigned char *moved = (const unsigned char *)blk + lbm__track_part(NX, NY, 1, LBM__TK_MOVED);
+            memset(&a, 0, sizeof a);
+            memset(&b, 0, sizeof b);
+            if (!blk || !tk_make(&a, NX, NY, 0, LBM_PSM_AREA_SAMPLED) || !tk_make(&b, NX, NY, 0, LBM_PSM_AREA_SAMPLED)) {
+                CHECK(0, "allocation");
+                free(blk);
+                tk_free(&a);
+                tk_free(&b);
+                return;
+            }
+            d.n = 1; d.x = X; d.y = Y; d.r = R;
+            for (trial = 0; trial < TRIALS && same && st == LBM_OK; ++trial) {
+                double lo = floor(n * tk_rand(&s)) - (trial % 3 == 0 ? n : 0), other = NL * tk_rand(&s);
+                double d1 = tk_rand(&s) < 0.3 ? 0 : ldexp(1 + tk_rand(&s), -19);
+                double d2 = tk_rand(&s) < 0.3 ? 0 : ldexp(1 + tk_rand(&s), -19), e = ldexp(1, -17);
+                double r = (n - 3 - d1 - d2) / 2, c = lo + d1 + r, cx, cy, dist;
+                int k, how = (int)(3 * tk_rand(&s));
+                *(axis == 0 ? X : Y) = (lbm_real)c;
+                *(axis == 0 ? Y : X) = (lbm_real)other;
+                R[0] = (lbm_real)r;
+                for (k = 0; k < 3 && same && st == LBM_OK; ++k) { /* the place, across the threshold, back */
+                    int local0, local1, skip;
+                    if (k == 1) {
+                        double *p = axis == 0 ? &cx : &cy;
+                        *p = (double)(axis == 0 ? X[0] : Y[0]);
+                        if (how == 0) *p -= 2 * d1 + e; /* X - R below floor(X - R) */
+                        else if (how == 1) *p += 2 * d2 + e; /* X + R above ceil(X + R) */
+                        if (axis == 0) X[0] = (lbm_real)cx;
+                        else Y[0] = (lbm_real)cy;
+                        if (how == 2) R[0] = (lbm_real)((double)R[0] + (d1 > d2 ? d1 : d2) + e); /* both */
+                    }
+                    if (k == 2) { /* back where it was */
+                        *(axis == 0 ? X : Y) = (lbm_real)c;
+                        R[0] = (lbm_real)r;
+                    }
+                    lbm__psm_centre(&b.g, &d, 0, &cx, &cy);
+                    local1 = lbm__psm_local(&b.g, cx, cy, (double)R[0]);
+                    {
+                        const double *TX = blk + lbm__track_part(NX, NY, 1, LBM__TK_X) / sizeof(double);
+                        const double *TY = blk + lbm__track_part(NX, NY, 1, LBM__TK_Y) / sizeof(double);
+                        const double *TR = blk + lbm__track_part(NX, NY, 1, LBM__TK_R) / sizeof(double);
+                        local0 = lbm__psm_local(&b.g, TX[0], TY[0], TR[0]);
+                        dist = sqrt((cx - TX[0]) * (cx - TX[0]) + (cy - TY[0]) * (cy - TY[0])) + fabs((double)R[0] - TR[0]);
+                    }
+                    skip = k > 0 && local0 && !local1 && TC[0] > 0 && dist > 0 && dist < TC[0];
+                    st = lbm_psm_map(&a.g, &d, a.type, a.frac, a.owner);
+                    if (st == LBM_OK) st = lbm_psm_update(&b.g, &d, b.type, b.frac, b.owner, blk, tb);
+                    same = tk_same(&a, &b, (size_t)NX * NY);
+                    crossed += k == 1 && local0 && !local1;
+                    skipped += skip && moved[0] == 0;
+                }
+            }
+            CHECK(st == LBM_OK && same, "a box at the locality threshold, axis %d, period %d: trial %d, step status %d, "
+                                        "the update %s the full map", axis, n, trial - 1, st,
+                  same ? "equals" : "differs from");
+            tk_free(&a);
+            tk_free(&b);
+            free(blk);
+        }
+    CHECK(skipped > 100, "moves across the locality threshold within the clearance (nothing recomputed): %ld of %ld",
+          skipped, crossed);
+    printf("  lbm_psm_update, boxes at the locality threshold: %ld moves across it, %ld of them within the "
+           "clearance (kept), each equal to lbm_psm_map\n", crossed, skipped);
+}
+
 static void test_psm_update(void) {
 #ifdef _OPENMP
     enum { NY = 29, CALLS = 40 }; /* every call starts threads: fewer calls */

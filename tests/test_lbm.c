@@ -1904,5 +1904,6 @@ int main(void) {
     RUN(test_inplace);
     RUN(test_psm_update);
     RUN(test_psm_update_drift);
+    RUN(test_psm_update_threshold);
     return check_summary();
 }

@@ -16,6 +16,7 @@ int main(void) {
     RUN(test_inplace);
     RUN(test_psm_update);
     RUN(test_psm_update_drift);
+    RUN(test_psm_update_threshold);
     RUN(coupling_walk);
     RUN(coupling_add_list);
     return check_summary();
