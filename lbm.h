@@ -4065,7 +4065,8 @@ LBM_FN int lbm__ibb_disks_ok(const lbm_grid *g, const lbm_disks *d) {
 }
 
 /* The cells of a disk's box [X - R - 2, X + R + 2] on an axis of n cells: the first one
-   (wrap it when periodic) and how many (at most n when periodic, clipped otherwise). */
+   (wrap it when periodic) and how many (at most n when periodic, clipped otherwise: 0, and
+   first 0, for a box wholly off the axis). */
 LBM_FN void lbm__ibb_span(double X, double R, int n, int periodic, long *lo, long *cnt) {
     double a = floor(X - R) - 2, b = ceil(X + R) + 2;
     if (periodic) {
@@ -4078,7 +4079,7 @@ LBM_FN void lbm__ibb_span(double X, double R, int n, int periodic, long *lo, lon
     }
     if (a < 0) a = 0;
     if (b > (double)n - 1) b = (double)n - 1;
-    *lo = (long)(a < b ? a : b);
+    *lo = b >= a ? (long)a : 0; /* off the axis: none (b may be far below the range of a long) */
     *cnt = b >= a ? (long)(b - a) + 1 : 0;
 }
 

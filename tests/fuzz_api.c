@@ -22,7 +22,19 @@
  *   2 gas         lbm_attach, lbm_init_uniform / _equilibrium, lbm_check, lbm_psm_map,
  *                 lbm_step, lbm_add_mass, lbm_release(_capacity), lbm_sample,
  *                 lbm_cover_cell, lbm_moments, lbm_obstacle_forces, lbm_get_stats,
- *                 lbm_units_check; the host changing things between
+ *                 lbm_units_check; the host changing things between. With the first
+ *                 byte >= 128 (128, 135, ...: still part 2) also lbm_psm_track_bytes and
+ *                 lbm_psm_update, the disks moved between calls (mostly by 1e-6 .. 1/16
+ *                 of a cell; onto a sub-cell centre ((2m + 1)/16) or within 1e-15 ..
+ *                 4e-7 of one; a box at a period's locality threshold, ceil(X + R) -
+ *                 floor(X - R) + 3 = n; far, by periods, by an ulp, a new radius), the
+ *                 host turning cells solid or back (type writes, lbm_cover_cell), its
+ *                 block new (zero-filled or not, longer, short, at offset 8), missing,
+ *                 short or misaligned for a call, and the grid attached at another size,
+ *                 other frac / owner arrays, periodic axes on and off, both psm_area
+ *                 values, the disk count changed; and lbm_ibb_map(_capacity) with its
+ *                 own owner array (links' arrays exact, short, longer or missing), with
+ *                 steps on its links between moves
  *   3 cells       cd_cells_pairs, cd_cells_compute, cd_cells_cell, cd_cells_links,
  *                 cd_cells_boundary, cd_cells_opening (2D and 3D)
  *   4 analytic    Crank's and Bessel's functions of coaldiff.h
@@ -47,6 +59,16 @@
  *     dem_check passed, cd_advance(CD_EULER) after its first sub-step, the
  *     count-needed outputs of the capacity statuses, lbm_get_stats' zeroed output,
  *     lbm_sample's and lbm_sample3d's zeroed output on LBM_ERR_NON_FINITE;
+ *   - an OK lbm_psm_update leaves type, frac and owner byte for byte as lbm_psm_map
+ *     gives them from scratch on copies of the types it was given (the grid's views
+ *     set); a refused one changes nothing of the caller's, its block included (the
+ *     block is zeroed after lbm_psm_map or a write of frac / owner, as its doc asks);
+ *   - an OK lbm_ibb_map leaves each cell it owns LBM_SOLID with its centre inside its
+ *     disk (the first disk covering it), no LBM_FLUID cell with its centre inside a
+ *     disk, the other cells' types alone; each link from a fluid-like cell into a
+ *     cell its disk owns with the wall at q on the circle, in the documented order,
+ *     every cut link listed (disks narrower than half a period); finite populations,
+ *     a finite ibb_mass that took the mass the covered and refilled cells moved;
  *   - an OK step (cd_step, cd_advance, dem_step, lbm_step) leaves a finite state
  *     and finite budgets, and for coaldiff held + released - rounding unchanged
  *     to round-off; an OK read-back or builder writes finite values;
