@@ -23,7 +23,7 @@
  *                 lbm_step, lbm_add_mass, lbm_release(_capacity), lbm_sample,
  *                 lbm_cover_cell, lbm_moments, lbm_obstacle_forces, lbm_get_stats,
  *                 lbm_units_check; the host changing things between. With the first
- *                 byte >= 128 (128, 135, ...: still part 2) also lbm_psm_track_bytes and
+ *                 byte >= 128 (128, 135, ...: still part 2, grids up to 24 x 24) also lbm_psm_track_bytes and
  *                 lbm_psm_update, the disks moved between calls (mostly by 1e-6 .. 1/16
  *                 of a cell; onto a sub-cell centre ((2m + 1)/16) or within 1e-15 ..
  *                 4e-7 of one; a box at a period's locality threshold, ceil(X + R) -
@@ -1647,7 +1647,7 @@ static void lbmz_ibb_oracle(const lbmz *z, const unsigned char *type0, const int
 static void lbmz_ibb(lbmz *z, fz_in *in) {
     size_t need = lbm_ibb_capacity(&z->g, &z->d);
     long cap = (long)need;
-    int v = fz_u8(in) < 224 ? 0 : 1 + fz_pick(in, 4), st, fin0 = lbmz_state_finite(z), drop = -1;
+    int v = fz_u8(in) < 224 ? 0 : 1 + fz_pick(in, 4), st, fin0 = lbmz_state_finite(z), drop = -1, whole, bad = -1, was = -1;
     unsigned char *type0 = (unsigned char *)fz_alloc(z->n, 1);
     int *iowner0 = (int *)fz_alloc(z->n, sizeof(int));
     double mass0 = 0, abs0 = 0, ibb0 = z->g.ibb_mass, fmax = lbmz_fmax(z);
@@ -1666,11 +1666,16 @@ static void lbmz_ibb(lbmz *z, fz_in *in) {
         if (drop == 3) { hold = z->ibb.disk; z->ibb.disk = NULL; }
         if (drop == 4) { hold = z->ibb.save; z->ibb.save = NULL; }
     }
-    if (v == 4 && z->n) z->iowner[fz_pick(in, (int)(z->n < 256 ? z->n : 256))] = fz_index(in, z->nd + 1) - 1;
+    if (v == 4 && z->n) { /* the host writes an owner (refused unless it names an LBM_SOLID cell or -1) */
+        bad = fz_pick(in, (int)(z->n < 256 ? z->n : 256));
+        was = z->iowner[bad];
+        z->iowner[bad] = fz_index(in, z->nd + 1) - 1;
+    }
     z->ibb.order = fz_chance(in, 248) ? 1 + fz_pick(in, 2) : fz_int(in, -1, 3);
     memcpy(type0, z->type, z->n);
     memcpy(iowner0, z->iowner, z->n * sizeof(int));
-    if (fin0 && fmax < 1e100) mass0 = lbmz_sum_mass(z, &abs0);
+    whole = lbmz_attached(z); /* the populations readable (not after an attach at another size) */
+    if (whole && fin0 && fmax < 1e100) mass0 = lbmz_sum_mass(z, &abs0);
     lbmz_keep_step(&sn, z, &values);
     fz_keep(&sn, "ibb owner", z->iowner, z->n * sizeof(int));
     fz_keep(&sn, "ibb", &z->ibb, sizeof z->ibb);
@@ -1688,7 +1693,7 @@ static void lbmz_ibb(lbmz *z, fz_in *in) {
         if (!fz_finite(z->g.ibb_mass)) fz_note("ibb_mass %g from %g; populations finite %d, largest %g", z->g.ibb_mass, ibb0, fin0, fmax);
         FZ_ASSERT(fz_finite(z->g.ibb_mass));
         if (fin0) lbmz_finite(z, 0);
-        if (fin0 && fmax < 1e100) { /* the masses covered and refilled: in ibb_mass (to round-off of its size) */
+        if (whole && fin0 && fmax < 1e100) { /* the masses covered and refilled: in ibb_mass (to round-off of its size) */
             double abs1, mass1 = lbmz_sum_mass(z, &abs1), tolm = (sizeof(lbm_real) < sizeof(double) ? 1e-6 : 1e-12);
             double dm = mass1 - mass0, di = z->g.ibb_mass - ibb0;
             if (!(fabs(dm - di) <= tolm * (abs0 + abs1 + fabs(ibb0) + 1))) {
@@ -1712,6 +1717,7 @@ static void lbmz_ibb(lbmz *z, fz_in *in) {
     } else {
         lbmz_same_step(&sn, z, values, __LINE__, "lbm_ibb_map", st);
         free(values);
+        if (bad >= 0) z->iowner[bad] = was; /* the host puts it back */
     }
     if (drop == 0) z->ibb.cell = (long *)hold;
     if (drop == 1) z->ibb.dir = (unsigned char *)hold;
@@ -1727,8 +1733,8 @@ static void lbmz_run(fz_in *in, int ext) {
     int i, ops, flags;
     size_t c;
     memset(&z, 0, sizeof z);
-    z.nx = fz_int(in, 1, 10);
-    z.ny = fz_int(in, 1, 10);
+    z.nx = fz_int(in, 1, ext ? 24 : 10); /* ext: disks whose box is narrower than a period, too */
+    z.ny = fz_int(in, 1, ext ? 24 : 10);
     z.n = (size_t)z.nx * (size_t)z.ny;
     z.nd = fz_int(in, 0, LZ_D);
     z.nobs = fz_int(in, 0, 3);
