@@ -4090,10 +4090,10 @@ LBM_FN int lbm__ibb_axis(long lo, long k, int n, int periodic) {
     return (int)x;
 }
 
-/* offset of a cell coordinate from a disk centre (nearest image on a periodic axis) */
+/* offset of a cell coordinate from a disk centre (nearest image on a periodic axis, from the
+   centre wrapped: x - X itself loses x for a centre 2^53 or more away) */
 LBM_FN double lbm__ibb_off(int x, double X, int n, int periodic) {
-    double r = (double)x - X;
-    return periodic ? lbm__nearest(r, n) : r;
+    return periodic ? lbm__nearest((double)x - lbm__wrap(X, n), n) : (double)x - X;
 }
 
 /* The offset from a disk's centre (X on an axis of n cells) of the fluid node x whose link
@@ -4104,7 +4104,7 @@ LBM_FN double lbm__ibb_link_off(int x, int c, double X, int n, int periodic) {
     int xs;
     if (!periodic) return (double)x - X;
     xs = x + c < 0 ? x + c + n : (x + c >= n ? x + c - n : x + c);
-    return lbm__nearest((double)xs - X, n) - (double)c;
+    return lbm__nearest((double)xs - lbm__wrap(X, n), n) - (double)c;
 }
 
 /* Links the disks can cut wherever they are: 8 per cell that can lie in a disk's ring

@@ -23,7 +23,8 @@
  *                 lbm_step, lbm_add_mass, lbm_release(_capacity), lbm_sample,
  *                 lbm_cover_cell, lbm_moments, lbm_obstacle_forces, lbm_get_stats,
  *                 lbm_units_check; the host changing things between. With the first
- *                 byte >= 128 (128, 135, ...: still part 2, grids up to 24 x 24) also lbm_psm_track_bytes and
+ *                 byte >= 128 (128, 135, ...: still part 2; from 192 on, 198, 205, ..., grids up to 24 x
+ *                 24 instead of 10 x 10) also lbm_psm_track_bytes and
  *                 lbm_psm_update, the disks moved between calls (mostly by 1e-6 .. 1/16
  *                 of a cell; onto a sub-cell centre ((2m + 1)/16) or within 1e-15 ..
  *                 4e-7 of one; a box at a period's locality threshold, ceil(X + R) -
@@ -1513,6 +1514,13 @@ static double lbmz_near(double r, int n, int periodic) {
     else if (r < -0.5 * n) r += n;
     return r;
 }
+/* the centre X wrapped into [0, n) on a periodic axis (exactly: fmod) */
+static double lbmz_wrap(double X, int n, int periodic) {
+    if (!periodic || (X >= 0 && X < n)) return X;
+    X = fmod(X, (double)n);
+    if (X < 0) X += n;
+    return X < n ? X : 0;
+}
 /* the cell beside c along direction i (-1 beyond a non-periodic edge) */
 static long lbmz_beside(const lbm_grid *g, long c, int i) {
     int x = (int)(c % g->nx) + lbm_cx(i), y = (int)(c / g->nx) + lbm_cy(i);
@@ -1549,8 +1557,9 @@ static double lbmz_box_key(const lbmz *z, long c, int q) {
 }
 /* |cell c - centre of disk q| - r (nearest images), and the offsets */
 static double lbmz_gap(const lbmz *z, long c, int q, double *ox, double *oy) {
-    *ox = lbmz_near((double)(c % z->g.nx) - (double)z->dx[q], z->g.nx, lbm__xperiodic(&z->g));
-    *oy = lbmz_near((double)(c / z->g.nx) - (double)z->dy[q], z->g.ny, lbm__yperiodic(&z->g));
+    int xp = lbm__xperiodic(&z->g), yp = lbm__yperiodic(&z->g);
+    *ox = lbmz_near((double)(c % z->g.nx) - lbmz_wrap((double)z->dx[q], z->g.nx, xp), z->g.nx, xp);
+    *oy = lbmz_near((double)(c / z->g.nx) - lbmz_wrap((double)z->dy[q], z->g.ny, yp), z->g.ny, yp);
     return sqrt(*ox * *ox + *oy * *oy) - (double)z->dr[q];
 }
 static double lbmz_sum_mass(const lbmz *z, double *abs_sum) {
@@ -1587,10 +1596,22 @@ static void lbmz_ibb_oracle(const lbmz *z, const unsigned char *type0, const int
         if (o >= 0) {
             FZ_ASSERT(z->type[c] == LBM_SOLID);
             FZ_ASSERT(lbmz_gap(z, c, o, &ox, &oy) < tol);
-            for (q = 0; q < o; ++q) FZ_ASSERT(!(lbmz_gap(z, c, q, &ox, &oy) < -tol));
+            for (q = 0; q < o; ++q)
+                if (lbmz_gap(z, c, q, &ox, &oy) < -tol) {
+                    fz_note("cell %ld (type %d, owner %d before) owned by disk %d, inside disk %d (%.17g, %.17g, r "
+                            "%.17g): offsets %.17g, %.17g", c, type0[c], iowner0[c], o, q, (double)z->dx[q],
+                            (double)z->dy[q], (double)z->dr[q], ox, oy);
+                    fz_fail(__LINE__, "a cell lbm_ibb_map owns is owned by the first disk covering it");
+                }
         } else {
             if (z->type[c] == LBM_FLUID)
-                for (q = 0; q < z->d.n; ++q) FZ_ASSERT(!(lbmz_gap(z, c, q, &ox, &oy) < -tol));
+                for (q = 0; q < z->d.n; ++q)
+                    if (lbmz_gap(z, c, q, &ox, &oy) < -tol) {
+                        fz_note("cell %ld (type %d, owner %d before) inside disk %d (%.17g, %.17g, r %.17g): "
+                                "offsets %.17g, %.17g", c, type0[c], iowner0[c], q, (double)z->dx[q],
+                                (double)z->dy[q], (double)z->dr[q], ox, oy);
+                        fz_fail(__LINE__, "an LBM_FLUID cell inside a disk after lbm_ibb_map");
+                    }
             if (iowner0[c] == -1) FZ_ASSERT(z->type[c] == type0[c]);
             else FZ_ASSERT(z->type[c] == LBM_FLUID);
         }
@@ -1728,13 +1749,15 @@ static void lbmz_ibb(lbmz *z, fz_in *in) {
     free(iowner0);
 }
 
+/* ext (the first byte): 0, ops 0 .. 13 (the inputs of tests/fuzz_api_cases read as they were
+   written); 1, also 14 .. 17 (lbm_psm_update, lbm_ibb_map); 2, those on grids up to 24 x 24 */
 static void lbmz_run(fz_in *in, int ext) {
     lbmz z;
     int i, ops, flags;
     size_t c;
     memset(&z, 0, sizeof z);
-    z.nx = fz_int(in, 1, ext ? 24 : 10); /* ext: disks whose box is narrower than a period, too */
-    z.ny = fz_int(in, 1, ext ? 24 : 10);
+    z.nx = fz_int(in, 1, ext > 1 ? 24 : 10); /* ext 2: disks whose box is narrower than a period, too */
+    z.ny = fz_int(in, 1, ext > 1 ? 24 : 10);
     z.n = (size_t)z.nx * (size_t)z.ny;
     z.nd = fz_int(in, 0, LZ_D);
     z.nobs = fz_int(in, 0, 3);
@@ -3314,7 +3337,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
     switch (part % 7) {
     case 0: cdz_run(&in); break;
     case 1: demz_run(&in); break;
-    case 2: lbmz_run(&in, part >= 128); break;
+    case 2: lbmz_run(&in, part >= 192 ? 2 : part >= 128); break;
     case 3: cells_run(&in); break;
     case 4: analytic_run(&in); break;
     case 5: lbm3z_run(&in); break;
