@@ -4165,7 +4165,7 @@ LBM_FN double lbm__ibb_refill(lbm_grid *g, lbm__view *v, size_t c, const lbm_dis
 
 /* 1 when the refill of cell c at disk q's surface velocity there (lbm__ibb_refill) has a
    finite equilibrium at a density of order 1: |ux| + |uy| below the square root of a ninth
-   of the largest lbm_real (0 for a disk that moved far off a closed axis while spinning) */
+   of the largest lbm_real (0 for a disk that moved far along a closed axis while spinning) */
 LBM_FN int lbm__ibb_refill_ok(const lbm_grid *g, size_t c, const lbm_disks *d, int q) {
     double ux, uy, a, top = sizeof(lbm_real) < sizeof(double) ? (double)FLT_MAX : DBL_MAX;
     int x = (int)(c % (size_t)g->nx), y = (int)(c / (size_t)g->nx);
@@ -4204,8 +4204,9 @@ LBM_FN int lbm__ibb_covered(const lbm_grid *g, size_t c, const lbm_disks *d) {
    Checked first, nothing changed on failure: LBM_ERR_INVALID_ARGUMENT (NULL pointers, type not
    g->type, an owner < -1 or an owned cell that is not LBM_SOLID, a radius <= 0 or > nx + ny),
    LBM_ERR_NON_FINITE (a disk's numbers, or a cell to refill whose disk's surface velocity
-   there is too large for a finite equilibrium: a disk moved far off a closed axis while
-   spinning), LBM_ERR_CAPACITY (b->cap < lbm_ibb_capacity(g, d)),
+   there is too large for a finite equilibrium: a disk moved far along a closed axis while
+   spinning, or a speed near the largest lbm_real), LBM_ERR_CAPACITY (b->cap <
+   lbm_ibb_capacity(g, d)),
    LBM_ERR_BAD_CELL_TYPE, LBM_ERR_WORK_SIZE. */
 LBM_FN int lbm_ibb_map(lbm_grid *g, const lbm_disks *d, unsigned char *type, int *owner, lbm_ibb *b) {
     size_t n, c, need;

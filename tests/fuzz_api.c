@@ -1506,11 +1506,12 @@ static void lbmz_ibb_alloc(lbmz *z, long cap) {
     if (z->ibb.n > (long)keep) z->ibb.n = (long)keep;
 }
 
-/* offset r of a cell from a centre on an axis of n cells, the nearest image when periodic */
+/* offset r of a cell from a centre on an axis of n cells, the nearest image when periodic
+   (in [-n/2, n/2): of two images equally near, the one below, as lbm.h takes it) */
 static double lbmz_near(double r, int n, int periodic) {
     if (!periodic) return r;
     if (!(fabs(r) <= n)) r = fmod(r, (double)n);
-    if (r > 0.5 * n) r -= n;
+    if (r >= 0.5 * n) r -= n;
     else if (r < -0.5 * n) r += n;
     return r;
 }
