@@ -1390,17 +1390,20 @@ static void lbmz_update(lbmz *z, fz_in *in) {
     fz_keep(&sn, "g.psm_owner", &z->g.psm_owner, sizeof z->g.psm_owner);
     st = lbm_psm_update(&z->g, &z->d, z->g.type ? z->type : NULL, frac, owner, blk, len);
     if (st == LBM_OK) {
-        int q, cnt[4] = {0, 0, 0, 0};
+        int q, cnt[4] = {0, 0, 0, 0}, clear = 0;
         FZ_ASSERT(blk && len >= need && need > 0 && ((uintptr_t)blk % sizeof(double)) == 0);
         FZ_ASSERT(z->g.disks == &z->d && z->g.psm_frac == frac && z->g.psm_owner == owner);
         for (q = 0; q < z->d.n; ++q) {
             unsigned mv = blk[lbm__track_part(z->g.nx, z->g.ny, z->d.n, LBM__TK_MOVED) + (size_t)q];
+            double tc;
+            memcpy(&tc, blk + lbm__track_part(z->g.nx, z->g.ny, z->d.n, LBM__TK_CLEAR) + (size_t)q * sizeof tc, sizeof tc);
             if (mv < 4) cnt[mv]++;
+            clear += tc > 0;
         }
         fz_note("lbm_psm_update(%s, %zu of %zu bytes, area %d, periodic %d %d, %d x %d, %d disks) -> 0; disks "
-                "kept %d, recomputed %d, moved here %d, by the list %d",
+                "kept %d, recomputed %d, moved here %d, by the list %d; %d with a clearance",
                 z->alt ? "frac2" : "frac", len, need, z->g.psm_area, lbm__xperiodic(&z->g), lbm__yperiodic(&z->g),
-                z->g.nx, z->g.ny, z->d.n, cnt[0], cnt[1], cnt[2], cnt[3]);
+                z->g.nx, z->g.ny, z->d.n, cnt[0], cnt[1], cnt[2], cnt[3], clear);
         lbmz_psm_oracle(z, type0, frac0, owner0, z->type, frac, owner);
         fz_drop(&sn);
     } else {
@@ -1712,9 +1715,11 @@ static void lbmz_ibb(lbmz *z, fz_in *in) {
     if (st == LBM_OK) {
         FZ_ASSERT(v != 1 && v != 3 && (size_t)z->ibb.cap >= need);
         if (lbm_cells(z->g.nx, z->g.ny) == z->n) lbmz_ibb_oracle(z, type0, iowner0);
-        if (!fz_finite(z->g.ibb_mass)) fz_note("ibb_mass %g from %g; populations finite %d, largest %g", z->g.ibb_mass, ibb0, fin0, fmax);
-        FZ_ASSERT(fz_finite(z->g.ibb_mass));
-        if (fin0) lbmz_finite(z, 0);
+        /* within the step's documented limit (populations below ~1/100 of the largest real) */
+        int sane = fin0 && fmax < 0.01 * (sizeof(lbm_real) < sizeof(double) ? FLT_MAX : DBL_MAX) && fabs(ibb0) < 0.01 * DBL_MAX;
+        if (sane && !fz_finite(z->g.ibb_mass)) fz_note("ibb_mass %g from %g; largest population %g", z->g.ibb_mass, ibb0, fmax);
+        FZ_ASSERT(!sane || fz_finite(z->g.ibb_mass));
+        if (sane) lbmz_finite(z, 0);
         if (whole && fin0 && fmax < 1e100) { /* the masses covered and refilled: in ibb_mass (to round-off of its size) */
             double abs1, mass1 = lbmz_sum_mass(z, &abs1), tolm = (sizeof(lbm_real) < sizeof(double) ? 1e-6 : 1e-12);
             double dm = mass1 - mass0, di = z->g.ibb_mass - ibb0;
