@@ -23,8 +23,8 @@
  *                 lbm_step, lbm_add_mass, lbm_release(_capacity), lbm_sample,
  *                 lbm_cover_cell, lbm_moments, lbm_obstacle_forces, lbm_get_stats,
  *                 lbm_units_check; the host changing things between. With the first
- *                 byte >= 128 (128, 135, ...: still part 2; from 192 on, 198, 205, ..., grids up to 24 x
- *                 24 instead of 10 x 10) also lbm_psm_track_bytes and
+ *                 byte >= 128 (128, 135, ...: still part 2; from 192 on, 198, 205, ...,
+ *                 grids up to 24 x 24 instead of 10 x 10) also lbm_psm_track_bytes and
  *                 lbm_psm_update, the disks moved between calls (mostly by 1e-6 .. 1/16
  *                 of a cell; onto a sub-cell centre ((2m + 1)/16) or within 1e-15 ..
  *                 4e-7 of one; a box at a period's locality threshold, ceil(X + R) -
@@ -69,7 +69,8 @@
  *     disk, the other cells' types alone; each link from a fluid-like cell into a
  *     cell its disk owns with the wall at q on the circle, in the documented order,
  *     every cut link listed (disks narrower than half a period); finite populations,
- *     a finite ibb_mass that took the mass the covered and refilled cells moved;
+ *     a finite ibb_mass that took the mass the covered and refilled cells moved
+ *     (populations below 1/100 of the largest real, as for lbm_step);
  *   - an OK step (cd_step, cd_advance, dem_step, lbm_step) leaves a finite state
  *     and finite budgets, and for coaldiff held + released - rounding unchanged
  *     to round-off; an OK read-back or builder writes finite values;
