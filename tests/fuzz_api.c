@@ -1885,7 +1885,7 @@ static void lbmz_run(fz_in *in, int ext) {
             fz_note("lbm_psm_map -> %d", st);
             if (st == LBM_OK) {
                 if (!z.alt) lbmz_track_zero(&z); /* lbm_psm_update's block zeroed after a map (its doc) */
-                for (c = 0; c < z.n; ++c) {
+                for (c = 0; c < lbm_cells(z.g.nx, z.g.ny); ++c) { /* the grid's cells (it may be attached smaller) */
                     FZ_ASSERT(z.frac[c] >= 0 && z.frac[c] <= 1);
                     if (z.type[c] == LBM_PARTIAL) FZ_ASSERT(z.owner[c] >= 0 && z.owner[c] < z.d.n && z.frac[c] > 0);
                 }
