@@ -4163,17 +4163,17 @@ LBM_FN double lbm__ibb_refill(lbm_grid *g, lbm__view *v, size_t c, const lbm_dis
     return m;
 }
 
-/* 1 when the refill of cell c at disk q's surface velocity there (lbm__ibb_refill) has a
-   finite equilibrium at a density of order 1: |ux| + |uy| below the square root of a ninth
-   of the largest lbm_real (0 for a disk that moved far along a closed axis while spinning) */
+/* 1 when the refill of cell c at disk q's surface velocity there (lbm__ibb_refill) is at a
+   speed |ux| + |uy| <= 1, the lattice's (0 for a disk that moved far along a closed axis
+   while spinning: there the equilibrium's terms, of order u^2, would cancel to garbage or
+   overflow, and a refill next to it takes that as its neighbour's density) */
 LBM_FN int lbm__ibb_refill_ok(const lbm_grid *g, size_t c, const lbm_disks *d, int q) {
-    double ux, uy, a, top = sizeof(lbm_real) < sizeof(double) ? (double)FLT_MAX : DBL_MAX;
+    double ux, uy;
     int x = (int)(c % (size_t)g->nx), y = (int)(c / (size_t)g->nx);
     if (q < 0 || q >= d->n) return 1;
     lbm__ibb_wall_u(d, q, lbm__ibb_off(x, (double)d->x[q], g->nx, lbm__xperiodic(g)),
                     lbm__ibb_off(y, (double)d->y[q], g->ny, lbm__yperiodic(g)), &ux, &uy);
-    a = fabs(ux) + fabs(uy);
-    return a * a < top / 9;
+    return fabs(ux) + fabs(uy) <= 1;
 }
 /* 1 when the centre of cell c lies inside a disk (lbm_ibb_map's test, nearest image) */
 LBM_FN int lbm__ibb_covered(const lbm_grid *g, size_t c, const lbm_disks *d) {
@@ -4202,11 +4202,10 @@ LBM_FN int lbm__ibb_covered(const lbm_grid *g, size_t c, const lbm_disks *d) {
    wrapped centre, which continues across the edge: there the order is not that of the cell
    indices), then by direction.
    Checked first, nothing changed on failure: LBM_ERR_INVALID_ARGUMENT (NULL pointers, type not
-   g->type, an owner < -1 or an owned cell that is not LBM_SOLID, a radius <= 0 or > nx + ny),
-   LBM_ERR_NON_FINITE (a disk's numbers, or a cell to refill whose disk's surface velocity
-   there is too large for a finite equilibrium: a disk moved far along a closed axis while
-   spinning, or a speed near the largest lbm_real), LBM_ERR_CAPACITY (b->cap <
-   lbm_ibb_capacity(g, d)),
+   g->type, an owner < -1 or an owned cell that is not LBM_SOLID, a radius <= 0 or > nx + ny,
+   a cell to refill at a surface speed |ux| + |uy| above 1, the lattice's: a disk moved far
+   along a closed axis while spinning, or faster than any lattice flow), LBM_ERR_NON_FINITE
+   (a disk's numbers), LBM_ERR_CAPACITY (b->cap < lbm_ibb_capacity(g, d)),
    LBM_ERR_BAD_CELL_TYPE, LBM_ERR_WORK_SIZE. */
 LBM_FN int lbm_ibb_map(lbm_grid *g, const lbm_disks *d, unsigned char *type, int *owner, lbm_ibb *b) {
     size_t n, c, need;
@@ -4225,9 +4224,9 @@ LBM_FN int lbm_ibb_map(lbm_grid *g, const lbm_disks *d, unsigned char *type, int
     n = lbm_cells(g->nx, g->ny);
     for (c = 0; c < n; ++c)
         if (owner[c] < -1 || (owner[c] >= 0 && type[c] != LBM_SOLID)) return LBM_ERR_INVALID_ARGUMENT;
-    for (c = 0; c < n; ++c) /* the refills finite (the disk's test only where it fails) */
+    for (c = 0; c < n; ++c) /* the refills' speeds (the disks' test only where one is too fast) */
         if (owner[c] >= 0 && !lbm__ibb_refill_ok(g, c, d, owner[c]) && !lbm__ibb_covered(g, c, d))
-            return LBM_ERR_NON_FINITE;
+            return LBM_ERR_INVALID_ARGUMENT;
     xp = lbm__xperiodic(g);
     yp = lbm__yperiodic(g);
     v = lbm__view_of(g);
