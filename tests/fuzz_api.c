@@ -1695,7 +1695,8 @@ static void lbmz_ibb(lbmz *z, fz_in *in) {
     if (v == 4 && z->n) { /* the host writes an owner (refused unless it names an LBM_SOLID cell or -1) */
         bad = fz_pick(in, (int)(z->n < 256 ? z->n : 256));
         was = z->iowner[bad];
-        z->iowner[bad] = fz_index(in, z->nd + 1) - 1;
+        z->iowner[bad] = fz_index(in, z->nd + 1);
+        if (z->iowner[bad] > INT_MIN) z->iowner[bad] -= 1; /* -1 .. nd - 1, or far outside */
     }
     z->ibb.order = fz_chance(in, 248) ? 1 + fz_pick(in, 2) : fz_int(in, -1, 3);
     memcpy(type0, z->type, z->n);
