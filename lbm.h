@@ -1905,7 +1905,7 @@ typedef struct lbm__track_head {
     int nx, ny, n, area, xp, yp;
     const void *type, *frac, *owner;
 } lbm__track_head;
-#define LBM__TK_MAGIC 0x6c626d71UL
+#define LBM__TK_MAGIC 0x6c626d72UL
 enum { LBM__TK_HEAD = 0, LBM__TK_X = 1, LBM__TK_Y = 2, LBM__TK_R = 3, LBM__TK_CLEAR = 4, LBM__TK_FAR = 5,
        LBM__TK_GAP = 6, LBM__TK_NEAR = 7, LBM__TK_MOVED = 8, LBM__TK_CELLS = 9, LBM__TK_BITS = 10, LBM__TK_ROWS = 11,
        LBM__TK_END = 12 };
@@ -1924,6 +1924,8 @@ typedef struct lbm__near_entry {
 } lbm__near_entry;
 typedef struct lbm__near_block {
     double n0, m0;
+    double cx, cy, cs; /* a centre the disk was checked at, with its radius at the reference, and
+                          how far it may move from there with no sub-centre changing sides */
     lbm__near_entry e[LBM__TK_NNEAR];
 } lbm__near_block;
 /* byte offset of part k of the block (k = LBM__TK_END: its length); 0 for an invalid grid,
@@ -2385,23 +2387,49 @@ LBM_FN int lbm__psm_near_moved(const lbm_grid *g, const lbm__near_block *nb, dou
     }
     return any;
 }
-/* 0 when no cell of rows [y0, y1) that disk (X, Y, R) (centre wrapped) can reach has its
-   bit set: a box of whole cells around the disk, a cell wider than the cells lbm__psm_disk
-   visits on each side, taken without floor (1 for a disk too far out or too large for it). */
-LBM_FN int lbm__psm_rows_any(const int *rows, int a, int b, int y0, int y1) {
-    if (a < y0) a = y0;
-    if (b > y1 - 1) b = y1 - 1;
-    return a <= b && rows[b] - (a > y0 ? rows[a - 1] : 0) > 0;
+/* lbm__psm_near_moved's test of a move of dist (below the far bound far) to (X, Y, R), with
+   bits NULL: -1 when a listed sub-centre changed sides; else how far the disk may move
+   from (X, Y, R) with no sub-centre changing sides (the least of: each tested sub-centre's
+   bound taken there, as lbm__psm_rebase takes it; the first untested one's bound less dist,
+   the rest being no nearer; far less dist for those off the list). */
+LBM_FN double lbm__psm_near_clear(const lbm_grid *g, const lbm__near_block *nb, double X, double Y, double R,
+                                  double dist, double far, double eps) {
+    double den = 2 * R + 0.0625, margin = lbm__psm_margin(g, X, Y, R), s = far - dist;
+    int i;
+    for (i = 0; i < LBM__TK_NNEAR; ++i) {
+        const lbm__near_entry *e = nb->e + i;
+        double px, py, f, b;
+        if ((double)e->bound > dist) { /* nearest first: the rest are clear */
+            b = (double)e->bound - dist;
+            return b < s ? b : s;
+        }
+        px = (2 * (nb->n0 + e->dn) + 1) / 16 - X;
+        py = (2 * (nb->m0 + e->dm) + 1) / 16 - Y;
+        f = px * px + py * py - R * R;
+        if (!(e->side != 0 && fabs(f) > eps && (f < 0) == (e->side < 0))) return -1;
+        b = (fabs(f) < den / 16 ? fabs(f) / den : 0.0625) - margin;
+        if (b < s) s = b;
+    }
+    return s;
 }
-/* rows (lbm_psm_update's block: the count of rows holding a bit, per band) first tells
-   whether any row of the disk's box holds one */
+/* rows (lbm_psm_update's block: in the band from row y0 on, the count of rows holding a
+   bit up to each) hold a bit in rows a..b of the band */
+LBM_FN int lbm__psm_rows_any(const int *rows, int a, int b, int y0) {
+    return rows[b] - (a > y0 ? rows[a - 1] : 0) > 0;
+}
+/* 0 when no cell of rows [y0, y1) that disk (X, Y, R) (centre wrapped) can reach has its
+   bit set: a box of whole cells around the cells lbm__psm_disk visits (its columns ceil(X -
+   R - 1/2) .. floor(X + R + 1/2) held by truncation, less one below 0; its rows, those
+   within R + 1/2 of Y as it rounds them, held with a row to spare above and, below 0,
+   under), taken without floor (1 for a disk too far out or too large for it). */
 LBM_FN int lbm__psm_touches(const lbm_grid *g, double X, double Y, double R, int y0, int y1, const uint64_t *bits,
                             size_t words, const int *rows) {
-    int i0, i1, j0, j1, j, yj, nr = 1, lo[2] = {0, 0}, hi[2] = {0, 0};
+    double xa = X - R - 0.5, ya = Y - R - 0.5;
+    int i0, i1, j0, j1, j, yj, nr = 1, lo[2] = {0, 0}, hi[2] = {0, 0}, ra[2], rb[2], nrr = 1, r;
     if (!(R < 1e6 && fabs(X) < 1e8 && fabs(Y) < 1e8)) return 1;
-    i0 = (int)(X - R - 0.5) - 1; /* truncation: at most floor + 1 below, at least ceil above */
-    i1 = (int)(X + R + 0.5) + 1;
-    j0 = (int)(Y - R - 0.5) - 1;
+    i0 = (int)xa - (xa < 0); /* truncation: at most the ceiling */
+    i1 = (int)(X + R + 0.5); /* at least the floor */
+    j0 = (int)ya - (ya < 0);
     j1 = (int)(Y + R + 0.5) + 1;
     if (lbm__xperiodic(g)) {
         if (i1 - i0 + 1 >= g->nx) {
@@ -2430,27 +2458,78 @@ LBM_FN int lbm__psm_touches(const lbm_grid *g, double X, double Y, double R, int
         yj %= g->ny;
         if (yj < 0) yj += g->ny;
     }
-    if (yj + (j1 - j0) < g->ny ? !lbm__psm_rows_any(rows, yj, yj + (j1 - j0), y0, y1)
-                               : !lbm__psm_rows_any(rows, yj, g->ny - 1, y0, y1) &&
-                                     !lbm__psm_rows_any(rows, 0, yj + (j1 - j0) - g->ny, y0, y1))
-        return 0;
+    /* the box's rows as one or two ranges of [0, ny), clipped to the band */
+    ra[0] = yj;
+    rb[0] = yj + (j1 - j0);
+    if (rb[0] >= g->ny) {
+        ra[1] = 0;
+        rb[1] = rb[0] - g->ny;
+        rb[0] = g->ny - 1;
+        nrr = 2;
+    }
+    for (r = 0; r < nrr; ++r) {
+        ra[r] = ra[r] > y0 ? ra[r] : y0;
+        rb[r] = rb[r] < y1 - 1 ? rb[r] : y1 - 1;
+        if (ra[r] > rb[r] || !lbm__psm_rows_any(rows, ra[r], rb[r], y0)) ra[r] = rb[r] + 1; /* none */
+    }
+    if (ra[0] > rb[0] && (nrr == 1 || ra[1] > rb[1])) return 0;
     if (nr == 1 && (hi[0] >> 6) - (lo[0] >> 6) <= 1) { /* the box's one or two words of each row ORed first */
         int wl = lo[0] >> 6, wh = hi[0] >> 6;
         uint64_t al = 0, ah = 0, ml = ~(uint64_t)0 << (lo[0] & 63), mh = ~(uint64_t)0 >> (63 - (hi[0] & 63));
-        for (j = j0; j <= j1; ++j, yj = yj + 1 == g->ny ? 0 : yj + 1) {
-            const uint64_t *row = bits + words * (size_t)yj;
-            if (yj < y0 || yj >= y1) continue;
-            al |= row[wl];
-            ah |= row[wh];
+        for (r = 0; r < nrr; ++r) {
+            const uint64_t *row = bits + words * (size_t)ra[r];
+            for (j = ra[r]; j <= rb[r]; ++j, row += words) {
+                al |= row[wl];
+                ah |= row[wh];
+            }
         }
         return wl == wh ? (al & ml & mh) != 0 : ((al & ml) | (ah & mh)) != 0;
     }
-    for (j = j0; j <= j1; ++j, yj = yj + 1 == g->ny ? 0 : yj + 1) {
-        const uint64_t *row = bits + words * (size_t)yj;
-        if (yj < y0 || yj >= y1) continue;
-        if (lbm__bits_any(row, lo[0], hi[0]) || (nr == 2 && lbm__bits_any(row, lo[1], hi[1]))) return 1;
-    }
+    for (r = 0; r < nrr; ++r)
+        for (j = ra[r]; j <= rb[r]; ++j) {
+            const uint64_t *row = bits + words * (size_t)j;
+            if (lbm__bits_any(row, lo[0], hi[0]) || (nr == 2 && lbm__bits_any(row, lo[1], hi[1]))) return 1;
+        }
     return 0;
+}
+
+/* What lbm_psm_update does for a disk now at (X, Y, R) whose fractions were last computed
+   at (oX, oY, oR), with its clearance, far bound, list and gaps from there: 0 nothing (a
+   move shorter than its clearance, or one that changed the side of no listed sub-centre:
+   its reference kept), 2 nothing but a new reference (a short move past its far bound that
+   changed the side of no sub-centre), 3 the cells of the listed sub-centres that changed
+   sides (their bounds carried over), 1 the cells where a sub-centre changed sides (a short
+   move past its far bound) or every cell it reaches where it was and where it is. */
+LBM_FN unsigned char lbm__psm_moved(const lbm_grid *g, double X, double Y, double R, double oX, double oY, double oR,
+                                    double clear, double far, lbm__near_block *nb, const double *gap) {
+    double dx = X - nb->cx, dy = Y - nb->cy, dist;
+    /* within reach of the centre it was last checked at (its radius the reference's) */
+    if (!memcmp(&R, &oR, sizeof R) && dx * dx + dy * dy < nb->cs * nb->cs) return 0;
+    if (!memcmp(&X, &oX, sizeof X) && !memcmp(&Y, &oY, sizeof Y) && !memcmp(&R, &oR, sizeof R)) return 0;
+    dx = X - oX;
+    dy = Y - oY;
+    dist = sqrt(dx * dx + dy * dy) + fabs(R - oR);
+    if (clear > 0 && dist < clear) return 0;
+    if (clear > 0 && dist < far && lbm__psm_local(g, X, Y, R)) {
+        /* only sub-centres of its list can have changed sides: none did, so nothing to
+           recompute, the reference kept and this centre the one checked; else (3) the
+           cells of those that did */
+        double s = lbm__psm_near_clear(g, nb, X, Y, R, dist, far, lbm__psm_eps(g, oR, X, Y, R));
+        if (s < 0) return 3;
+        if (!memcmp(&R, &oR, sizeof R)) {
+            nb->cx = X;
+            nb->cy = Y;
+            nb->cs = s > 0 ? s : 0;
+        }
+        return 0;
+    }
+    if (clear > 0 && fabs(dx) + fabs(dy) + fabs(R - oR) <= 1 && lbm__psm_local(g, X, Y, R) &&
+        !lbm__psm_mark_moved(g, oX, oY, oR, X, Y, R, gap, dist, 0, 0, NULL))
+        /* no sub-centre changed sides: nothing to recompute, the fractions at its reference
+           being those here to the bit; the reference moved here (2: a new clearance, gaps
+           and list) */
+        return 2;
+    return 1;
 }
 
 /* lbm_psm_map's result, to the last bit, recomputing only the cells that the disks which
@@ -2529,33 +2608,10 @@ LBM_FN int lbm_psm_update(lbm_grid *g, const lbm_disks *d, unsigned char *type, 
            short move, changed the side of a sub-centre; the others keep their reference */
         LBM__OMP(omp parallel for schedule(static))
         for (k = 0; k < d->n; ++k) {
-            double X, Y, R = (double)d->r[k], dx, dy, dist;
+            double X, Y;
             lbm__psm_centre(g, d, k, &X, &Y);
-            moved[k] = 0;
-            if (!memcmp(&X, &TX[k], sizeof X) && !memcmp(&Y, &TY[k], sizeof Y) && !memcmp(&R, &TR[k], sizeof R))
-                continue;
-            dx = X - TX[k];
-            dy = Y - TY[k];
-            dist = sqrt(dx * dx + dy * dy) + fabs(R - TR[k]);
-            if (TC[k] > 0 && dist < TC[k]) continue;
-            if (TC[k] > 0 && dist < TF[k] && lbm__psm_local(g, X, Y, R)) {
-                /* only sub-centres of its list can have changed sides: none did, so nothing to
-                   recompute and the reference kept; else (3) the cells of those that did */
-                if (lbm__psm_near_moved(g, NB + k, X, Y, R, dist, lbm__psm_eps(g, TR[k], X, Y, R), 0, 0, NULL))
-                    moved[k] = 3;
-                continue;
-            }
-            if (TC[k] > 0 && fabs(dx) + fabs(dy) + fabs(R - TR[k]) <= 1 && lbm__psm_local(g, X, Y, R)) {
-                if (!lbm__psm_mark_moved(g, TX[k], TY[k], TR[k], X, Y, R, TG + (size_t)k * LBM__TK_GAPLEN, dist, 0,
-                                         0, NULL)) {
-                    /* no sub-centre changed sides: nothing to recompute, the fractions at its
-                       reference being those here to the bit; the reference moved here (2: a
-                       new clearance, gaps and list) */
-                    moved[k] = 2;
-                    continue;
-                }
-            }
-            moved[k] = 1;
+            moved[k] = lbm__psm_moved(g, X, Y, (double)d->r[k], TX[k], TY[k], TR[k], TC[k], TF[k], NB + k,
+                                      TG + (size_t)k * LBM__TK_GAPLEN);
         }
         nb = lbm__psm_bands(g);
         LBM__OMP(omp parallel for schedule(static))
@@ -2654,6 +2710,9 @@ LBM_FN int lbm_psm_update(lbm_grid *g, const lbm_disks *d, unsigned char *type, 
                                     TG + (size_t)k * LBM__TK_GAPLEN, NB + k, TF + k);
         } else
             TC[k] = lbm__psm_clearance(g, X, Y, R, TG + (size_t)k * LBM__TK_GAPLEN, NB + k, TF + k);
+        NB[k].cx = X; /* the reference the centre checked at, its clearance the reach */
+        NB[k].cy = Y;
+        NB[k].cs = TC[k] > 0 ? TC[k] : 0;
         TX[k] = X;
         TY[k] = Y;
         TR[k] = R;
