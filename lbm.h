@@ -2293,8 +2293,9 @@ LBM_FN int lbm__psm_rows_moved(const lbm_grid *g, double ma, double mb, double o
 /* A disk's reference moved by dist (|(dX, dY)| + |dR|, below its far bound) to (X, Y, R),
    where its fractions are now (only sub-centres of its list changed sides, and their cells
    were recomputed): every sub-centre off the list lies at least far - dist from the circle
-   there, each group's sub-centres at least gap - dist, and each listed one's own bound is
-   taken afresh (and the list sorted again). Returns the new clearance (the least bound);
+   there, each group's sub-centres at least gap - dist, each listed one at least its own bound
+   less dist (on the same side), and one whose bound the move reached has its bound and side
+   taken afresh (the list sorted again). Returns the new clearance (the least bound);
    the far bound shrinks with each such move until a move past it takes the clearance,
    gaps and list afresh (lbm__psm_clearance). */
 LBM_FN double lbm__psm_rebase(const lbm_grid *g, double X, double Y, double R, double dist, double *gap,
@@ -2307,11 +2308,15 @@ LBM_FN double lbm__psm_rebase(const lbm_grid *g, double X, double Y, double R, d
     least = *far;
     for (i = 0; i < LBM__TK_NNEAR && nb->e[i].bound != HUGE_VALF; ++i) {
         lbm__near_entry e = nb->e[i];
-        double px = (2 * (nb->n0 + e.dn) + 1) / 16 - X, py = (2 * (nb->m0 + e.dm) + 1) / 16 - Y;
-        double f = px * px + py * py - R * R, b = (fabs(f) < den / 16 ? fabs(f) / den : 0.0625) - margin;
+        double b = (double)e.bound - dist;
+        if (!(b > 0)) { /* one the move may have reached: taken afresh */
+            double px = (2 * (nb->n0 + e.dn) + 1) / 16 - X, py = (2 * (nb->m0 + e.dm) + 1) / 16 - Y;
+            double f = px * px + py * py - R * R;
+            b = (fabs(f) < den / 16 ? fabs(f) / den : 0.0625) - margin;
+            e.side = lbm__psm_side(f, eps);
+        }
         if (b < least) least = b;
         e.bound = lbm__float_below(b);
-        e.side = lbm__psm_side(f, eps);
         for (j = i; j > 0 && nb->e[j - 1].bound > e.bound; --j) nb->e[j] = nb->e[j - 1];
         nb->e[j] = e;
     }
@@ -2431,6 +2436,28 @@ LBM_FN int lbm__psm_touches(const lbm_grid *g, double X, double Y, double R, int
     i1 = (int)(X + R + 0.5); /* at least the floor */
     j0 = (int)ya - (ya < 0);
     j1 = (int)(Y + R + 0.5) + 1;
+    if (!lbm__xperiodic(g) && !lbm__yperiodic(g)) { /* the box clipped to the grid and the band */
+        int a = j0 > y0 ? j0 : y0, b = j1 < y1 - 1 ? j1 : y1 - 1, wl, wh;
+        uint64_t al = 0, ah = 0;
+        const uint64_t *row;
+        i0 = i0 < 0 ? 0 : i0;
+        i1 = i1 > g->nx - 1 ? g->nx - 1 : i1;
+        if (a > b || i0 > i1 || !lbm__psm_rows_any(rows, a, b, y0)) return 0;
+        wl = i0 >> 6;
+        wh = i1 >> 6;
+        if (wh - wl > 1) {
+            for (j = a; j <= b; ++j)
+                if (lbm__bits_any(bits + words * (size_t)j, i0, i1)) return 1;
+            return 0;
+        }
+        for (j = a, row = bits + words * (size_t)a; j <= b; ++j, row += words) {
+            al |= row[wl];
+            ah |= row[wh];
+        }
+        al &= ~(uint64_t)0 << (i0 & 63);
+        ah &= ~(uint64_t)0 >> (63 - (i1 & 63));
+        return wl == wh ? (al & ah) != 0 : (al | ah) != 0;
+    }
     if (lbm__xperiodic(g)) {
         if (i1 - i0 + 1 >= g->nx) {
             lo[0] = 0;
