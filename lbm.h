@@ -1949,7 +1949,7 @@ LBM_FN size_t lbm__track_part(int nx, int ny, int n, int k) {
     return o;
 }
 
-/* Bytes of lbm_psm_update's block for an nx x ny grid and n_disks disks (about 600 per
+/* Bytes of lbm_psm_update's block for an nx x ny grid and n_disks disks (about 620 per
    disk, 1 per cell and 4 per row); 0 when nx, ny are invalid (lbm_cells), n_disks < 0, or the size
    would not fit in a size_t. */
 LBM_FN size_t lbm_psm_track_bytes(int nx, int ny, int n_disks) {
@@ -2293,9 +2293,8 @@ LBM_FN int lbm__psm_rows_moved(const lbm_grid *g, double ma, double mb, double o
 /* A disk's reference moved by dist (|(dX, dY)| + |dR|, below its far bound) to (X, Y, R),
    where its fractions are now (only sub-centres of its list changed sides, and their cells
    were recomputed): every sub-centre off the list lies at least far - dist from the circle
-   there, each group's sub-centres at least gap - dist, each listed one at least its own bound
-   less dist (on the same side), and one whose bound the move reached has its bound and side
-   taken afresh (the list sorted again). Returns the new clearance (the least bound);
+   there, each group's sub-centres at least gap - dist, and each listed one's own bound is
+   taken afresh (and the list sorted again). Returns the new clearance (the least bound);
    the far bound shrinks with each such move until a move past it takes the clearance,
    gaps and list afresh (lbm__psm_clearance). */
 LBM_FN double lbm__psm_rebase(const lbm_grid *g, double X, double Y, double R, double dist, double *gap,
@@ -2308,15 +2307,11 @@ LBM_FN double lbm__psm_rebase(const lbm_grid *g, double X, double Y, double R, d
     least = *far;
     for (i = 0; i < LBM__TK_NNEAR && nb->e[i].bound != HUGE_VALF; ++i) {
         lbm__near_entry e = nb->e[i];
-        double b = (double)e.bound - dist;
-        if (!(b > 0)) { /* one the move may have reached: taken afresh */
-            double px = (2 * (nb->n0 + e.dn) + 1) / 16 - X, py = (2 * (nb->m0 + e.dm) + 1) / 16 - Y;
-            double f = px * px + py * py - R * R;
-            b = (fabs(f) < den / 16 ? fabs(f) / den : 0.0625) - margin;
-            e.side = lbm__psm_side(f, eps);
-        }
+        double px = (2 * (nb->n0 + e.dn) + 1) / 16 - X, py = (2 * (nb->m0 + e.dm) + 1) / 16 - Y;
+        double f = px * px + py * py - R * R, b = (fabs(f) < den / 16 ? fabs(f) / den : 0.0625) - margin;
         if (b < least) least = b;
         e.bound = lbm__float_below(b);
+        e.side = lbm__psm_side(f, eps);
         for (j = i; j > 0 && nb->e[j - 1].bound > e.bound; --j) nb->e[j] = nb->e[j - 1];
         nb->e[j] = e;
     }
@@ -2572,12 +2567,13 @@ LBM_FN unsigned char lbm__psm_moved(const lbm_grid *g, double X, double Y, doubl
    it is compared with. Each disk keeps the 12 sub-centres nearest its circle and the
    distance to the nearest of the others: a move shorter than that tests those 12 alone
    (moving the reference where it is when one changed sides, the bounds carried over less
-   the move); past it, its sub-rows are taken in 40 groups, each with the gap its disk may
+   the move; when none did, the disk keeps where it was tested and how far it may move
+   from there untested); past it, its sub-rows are taken in 40 groups, each with the gap its disk may
    move with no sub-centre of the group changing sides, and the crossings of the old and new
    circles are compared only on the groups the move does not clear. track (the caller's,
    lbm_psm_track_bytes(nx, ny, d->n) bytes, aligned to a double) keeps what that needs from
    call to call: the disks' centres, radii, clearances, gaps and nearest sub-centres (about
-   600 bytes per disk), a byte per cell. A block of zero bytes,
+   620 bytes per disk), a byte per cell. A block of zero bytes,
    or one last used with another grid size, periodicity, psm_area, disk count or other
    type / frac / owner arrays, makes the call a full lbm_psm_map (and fills the block).
    Between calls the host may change type (cells turned solid or back) but nothing else

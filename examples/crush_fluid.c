@@ -303,13 +303,16 @@ static int fluid_plates(fluid *fl, double y_lo, double y_hi) {
 
 /* The disks, from the DEM state, in lattice units; then the partially saturated map. */
 static int fluid_map(fluid *fl, const scene *sc) {
+    /* lengths times 1 / dx, velocities times dt / dx (lbm_to_lattice_velocity's u dt / dx):
+       two divisions in all, the same bits as dividing for a cell of a power of two */
+    double inv = 1 / fl->dx, vs = fl->dt / fl->dx;
     int i;
     for (i = 0; i < sc->np; ++i) {
-        fl->X[i] = (lbm_real)((sc->x[i] - fl->xlo) / fl->dx);
-        fl->Y[i] = (lbm_real)((sc->y[i] - fl->ylo) / fl->dx);
-        fl->R[i] = (lbm_real)(sc->rad[i] / fl->dx);
-        fl->VX[i] = (lbm_real)lbm_to_lattice_velocity(sc->vx[i], fl->dx, fl->dt);
-        fl->VY[i] = (lbm_real)lbm_to_lattice_velocity(sc->vy[i], fl->dx, fl->dt);
+        fl->X[i] = (lbm_real)((sc->x[i] - fl->xlo) * inv);
+        fl->Y[i] = (lbm_real)((sc->y[i] - fl->ylo) * inv);
+        fl->R[i] = (lbm_real)(sc->rad[i] * inv);
+        fl->VX[i] = (lbm_real)(sc->vx[i] * vs);
+        fl->VY[i] = (lbm_real)(sc->vy[i] * vs);
         fl->OM[i] = (lbm_real)(sc->om[i] * fl->dt);
     }
     if (fl->ibb) return lbm_ibb_map(&fl->g, &fl->d, fl->type, fl->owner, &fl->b);
