@@ -52,6 +52,9 @@
      lbm_release(&g, &disks, reach, amount[], cell[], dm[], cap)  each disk's released
                                               gas into the cells around it
      lbm_sample(&g, &disks, reach, rho0, active[], excess[])  mean rho - rho0 around each disk
+     lbm_hood_bytes(&g, &disks, reach), lbm_sample_keep(..., hood, bytes),
+     lbm_release_kept(..., cap, hood, bytes)  the same sample, its neighbourhoods kept for
+                                              the next release (no walk while they hold)
      lbm_cover_cell(&g, type, cell, to, drop)  a fluid cell turned solid, its mass handed on
      lbm_populations(&g, c, f)                a cell's nine post-collision populations
      lbm_moments(&g, rho[], ux[], uy[])       density and velocity fields
@@ -401,7 +404,13 @@
    disk's amount into its neighbourhood in proportion to the weights (so gas
    enters the pores and cracks next to the face it leaves from), in one
    lbm_add_mass; lbm_sample returns the weighted mean of rho - rho0 there (what
-   a host turns into the concentration outside the particle). lbm_cover_cell
+   a host turns into the concentration outside the particle). lbm_sample_keep
+   samples as lbm_sample does and keeps each disk's cells and weights in a caller's
+   block (lbm_hood_bytes), and lbm_release_kept releases into them as lbm_release
+   would, to the bit, without walking them again, for the disks that have not moved
+   while no lbm.h call changed types or fractions (the others it walks): a host that
+   samples after the map and the step and releases before the disks move saves the
+   release's walk. lbm_cover_cell
    turns a fluid cell solid (a wall advancing over it) and hands the cell's mass
    minus a part the host names to a fluid cell of its choice.
 
@@ -842,6 +851,8 @@ typedef struct lbm__store {
     int mask_all;                 /* 1: the block's byte per cell marks every cell fluid-like */
     int cert;                     /* 1: every population of a fluid-like cell lies in [lo, hi] */
     double lo, hi;
+    unsigned long maps;           /* lbm_attach and the calls that changed types or fractions,
+                                     counted (what lbm_sample_keep's record holds for) */
 } lbm__store;
 
 typedef struct lbm_grid {
@@ -1057,10 +1068,12 @@ LBM_FN int lbm_attach(lbm_grid *g, int nx, int ny, const unsigned char *type) {
     if (!g || need == 0) return LBM_ERR_INVALID_ARGUMENT;
     if (!g->work || g->work_bytes < need) return LBM_ERR_WORK_SIZE;
     if ((uintptr_t)g->work % sizeof(double) != 0) return LBM_ERR_INVALID_ARGUMENT;
+    unsigned long maps = g->store.maps + 1;
     g->nx = nx;
     g->ny = ny;
     g->type = type;
     memset(&g->store, 0, sizeof g->store);
+    g->store.maps = maps;
     lbm__mask_from_types(g);
     return LBM_OK;
 }
@@ -1883,6 +1896,7 @@ LBM_FN int lbm_psm_map(lbm_grid *g, const lbm_disks *d, unsigned char *type, lbm
     g->disks = d;
     g->psm_frac = frac;
     g->psm_owner = owner;
+    g->store.maps += 1;
     return LBM_OK;
 }
 
@@ -2741,6 +2755,7 @@ LBM_FN int lbm_psm_update(lbm_grid *g, const lbm_disks *d, unsigned char *type, 
         TR[k] = R;
     }
     memcpy(tb, &want, sizeof want);
+    g->store.maps += 1;
     return LBM_OK;
 }
 
@@ -4348,6 +4363,7 @@ LBM_FN int lbm_ibb_map(lbm_grid *g, const lbm_disks *d, unsigned char *type, int
             }
     }
     g->ibb_mass += mass;
+    g->store.maps += 1;
     return LBM_OK;
 }
 
@@ -4878,6 +4894,65 @@ LBM_FN int lbm_release(lbm_grid *g, const lbm_disks *d, lbm_real reach, const lb
    not finite in lbm_real (rho0 or the densities near the largest real) gives
    LBM_ERR_NON_FINITE with every excess[q] set to 0 (the output is written in one pass,
    as lbm_get_stats zeroes its own on failure). */
+/* lbm_sample_keep's record, in the caller's block (lbm_hood_bytes; each part at a multiple of
+   LBM__ALIGN): a head (what it was made with), per disk where its neighbourhood was walked
+   and which entries hold it, and the entries, a slot of the disk's box (lbm_release_capacity's
+   count) per disk. */
+typedef struct lbm__hood_head {
+    unsigned long magic, maps; /* maps: the grid's count of type and fraction changes */
+    const void *work, *type, *frac;
+    double reach;
+    int nx, ny, n;
+} lbm__hood_head;
+typedef struct lbm__hood_disk {
+    double x, y, r, ws; /* the centre and radius walked, the sum of the weights */
+    size_t at, count;   /* its entries at .. at + count - 1 (count 0: none kept) */
+} lbm__hood_disk;
+typedef struct lbm__hood_entry {
+    long cell;
+    double w;
+} lbm__hood_entry;
+#define LBM__HOOD_MAGIC 0x6c626d68UL
+
+/* One disk's sample (lbm_sample): the weighted mean of rho - rho0 over the neighbourhood of
+   (X, Y) within R, or at the centre cell; 0 when neither has a fluid-like cell. keep (NULL:
+   none) takes each cell and weight walked, *kept their count and *ws the weights' sum (0 and
+   0 for the centre cell or none). */
+LBM_FN double lbm__sample_one(const lbm_grid *g, const lbm__view *v, double X, double Y, double R, lbm_real rho0,
+                              lbm__hood_entry *keep, size_t *kept, double *ws_out) {
+    double acc = 0, ws = 0, w = 0;
+    size_t count = 0, c;
+    int j, i, i1, xo;
+    lbm__nb it;
+    lbm__nb_start(&it, g, X, Y, R);
+    xo = it.ia < 0 || it.ib >= it.nx; /* the box's columns wrap */
+    for (j = it.ja; j <= it.jb; ++j) {
+        int y = lbm__axis(j, it.ny);
+        size_t row = (size_t)it.nx * (size_t)y;
+        for (lbm__nb_row(&it, j, &i, &i1); i <= i1; ++i) {
+            int x = xo ? lbm__axis(i, it.nx) : i;
+            c = row + (size_t)x;
+            if (!lbm__nb_weight(&it, c, &w)) continue;
+            acc += w * (lbm__rho_at(v, c, x, y) - (double)rho0);
+            ws += w;
+            if (keep) {
+                keep[count].cell = (long)c;
+                keep[count].w = w;
+            }
+            ++count;
+        }
+    }
+    if (kept) {
+        *kept = count;
+        *ws_out = ws;
+    }
+    if (count == 0 && lbm__centre_cell(g, X, Y, &c)) {
+        acc += 1.0 * (lbm__rho(v, c) - (double)rho0);
+        ws = 1;
+        count = 1;
+    }
+    return count > 0 && ws > 0 ? acc / ws : 0;
+}
 LBM_FN int lbm_sample(const lbm_grid *g, const lbm_disks *d, lbm_real reach, lbm_real rho0,
                       const unsigned char *active, lbm_real *excess) {
     lbm__view v;
@@ -4892,34 +4967,13 @@ LBM_FN int lbm_sample(const lbm_grid *g, const lbm_disks *d, lbm_real reach, lbm
     /* each disk on its own (threads share the disks; each writes its own excess) */
     LBM__OMP(omp parallel for schedule(dynamic, 32) reduction(| : bad))
     for (q = 0; q < d->n; ++q) {
-        double X = (double)d->x[q], Y = (double)d->y[q], acc = 0, ws = 0, w = 0, m;
-        size_t count = 0, c;
-        int j, i, i1, xo;
-        lbm__nb it;
+        double m;
         if (active && !active[q]) {
             excess[q] = 0;
             continue;
         }
-        lbm__nb_start(&it, g, X, Y, (double)d->r[q] + (double)reach);
-        xo = it.ia < 0 || it.ib >= it.nx; /* the box's columns wrap */
-        for (j = it.ja; j <= it.jb; ++j) {
-            int y = lbm__axis(j, it.ny);
-            size_t row = (size_t)it.nx * (size_t)y;
-            for (lbm__nb_row(&it, j, &i, &i1); i <= i1; ++i) {
-                int x = xo ? lbm__axis(i, it.nx) : i;
-                c = row + (size_t)x;
-                if (!lbm__nb_weight(&it, c, &w)) continue;
-                acc += w * (lbm__rho_at(&v, c, x, y) - (double)rho0);
-                ws += w;
-                ++count;
-            }
-        }
-        if (count == 0 && lbm__centre_cell(g, X, Y, &c)) {
-            acc += 1.0 * (lbm__rho(&v, c) - (double)rho0);
-            ws = 1;
-            count = 1;
-        }
-        m = count > 0 && ws > 0 ? acc / ws : 0;
+        m = lbm__sample_one(g, &v, (double)d->x[q], (double)d->y[q], (double)d->r[q] + (double)reach, rho0, NULL,
+                            NULL, NULL);
         bad |= !(fabs(m) <= big);
         excess[q] = (lbm_real)m;
     }
@@ -4928,6 +4982,176 @@ LBM_FN int lbm_sample(const lbm_grid *g, const lbm_disks *d, lbm_real reach, lbm
         return LBM_ERR_NON_FINITE;
     }
     return LBM_OK;
+}
+
+/* Entries of a disk's slot in lbm_sample_keep's record: its box's cells (as
+   lbm_release_capacity counts them); 0 when that is not finite. */
+LBM_FN size_t lbm__hood_slot(const lbm_grid *g, double r, double reach) {
+    double side = floor(2 * (r + reach)) + 6;
+    size_t bx, by;
+    if (!(side >= 0) || !lbm__finite(side)) return 0;
+    bx = side < g->nx ? (size_t)side : (size_t)g->nx;
+    by = side < g->ny ? (size_t)side : (size_t)g->ny;
+    return bx * by;
+}
+/* byte offset of the record's disks (k = 0), entries (1) and its length (2), for n disks
+   and slots entries in all; 0 for a length beyond size_t */
+LBM_FN size_t lbm__hood_part(int n, size_t slots, int k) {
+    size_t o = lbm__round_up(sizeof(lbm__hood_head)), dsk = (size_t)n * sizeof(lbm__hood_disk);
+    if (k == 0) return o;
+    if (slots > ((size_t)-1) / 4 / sizeof(lbm__hood_entry) || dsk > ((size_t)-1) / 4) return 0;
+    o += lbm__round_up(dsk);
+    if (k == 1) return o;
+    return o + lbm__round_up(slots * sizeof(lbm__hood_entry));
+}
+/* Bytes of the block lbm_sample_keep records these disks' neighbourhoods in, for their
+   radii and this reach (16 bytes a cell of lbm_release_capacity's count and 48 a disk);
+   0 for the arguments lbm_release_capacity refuses. */
+LBM_FN size_t lbm_hood_bytes(const lbm_grid *g, const lbm_disks *d, lbm_real reach) {
+    size_t cap = lbm_release_capacity(g, d, reach);
+    if (cap == 0 && !(g && lbm_cells(g->nx, g->ny) > 0 && d && d->n == 0 && reach >= 0 && lbm__finite_r(reach)))
+        return 0;
+    return lbm__hood_part(d->n, cap, 2);
+}
+
+/* lbm_sample, to the bit, and each active disk's neighbourhood (its cells and weights as the
+   walk takes them) recorded in hood (hood_bytes at least lbm_hood_bytes(g, d, reach), aligned
+   to a double), so that lbm_release_kept can release into it without walking it again. The
+   record holds while the disks keep their centres and radii and the grid its types and
+   fractions: lbm_attach, lbm_psm_map, lbm_psm_update, lbm_ibb_map and lbm_cover_cell end it
+   (lbm_release_kept then walks, as lbm_release does), and so would a host writing type or
+   psm_frac itself, which lbm_release_kept cannot tell: sample with lbm_sample_keep after such
+   a write. Statuses and outputs as lbm_sample's, and LBM_ERR_WORK_SIZE (hood missing or
+   short), LBM_ERR_INVALID_ARGUMENT (hood not aligned to a double), with nothing written;
+   after LBM_ERR_NON_FINITE the record is empty. */
+LBM_FN int lbm_sample_keep(const lbm_grid *g, const lbm_disks *d, lbm_real reach, lbm_real rho0,
+                           const unsigned char *active, lbm_real *excess, void *hood, size_t hood_bytes) {
+    lbm__view v;
+    lbm__hood_head h;
+    lbm__hood_disk *hd;
+    lbm__hood_entry *he;
+    double big = sizeof(lbm_real) == sizeof(float) ? (double)FLT_MAX : DBL_MAX;
+    size_t slots = 0, at = 0, need;
+    int q, bad = 0, st = lbm__check_coupling(g, d, reach);
+    if (st) return st;
+    if (d->n > 0 && !excess) return LBM_ERR_INVALID_ARGUMENT;
+    if (!lbm__finite_r(rho0)) return LBM_ERR_NON_FINITE;
+    for (q = 0; q < d->n; ++q)
+        if ((!active || active[q]) && (st = lbm__check_disk(d, q)) != LBM_OK) return st;
+    for (q = 0; q < d->n; ++q) {
+        size_t k = lbm__hood_slot(g, (double)d->r[q], (double)reach);
+        if (k == 0 || k > ((size_t)-1) - slots) return LBM_ERR_WORK_SIZE;
+        slots += k;
+    }
+    need = lbm__hood_part(d->n, slots, 2);
+    if (!hood || need == 0 || hood_bytes < need) return LBM_ERR_WORK_SIZE;
+    if ((uintptr_t)hood % sizeof(double) != 0) return LBM_ERR_INVALID_ARGUMENT;
+    v = lbm__view_of(g);
+    hd = (lbm__hood_disk *)(void *)((unsigned char *)hood + lbm__hood_part(d->n, slots, 0));
+    he = (lbm__hood_entry *)(void *)((unsigned char *)hood + lbm__hood_part(d->n, slots, 1));
+    for (q = 0; q < d->n; ++q) {
+        hd[q].at = at;
+        hd[q].count = 0;
+        at += lbm__hood_slot(g, (double)d->r[q], (double)reach);
+    }
+    /* each disk on its own, into its own slot (threads share the disks) */
+    LBM__OMP(omp parallel for schedule(dynamic, 32) reduction(| : bad))
+    for (q = 0; q < d->n; ++q) {
+        lbm__hood_disk *k = hd + q;
+        double m;
+        if (active && !active[q]) {
+            excess[q] = 0;
+            continue;
+        }
+        k->x = (double)d->x[q];
+        k->y = (double)d->y[q];
+        k->r = (double)d->r[q];
+        m = lbm__sample_one(g, &v, k->x, k->y, k->r + (double)reach, rho0, he + k->at, &k->count, &k->ws);
+        bad |= !(fabs(m) <= big);
+        excess[q] = (lbm_real)m;
+    }
+    memset(&h, 0, sizeof h);
+    if (bad) {
+        memcpy(hood, &h, sizeof h);
+        for (q = 0; q < d->n; ++q) excess[q] = 0;
+        return LBM_ERR_NON_FINITE;
+    }
+    h.magic = LBM__HOOD_MAGIC;
+    h.maps = g->store.maps;
+    h.work = g->work;
+    h.type = g->type;
+    h.frac = g->psm_frac;
+    h.reach = (double)reach;
+    h.nx = g->nx;
+    h.ny = g->ny;
+    h.n = d->n;
+    memcpy(hood, &h, sizeof h);
+    return LBM_OK;
+}
+
+/* the record in hood when it holds for this grid, these disks and this reach (its head
+   read), else NULL */
+LBM_FN const unsigned char *lbm__hood_holds(const lbm_grid *g, const lbm_disks *d, lbm_real reach, const void *hood,
+                                            size_t hood_bytes) {
+    lbm__hood_head h;
+    double r = (double)reach;
+    if (!hood || hood_bytes < sizeof h || (uintptr_t)hood % sizeof(double) != 0) return NULL;
+    memcpy(&h, hood, sizeof h);
+    if (h.magic != LBM__HOOD_MAGIC || h.maps != g->store.maps || h.work != g->work ||
+        h.type != (const void *)g->type || h.frac != (const void *)g->psm_frac || h.nx != g->nx || h.ny != g->ny ||
+        h.n != d->n || memcmp(&h.reach, &r, sizeof r) != 0 || hood_bytes < lbm__hood_part(d->n, 0, 1))
+        return NULL;
+    return (const unsigned char *)hood;
+}
+
+/* lbm_release, to the bit, taking each releasing disk's cells and weights from
+   lbm_sample_keep's record (hood, hood_bytes) when it holds them: made with this reach on
+   this grid, with no change of types or fractions since (lbm_sample_keep), the disk at the
+   same centre and radius; the others (and all, with hood NULL or a record that does not
+   hold) walked as lbm_release walks them. Statuses as lbm_release's; nothing in the grid
+   changes on failure. */
+LBM_FN int lbm_release_kept(lbm_grid *g, const lbm_disks *d, lbm_real reach, const lbm_real *amount, long *cell,
+                            lbm_real *dm, size_t cap, const void *hood, size_t hood_bytes) {
+    const unsigned char *rec;
+    const lbm__hood_disk *hd = NULL;
+    const lbm__hood_entry *he = NULL;
+    size_t m = 0, k, nc;
+    int q, st = lbm__check_coupling(g, d, reach);
+    if (st) return st;
+    if (!amount || (d->n > 0 && (!cell || !dm))) return LBM_ERR_INVALID_ARGUMENT;
+    nc = lbm_cells(g->nx, g->ny);
+    for (q = 0; q < d->n; ++q) {
+        if (amount[q] == 0) continue;
+        if (!lbm__finite_r(amount[q])) return LBM_ERR_NON_FINITE;
+        if ((st = lbm__check_disk(d, q)) != LBM_OK) return st;
+    }
+    if ((rec = lbm__hood_holds(g, d, reach, hood, hood_bytes)) != NULL) {
+        hd = (const lbm__hood_disk *)(const void *)(rec + lbm__hood_part(d->n, 0, 0));
+        he = (const lbm__hood_entry *)(const void *)(rec + lbm__hood_part(d->n, 0, 1));
+    }
+    for (q = 0; q < d->n; ++q) {
+        double x = (double)d->x[q], y = (double)d->y[q], r = (double)d->r[q];
+        if (amount[q] == 0) continue;
+        if (hd && hd[q].count > 0 && !memcmp(&hd[q].x, &x, sizeof x) && !memcmp(&hd[q].y, &y, sizeof y) &&
+            !memcmp(&hd[q].r, &r, sizeof r) && hood_bytes >= lbm__hood_part(d->n, hd[q].at + hd[q].count, 2)) {
+            /* the kept cells, each its share as lbm__release_one takes it (a cell that is
+               not fluid-like, as after a host's own write to type, and the disk is walked) */
+            const lbm__hood_entry *e = he + hd[q].at;
+            size_t m0 = m;
+            for (k = 0; k < hd[q].count; ++k) {
+                if (e[k].cell < 0 || (size_t)e[k].cell >= nc || !lbm__fluidlike(lbm__type(g, (size_t)e[k].cell)))
+                    break;
+                if (m >= cap) return LBM_ERR_CAPACITY;
+                cell[m] = e[k].cell;
+                dm[m++] = (lbm_real)((double)amount[q] * e[k].w / hd[q].ws);
+            }
+            if (k == hd[q].count) continue;
+            m = m0;
+        }
+        st = lbm__release_one(g, x, y, r + (double)reach, amount[q], cell, dm, cap, &m);
+        if (st) return st;
+    }
+    return lbm__add_mass(g, m, cell, dm, 1);
 }
 
 /* Turns fluid-like cell `cell` into LBM_SOLID (a wall advancing over it; type must be
@@ -4960,6 +5184,7 @@ LBM_FN int lbm_cover_cell(lbm_grid *g, unsigned char *type, long cell, long to, 
     lbm__relayout(&v, (size_t)cell, 0, 1);
     type[cell] = LBM_SOLID;
     g->store.mask_all = 0;
+    g->store.maps += 1;
     g->removed = removed;
     return LBM_OK;
 }

@@ -247,6 +247,9 @@ typedef struct fluid {
     double ibb0, nf0;           /* g.ibb_mass and the fluid-like cells at t = 0 */
     void *track;                /* lbm_psm_update's block (zeroed: the first call maps in full) */
     size_t track_bytes;
+    void *hood;                 /* lbm_sample_keep's record of the neighbourhoods, which the next
+                                   lbm_release_kept releases into (zeroed: it walks them) */
+    size_t hood_bytes;
 } fluid;
 
 /* density of a fluid-like cell from the stored populations */
@@ -343,7 +346,8 @@ static int fluid_near(const fluid *fl, int q) {
 static int fluid_cenv(fluid *fl, scene *sc) {
     int i, st;
     for (i = 0; i < sc->np; ++i) fl->active[i] = sc->role[i] == CD_EXPOSED;
-    if ((st = lbm_sample(&fl->g, &fl->d, REACH, (lbm_real)fl->rho0, fl->active, fl->excess)) != LBM_OK) return st;
+    st = lbm_sample_keep(&fl->g, &fl->d, REACH, (lbm_real)fl->rho0, fl->active, fl->excess, fl->hood, fl->hood_bytes);
+    if (st != LBM_OK) return st;
     for (i = 0; i < sc->np; ++i) sc->cenv[i] = (double)fl->excess[i] / fl->rho_scale;
     /* interpolated bounce-back: a particle a crack narrower than a cell exposes has no gas
        cell within reach; c_env = its own c, so it releases nothing until the crack opens */
@@ -361,7 +365,7 @@ static int fluid_sources(fluid *fl, const scene *sc) {
     int i, st;
     for (i = 0; i < sc->np; ++i)
         fl->amount[i] = (lbm_real)(sc->role[i] == CD_EXPOSED && sc->kenv[i] > 0 ? fl->rel[i] * conv : 0);
-    st = lbm_release(&fl->g, &fl->d, REACH, fl->amount, fl->cell, fl->dm, fl->cap_src);
+    st = lbm_release_kept(&fl->g, &fl->d, REACH, fl->amount, fl->cell, fl->dm, fl->cap_src, fl->hood, fl->hood_bytes);
     if (st) return st;
     fl->injected += (fl->g.added - before) / conv;
     return LBM_OK;
@@ -416,7 +420,8 @@ static double fluid_out(const fluid *fl) {
 static void fluid_free(fluid *fl) {
     void *v[] = {fl->g.work, fl->frac, fl->type, fl->owner, fl->X, fl->Y, fl->R, fl->VX, fl->VY, fl->OM,
                  fl->FX, fl->FY, fl->TQ, fl->ffx, fl->ffy, fl->ftq, fl->rel, fl->amount, fl->active,
-                 fl->excess, fl->cell, fl->dm, fl->b.cell, fl->b.dir, fl->b.q, fl->b.disk, fl->b.save, fl->track};
+                 fl->excess, fl->cell, fl->dm, fl->b.cell, fl->b.dir, fl->b.q, fl->b.disk, fl->b.save, fl->track,
+                 fl->hood};
     size_t k;
     for (k = 0; k < sizeof v / sizeof v[0]; ++k) free(v[k]);
 }
@@ -509,7 +514,9 @@ static int fluid_build(fluid *fl, const scene *sc, const options *o, double dt_m
     fl->cap_src = lbm_release_capacity(&fl->g, &fl->d, REACH);
     fl->cell = xcalloc(fl->cap_src, sizeof(long), &fail);
     fl->dm = xcalloc(fl->cap_src, sizeof(lbm_real), &fail);
-    if (fail || fl->cap_src == 0) return LBM_ERR_INVALID_ARGUMENT;
+    fl->hood_bytes = lbm_hood_bytes(&fl->g, &fl->d, REACH);
+    fl->hood = xcalloc(fl->hood_bytes, 1, &fail);
+    if (fail || fl->cap_src == 0 || fl->hood_bytes == 0) return LBM_ERR_INVALID_ARGUMENT;
     if ((st = lbm_init_uniform(&fl->g, (lbm_real)fl->rho0, 0, 0)) != LBM_OK) return st;
     if ((st = lbm_check(&fl->g, &where)) != LBM_OK) {
         fprintf(stderr, "crush_fluid: lbm_check at %ld\n", where);
@@ -1016,6 +1023,7 @@ static int ckpt_scalars(ckpt_state *cs, fluid *fl, record *rec, int save) {
     }
     fl->g.steps = (long)cs->lsteps[0];
     memset(fl->track, 0, fl->track_bytes); /* type, frac, owner restored: the next map in full */
+    memset(fl->hood, 0, fl->hood_bytes);   /* and the next release walks the neighbourhoods */
     st = lbm_set_parity(&fl->g, (int)cs->lsteps[1]);
     for (c = 0; st == LBM_OK && c < nc; ++c) st = lbm_set_populations(&fl->g, c, cs->pops + 9 * c);
     return st;

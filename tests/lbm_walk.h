@@ -12,7 +12,8 @@
    their order, and the grid after lbm_release must equal, population by population
    and in g.added, a copy given the written-out source list through lbm_add_mass; and
    lbm_add_mass itself against the sources added one by one to the populations read
-   before (coupling_add_list). */
+   before (coupling_add_list); lbm_sample_keep and lbm_release_kept against lbm_sample and
+   lbm_release on the same scenes (coupling_keep). */
 #ifndef LBM_WALK_H
 #define LBM_WALK_H
 
@@ -256,6 +257,85 @@ static void coupling_walk(void) {
            scenes, cells, bad_sample, bad_release);
     CHECK(bad_sample == 0, "lbm_sample against the written-out walk: %d disks differ", bad_sample);
     CHECK(bad_release == 0, "lbm_release against the written-out walk: %d scenes differ", bad_release);
+}
+
+/* lbm_sample_keep and lbm_release_kept against lbm_sample and lbm_release, bit for bit, on
+   the scenes of coupling_walk: every excess equal, and after the release every population
+   and g.added; between the two calls the record holds (a third of the scenes), a disk moves
+   by a quarter cell, a mapped disk moves and the map is taken again (lbm_psm_map: the
+   fractions around it change and the record no longer holds), the
+   active disks are half of the releasing ones, or the block is not the record (zeroed, or
+   NULL); and the refusals of lbm_sample_keep (no block, one byte short, not aligned) write
+   nothing. */
+static void coupling_keep(void) {
+    unsigned seed;
+    int bad_sample = 0, bad_release = 0, bad_refused = 0, scenes = 0, q;
+    for (seed = 1; seed <= 120; ++seed) {
+        walk_scene a, b;
+        lbm_real exa[12], exb[12], exc[12];
+        unsigned char active[12];
+        long *cell;
+        lbm_real *dm;
+        double *hood;
+        size_t cap, hb, nc, c;
+        int sta, stb, how = (int)(seed % 6u);
+        walk_make(&a, seed);
+        walk_make(&b, seed);
+        nc = lbm_cells(a.g.nx, a.g.ny);
+        cap = lbm_release_capacity(&a.g, &a.d, a.reach);
+        hb = lbm_hood_bytes(&b.g, &b.d, b.reach);
+        cell = (long *)malloc(cap * sizeof(long));
+        dm = (lbm_real *)malloc(cap * sizeof(lbm_real));
+        hood = (double *)malloc(hb + sizeof(double));
+        for (q = 0; q < a.n; ++q) active[q] = (unsigned char)(how != 3 || q % 2 == 0);
+        for (q = 0; q < 12; ++q) exc[q] = exb[q] = (lbm_real)-7;
+        /* refusals first: nothing written */
+        if (lbm_sample_keep(&b.g, &b.d, b.reach, 1, active, exc, NULL, hb) != LBM_ERR_WORK_SIZE ||
+            lbm_sample_keep(&b.g, &b.d, b.reach, 1, active, exc, hood, hb - 1) != LBM_ERR_WORK_SIZE ||
+            lbm_sample_keep(&b.g, &b.d, b.reach, 1, active, exc, (unsigned char *)hood + 1, hb) !=
+                LBM_ERR_INVALID_ARGUMENT)
+            ++bad_refused;
+        for (q = 0; q < 12; ++q) bad_refused += exc[q] != (lbm_real)-7;
+        sta = lbm_sample(&a.g, &a.d, a.reach, 1, active, exa);
+        stb = lbm_sample_keep(&b.g, &b.d, b.reach, 1, active, exb, hood, hb);
+        if (sta != stb || memcmp(exa, exb, sizeof(lbm_real) * (size_t)a.n) != 0) ++bad_sample;
+        if (how == 1) { /* a disk moves: the record holds for the others */
+            a.X[0] = (lbm_real)(a.X[0] + 0.25);
+            b.X[0] = (lbm_real)(b.X[0] + 0.25);
+        } else if (how == 2) { /* a mapped disk moves, the map taken again: the record holds no more */
+            a.X[0] = (lbm_real)(a.X[0] + 0.25);
+            b.X[0] = (lbm_real)(b.X[0] + 0.25);
+            lbm_psm_map(&a.g, &a.dm, a.type, a.frac, a.owner);
+            lbm_psm_map(&b.g, &b.dm, b.type, b.frac, b.owner);
+        } else if (how == 4) {
+            memset(hood, 0, hb);
+        }
+        sta = lbm_release(&a.g, &a.d, a.reach, a.amount, cell, dm, cap);
+        stb = lbm_release_kept(&b.g, &b.d, b.reach, b.amount, cell, dm, cap, how == 5 ? NULL : hood, hb);
+        {
+            int same = sta == stb && a.g.added == b.g.added;
+            for (c = 0; same && c < nc; ++c) {
+                lbm_real fa[9], fb[9];
+                lbm_populations(&a.g, (long)c, fa);
+                lbm_populations(&b.g, (long)c, fb);
+                same = memcmp(fa, fb, sizeof fa) == 0;
+            }
+            if (!same && bad_release++ < 3)
+                printf("  keep: seed %u (case %d): lbm_release %s, lbm_release_kept %s, added %.17g / %.17g\n", seed, how,
+                       lbm_status_message(sta), lbm_status_message(stb), a.g.added, b.g.added);
+        }
+        ++scenes;
+        free(cell);
+        free(dm);
+        free(hood);
+        walk_free(&a);
+        walk_free(&b);
+    }
+    printf("  keep: %d random scenes: lbm_sample_keep %d off, lbm_release_kept %d off, refusals %d off\n", scenes,
+           bad_sample, bad_release, bad_refused);
+    CHECK(bad_sample == 0, "lbm_sample_keep against lbm_sample: %d scenes differ", bad_sample);
+    CHECK(bad_release == 0, "lbm_release_kept against lbm_release: %d scenes differ", bad_release);
+    CHECK(bad_refused == 0, "lbm_sample_keep's refusals: %d wrote or gave another status", bad_refused);
 }
 
 /* lbm_add_mass against the sources added here one by one, on the scenes of

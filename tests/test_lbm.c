@@ -1721,6 +1721,7 @@ static void test_coupling(void) {
     coupling_cover();
     coupling_walk();
     coupling_add_list();
+    coupling_keep();
 }
 
 /* The defaults clear the structs first. */

@@ -18,5 +18,6 @@ int main(void) {
     RUN(test_psm_update_drift);
     RUN(coupling_walk);
     RUN(coupling_add_list);
+    RUN(coupling_keep);
     return check_summary();
 }

@@ -23,6 +23,7 @@ int main(void) {
     RUN(test_psm_update_drift);
     RUN(coupling_walk);
     RUN(coupling_add_list);
+    RUN(coupling_keep);
     RUN(test_inplace3d);
     return check_summary();
 }

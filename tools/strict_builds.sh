@@ -402,6 +402,12 @@ static void gas(void) {
     cap = lbm_release_capacity(&g, &d, 1);
     if (cap <= 64) usei(lbm_release(&g, &d, 1, amount, cell, dm, cap));
     usei(lbm_sample(&g, &d, 1, 1, active, excess));
+    {   /* the neighbourhoods kept by a sample for the next release */
+        static double hood[4096];
+        size_t hb = lbm_hood_bytes(&g, &d, 1);
+        if (hb <= sizeof hood) usei(lbm_sample_keep(&g, &d, 1, 1, active, excess, hood, hb));
+        if (cap <= 64) usei(lbm_release_kept(&g, &d, 1, amount, cell, dm, cap, hood, hb));
+    }
     usei(lbm_cover_cell(&g, type, NX + 1, NX + 2, 1));
     usei(lbm_moments(&g, rho, ux, uy));
     usei(lbm_obstacle_forces(&g, ofx, ofy, otq, opx, opy));
