@@ -4987,7 +4987,7 @@ LBM_FN int lbm_sample(const lbm_grid *g, const lbm_disks *d, lbm_real reach, lbm
 /* Entries of a disk's slot in lbm_sample_keep's record: its box's cells (as
    lbm_release_capacity counts them); 0 when that is not finite. */
 LBM_FN size_t lbm__hood_slot(const lbm_grid *g, double r, double reach) {
-    double side = floor(2 * (r + reach)) + 6;
+    double t = 2 * (r + reach), side = t >= 0 && t < 1e15 ? (double)(long long)t + 6 : floor(t) + 6;
     size_t bx, by;
     if (!(side >= 0) || !lbm__finite(side)) return 0;
     bx = side < g->nx ? (size_t)side : (size_t)g->nx;
@@ -5038,8 +5038,10 @@ LBM_FN int lbm_sample_keep(const lbm_grid *g, const lbm_disks *d, lbm_real reach
     if (!lbm__finite_r(rho0)) return LBM_ERR_NON_FINITE;
     for (q = 0; q < d->n; ++q)
         if ((!active || active[q]) && (st = lbm__check_disk(d, q)) != LBM_OK) return st;
-    for (q = 0; q < d->n; ++q) {
-        size_t k = lbm__hood_slot(g, (double)d->r[q], (double)reach);
+    for (q = 0; q < d->n; ++q) { /* a slot for each active disk */
+        size_t k;
+        if (active && !active[q]) continue;
+        k = lbm__hood_slot(g, (double)d->r[q], (double)reach);
         if (k == 0 || k > ((size_t)-1) - slots) return LBM_ERR_WORK_SIZE;
         slots += k;
     }
@@ -5052,7 +5054,7 @@ LBM_FN int lbm_sample_keep(const lbm_grid *g, const lbm_disks *d, lbm_real reach
     for (q = 0; q < d->n; ++q) {
         hd[q].at = at;
         hd[q].count = 0;
-        at += lbm__hood_slot(g, (double)d->r[q], (double)reach);
+        if (!active || active[q]) at += lbm__hood_slot(g, (double)d->r[q], (double)reach);
     }
     /* each disk on its own, into its own slot (threads share the disks) */
     LBM__OMP(omp parallel for schedule(dynamic, 32) reduction(| : bad))

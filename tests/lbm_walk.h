@@ -265,8 +265,8 @@ static void coupling_walk(void) {
    by a quarter cell, a mapped disk moves and the map is taken again (lbm_psm_map: the
    fractions around it change and the record no longer holds), the
    active disks are half of the releasing ones, or the block is not the record (zeroed, or
-   NULL); and the refusals of lbm_sample_keep (no block, one byte short, not aligned) write
-   nothing. */
+   NULL); and the refusals of lbm_sample_keep (every disk active: no block, one byte short of
+   lbm_hood_bytes, not aligned) write nothing. */
 static void coupling_keep(void) {
     unsigned seed;
     int bad_sample = 0, bad_release = 0, bad_refused = 0, scenes = 0, q;
@@ -290,9 +290,9 @@ static void coupling_keep(void) {
         for (q = 0; q < a.n; ++q) active[q] = (unsigned char)(how != 3 || q % 2 == 0);
         for (q = 0; q < 12; ++q) exc[q] = exb[q] = (lbm_real)-7;
         /* refusals first: nothing written */
-        if (lbm_sample_keep(&b.g, &b.d, b.reach, 1, active, exc, NULL, hb) != LBM_ERR_WORK_SIZE ||
-            lbm_sample_keep(&b.g, &b.d, b.reach, 1, active, exc, hood, hb - 1) != LBM_ERR_WORK_SIZE ||
-            lbm_sample_keep(&b.g, &b.d, b.reach, 1, active, exc, (unsigned char *)hood + 1, hb) !=
+        if (lbm_sample_keep(&b.g, &b.d, b.reach, 1, NULL, exc, NULL, hb) != LBM_ERR_WORK_SIZE ||
+            lbm_sample_keep(&b.g, &b.d, b.reach, 1, NULL, exc, hood, hb - 1) != LBM_ERR_WORK_SIZE ||
+            lbm_sample_keep(&b.g, &b.d, b.reach, 1, NULL, exc, (unsigned char *)hood + 1, hb) !=
                 LBM_ERR_INVALID_ARGUMENT)
             ++bad_refused;
         for (q = 0; q < 12; ++q) bad_refused += exc[q] != (lbm_real)-7;
