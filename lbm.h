@@ -1065,10 +1065,11 @@ LBM_FN void lbm__mask_from_types(lbm_grid *g) {
    block not aligned to a double, LBM_ERR_WORK_SIZE for a missing or short block. */
 LBM_FN int lbm_attach(lbm_grid *g, int nx, int ny, const unsigned char *type) {
     size_t need = lbm_work_bytes(nx, ny);
+    unsigned long maps;
     if (!g || need == 0) return LBM_ERR_INVALID_ARGUMENT;
     if (!g->work || g->work_bytes < need) return LBM_ERR_WORK_SIZE;
     if ((uintptr_t)g->work % sizeof(double) != 0) return LBM_ERR_INVALID_ARGUMENT;
-    unsigned long maps = g->store.maps + 1;
+    maps = g->store.maps + 1; /* a record made before (lbm_sample_keep) no longer holds */
     g->nx = nx;
     g->ny = ny;
     g->type = type;

@@ -21,6 +21,8 @@
  *                 builders (hex, disc, random pack); the host changing things between
  *   2 gas         lbm_attach, lbm_init_uniform / _equilibrium, lbm_check, lbm_psm_map,
  *                 lbm_step, lbm_add_mass, lbm_release(_capacity), lbm_sample,
+ *                 lbm_hood_bytes, lbm_sample_keep, lbm_release_kept (against
+ *                 lbm_release, bit for bit, while no host write came between),
  *                 lbm_cover_cell, lbm_moments, lbm_obstacle_forces, lbm_get_stats,
  *                 lbm_units_check; the host changing things between
  *   3 cells       cd_cells_pairs, cd_cells_compute, cd_cells_cell, cd_cells_links,
@@ -1117,6 +1119,9 @@ typedef struct lbmz {
     lbm_real *dm;
     size_t cap;
     void *raw;
+    double *hood;       /* lbm_sample_keep's record, hood_bytes long */
+    size_t hood_bytes;
+    int hood_clean;     /* 1: no host write since the last lbm_sample_keep that passed */
     lbm_grid g;
     lbm_disks d;
 } lbmz;
@@ -1341,6 +1346,9 @@ static void lbmz_run(fz_in *in) {
     z.cap = lbm_release_capacity(&z.g, &z.d, 1);
     z.cell = (long *)fz_alloc(z.cap + 4, sizeof(long));
     z.dm = (lbm_real *)fz_alloc(z.cap + 4, sizeof(lbm_real));
+    z.hood_bytes = lbm_hood_bytes(&z.g, &z.d, 3);
+    z.hood = (double *)fz_alloc(z.hood_bytes / sizeof(double) + 1, sizeof(double));
+    z.hood_clean = 0;
     {
         int st = lbm_init_uniform(&z.g, 1, 0, 0);
         fz_note("lbm_init_uniform(1, 0, 0) -> %d", st);
@@ -1448,6 +1456,35 @@ static void lbmz_run(fz_in *in) {
             else if (fz_chance(in, 128)) cap = need > 0 ? need - 1 : 0;
             if (cap > z.cap + 4) cap = z.cap + 4;
             fin0 = lbmz_state_finite(&z);
+            if (fz_chance(in, 128)) { /* lbm_release_kept, against lbm_release while the record is clean */
+                size_t hb = fz_chance(in, 240) ? z.hood_bytes : (size_t)fz_int(in, 0, 64);
+                const void *hood = fz_chance(in, 16) ? NULL : z.hood;
+                unsigned char *w0 = (unsigned char *)malloc(z.g.work_bytes + 1), *w1 = (unsigned char *)malloc(z.g.work_bytes + 1);
+                double added0 = z.g.added, added1;
+                lbm_grid g0 = z.g;
+                int st2;
+                if (!w0 || !w1) abort();
+                memcpy(w0, z.g.work, z.g.work_bytes);
+                lbmz_keep(&sn, &z);
+                st = lbm_release_kept(&z.g, &z.d, LBR(reach), z.amount, z.cell, z.dm, cap, hood, hb);
+                fz_note("lbm_release_kept(reach %.17g, cap %zu of %zu, record %zu bytes, clean %d) -> %d", reach, cap,
+                        need, hb, z.hood_clean, st);
+                if (st == LBM_OK) { if (fin0) lbmz_finite(&z, 0); fz_drop(&sn); }
+                else FZ_SAME(&sn, "lbm_release_kept", st);
+                if (z.hood_clean) {
+                    memcpy(w1, z.g.work, z.g.work_bytes);
+                    added1 = z.g.added;
+                    memcpy(z.g.work, w0, z.g.work_bytes);
+                    z.g.added = added0;
+                    z.g.store = g0.store;
+                    st2 = lbm_release(&z.g, &z.d, LBR(reach), z.amount, z.cell, z.dm, cap);
+                    FZ_ASSERT(st2 == st);
+                    FZ_ASSERT(memcmp(w1, z.g.work, z.g.work_bytes) == 0 && memcmp(&added1, &z.g.added, sizeof added1) == 0);
+                }
+                free(w0);
+                free(w1);
+                break;
+            }
             lbmz_keep(&sn, &z);
             st = lbm_release(&z.g, &z.d, LBR(reach), z.amount, z.cell, z.dm, cap);
             fz_note("lbm_release(reach %.17g, cap %zu of %zu) -> %d", reach, cap, need, st);
@@ -1457,9 +1494,16 @@ static void lbmz_run(fz_in *in) {
         }
         case 8: {
             double reach = fz_chance(in, 200) ? 1 : fz_num(in, 0, 3), rho0 = fz_num(in, 0.9, 1.1);
+            int keep_hood = fz_chance(in, 128);
+            size_t hb = fz_chance(in, 240) ? z.hood_bytes : (size_t)fz_int(in, 0, 64);
             lbmz_keep(&sn, &z);
-            st = lbm_sample(&z.g, &z.d, LBR(reach), LBR(rho0), fz_chance(in, 64) ? NULL : z.active, z.excess);
-            fz_note("lbm_sample(reach %.17g, rho0 %.17g) -> %d", reach, rho0, st);
+            if (keep_hood) { /* the record is the call's scratch: not compared */
+                st = lbm_sample_keep(&z.g, &z.d, LBR(reach), LBR(rho0), fz_chance(in, 64) ? NULL : z.active, z.excess,
+                                     fz_chance(in, 16) ? (void *)((unsigned char *)z.hood + 1) : (void *)z.hood, hb);
+                z.hood_clean = st == LBM_OK;
+            } else
+                st = lbm_sample(&z.g, &z.d, LBR(reach), LBR(rho0), fz_chance(in, 64) ? NULL : z.active, z.excess);
+            fz_note("lbm_sample%s(reach %.17g, rho0 %.17g) -> %d", keep_hood ? "_keep" : "", reach, rho0, st);
             /* a mean that is not finite: every excess 0; a refusal by the checks: nothing written */
             if (st == LBM_OK || (st == LBM_ERR_NON_FINITE && fz_region_changed(&sn, z.excess))) {
                 fz_snap keep = sn;
@@ -1515,6 +1559,7 @@ static void lbmz_run(fz_in *in) {
             break;
         }
         case 11: { /* the host changes something */
+            z.hood_clean = 0; /* a write lbm_release_kept cannot tell (documented) */
             int what = fz_pick(in, 22), k = z.nd ? fz_pick(in, z.nd) : 0;
             size_t cc = z.n ? (size_t)fz_pick(in, (int)(z.n < 256 ? z.n : 256)) : 0;
             double v = fz_num(in, -0.1, 0.1);
@@ -1601,7 +1646,7 @@ static void lbmz_run(fz_in *in) {
     free(z.type); free(z.frac); free(z.owner); free(z.sigma); free(z.obstacle); free(z.rho); free(z.ux); free(z.uy);
     free(z.oux); free(z.ouy); free(z.prof_x); free(z.dx); free(z.dy); free(z.dr); free(z.dvx); free(z.dvy);
     free(z.dom); free(z.dfx); free(z.dfy); free(z.dtq); free(z.amount); free(z.excess); free(z.active);
-    free(z.cell); free(z.dm); free(z.raw);
+    free(z.cell); free(z.dm); free(z.raw); free(z.hood);
 }
 
 /* =====================================================================================
