@@ -1463,15 +1463,16 @@ static void lbmz_run(fz_in *in) {
                 double added0 = z.g.added, added1;
                 lbm_grid g0 = z.g;
                 int st2;
+                int diff = z.hood_clean && z.g.work != NULL; /* against lbm_release on the same block */
                 if (!w0 || !w1) abort();
-                memcpy(w0, z.g.work, z.g.work_bytes);
+                if (diff) memcpy(w0, z.g.work, z.g.work_bytes);
                 lbmz_keep(&sn, &z);
                 st = lbm_release_kept(&z.g, &z.d, LBR(reach), z.amount, z.cell, z.dm, cap, hood, hb);
                 fz_note("lbm_release_kept(reach %.17g, cap %zu of %zu, record %zu bytes, clean %d) -> %d", reach, cap,
                         need, hb, z.hood_clean, st);
                 if (st == LBM_OK) { if (fin0) lbmz_finite(&z, 0); fz_drop(&sn); }
                 else FZ_SAME(&sn, "lbm_release_kept", st);
-                if (z.hood_clean) {
+                if (diff) {
                     memcpy(w1, z.g.work, z.g.work_bytes);
                     added1 = z.g.added;
                     memcpy(z.g.work, w0, z.g.work_bytes);
