@@ -1999,10 +1999,17 @@ LBM_FN double lbm__psm_eps(const lbm_grid *g, double oR, double X, double Y, dou
 LBM_FN double lbm__psm_margin(const lbm_grid *g, double X, double Y, double R) {
     return 1e-11 * (4 + R + fabs(X) + fabs(Y) + g->nx + g->ny);
 }
-/* bound b as a float no larger than b */
+/* bound b as a float no larger than b: the float below the rounded one when that is above
+   (nextafterf(f, -HUGE_VALF) on the bits: a step towards 0 above it, away from 0 below,
+   -FLT_TRUE_MIN from either zero) */
 LBM_FN float lbm__float_below(double b) {
     float f = (float)b;
-    return (double)f > b ? nextafterf(f, -HUGE_VALF) : f;
+    uint32_t u;
+    if (!((double)f > b)) return f;
+    memcpy(&u, &f, sizeof u);
+    u = f > 0 ? u - 1 : f < 0 ? u + 1 : 0x80000001u;
+    memcpy(&f, &u, sizeof f);
+    return f;
 }
 /* the side of a sub-centre with value f = px^2 + py^2 - R^2: -1 inside, +1 outside, 0 within eps */
 LBM_FN int32_t lbm__psm_side(double f, double eps) { return f < -eps ? -1 : f > eps ? 1 : 0; }
