@@ -52,6 +52,9 @@
      lbm_release(&g, &disks, reach, amount[], cell[], dm[], cap)  each disk's released
                                               gas into the cells around it
      lbm_sample(&g, &disks, reach, rho0, active[], excess[])  mean rho - rho0 around each disk
+     lbm_hood_bytes(&g, &disks, reach), lbm_sample_keep(..., hood, bytes),
+     lbm_release_kept(..., cap, hood, bytes)  the same sample, its neighbourhoods kept for
+                                              the next release (no walk while they hold)
      lbm_cover_cell(&g, type, cell, to, drop)  a fluid cell turned solid, its mass handed on
      lbm_populations(&g, c, f)                a cell's nine post-collision populations
      lbm_moments(&g, rho[], ux[], uy[])       density and velocity fields
@@ -401,7 +404,13 @@
    disk's amount into its neighbourhood in proportion to the weights (so gas
    enters the pores and cracks next to the face it leaves from), in one
    lbm_add_mass; lbm_sample returns the weighted mean of rho - rho0 there (what
-   a host turns into the concentration outside the particle). lbm_cover_cell
+   a host turns into the concentration outside the particle). lbm_sample_keep
+   samples as lbm_sample does and keeps each disk's cells and weights in a caller's
+   block (lbm_hood_bytes), and lbm_release_kept releases into them as lbm_release
+   would, to the bit, without walking them again, for the disks that have not moved
+   while no lbm.h call changed types or fractions (the others it walks): a host that
+   samples after the map and the step and releases before the disks move saves the
+   release's walk. lbm_cover_cell
    turns a fluid cell solid (a wall advancing over it) and hands the cell's mass
    minus a part the host names to a fluid cell of its choice.
 
@@ -842,6 +851,8 @@ typedef struct lbm__store {
     int mask_all;                 /* 1: the block's byte per cell marks every cell fluid-like */
     int cert;                     /* 1: every population of a fluid-like cell lies in [lo, hi] */
     double lo, hi;
+    unsigned long maps;           /* lbm_attach and the calls that changed types or fractions,
+                                     counted (what lbm_sample_keep's record holds for) */
 } lbm__store;
 
 typedef struct lbm_grid {
@@ -1054,13 +1065,16 @@ LBM_FN void lbm__mask_from_types(lbm_grid *g) {
    block not aligned to a double, LBM_ERR_WORK_SIZE for a missing or short block. */
 LBM_FN int lbm_attach(lbm_grid *g, int nx, int ny, const unsigned char *type) {
     size_t need = lbm_work_bytes(nx, ny);
+    unsigned long maps;
     if (!g || need == 0) return LBM_ERR_INVALID_ARGUMENT;
     if (!g->work || g->work_bytes < need) return LBM_ERR_WORK_SIZE;
     if ((uintptr_t)g->work % sizeof(double) != 0) return LBM_ERR_INVALID_ARGUMENT;
+    maps = g->store.maps + 1; /* a record made before (lbm_sample_keep) no longer holds */
     g->nx = nx;
     g->ny = ny;
     g->type = type;
     memset(&g->store, 0, sizeof g->store);
+    g->store.maps = maps;
     lbm__mask_from_types(g);
     return LBM_OK;
 }
@@ -1883,6 +1897,7 @@ LBM_FN int lbm_psm_map(lbm_grid *g, const lbm_disks *d, unsigned char *type, lbm
     g->disks = d;
     g->psm_frac = frac;
     g->psm_owner = owner;
+    g->store.maps += 1;
     return LBM_OK;
 }
 
@@ -1905,7 +1920,7 @@ typedef struct lbm__track_head {
     int nx, ny, n, area, xp, yp;
     const void *type, *frac, *owner;
 } lbm__track_head;
-#define LBM__TK_MAGIC 0x6c626d71UL
+#define LBM__TK_MAGIC 0x6c626d72UL
 enum { LBM__TK_HEAD = 0, LBM__TK_X = 1, LBM__TK_Y = 2, LBM__TK_R = 3, LBM__TK_CLEAR = 4, LBM__TK_FAR = 5,
        LBM__TK_GAP = 6, LBM__TK_NEAR = 7, LBM__TK_MOVED = 8, LBM__TK_CELLS = 9, LBM__TK_BITS = 10, LBM__TK_ROWS = 11,
        LBM__TK_END = 12 };
@@ -1924,6 +1939,8 @@ typedef struct lbm__near_entry {
 } lbm__near_entry;
 typedef struct lbm__near_block {
     double n0, m0;
+    double cx, cy, cs; /* a centre the disk was checked at, with its radius at the reference, and
+                          how far it may move from there with no sub-centre changing sides */
     lbm__near_entry e[LBM__TK_NNEAR];
 } lbm__near_block;
 /* byte offset of part k of the block (k = LBM__TK_END: its length); 0 for an invalid grid,
@@ -1947,7 +1964,7 @@ LBM_FN size_t lbm__track_part(int nx, int ny, int n, int k) {
     return o;
 }
 
-/* Bytes of lbm_psm_update's block for an nx x ny grid and n_disks disks (about 600 per
+/* Bytes of lbm_psm_update's block for an nx x ny grid and n_disks disks (about 620 per
    disk, 1 per cell and 4 per row); 0 when nx, ny are invalid (lbm_cells), n_disks < 0, or the size
    would not fit in a size_t. */
 LBM_FN size_t lbm_psm_track_bytes(int nx, int ny, int n_disks) {
@@ -1982,10 +1999,17 @@ LBM_FN double lbm__psm_eps(const lbm_grid *g, double oR, double X, double Y, dou
 LBM_FN double lbm__psm_margin(const lbm_grid *g, double X, double Y, double R) {
     return 1e-11 * (4 + R + fabs(X) + fabs(Y) + g->nx + g->ny);
 }
-/* bound b as a float no larger than b */
+/* bound b as a float no larger than b: the float below the rounded one when that is above
+   (nextafterf(f, -HUGE_VALF) on the bits: a step towards 0 above it, away from 0 below,
+   -FLT_TRUE_MIN from either zero) */
 LBM_FN float lbm__float_below(double b) {
     float f = (float)b;
-    return (double)f > b ? nextafterf(f, -HUGE_VALF) : f;
+    uint32_t u;
+    if (!((double)f > b)) return f;
+    memcpy(&u, &f, sizeof u);
+    u = f > 0 ? u - 1 : f < 0 ? u + 1 : 0x80000001u;
+    memcpy(&f, &u, sizeof f);
+    return f;
 }
 /* the side of a sub-centre with value f = px^2 + py^2 - R^2: -1 inside, +1 outside, 0 within eps */
 LBM_FN int32_t lbm__psm_side(double f, double eps) { return f < -eps ? -1 : f > eps ? 1 : 0; }
@@ -2385,24 +2409,72 @@ LBM_FN int lbm__psm_near_moved(const lbm_grid *g, const lbm__near_block *nb, dou
     }
     return any;
 }
-/* 0 when no cell of rows [y0, y1) that disk (X, Y, R) (centre wrapped) can reach has its
-   bit set: a box of whole cells around the disk, a cell wider than the cells lbm__psm_disk
-   visits on each side, taken without floor (1 for a disk too far out or too large for it). */
-LBM_FN int lbm__psm_rows_any(const int *rows, int a, int b, int y0, int y1) {
-    if (a < y0) a = y0;
-    if (b > y1 - 1) b = y1 - 1;
-    return a <= b && rows[b] - (a > y0 ? rows[a - 1] : 0) > 0;
+/* lbm__psm_near_moved's test of a move of dist (below the far bound far) to (X, Y, R), with
+   bits NULL: -1 when a listed sub-centre changed sides; else how far the disk may move
+   from (X, Y, R) with no sub-centre changing sides (the least of: each tested sub-centre's
+   bound taken there, as lbm__psm_rebase takes it; the first untested one's bound less dist,
+   the rest being no nearer; far less dist for those off the list). */
+LBM_FN double lbm__psm_near_clear(const lbm_grid *g, const lbm__near_block *nb, double X, double Y, double R,
+                                  double dist, double far, double eps) {
+    double den = 2 * R + 0.0625, margin = lbm__psm_margin(g, X, Y, R), s = far - dist;
+    int i;
+    for (i = 0; i < LBM__TK_NNEAR; ++i) {
+        const lbm__near_entry *e = nb->e + i;
+        double px, py, f, b;
+        if ((double)e->bound > dist) { /* nearest first: the rest are clear */
+            b = (double)e->bound - dist;
+            return b < s ? b : s;
+        }
+        px = (2 * (nb->n0 + e->dn) + 1) / 16 - X;
+        py = (2 * (nb->m0 + e->dm) + 1) / 16 - Y;
+        f = px * px + py * py - R * R;
+        if (!(e->side != 0 && fabs(f) > eps && (f < 0) == (e->side < 0))) return -1;
+        b = (fabs(f) < den / 16 ? fabs(f) / den : 0.0625) - margin;
+        if (b < s) s = b;
+    }
+    return s;
 }
-/* rows (lbm_psm_update's block: the count of rows holding a bit, per band) first tells
-   whether any row of the disk's box holds one */
+/* rows (lbm_psm_update's block: in the band from row y0 on, the count of rows holding a
+   bit up to each) hold a bit in rows a..b of the band */
+LBM_FN int lbm__psm_rows_any(const int *rows, int a, int b, int y0) {
+    return rows[b] - (a > y0 ? rows[a - 1] : 0) > 0;
+}
+/* 0 when no cell of rows [y0, y1) that disk (X, Y, R) (centre wrapped) can reach has its
+   bit set: a box of whole cells around the cells lbm__psm_disk visits (its columns ceil(X -
+   R - 1/2) .. floor(X + R + 1/2) held by truncation, less one below 0; its rows, those
+   within R + 1/2 of Y as it rounds them, held with a row to spare above and, below 0,
+   under), taken without floor (1 for a disk too far out or too large for it). */
 LBM_FN int lbm__psm_touches(const lbm_grid *g, double X, double Y, double R, int y0, int y1, const uint64_t *bits,
                             size_t words, const int *rows) {
-    int i0, i1, j0, j1, j, yj, nr = 1, lo[2] = {0, 0}, hi[2] = {0, 0};
+    double xa = X - R - 0.5, ya = Y - R - 0.5;
+    int i0, i1, j0, j1, j, yj, nr = 1, lo[2] = {0, 0}, hi[2] = {0, 0}, ra[2], rb[2], nrr = 1, r;
     if (!(R < 1e6 && fabs(X) < 1e8 && fabs(Y) < 1e8)) return 1;
-    i0 = (int)(X - R - 0.5) - 1; /* truncation: at most floor + 1 below, at least ceil above */
-    i1 = (int)(X + R + 0.5) + 1;
-    j0 = (int)(Y - R - 0.5) - 1;
+    i0 = (int)xa - (xa < 0); /* truncation: at most the ceiling */
+    i1 = (int)(X + R + 0.5); /* at least the floor */
+    j0 = (int)ya - (ya < 0);
     j1 = (int)(Y + R + 0.5) + 1;
+    if (!lbm__xperiodic(g) && !lbm__yperiodic(g)) { /* the box clipped to the grid and the band */
+        int a = j0 > y0 ? j0 : y0, b = j1 < y1 - 1 ? j1 : y1 - 1, wl, wh;
+        uint64_t al = 0, ah = 0;
+        const uint64_t *row;
+        i0 = i0 < 0 ? 0 : i0;
+        i1 = i1 > g->nx - 1 ? g->nx - 1 : i1;
+        if (a > b || i0 > i1 || !lbm__psm_rows_any(rows, a, b, y0)) return 0;
+        wl = i0 >> 6;
+        wh = i1 >> 6;
+        if (wh - wl > 1) {
+            for (j = a; j <= b; ++j)
+                if (lbm__bits_any(bits + words * (size_t)j, i0, i1)) return 1;
+            return 0;
+        }
+        for (j = a, row = bits + words * (size_t)a; j <= b; ++j, row += words) {
+            al |= row[wl];
+            ah |= row[wh];
+        }
+        al &= ~(uint64_t)0 << (i0 & 63);
+        ah &= ~(uint64_t)0 >> (63 - (i1 & 63));
+        return wl == wh ? (al & ah) != 0 : (al | ah) != 0;
+    }
     if (lbm__xperiodic(g)) {
         if (i1 - i0 + 1 >= g->nx) {
             lo[0] = 0;
@@ -2430,27 +2502,78 @@ LBM_FN int lbm__psm_touches(const lbm_grid *g, double X, double Y, double R, int
         yj %= g->ny;
         if (yj < 0) yj += g->ny;
     }
-    if (yj + (j1 - j0) < g->ny ? !lbm__psm_rows_any(rows, yj, yj + (j1 - j0), y0, y1)
-                               : !lbm__psm_rows_any(rows, yj, g->ny - 1, y0, y1) &&
-                                     !lbm__psm_rows_any(rows, 0, yj + (j1 - j0) - g->ny, y0, y1))
-        return 0;
+    /* the box's rows as one or two ranges of [0, ny), clipped to the band */
+    ra[0] = yj;
+    rb[0] = yj + (j1 - j0);
+    if (rb[0] >= g->ny) {
+        ra[1] = 0;
+        rb[1] = rb[0] - g->ny;
+        rb[0] = g->ny - 1;
+        nrr = 2;
+    }
+    for (r = 0; r < nrr; ++r) {
+        ra[r] = ra[r] > y0 ? ra[r] : y0;
+        rb[r] = rb[r] < y1 - 1 ? rb[r] : y1 - 1;
+        if (ra[r] > rb[r] || !lbm__psm_rows_any(rows, ra[r], rb[r], y0)) ra[r] = rb[r] + 1; /* none */
+    }
+    if (ra[0] > rb[0] && (nrr == 1 || ra[1] > rb[1])) return 0;
     if (nr == 1 && (hi[0] >> 6) - (lo[0] >> 6) <= 1) { /* the box's one or two words of each row ORed first */
         int wl = lo[0] >> 6, wh = hi[0] >> 6;
         uint64_t al = 0, ah = 0, ml = ~(uint64_t)0 << (lo[0] & 63), mh = ~(uint64_t)0 >> (63 - (hi[0] & 63));
-        for (j = j0; j <= j1; ++j, yj = yj + 1 == g->ny ? 0 : yj + 1) {
-            const uint64_t *row = bits + words * (size_t)yj;
-            if (yj < y0 || yj >= y1) continue;
-            al |= row[wl];
-            ah |= row[wh];
+        for (r = 0; r < nrr; ++r) {
+            const uint64_t *row = bits + words * (size_t)ra[r];
+            for (j = ra[r]; j <= rb[r]; ++j, row += words) {
+                al |= row[wl];
+                ah |= row[wh];
+            }
         }
         return wl == wh ? (al & ml & mh) != 0 : ((al & ml) | (ah & mh)) != 0;
     }
-    for (j = j0; j <= j1; ++j, yj = yj + 1 == g->ny ? 0 : yj + 1) {
-        const uint64_t *row = bits + words * (size_t)yj;
-        if (yj < y0 || yj >= y1) continue;
-        if (lbm__bits_any(row, lo[0], hi[0]) || (nr == 2 && lbm__bits_any(row, lo[1], hi[1]))) return 1;
-    }
+    for (r = 0; r < nrr; ++r)
+        for (j = ra[r]; j <= rb[r]; ++j) {
+            const uint64_t *row = bits + words * (size_t)j;
+            if (lbm__bits_any(row, lo[0], hi[0]) || (nr == 2 && lbm__bits_any(row, lo[1], hi[1]))) return 1;
+        }
     return 0;
+}
+
+/* What lbm_psm_update does for a disk now at (X, Y, R) whose fractions were last computed
+   at (oX, oY, oR), with its clearance, far bound, list and gaps from there: 0 nothing (a
+   move shorter than its clearance, or one that changed the side of no listed sub-centre:
+   its reference kept), 2 nothing but a new reference (a short move past its far bound that
+   changed the side of no sub-centre), 3 the cells of the listed sub-centres that changed
+   sides (their bounds carried over), 1 the cells where a sub-centre changed sides (a short
+   move past its far bound) or every cell it reaches where it was and where it is. */
+LBM_FN unsigned char lbm__psm_moved(const lbm_grid *g, double X, double Y, double R, double oX, double oY, double oR,
+                                    double clear, double far, lbm__near_block *nb, const double *gap) {
+    double dx = X - nb->cx, dy = Y - nb->cy, dist;
+    /* within reach of the centre it was last checked at (its radius the reference's) */
+    if (!memcmp(&R, &oR, sizeof R) && dx * dx + dy * dy < nb->cs * nb->cs) return 0;
+    if (!memcmp(&X, &oX, sizeof X) && !memcmp(&Y, &oY, sizeof Y) && !memcmp(&R, &oR, sizeof R)) return 0;
+    dx = X - oX;
+    dy = Y - oY;
+    dist = sqrt(dx * dx + dy * dy) + fabs(R - oR);
+    if (clear > 0 && dist < clear) return 0;
+    if (clear > 0 && dist < far && lbm__psm_local(g, X, Y, R)) {
+        /* only sub-centres of its list can have changed sides: none did, so nothing to
+           recompute, the reference kept and this centre the one checked; else (3) the
+           cells of those that did */
+        double s = lbm__psm_near_clear(g, nb, X, Y, R, dist, far, lbm__psm_eps(g, oR, X, Y, R));
+        if (s < 0) return 3;
+        if (!memcmp(&R, &oR, sizeof R)) {
+            nb->cx = X;
+            nb->cy = Y;
+            nb->cs = s > 0 ? s : 0;
+        }
+        return 0;
+    }
+    if (clear > 0 && fabs(dx) + fabs(dy) + fabs(R - oR) <= 1 && lbm__psm_local(g, X, Y, R) &&
+        !lbm__psm_mark_moved(g, oX, oY, oR, X, Y, R, gap, dist, 0, 0, NULL))
+        /* no sub-centre changed sides: nothing to recompute, the fractions at its reference
+           being those here to the bit; the reference moved here (2: a new clearance, gaps
+           and list) */
+        return 2;
+    return 1;
 }
 
 /* lbm_psm_map's result, to the last bit, recomputing only the cells that the disks which
@@ -2466,12 +2589,13 @@ LBM_FN int lbm__psm_touches(const lbm_grid *g, double X, double Y, double R, int
    it is compared with. Each disk keeps the 12 sub-centres nearest its circle and the
    distance to the nearest of the others: a move shorter than that tests those 12 alone
    (moving the reference where it is when one changed sides, the bounds carried over less
-   the move); past it, its sub-rows are taken in 40 groups, each with the gap its disk may
+   the move; when none did, the disk keeps where it was tested and how far it may move
+   from there untested); past it, its sub-rows are taken in 40 groups, each with the gap its disk may
    move with no sub-centre of the group changing sides, and the crossings of the old and new
    circles are compared only on the groups the move does not clear. track (the caller's,
    lbm_psm_track_bytes(nx, ny, d->n) bytes, aligned to a double) keeps what that needs from
    call to call: the disks' centres, radii, clearances, gaps and nearest sub-centres (about
-   600 bytes per disk), a byte per cell. A block of zero bytes,
+   620 bytes per disk), a byte per cell. A block of zero bytes,
    or one last used with another grid size, periodicity, psm_area, disk count or other
    type / frac / owner arrays, makes the call a full lbm_psm_map (and fills the block).
    Between calls the host may change type (cells turned solid or back) but nothing else
@@ -2529,33 +2653,10 @@ LBM_FN int lbm_psm_update(lbm_grid *g, const lbm_disks *d, unsigned char *type, 
            short move, changed the side of a sub-centre; the others keep their reference */
         LBM__OMP(omp parallel for schedule(static))
         for (k = 0; k < d->n; ++k) {
-            double X, Y, R = (double)d->r[k], dx, dy, dist;
+            double X, Y;
             lbm__psm_centre(g, d, k, &X, &Y);
-            moved[k] = 0;
-            if (!memcmp(&X, &TX[k], sizeof X) && !memcmp(&Y, &TY[k], sizeof Y) && !memcmp(&R, &TR[k], sizeof R))
-                continue;
-            dx = X - TX[k];
-            dy = Y - TY[k];
-            dist = sqrt(dx * dx + dy * dy) + fabs(R - TR[k]);
-            if (TC[k] > 0 && dist < TC[k]) continue;
-            if (TC[k] > 0 && dist < TF[k] && lbm__psm_local(g, X, Y, R)) {
-                /* only sub-centres of its list can have changed sides: none did, so nothing to
-                   recompute and the reference kept; else (3) the cells of those that did */
-                if (lbm__psm_near_moved(g, NB + k, X, Y, R, dist, lbm__psm_eps(g, TR[k], X, Y, R), 0, 0, NULL))
-                    moved[k] = 3;
-                continue;
-            }
-            if (TC[k] > 0 && fabs(dx) + fabs(dy) + fabs(R - TR[k]) <= 1 && lbm__psm_local(g, X, Y, R)) {
-                if (!lbm__psm_mark_moved(g, TX[k], TY[k], TR[k], X, Y, R, TG + (size_t)k * LBM__TK_GAPLEN, dist, 0,
-                                         0, NULL)) {
-                    /* no sub-centre changed sides: nothing to recompute, the fractions at its
-                       reference being those here to the bit; the reference moved here (2: a
-                       new clearance, gaps and list) */
-                    moved[k] = 2;
-                    continue;
-                }
-            }
-            moved[k] = 1;
+            moved[k] = lbm__psm_moved(g, X, Y, (double)d->r[k], TX[k], TY[k], TR[k], TC[k], TF[k], NB + k,
+                                      TG + (size_t)k * LBM__TK_GAPLEN);
         }
         nb = lbm__psm_bands(g);
         LBM__OMP(omp parallel for schedule(static))
@@ -2654,11 +2755,15 @@ LBM_FN int lbm_psm_update(lbm_grid *g, const lbm_disks *d, unsigned char *type, 
                                     TG + (size_t)k * LBM__TK_GAPLEN, NB + k, TF + k);
         } else
             TC[k] = lbm__psm_clearance(g, X, Y, R, TG + (size_t)k * LBM__TK_GAPLEN, NB + k, TF + k);
+        NB[k].cx = X; /* the reference the centre checked at, its clearance the reach */
+        NB[k].cy = Y;
+        NB[k].cs = TC[k] > 0 ? TC[k] : 0;
         TX[k] = X;
         TY[k] = Y;
         TR[k] = R;
     }
     memcpy(tb, &want, sizeof want);
+    g->store.maps += 1;
     return LBM_OK;
 }
 
@@ -4298,6 +4403,7 @@ LBM_FN int lbm_ibb_map(lbm_grid *g, const lbm_disks *d, unsigned char *type, int
             }
     }
     g->ibb_mass += mass;
+    g->store.maps += 1;
     return LBM_OK;
 }
 
@@ -4828,6 +4934,65 @@ LBM_FN int lbm_release(lbm_grid *g, const lbm_disks *d, lbm_real reach, const lb
    not finite in lbm_real (rho0 or the densities near the largest real) gives
    LBM_ERR_NON_FINITE with every excess[q] set to 0 (the output is written in one pass,
    as lbm_get_stats zeroes its own on failure). */
+/* lbm_sample_keep's record, in the caller's block (lbm_hood_bytes; each part at a multiple of
+   LBM__ALIGN): a head (what it was made with), per disk where its neighbourhood was walked
+   and which entries hold it, and the entries, a slot of the disk's box (lbm_release_capacity's
+   count) per disk. */
+typedef struct lbm__hood_head {
+    unsigned long magic, maps; /* maps: the grid's count of type and fraction changes */
+    const void *work, *type, *frac;
+    double reach;
+    int nx, ny, n;
+} lbm__hood_head;
+typedef struct lbm__hood_disk {
+    double x, y, r, ws; /* the centre and radius walked, the sum of the weights */
+    size_t at, count;   /* its entries at .. at + count - 1 (count 0: none kept) */
+} lbm__hood_disk;
+typedef struct lbm__hood_entry {
+    long cell;
+    double w;
+} lbm__hood_entry;
+#define LBM__HOOD_MAGIC 0x6c626d68UL
+
+/* One disk's sample (lbm_sample): the weighted mean of rho - rho0 over the neighbourhood of
+   (X, Y) within R, or at the centre cell; 0 when neither has a fluid-like cell. keep (NULL:
+   none) takes each cell and weight walked, *kept their count and *ws the weights' sum (0 and
+   0 for the centre cell or none). */
+LBM_FN double lbm__sample_one(const lbm_grid *g, const lbm__view *v, double X, double Y, double R, lbm_real rho0,
+                              lbm__hood_entry *keep, size_t *kept, double *ws_out) {
+    double acc = 0, ws = 0, w = 0;
+    size_t count = 0, c;
+    int j, i, i1, xo;
+    lbm__nb it;
+    lbm__nb_start(&it, g, X, Y, R);
+    xo = it.ia < 0 || it.ib >= it.nx; /* the box's columns wrap */
+    for (j = it.ja; j <= it.jb; ++j) {
+        int y = lbm__axis(j, it.ny);
+        size_t row = (size_t)it.nx * (size_t)y;
+        for (lbm__nb_row(&it, j, &i, &i1); i <= i1; ++i) {
+            int x = xo ? lbm__axis(i, it.nx) : i;
+            c = row + (size_t)x;
+            if (!lbm__nb_weight(&it, c, &w)) continue;
+            acc += w * (lbm__rho_at(v, c, x, y) - (double)rho0);
+            ws += w;
+            if (keep) {
+                keep[count].cell = (long)c;
+                keep[count].w = w;
+            }
+            ++count;
+        }
+    }
+    if (kept) {
+        *kept = count;
+        *ws_out = ws;
+    }
+    if (count == 0 && lbm__centre_cell(g, X, Y, &c)) {
+        acc += 1.0 * (lbm__rho(v, c) - (double)rho0);
+        ws = 1;
+        count = 1;
+    }
+    return count > 0 && ws > 0 ? acc / ws : 0;
+}
 LBM_FN int lbm_sample(const lbm_grid *g, const lbm_disks *d, lbm_real reach, lbm_real rho0,
                       const unsigned char *active, lbm_real *excess) {
     lbm__view v;
@@ -4842,34 +5007,13 @@ LBM_FN int lbm_sample(const lbm_grid *g, const lbm_disks *d, lbm_real reach, lbm
     /* each disk on its own (threads share the disks; each writes its own excess) */
     LBM__OMP(omp parallel for schedule(dynamic, 32) reduction(| : bad))
     for (q = 0; q < d->n; ++q) {
-        double X = (double)d->x[q], Y = (double)d->y[q], acc = 0, ws = 0, w = 0, m;
-        size_t count = 0, c;
-        int j, i, i1, xo;
-        lbm__nb it;
+        double m;
         if (active && !active[q]) {
             excess[q] = 0;
             continue;
         }
-        lbm__nb_start(&it, g, X, Y, (double)d->r[q] + (double)reach);
-        xo = it.ia < 0 || it.ib >= it.nx; /* the box's columns wrap */
-        for (j = it.ja; j <= it.jb; ++j) {
-            int y = lbm__axis(j, it.ny);
-            size_t row = (size_t)it.nx * (size_t)y;
-            for (lbm__nb_row(&it, j, &i, &i1); i <= i1; ++i) {
-                int x = xo ? lbm__axis(i, it.nx) : i;
-                c = row + (size_t)x;
-                if (!lbm__nb_weight(&it, c, &w)) continue;
-                acc += w * (lbm__rho_at(&v, c, x, y) - (double)rho0);
-                ws += w;
-                ++count;
-            }
-        }
-        if (count == 0 && lbm__centre_cell(g, X, Y, &c)) {
-            acc += 1.0 * (lbm__rho(&v, c) - (double)rho0);
-            ws = 1;
-            count = 1;
-        }
-        m = count > 0 && ws > 0 ? acc / ws : 0;
+        m = lbm__sample_one(g, &v, (double)d->x[q], (double)d->y[q], (double)d->r[q] + (double)reach, rho0, NULL,
+                            NULL, NULL);
         bad |= !(fabs(m) <= big);
         excess[q] = (lbm_real)m;
     }
@@ -4878,6 +5022,178 @@ LBM_FN int lbm_sample(const lbm_grid *g, const lbm_disks *d, lbm_real reach, lbm
         return LBM_ERR_NON_FINITE;
     }
     return LBM_OK;
+}
+
+/* Entries of a disk's slot in lbm_sample_keep's record: its box's cells (as
+   lbm_release_capacity counts them); 0 when that is not finite. */
+LBM_FN size_t lbm__hood_slot(const lbm_grid *g, double r, double reach) {
+    double t = 2 * (r + reach), side = t >= 0 && t < 1e15 ? (double)(long long)t + 6 : floor(t) + 6;
+    size_t bx, by;
+    if (!(side >= 0) || !lbm__finite(side)) return 0;
+    bx = side < g->nx ? (size_t)side : (size_t)g->nx;
+    by = side < g->ny ? (size_t)side : (size_t)g->ny;
+    return bx * by;
+}
+/* byte offset of the record's disks (k = 0), entries (1) and its length (2), for n disks
+   and slots entries in all; 0 for a length beyond size_t */
+LBM_FN size_t lbm__hood_part(int n, size_t slots, int k) {
+    size_t o = lbm__round_up(sizeof(lbm__hood_head)), dsk = (size_t)n * sizeof(lbm__hood_disk);
+    if (k == 0) return o;
+    if (slots > ((size_t)-1) / 4 / sizeof(lbm__hood_entry) || dsk > ((size_t)-1) / 4) return 0;
+    o += lbm__round_up(dsk);
+    if (k == 1) return o;
+    return o + lbm__round_up(slots * sizeof(lbm__hood_entry));
+}
+/* Bytes of the block lbm_sample_keep records these disks' neighbourhoods in, for their
+   radii and this reach (16 bytes a cell of lbm_release_capacity's count and 48 a disk);
+   0 for the arguments lbm_release_capacity refuses. */
+LBM_FN size_t lbm_hood_bytes(const lbm_grid *g, const lbm_disks *d, lbm_real reach) {
+    size_t cap = lbm_release_capacity(g, d, reach);
+    if (cap == 0 && !(g && lbm_cells(g->nx, g->ny) > 0 && d && d->n == 0 && reach >= 0 && lbm__finite_r(reach)))
+        return 0;
+    return lbm__hood_part(d->n, cap, 2);
+}
+
+/* lbm_sample, to the bit, and each active disk's neighbourhood (its cells and weights as the
+   walk takes them) recorded in hood (hood_bytes at least lbm_hood_bytes(g, d, reach), aligned
+   to a double), so that lbm_release_kept can release into it without walking it again. The
+   record holds while the disks keep their centres and radii and the grid its types and
+   fractions: lbm_attach, lbm_psm_map, lbm_psm_update, lbm_ibb_map and lbm_cover_cell end it
+   (lbm_release_kept then walks, as lbm_release does), and so would a host writing type or
+   psm_frac itself, which lbm_release_kept cannot tell: sample with lbm_sample_keep after such
+   a write. Statuses and outputs as lbm_sample's, and LBM_ERR_WORK_SIZE (hood missing or
+   short), LBM_ERR_INVALID_ARGUMENT (hood not aligned to a double), with nothing written;
+   after LBM_ERR_NON_FINITE the record is empty. */
+LBM_FN int lbm_sample_keep(const lbm_grid *g, const lbm_disks *d, lbm_real reach, lbm_real rho0,
+                           const unsigned char *active, lbm_real *excess, void *hood, size_t hood_bytes) {
+    lbm__view v;
+    lbm__hood_head h;
+    lbm__hood_disk *hd;
+    lbm__hood_entry *he;
+    double big = sizeof(lbm_real) == sizeof(float) ? (double)FLT_MAX : DBL_MAX;
+    size_t slots = 0, at = 0, need;
+    int q, bad = 0, st = lbm__check_coupling(g, d, reach);
+    if (st) return st;
+    if (d->n > 0 && !excess) return LBM_ERR_INVALID_ARGUMENT;
+    if (!lbm__finite_r(rho0)) return LBM_ERR_NON_FINITE;
+    for (q = 0; q < d->n; ++q)
+        if ((!active || active[q]) && (st = lbm__check_disk(d, q)) != LBM_OK) return st;
+    for (q = 0; q < d->n; ++q) { /* a slot for each active disk */
+        size_t k;
+        if (active && !active[q]) continue;
+        k = lbm__hood_slot(g, (double)d->r[q], (double)reach);
+        if (k == 0 || k > ((size_t)-1) - slots) return LBM_ERR_WORK_SIZE;
+        slots += k;
+    }
+    need = lbm__hood_part(d->n, slots, 2);
+    if (!hood || need == 0 || hood_bytes < need) return LBM_ERR_WORK_SIZE;
+    if ((uintptr_t)hood % sizeof(double) != 0) return LBM_ERR_INVALID_ARGUMENT;
+    v = lbm__view_of(g);
+    hd = (lbm__hood_disk *)(void *)((unsigned char *)hood + lbm__hood_part(d->n, slots, 0));
+    he = (lbm__hood_entry *)(void *)((unsigned char *)hood + lbm__hood_part(d->n, slots, 1));
+    for (q = 0; q < d->n; ++q) {
+        hd[q].at = at;
+        hd[q].count = 0;
+        if (!active || active[q]) at += lbm__hood_slot(g, (double)d->r[q], (double)reach);
+    }
+    /* each disk on its own, into its own slot (threads share the disks) */
+    LBM__OMP(omp parallel for schedule(dynamic, 32) reduction(| : bad))
+    for (q = 0; q < d->n; ++q) {
+        lbm__hood_disk *k = hd + q;
+        double m;
+        if (active && !active[q]) {
+            excess[q] = 0;
+            continue;
+        }
+        k->x = (double)d->x[q];
+        k->y = (double)d->y[q];
+        k->r = (double)d->r[q];
+        m = lbm__sample_one(g, &v, k->x, k->y, k->r + (double)reach, rho0, he + k->at, &k->count, &k->ws);
+        bad |= !(fabs(m) <= big);
+        excess[q] = (lbm_real)m;
+    }
+    memset(&h, 0, sizeof h);
+    if (bad) {
+        memcpy(hood, &h, sizeof h);
+        for (q = 0; q < d->n; ++q) excess[q] = 0;
+        return LBM_ERR_NON_FINITE;
+    }
+    h.magic = LBM__HOOD_MAGIC;
+    h.maps = g->store.maps;
+    h.work = g->work;
+    h.type = g->type;
+    h.frac = g->psm_frac;
+    h.reach = (double)reach;
+    h.nx = g->nx;
+    h.ny = g->ny;
+    h.n = d->n;
+    memcpy(hood, &h, sizeof h);
+    return LBM_OK;
+}
+
+/* the record in hood when it holds for this grid, these disks and this reach (its head
+   read), else NULL */
+LBM_FN const unsigned char *lbm__hood_holds(const lbm_grid *g, const lbm_disks *d, lbm_real reach, const void *hood,
+                                            size_t hood_bytes) {
+    lbm__hood_head h;
+    double r = (double)reach;
+    if (!hood || hood_bytes < sizeof h || (uintptr_t)hood % sizeof(double) != 0) return NULL;
+    memcpy(&h, hood, sizeof h);
+    if (h.magic != LBM__HOOD_MAGIC || h.maps != g->store.maps || h.work != g->work ||
+        h.type != (const void *)g->type || h.frac != (const void *)g->psm_frac || h.nx != g->nx || h.ny != g->ny ||
+        h.n != d->n || memcmp(&h.reach, &r, sizeof r) != 0 || hood_bytes < lbm__hood_part(d->n, 0, 1))
+        return NULL;
+    return (const unsigned char *)hood;
+}
+
+/* lbm_release, to the bit, taking each releasing disk's cells and weights from
+   lbm_sample_keep's record (hood, hood_bytes) when it holds them: made with this reach on
+   this grid, with no change of types or fractions since (lbm_sample_keep), the disk at the
+   same centre and radius; the others (and all, with hood NULL or a record that does not
+   hold) walked as lbm_release walks them. Statuses as lbm_release's; nothing in the grid
+   changes on failure. */
+LBM_FN int lbm_release_kept(lbm_grid *g, const lbm_disks *d, lbm_real reach, const lbm_real *amount, long *cell,
+                            lbm_real *dm, size_t cap, const void *hood, size_t hood_bytes) {
+    const unsigned char *rec;
+    const lbm__hood_disk *hd = NULL;
+    const lbm__hood_entry *he = NULL;
+    size_t m = 0, k, nc;
+    int q, st = lbm__check_coupling(g, d, reach);
+    if (st) return st;
+    if (!amount || (d->n > 0 && (!cell || !dm))) return LBM_ERR_INVALID_ARGUMENT;
+    nc = lbm_cells(g->nx, g->ny);
+    for (q = 0; q < d->n; ++q) {
+        if (amount[q] == 0) continue;
+        if (!lbm__finite_r(amount[q])) return LBM_ERR_NON_FINITE;
+        if ((st = lbm__check_disk(d, q)) != LBM_OK) return st;
+    }
+    if ((rec = lbm__hood_holds(g, d, reach, hood, hood_bytes)) != NULL) {
+        hd = (const lbm__hood_disk *)(const void *)(rec + lbm__hood_part(d->n, 0, 0));
+        he = (const lbm__hood_entry *)(const void *)(rec + lbm__hood_part(d->n, 0, 1));
+    }
+    for (q = 0; q < d->n; ++q) {
+        double x = (double)d->x[q], y = (double)d->y[q], r = (double)d->r[q];
+        if (amount[q] == 0) continue;
+        if (hd && hd[q].count > 0 && !memcmp(&hd[q].x, &x, sizeof x) && !memcmp(&hd[q].y, &y, sizeof y) &&
+            !memcmp(&hd[q].r, &r, sizeof r) && hood_bytes >= lbm__hood_part(d->n, hd[q].at + hd[q].count, 2)) {
+            /* the kept cells, each its share as lbm__release_one takes it (a cell that is
+               not fluid-like, as after a host's own write to type, and the disk is walked) */
+            const lbm__hood_entry *e = he + hd[q].at;
+            size_t m0 = m;
+            for (k = 0; k < hd[q].count; ++k) {
+                if (e[k].cell < 0 || (size_t)e[k].cell >= nc || !lbm__fluidlike(lbm__type(g, (size_t)e[k].cell)))
+                    break;
+                if (m >= cap) return LBM_ERR_CAPACITY;
+                cell[m] = e[k].cell;
+                dm[m++] = (lbm_real)((double)amount[q] * e[k].w / hd[q].ws);
+            }
+            if (k == hd[q].count) continue;
+            m = m0;
+        }
+        st = lbm__release_one(g, x, y, r + (double)reach, amount[q], cell, dm, cap, &m);
+        if (st) return st;
+    }
+    return lbm__add_mass(g, m, cell, dm, 1);
 }
 
 /* Turns fluid-like cell `cell` into LBM_SOLID (a wall advancing over it; type must be
@@ -4910,6 +5226,7 @@ LBM_FN int lbm_cover_cell(lbm_grid *g, unsigned char *type, long cell, long to, 
     lbm__relayout(&v, (size_t)cell, 0, 1);
     type[cell] = LBM_SOLID;
     g->store.mask_all = 0;
+    g->store.maps += 1;
     g->removed = removed;
     return LBM_OK;
 }

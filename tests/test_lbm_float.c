@@ -19,5 +19,6 @@ int main(void) {
     RUN(test_psm_update_threshold);
     RUN(coupling_walk);
     RUN(coupling_add_list);
+    RUN(coupling_keep);
     return check_summary();
 }
