@@ -4462,6 +4462,28 @@ LBM_FN double lbm__ibb_value(const lbm_grid *g, const lbm__view *v, const lbm_ib
     return fi - mw; /* q < 1/2 with no fluid cell behind x_f: half-way bounce-back */
 }
 
+/* The force and torque of each link of b's (as lbm__ibb_step sums them into the disks,
+   from the saved populations) summed in magnitude: 1 when that sum stays below half the
+   largest real, so that every disk's sum is finite in lbm_real */
+LBM_FN int lbm__ibb_forces_ok(const lbm_grid *g, const lbm_ibb *b, double rho0) {
+    const lbm_disks *d = b->disks;
+    double big = sizeof(lbm_real) == sizeof(float) ? (double)FLT_MAX : DBL_MAX, sum = 0;
+    long k;
+    for (k = 0; k < b->n; ++k) {
+        size_t c = (size_t)b->cell[k];
+        int i = b->dir[k], p = b->disk[k], x = (int)(c % (size_t)g->nx), y = (int)(c / (size_t)g->nx);
+        double cx = (double)lbm_cx(i), cy = (double)lbm_cy(i), qq = (double)b->q[k], rest = (double)lbm_weight(i) * rho0;
+        double fin = (double)b->save[2 * k] - rest, fout = (double)b->save[2 * k + 1] - rest, rx, ry, ux, uy, fx, fy;
+        rx = lbm__ibb_link_off(x, (int)cx, (double)d->x[p], g->nx, lbm__xperiodic(g)) + qq * cx;
+        ry = lbm__ibb_link_off(y, (int)cy, (double)d->y[p], g->ny, lbm__yperiodic(g)) + qq * cy;
+        lbm__ibb_wall_u(d, p, rx, ry, &ux, &uy);
+        fx = (cx - ux) * fin + (cx + ux) * fout;
+        fy = (cy - uy) * fin + (cy + uy) * fout;
+        sum += fabs(fx) + fabs(fy) + fabs(rx * fy - ry * fx);
+    }
+    return sum <= 0.5 * big;
+}
+
 /* lbm_step with g->ibb set: the links' populations put where the half-way bounce-back of
    the step reads them, the step, and on success the disks' forces and the mass budget (on
    failure every population the links changed is put back). */
@@ -4491,6 +4513,9 @@ LBM_FN int lbm__ibb_step(lbm_grid *g) {
     }
     next = g->ibb_mass + mass;
     if (!lbm__finite(next)) return LBM_ERR_NON_FINITE;
+    /* the momentum exchanged (below) is known now: one beyond the largest real refuses the
+       step before anything is written */
+    if (!lbm__ibb_forces_ok(g, b, rho0)) return LBM_ERR_NON_FINITE;
     for (k = 0; k < b->n; ++k) {
         *lbm__loc(&v, (size_t)b->cell[k], b->dir[k]) = b->save[2 * k + 1];
         lbm__widen(g, b->save + 2 * k + 1, 1);
