@@ -434,7 +434,9 @@
                           - (2q - 1)/(2q + 1) f_-i*(x_f - c_i)
      m_w = 2 w_i rho c_i.u_w / c_s^2 (Bouzidi's moving-wall term, weighted by the
      Lagrange weight of the reflected point when q >= 1/2),
-   then steps; a failed step puts every changed population back. Where a node
+   then steps; a failed step puts every changed population back, and a step whose
+   links' forces and torques would sum beyond half the largest real (a wall speed
+   far past the lattice's) is refused first (LBM_ERR_NON_FINITE). Where a node
    the formula needs (x_f - c_i, x_f - 2 c_i) is not fluid-like or lies beyond
    a non-periodic edge (a gap of one or two cells between walls), the quadratic
    falls back to the linear and the linear with q < 1/2 to half-way bounce-back
