@@ -4464,24 +4464,31 @@ LBM_FN double lbm__ibb_value(const lbm_grid *g, const lbm__view *v, const lbm_ib
     return fi - mw; /* q < 1/2 with no fluid cell behind x_f: half-way bounce-back */
 }
 
-/* The force and torque of each link of b's (as lbm__ibb_step sums them into the disks,
-   from the saved populations) summed in magnitude: 1 when that sum stays below half the
-   largest real, so that every disk's sum is finite in lbm_real */
-LBM_FN int lbm__ibb_forces_ok(const lbm_grid *g, const lbm_ibb *b, double rho0) {
+/* Link k's momentum exchange from its saved populations (lbm__ibb_step below): its force
+   (*fx, *fy) and torque *tq on its disk, about the disk's centre, Galilean invariant
+   relative to the rest state w_i rho0 */
+LBM_FN void lbm__ibb_link_force(const lbm_grid *g, const lbm_ibb *b, long k, double rho0, double *fx, double *fy,
+                                double *tq) {
     const lbm_disks *d = b->disks;
-    double big = sizeof(lbm_real) == sizeof(float) ? (double)FLT_MAX : DBL_MAX, sum = 0;
+    size_t c = (size_t)b->cell[k];
+    int i = b->dir[k], p = b->disk[k], x = (int)(c % (size_t)g->nx), y = (int)(c / (size_t)g->nx);
+    double cx = (double)lbm_cx(i), cy = (double)lbm_cy(i), qq = (double)b->q[k], rest = (double)lbm_weight(i) * rho0;
+    double fin = (double)b->save[2 * k] - rest, fout = (double)b->save[2 * k + 1] - rest, rx, ry, ux, uy;
+    rx = lbm__ibb_link_off(x, (int)cx, (double)d->x[p], g->nx, lbm__xperiodic(g)) + qq * cx;
+    ry = lbm__ibb_link_off(y, (int)cy, (double)d->y[p], g->ny, lbm__yperiodic(g)) + qq * cy;
+    lbm__ibb_wall_u(d, p, rx, ry, &ux, &uy);
+    *fx = (cx - ux) * fin + (cx + ux) * fout;
+    *fy = (cy - uy) * fin + (cy + uy) * fout;
+    *tq = rx * *fy - ry * *fx;
+}
+/* the links' forces and torques summed in magnitude stay below half the largest real, so
+   that every disk's sum is finite in lbm_real */
+LBM_FN int lbm__ibb_forces_ok(const lbm_grid *g, const lbm_ibb *b, double rho0) {
+    double big = sizeof(lbm_real) == sizeof(float) ? (double)FLT_MAX : DBL_MAX, sum = 0, fx, fy, tq;
     long k;
     for (k = 0; k < b->n; ++k) {
-        size_t c = (size_t)b->cell[k];
-        int i = b->dir[k], p = b->disk[k], x = (int)(c % (size_t)g->nx), y = (int)(c / (size_t)g->nx);
-        double cx = (double)lbm_cx(i), cy = (double)lbm_cy(i), qq = (double)b->q[k], rest = (double)lbm_weight(i) * rho0;
-        double fin = (double)b->save[2 * k] - rest, fout = (double)b->save[2 * k + 1] - rest, rx, ry, ux, uy, fx, fy;
-        rx = lbm__ibb_link_off(x, (int)cx, (double)d->x[p], g->nx, lbm__xperiodic(g)) + qq * cx;
-        ry = lbm__ibb_link_off(y, (int)cy, (double)d->y[p], g->ny, lbm__yperiodic(g)) + qq * cy;
-        lbm__ibb_wall_u(d, p, rx, ry, &ux, &uy);
-        fx = (cx - ux) * fin + (cx + ux) * fout;
-        fy = (cy - uy) * fin + (cy + uy) * fout;
-        sum += fabs(fx) + fabs(fy) + fabs(rx * fy - ry * fx);
+        lbm__ibb_link_force(g, b, k, rho0, &fx, &fy, &tq);
+        sum += fabs(fx) + fabs(fy) + fabs(tq);
     }
     return sum <= 0.5 * big;
 }
@@ -4538,18 +4545,12 @@ LBM_FN int lbm__ibb_step(lbm_grid *g) {
        solid cells, c_i 2 f_-i(x_f, t+1), taken back out of g->wall_force */
     for (q = 0; q < d->n; ++q) d->fx[q] = d->fy[q] = d->torque[q] = 0;
     for (k = 0; k < b->n; ++k) {
-        size_t c = (size_t)b->cell[k];
-        int i = b->dir[k], p = b->disk[k], x = (int)(c % (size_t)g->nx), y = (int)(c / (size_t)g->nx);
-        double cx = (double)lbm_cx(i), cy = (double)lbm_cy(i), qq = (double)b->q[k], rest = (double)lbm_weight(i) * rho0;
-        double fin = (double)b->save[2 * k] - rest, fout = (double)b->save[2 * k + 1] - rest, rx, ry, ux, uy, fx, fy;
-        rx = lbm__ibb_link_off(x, (int)cx, (double)d->x[p], g->nx, lbm__xperiodic(g)) + qq * cx;
-        ry = lbm__ibb_link_off(y, (int)cy, (double)d->y[p], g->ny, lbm__yperiodic(g)) + qq * cy;
-        lbm__ibb_wall_u(d, p, rx, ry, &ux, &uy);
-        fx = (cx - ux) * fin + (cx + ux) * fout;
-        fy = (cy - uy) * fin + (cy + uy) * fout;
+        int p = b->disk[k];
+        double cx = (double)lbm_cx(b->dir[k]), cy = (double)lbm_cy(b->dir[k]), fx, fy, tq;
+        lbm__ibb_link_force(g, b, k, rho0, &fx, &fy, &tq);
         d->fx[p] = (lbm_real)((double)d->fx[p] + fx);
         d->fy[p] = (lbm_real)((double)d->fy[p] + fy);
-        d->torque[p] = (lbm_real)((double)d->torque[p] + (rx * fy - ry * fx));
+        d->torque[p] = (lbm_real)((double)d->torque[p] + tq);
         wx -= cx * ((double)b->save[2 * k + 1] + (double)b->save[2 * k + 1]);
         wy -= cy * ((double)b->save[2 * k + 1] + (double)b->save[2 * k + 1]);
     }

@@ -157,6 +157,18 @@ static void walk_make(walk_scene *s, unsigned seed) {
 #undef WK_U
 #undef WK_RND
 }
+/* two grids of the same size hold the same populations, bit for bit, and the same g.added */
+static int walk_same_gas(const lbm_grid *a, const lbm_grid *b) {
+    size_t c, nc = lbm_cells(a->nx, a->ny);
+    if (a->added != b->added) return 0;
+    for (c = 0; c < nc; ++c) {
+        lbm_real fa[9], fb[9];
+        lbm_populations(a, (long)c, fa);
+        lbm_populations(b, (long)c, fb);
+        if (memcmp(fa, fb, sizeof fa) != 0) return 0;
+    }
+    return 1;
+}
 static void walk_free(walk_scene *s) {
     free(s->frac);
     free(s->owner);
@@ -231,14 +243,7 @@ static void coupling_walk(void) {
         st = lbm_release(&a.g, &a.d, a.reach, a.amount, cell, dm, cap);
         st2 = lbm_add_mass(&b.g, (int)m, rcell, rdm);
         {
-            int same = st == LBM_OK && st2 == LBM_OK && a.g.added == b.g.added;
-            size_t c;
-            for (c = 0; same && c < nc; ++c) {
-                lbm_real fa[9], fb[9];
-                lbm_populations(&a.g, (long)c, fa);
-                lbm_populations(&b.g, (long)c, fb);
-                same = memcmp(fa, fb, sizeof fa) == 0;
-            }
+            int same = st == LBM_OK && st2 == LBM_OK && walk_same_gas(&a.g, &b.g);
             if (!same && bad_release++ < 3)
                 printf("  walk: seed %u: lbm_release %s / written-out list %s, added %.17g / %.17g\n", seed, lbm_status_message(st),
                        lbm_status_message(st2), a.g.added, b.g.added);
@@ -277,11 +282,10 @@ static void coupling_keep(void) {
         long *cell;
         lbm_real *dm;
         double *hood;
-        size_t cap, hb, nc, c;
+        size_t cap, hb;
         int sta, stb, how = (int)(seed % 6u);
         walk_make(&a, seed);
         walk_make(&b, seed);
-        nc = lbm_cells(a.g.nx, a.g.ny);
         cap = lbm_release_capacity(&a.g, &a.d, a.reach);
         hb = lbm_hood_bytes(&b.g, &b.d, b.reach);
         cell = (long *)malloc(cap * sizeof(long));
@@ -313,13 +317,7 @@ static void coupling_keep(void) {
         sta = lbm_release(&a.g, &a.d, a.reach, a.amount, cell, dm, cap);
         stb = lbm_release_kept(&b.g, &b.d, b.reach, b.amount, cell, dm, cap, how == 5 ? NULL : hood, hb);
         {
-            int same = sta == stb && a.g.added == b.g.added;
-            for (c = 0; same && c < nc; ++c) {
-                lbm_real fa[9], fb[9];
-                lbm_populations(&a.g, (long)c, fa);
-                lbm_populations(&b.g, (long)c, fb);
-                same = memcmp(fa, fb, sizeof fa) == 0;
-            }
+            int same = sta == stb && walk_same_gas(&a.g, &b.g);
             if (!same && bad_release++ < 3)
                 printf("  keep: seed %u (case %d): lbm_release %s, lbm_release_kept %s, added %.17g / %.17g\n", seed, how,
                        lbm_status_message(sta), lbm_status_message(stb), a.g.added, b.g.added);
