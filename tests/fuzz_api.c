@@ -1546,23 +1546,19 @@ static long lbmz_beside(const lbm_grid *g, long c, int i) {
 }
 /* where cell c lies in disk q's box (lbm_ibb_map's order: row, then column, from the box's
    lowest row and leftmost column, floor(X - r) - 2 of the wrapped centre on a periodic axis) */
+/* index x of a periodic axis of n cells counted from the box's first cell, floor(X - R) - 2
+   of the centre X wrapped into [0, n) */
+static double lbmz_box_axis(double x, double X, double R, double n) {
+    X = fmod(X, n);
+    if (X < 0) X += n;
+    if (!(X < n)) X = 0;
+    x = fmod(x - (floor(X - R) - 2), n);
+    return x < 0 ? x + n : x;
+}
 static double lbmz_box_key(const lbmz *z, long c, int q) {
-    double x = (double)(c % z->g.nx), y = (double)(c / z->g.nx), X = (double)z->dx[q], Y = (double)z->dy[q];
-    double R = (double)z->dr[q], nx = z->g.nx, ny = z->g.ny;
-    if (lbm__xperiodic(&z->g)) {
-        X = fmod(X, nx);
-        if (X < 0) X += nx;
-        if (!(X < nx)) X = 0;
-        x = fmod(x - (floor(X - R) - 2), nx);
-        if (x < 0) x += nx;
-    }
-    if (lbm__yperiodic(&z->g)) {
-        Y = fmod(Y, ny);
-        if (Y < 0) Y += ny;
-        if (!(Y < ny)) Y = 0;
-        y = fmod(y - (floor(Y - R) - 2), ny);
-        if (y < 0) y += ny;
-    }
+    double x = (double)(c % z->g.nx), y = (double)(c / z->g.nx), R = (double)z->dr[q], nx = z->g.nx, ny = z->g.ny;
+    if (lbm__xperiodic(&z->g)) x = lbmz_box_axis(x, (double)z->dx[q], R, nx);
+    if (lbm__yperiodic(&z->g)) y = lbmz_box_axis(y, (double)z->dy[q], R, ny);
     return y * nx + x;
 }
 /* |cell c - centre of disk q| - r (nearest images), and the offsets */
